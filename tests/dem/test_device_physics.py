@@ -115,47 +115,63 @@ def test_wet_adhesion_holds_a_straw_against_its_weight(tmp_path: Path) -> None:
 
 
 # ------------------------------------------------------------------ moisture bonds
-IMPACT_SPEEDS = (8.0, 16.0, 32.0, 48.0)
-"""m/s: broadside onto a held edge, one straw per speed (blade tip speed is 52 m/s)."""
+PULL_SPEED = 0.5
+"""m/s: one end of a held straw pulled away, ~1/150 of the chain's axial wave speed."""
+PULL_S = 0.16
+CLAMP = 3
+"""spheres held at one end and pulled at the other."""
 
 
-def impacts(physics: dict[str, Any], run_dir: Path) -> list[int]:
-    """Bonds broken per straw when straws hit an edge broadside at ``IMPACT_SPEEDS``, their
-    middles on it: the same impacts for every bond model. The edge is a held piece of straw
-    across the slice (LIGGGHTS' primitive cylinders keep atoms inside, and the machine's
-    wall fix is the only mesh wall a deck may have)."""
+def pulled(physics: dict[str, Any], run_dir: Path) -> tuple[NDArray[np.float64], float, float]:
+    """Tension test on the run's own bond lines: a straw along x in the air, its first
+    ``CLAMP`` spheres held (never integrated), its last ``CLAMP`` moving away at
+    ``PULL_SPEED`` (``freeze``: no force changes their velocity). Returns the clamp force
+    history (t, F_x on the held end), the pulled end's displacement at the first break and
+    the straw's length."""
     def place(prep: PreparedRun) -> Straws:
-        rc = prep.plan.chain.contact_radius
-        w = prep.plan.geometry.width_m
         z = prep.geometry.domain.hi[2] + 0.1
-        spacing = prep.plan.chain.spacing
-        # the edge: a held piece of straw across the slice, under the straws' middles
-        across = np.arange(int(w / spacing) - 1) * spacing + spacing / 2.0
-        edge = np.column_stack([np.full(across.size, PROBE_X), across,
-                                np.full(across.size, z - 2.0 * rc - 0.002)])
-        return [*(straw_along_x(prep, (PROBE_X, w * (k + 0.5) / len(IMPACT_SPEEDS), z))
-                  for k in range(len(IMPACT_SPEEDS))), edge]
+        return [straw_along_x(prep, (PROBE_X, prep.plan.geometry.width_m / 2.0, z))]
 
     def body(prep: PreparedRun) -> list[str]:
-        lines = [f"group active molecule 1:{len(IMPACT_SPEEDS)}"]
-        for k, v in enumerate(IMPACT_SPEEDS, start=1):
-            lines += [f"group s{k} molecule {k}", f"velocity s{k} set 0 0 {g(-v)} units box"]
-        return [*lines, f"run {prep.plan.steps_for(0.02)}"]
+        n = prep.plan.chain.sphere_count
+        every = prep.plan.steps_for(5e-4)
+        return [f"group held id 1:{CLAMP}", f"group pulled id {n - CLAMP + 1}:{n}",
+                f"group active id {CLAMP + 1}:{n}",
+                f"velocity pulled set {g(PULL_SPEED)} 0 0 units box",
+                "fix pull pulled freeze", "unfix grav",
+                "compute clamp held reduce sum fx",
+                "variable tp equal time", "variable fc equal c_clamp",
+                f"fix clampf all ave/time {every} 1 {every} v_tp v_fc file clamp.txt",
+                f"run {prep.plan.steps_for(PULL_S)}"]
 
     p = probe(physics, run_dir, place, body)
-    n = p.prep.plan.chain.sphere_count
-    return [sum(1 for b in p.breaks if (b.tag1 - 1) // n == k) for k in range(len(IMPACT_SPEEDS))]
+    rows = np.loadtxt(run_dir / "clamp.txt", comments="#")
+    first = min((b.step for b in p.breaks), default=None)
+    assert first is not None, "the pull must break the straw"
+    dt = p.prep.plan.time_step_s
+    return rows[:, 1:], PULL_SPEED * first * dt, p.prep.plan.chain.length
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: the same four impacts break 10 bonds calibrated, 10 with the strength x 0.64 "
-    "alone, 8 with the default sensitivities at 92 % moisture (docs/device-model.md)"))
-def test_wetter_straw_breaks_more_bonds_in_the_same_impacts(tmp_path: Path) -> None:
-    """Recorded gap, strict xfail (it fails the day it passes, so the claim gets reinstated):
-    lower bond strength does not show as more breaks at equal impact."""
-    base = impacts({}, tmp_path / "calibrated")
-    wet = impacts({"moisture_bonds": {"enabled": True, "moisture_pct": 92.0}}, tmp_path / "wet")
-    assert sum(wet) >= 1.3 * sum(base) + 2
+def test_wetter_straw_is_softer_and_weaker_in_tension(tmp_path: Path) -> None:
+    """What the switch claims, measured on the run's own bond lines: at 92 % moisture (29.55
+    points above the table's 62.45 %) the bonds are softer (stiffness x exp(-0.02 d) = 0.55)
+    and weaker (strength x exp(-0.015 d) = 0.64). In a pull the clamp feels 0.55x the force
+    at the same stretch, the straw breaks at 0.64x the force and, displacement-driven, after
+    0.64/0.55 = 1.16x the stretch. (Whether wetter straw then chops more in the machine is a
+    separate question: blades impose displacement, docs/device-model.md.)"""
+    d = 92.0 - 62.45
+    soft, weak = np.exp(-0.02 * d), np.exp(-0.015 * d)
+    dry, dry_break, _ = pulled({}, tmp_path / "dry")
+    wet, wet_break, _ = pulled({"moisture_bonds": {"enabled": True, "moisture_pct": 92.0}},
+                               tmp_path / "wet")
+    # the held end is pulled towards +x: the clamp force is positive while the straw holds
+    half = 0.5 * dry_break / PULL_SPEED
+    f_dry = np.interp(half, dry[:, 0], dry[:, 1])
+    f_wet = np.interp(half, wet[:, 0], wet[:, 1])
+    assert f_dry > 0
+    assert f_wet / f_dry == pytest.approx(soft, rel=0.1)
+    assert wet[:, 1].max() / dry[:, 1].max() == pytest.approx(weak, rel=0.1)
+    assert wet_break / dry_break == pytest.approx(weak / soft, rel=0.1)
 
 
 def test_moisture_switch_writes_the_scaled_bonds_into_the_deck_that_runs(tmp_path: Path

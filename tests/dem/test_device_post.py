@@ -9,7 +9,7 @@ import pytest
 
 from solver.dem.post.fragments import broken_links, fragments, length_histogram
 from solver.dem.post.readers import read_ave_time, read_breaks, read_dump
-from solver.dem.post.responses import cv_pct
+from solver.dem.post.responses import chopping_rate, cv_pct, sampled_straws
 from solver.errors import SimulationError
 
 
@@ -33,6 +33,29 @@ def test_cv_is_the_sample_cv() -> None:
     m = np.array([1.0, 2.0, 3.0, 4.0, 5.0])
     assert cv_pct(m) == pytest.approx(np.std(m, ddof=1) / 3.0 * 100)
     assert cv_pct(np.array([1.0])) is None and cv_pct(np.zeros(5)) is None
+
+
+def test_sampled_area_is_the_field_the_machine_has_passed() -> None:
+    # outlet at x = -0.3, field at 1 m/s, run of 1 s: a straw released at t with front-most
+    # point x is behind the outlet at the end iff x - (1 - t) < -0.3
+    x_max = np.array([0.4, 0.4, 0.51, 0.2, 0.69])
+    t_rel = np.array([0.0, 0.4, 0.2, 0.45, 0.0])
+    got = sampled_straws(x_max, t_rel, outlet_x_m=-0.3, forward_speed=1.0, end_time_s=1.0)
+    assert got == {1, 4, 5}
+    slower = sampled_straws(x_max, t_rel, outlet_x_m=-0.3, forward_speed=0.5,
+                            end_time_s=1.0)
+    assert slower == set()
+
+
+def test_chopping_rate_counts_only_the_given_straws_without_stubble() -> None:
+    # straw 1 cut into 3 x 10 spheres (100 mm pieces at 10 mm spacing), straw 2 whole
+    frags = fragments(2, 30, 0.01, 1e-4, {(1, 9), (1, 19)})
+    stubble = {0}  # straw 1's root piece
+    rate, mass = chopping_rate(frags, {1}, stubble, qualifying_m=0.1)
+    assert rate == pytest.approx(100.0) and mass == pytest.approx(20 * 1e-4)
+    rate, mass = chopping_rate(frags, {1, 2}, stubble, qualifying_m=0.1)
+    assert rate == pytest.approx(100.0 * 20 / 50) and mass == pytest.approx(50 * 1e-4)
+    assert chopping_rate(frags, set(), stubble, qualifying_m=0.1) == (None, 0)
 
 
 def test_length_histogram_is_a_mass_fraction() -> None:

@@ -53,7 +53,12 @@ def test_chopping_rate_follows_from_the_break_events(base_run: RunResult) -> Non
     counted = [f for f in entered if f not in stubble]
     chopped = sum(f.mass_kg for f in counted if f.length_m <= 0.1)
     total = sum(f.mass_kg for f in counted)
-    assert base_run.responses["chopping_rate_pct"] == pytest.approx(100 * chopped / total)
+    r = base_run.responses
+    # a smoke run ends before any field it fed has passed the machine: R1 is on what entered
+    assert r["straws_sampled"] == 0 and r["chopping_rate_basis"] == "entered"
+    assert r["chopping_rate_pct"] == pytest.approx(100 * chopped / total)
+    assert r["chopping_rate_entered_pct"] == r["chopping_rate_pct"]
+    assert r["chopping_rate_sampled_pct"] is None
 
 
 def test_power_is_torque_times_omega(base_run: RunResult) -> None:

@@ -24,7 +24,12 @@ from solver.dem.post.discharge import Discharge, track
 from solver.dem.post.fragments import Fragment, broken_links, fragments
 from solver.dem.post.plots import write_plots
 from solver.dem.post.readers import read_ave_time, read_breaks, read_dump
-from solver.dem.post.responses import Series, drive_responses, straw_responses
+from solver.dem.post.responses import (
+    Series,
+    drive_responses,
+    sampled_straws,
+    straw_responses,
+)
 
 
 def read_series(run_dir: Path) -> Series:
@@ -65,8 +70,14 @@ def analyse(prep: PreparedRun) -> dict[str, Any]:
     end = plan.simulated_time_s
     feed_mass_rate = plan.feed_rate_stems_s * plan.chain.mass
     out: dict[str, Any] = {}
+    feed = prep.feed
+    sampled = sampled_straws(
+        np.array([p[:, 0].max() for p in feed.release_positions]), feed.release_time_s,
+        outlet_x_m=prep.geometry.outlet.plane_x_m, forward_speed=feed.field_speed_m_s,
+        end_time_s=end)
     out.update(straw_responses(
-        frags, disc, excluded=excluded, qualifying_m=plan.spec.qualifying_length_mm / 1000.0,
+        frags, disc, excluded=excluded, sampled=sampled,
+        qualifying_m=plan.spec.qualifying_length_mm / 1000.0,
         areas=plan.geometry.sampling_areas, width_strips=plan.geometry.width_sampling_areas,
         width_m=plan.geometry.width_m, forward_speed=plan.spec.forward_speed_m_s,
         end_time_s=end, feed_mass_rate=feed_mass_rate))

@@ -48,7 +48,8 @@ def write_plots(out: Path, series: Series, responses: dict[str, Any]) -> list[st
     ax.bar(edges, [100 * v for v in hist["mass_fraction"]], width=18, align="edge")
     ax.set_xlabel("fragment length (mm), bin start")
     ax.set_ylabel("mass (%)")
-    ax.set_title(f"chopping rate {responses['chopping_rate_pct'] or 0:.1f} %")
+    ax.set_title(f"chopping rate {responses['chopping_rate_pct'] or 0:.1f} % "
+                 f"({responses.get('chopping_rate_basis', 'entered')})")
     fig.tight_layout()
     fig.savefig(out / "fragment_lengths.png", dpi=110)
     plt.close(fig)

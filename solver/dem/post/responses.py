@@ -1,8 +1,13 @@
 """The study's responses and the diagnostics around them, from one run's own output.
 
-R1 chopping rate = mass in fragments no longer than the qualifying length / mass of straw
-that entered the chamber, counting what left the outlet and what is still inside (the
-study's definition; rooted stubble left standing on the field is neither).
+R1 chopping rate = mass in fragments no longer than the qualifying length / straw mass in
+the *sampled area* (the study's definition: it weighed the straw on a stretch of field the
+machine had passed over). In a run that is the straw whose whole field footprint has passed
+the outlet plane by the end (the machine has gone over it), wherever its pieces are now:
+thrown, still in the chamber or lying behind. Rooted stubble left standing is neither
+chopped nor unchopped. Until the first straw is in the sampled area (a short run sees only
+the start-up) R1 falls back to all straw that entered the chamber, and
+``chopping_rate_basis`` says which basis it is; both figures are always reported.
 
 R2 throwing uniformity = coefficient of variation (sample standard deviation / mean) of the
 discharged mass over 5 sampling areas along the pass. The machine travels at the forward
@@ -77,20 +82,45 @@ def drive_responses(series: Series, loaded_from_s: float | None) -> dict[str, An
     }
 
 
+def sampled_straws(release_x_max_m: NDArray[np.float64], release_time_s: NDArray[np.float64],
+                   *, outlet_x_m: float, forward_speed: float, end_time_s: float) -> set[int]:
+    """Molecule ids (1-based) of the straws in the sampled area at the end of the run: the
+    field carries each straw's footprint backwards at the forward speed from its release, so
+    the machine has passed over it once its front-most point is behind the outlet plane.
+    Computed from the feed plan, not from where the pieces flew: a straw the blades threw
+    early is in the sample as soon as the field it stood on is."""
+    passed = release_x_max_m - forward_speed * (end_time_s - release_time_s) < outlet_x_m
+    return {int(j) + 1 for j in np.flatnonzero(passed)}
+
+
+def chopping_rate(frags: list[Fragment], straws: set[int], excluded: set[int],
+                  qualifying_m: float) -> tuple[float | None, float]:
+    """(R1 in percent or None, mass counted) over the fragments of ``straws``."""
+    counted = [f for j, f in enumerate(frags) if f.straw in straws and j not in excluded]
+    mass = sum(f.mass_kg for f in counted)
+    chopped = sum(f.mass_kg for f in counted if f.length_m <= qualifying_m + 1e-12)
+    return (chopped / mass * 100.0 if mass > 0 else None), mass
+
+
 def straw_responses(frags: list[Fragment], disc: Discharge, *, excluded: set[int],
-                    qualifying_m: float, areas: int, width_strips: int, width_m: float,
-                    forward_speed: float, end_time_s: float, feed_mass_rate: float
-                    ) -> dict[str, Any]:
+                    sampled: set[int], qualifying_m: float, areas: int, width_strips: int,
+                    width_m: float, forward_speed: float, end_time_s: float,
+                    feed_mass_rate: float) -> dict[str, Any]:
     """R1, R2 and the straw diagnostics."""
     entered = [j for j, f in enumerate(frags) if f.straw in disc.entry_time_s
                and j not in excluded]
     mass_in = sum(frags[j].mass_kg for j in entered)
-    chopped = sum(frags[j].mass_kg for j in entered if frags[j].length_m <= qualifying_m
-                  + 1e-12)
+    r1_entered, _ = chopping_rate(frags, set(disc.entry_time_s), excluded, qualifying_m)
+    r1_sampled, mass_sampled = chopping_rate(frags, sampled, excluded, qualifying_m)
     exits = [(disc.exit_time_s[j], disc.exit_y_m[j], frags[j]) for j in entered
              if disc.exit_time_s[j] is not None]
     out: dict[str, Any] = {
-        "chopping_rate_pct": chopped / mass_in * 100.0 if mass_in > 0 else None,
+        "chopping_rate_pct": r1_sampled if r1_sampled is not None else r1_entered,
+        "chopping_rate_basis": "sampled_area" if r1_sampled is not None else "entered",
+        "chopping_rate_sampled_pct": r1_sampled,
+        "chopping_rate_entered_pct": r1_entered,
+        "straws_sampled": len(sampled),
+        "straw_mass_sampled_kg": mass_sampled,
         "straw_mass_in_kg": mass_in,
         "straws_entered": len(disc.entry_time_s),
         "straw_mass_discharged_kg": sum(f.mass_kg for _, _, f in exits),
