@@ -19,6 +19,9 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--fidelity", default="smoke", help="smoke, bench or study")
     p.add_argument("--params", type=Path, help="material parameter file (CSV, YAML, JSON)")
     p.add_argument("--time-step", type=float, help="integration step, s (checked)")
+    p.add_argument("--supports", choices=("rollers", "pinned"), default="rollers",
+                   help="bending only: grooved rollers (simply supported, the study's rig) or "
+                   "pinned supports (axially restrained; see docs/calibration.md)")
     p.add_argument("--out", type=Path, help="run directory (default ./straw-test-TEST)")
     p.add_argument("--json", action="store_true", help="print the figures and curve as JSON")
     p.set_defaults(handler=_straw_test)
@@ -62,7 +65,8 @@ def _straw_test(args: argparse.Namespace) -> int:
     params = _params(args.params)
     out = args.out or Path(f"straw-test-{args.test}")
     try:
-        result = run_test(args.test, params, args.fidelity, out, time_step=args.time_step)
+        result = run_test(args.test, params, args.fidelity, out, time_step=args.time_step,
+                          supports=args.supports)
     except SimulationError as err:
         _failed(err, args.json)
         raise

@@ -51,3 +51,44 @@ def test_bending_curve_shows_linear_nonlinear_and_fracture(tmp_path: Path) -> No
         rows = list(csv.DictReader(fh))
     assert len(rows) == len(result.curve) and "crosshead_mm" in rows[0]
     assert (tmp_path / result.files["plot"]).read_text().lstrip().startswith("<?xml")
+
+
+def test_study_straw_on_rollers_slides_through_without_breaking(tmp_path: Path) -> None:
+    # The study's straw (default parameters) on the simply supported rig: its failure moment
+    # is above what a simply supported elastica can carry on a 60 mm span, so it must slide
+    # in over the grooved rollers, lose load and break nothing; the groove keeps it on the
+    # rig (no sphere leaves the box, which analyse() would report as an error).
+    result = run_bending(DemParameters(), SMOKE, tmp_path)
+    f = result.figures
+    assert f["supports"] == "rollers"
+    assert f["failure_moment_to_elastica_limit"] > 1.0
+    assert not f["fractured"] and f["bonds_broken"] == 0
+    assert f["slid_through"] and result.details["stages"]["fracture"] is None
+    # the load peaks below the small-deflection fracture load 4 M_f / l it never reaches
+    assert f["peak_load_n"] < f["peak_load_beam_theory_n"]
+    assert any("cannot break on simple supports" in n for n in result.notes)
+    assert f["kinetic_to_work_ratio"] < 0.05
+
+
+def test_study_straw_pinned_shows_three_stages_and_breaks_at_mid_span(tmp_path: Path) -> None:
+    # Pinned at the supports (no sliding in), the study's straw bends linearly, stiffens as
+    # it stretches (membrane tension) and breaks at mid-span with the load dropping to ~0.
+    params = DemParameters()
+    result = run_bending(params, SMOKE, tmp_path, supports="pinned")
+    f, stages = result.figures, result.details["stages"]
+    assert f["fractured"] and f["three_stages"], stages
+    assert 0 < stages["linear"]["to_mm"] < stages["nonlinear"]["to_mm"]
+    assert stages["fracture"]["load_drop_fraction"] > 0.9
+    assert f["kinetic_to_work_ratio"] < 0.05  # quasi-static up to the peak
+    first = result.details["breaks"][0]
+    spacing = plan_bending(params, SMOKE).specimen.chain.spacing
+    assert first["mode"] == "normal" and abs(first["x_mm"]) <= spacing * 1e3  # mid-span
+    assert first["sigma_pa"] == pytest.approx(
+        result.details["specimen"]["sigma_max_pa"], rel=0.01)
+    # bending alone would break it at 4 M_f / l; the straw's tension adds to that, and at
+    # ~11 mm deflection (chord slope ~0.35) it carries about two thirds of the load
+    assert f["peak_load_beam_theory_n"] < f["peak_load_n"] < 6.0 * f["peak_load_beam_theory_n"]
+    k_theory = 48.0 * f["ei_beam_theory_n_m2"] / 0.06**3  # N/m
+    beam_fracture_mm = f["peak_load_beam_theory_n"] / k_theory * 1e3  # 19.8 mm
+    assert 5.0 < f["displacement_at_peak_mm"] < beam_fracture_mm  # tension breaks it sooner
+    assert f["ei_simulated_n_m2"] == pytest.approx(f["ei_beam_theory_n_m2"], rel=0.10)

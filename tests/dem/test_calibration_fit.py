@@ -93,6 +93,13 @@ def test_cli_bending_json_has_ei(tmp_path: Path, capsys: pytest.CaptureFixture[s
                   "--out", str(tmp_path / "b")]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["ei_simulated_n_m2"] == pytest.approx(doc["ei_beam_theory_n_m2"], rel=0.1)
+    assert doc["supports"] == "rollers"
+
+
+def test_cli_refuses_unknown_supports(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit) as err:
+        _main(["straw-test", "bending", "--supports", "clamped", "--out", str(tmp_path / "x")])
+    assert err.value.code == 2
 
 
 @pytest.mark.parametrize(("values", "field"), [

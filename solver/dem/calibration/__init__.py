@@ -22,11 +22,14 @@ TESTS = ("bending", "shear", "repose")
 
 
 def run_test(test: str, params: DemParameters, fidelity: str, workdir: Path, *,
-             time_step: float | None = None, timeout_s: float = 600.0) -> VirtualTestResult:
-    """Run one virtual test by name in ``workdir``."""
+             time_step: float | None = None, timeout_s: float = 600.0,
+             supports: str = "rollers") -> VirtualTestResult:
+    """Run one virtual test by name in ``workdir`` (``supports``: bending only, "rollers"
+    or "pinned", see solver/dem/calibration/bending.py)."""
     fid = fidelity_preset(fidelity)
     if test == "bending":
-        return run_bending(params, fid, workdir, time_step=time_step, timeout_s=timeout_s)
+        return run_bending(params, fid, workdir, time_step=time_step, timeout_s=timeout_s,
+                           supports=supports)
     if test == "shear":
         return run_shear(params, fid, workdir, time_step=time_step, timeout_s=timeout_s)
     if test == "repose":

@@ -11,6 +11,21 @@ the Hertz indentation of the soft straw (E 2.8 MPa) at the three contacts, a non
 compliance that would make the initial slope depend on the contact model; it is recorded
 too (CSV column, ``crosshead_*`` figures). EI follows from the initial stiffness as
 k = 48 EI / l^3 (simply supported, central load; the overhangs carry no moment).
+
+Supports (``supports=``):
+
+* ``"rollers"`` (default, the study's simply supported test): frictionless steel rollers
+  with a shallow V-groove round them that the straw lies in. Without the groove a straw on
+  plain rollers yaws about the indenter at ~16 mm deflection (the span grows, the bending
+  energy falls) and rolls off the roller ends; the groove's flanks hold it at y = 0, as the
+  notched supports of stem-bending rigs do. A straw still slides in over rollers as it bends:
+  a simply supported elastic beam cannot take a mid-span moment above ``ELASTICA_MAX_MOMENT``
+  EI / l however far it is pushed (its load peaks at 6.67 EI / l^2 and falls), so a straw
+  whose failure moment is above that slides through without breaking (noted in the result).
+* ``"pinned"``: the same grooved supports, and the straw pinned to them at the two support
+  points (free to rotate, not to slide in: a pin through the straw at each support, an
+  axially restrained three-point bend). The straw then stretches as it bends (membrane
+  tension, a stiffening nonlinear stage) and breaks however flexible it is.
 """
 
 from __future__ import annotations
@@ -35,9 +50,21 @@ from solver.dem.calibration.series import check_no_loss_before_break, read_serie
 from solver.dem.calibration.specimen import BENDING_SPAN_M, Specimen, build_specimen
 from solver.dem.materials import DemParameters
 from solver.dem.runner import run_liggghts
+from solver.errors import InputError
 
 SUPPORT_RADIUS_M = 5.0e-3
+"""Radius of the supports at the bottom of their groove (a testing machine's 5 mm rollers)."""
 INDENTER_RADIUS_M = 5.0e-3
+GROOVE_FLANK_DEG = 30.0
+"""Flank angle of the supports' V-groove to their axis: a shallow V (120 deg included)."""
+GROOVE_HALF_WIDTH_CONTACT_RADII = 1.0
+"""Groove half-width in chain contact radii: the straw touches each flank half-way up."""
+FIXTURE_WIDTH_M = 0.03
+SUPPORTS = ("rollers", "pinned")
+ELASTICA_MAX_MOMENT = 2.859
+"""Largest mid-span moment, in EI / span, of an inextensible elastica simply supported on
+frictionless point supports under a central load (reached at 65 deg slope at the supports,
+deflection 0.47 span; the load itself peaks earlier, at 6.67 EI / span^2, 0.24 span)."""
 MAX_TRAVEL_SPAN_FRACTION = 0.4
 """Deeper than 0.4 span the straw slides off the supports; a test ends there unbroken."""
 LINEAR_WINDOW_SPAN_FRACTION = 1.0 / 100.0
@@ -63,6 +90,7 @@ class BendingPlan:
     ramp_steps: int  # the indenter's speed rises linearly from 0 to full over these
     every: int  # steps per recorded window
     settle_damping: float  # fix viscous gamma while settling, kg/s
+    supports: str = "rollers"  # "rollers" (simply supported) or "pinned" (see the module)
 
     def crosshead(self, steps_since_start: np.ndarray) -> np.ndarray:
         """Indenter travel, m, after ``steps_since_start`` loading steps (ramp, then constant)."""
@@ -85,9 +113,13 @@ def first_mode_period(specimen: Specimen, span: float) -> float:
 
 
 def plan_bending(params: DemParameters, fid: CalibrationFidelity, *, time_step: float | None = None,
-                 max_deflection: float | None = None, span: float = BENDING_SPAN_M
-                 ) -> BendingPlan:
-    """Everything the deck needs; InputError for a bad straw or step before any file."""
+                 max_deflection: float | None = None, span: float = BENDING_SPAN_M,
+                 supports: str = "rollers") -> BendingPlan:
+    """Everything the deck needs; InputError for a bad straw, step or support before any
+    file."""
+    if supports not in SUPPORTS:
+        raise InputError(f"no support kind {supports!r}", field="supports",
+                         hint=f"one of {', '.join(SUPPORTS)}")
     specimen = build_specimen(params, fid.sphere_radius_m, span=span)
     props = specimen.chain.properties()
     k_theory = 48.0 * props.bending_stiffness / span**3
@@ -107,7 +139,15 @@ def plan_bending(params: DemParameters, fid: CalibrationFidelity, *, time_step: 
     omega = 2.0 * math.pi / period
     return BendingPlan(specimen=specimen, loading=loading, span=span, settle_steps=settle,
                        ramp_steps=ramp, every=every,
-                       settle_damping=specimen.chain.sphere_mass * omega)
+                       settle_damping=specimen.chain.sphere_mass * omega, supports=supports)
+
+
+def groove(chain_contact_radius: float) -> tuple[float, float, float]:
+    """(half-width, depth, height of a resting sphere's centre above the groove bottom) of the
+    supports' V-groove for a chain of this contact radius."""
+    half = GROOVE_HALF_WIDTH_CONTACT_RADII * chain_contact_radius
+    flank = math.radians(GROOVE_FLANK_DEG)
+    return half, half * math.tan(flank), chain_contact_radius / math.cos(flank)
 
 
 def write_deck(plan: BendingPlan, workdir: Path) -> Path:
@@ -117,24 +157,29 @@ def write_deck(plan: BendingPlan, workdir: Path) -> Path:
     m = CATCH_MARGIN_M  # catch walls this far inside the box: a fast fragment that
     # penetrates a soft straw-steel contact must still be inside the box
     half = chain.length / 2.0 + 0.02 + m
-    depth = plan.loading.travel + 2.0 * SUPPORT_RADIUS_M + 0.03 + m
+    depth = plan.loading.travel + 2.0 * (SUPPORT_RADIUS_M + rc) + 0.03 + m
     box = dp.Box((-half, -0.02 - m, -depth), (half, 0.02 + m, 0.03 + m + plan.loading.travel))
     centres = np.zeros((n, 3))
     centres[:, 0] = plan.specimen.x_positions()
     dp.write_data(workdir / dp.DATA_FILE, chain, [centres], box)
-    width = 0.03
+    width = FIXTURE_WIDTH_M
     files = {
         "indenter": meshes.write(meshes.y_cylinder(0.0, rc + INDENTER_RADIUS_M,
                                                    INDENTER_RADIUS_M, width, flat_up=False),
                                  workdir / "indenter.stl", "indenter"),
     }
+    half, deep, lift = groove(rc)
     for name, x in (("support1", -plan.span / 2.0), ("support2", plan.span / 2.0)):
-        files[name] = meshes.write(meshes.y_cylinder(x, -rc - SUPPORT_RADIUS_M,
-                                                     SUPPORT_RADIUS_M, width, flat_up=True),
-                                   workdir / f"{name}.stl", name)
+        files[name] = meshes.write(
+            meshes.grooved_y_cylinder(x, -lift - SUPPORT_RADIUS_M, SUPPORT_RADIUS_M, deep,
+                                      half, width),
+            workdir / f"{name}.stl", name)
     mid = plan.specimen.centre_index + 1
     s1 = plan.specimen.index_at(-plan.span / 2.0) + 1
     s2 = plan.specimen.index_at(plan.span / 2.0) + 1
+    # pins: the support spheres keep their x and y (they start at rest) and rotate freely
+    pins = ([f"group pins id {s1} {s2}", "fix pins pins setforce 0.0 0.0 NULL"]
+            if plan.supports == "pinned" else [])
     lo, hi = box.lo, box.hi
     lines = [
         "# demdoe virtual three-point bending: rendered, do not edit",
@@ -151,6 +196,7 @@ def write_deck(plan: BendingPlan, workdir: Path) -> Path:
                                            ("xplane", hi[0] - m), ("yplane", lo[1] + m),
                                            ("yplane", hi[1] - m)))],
         "fix integr all nve/sphere",
+        *pins,
         f"fix grav all gravity {dp.g(dp.GRAVITY)} vector 0 0 -1",
         # a fracture releases the stored bending energy: fragments may fly out of the box,
         # which ends nothing we measure; losing a sphere before any bond broke is an error
@@ -186,10 +232,11 @@ def write_deck(plan: BendingPlan, workdir: Path) -> Path:
 
 def run_bending(params: DemParameters, fid: CalibrationFidelity, workdir: Path, *,
                 time_step: float | None = None, max_deflection: float | None = None,
-                timeout_s: float = 600.0, cancel: threading.Event | None = None
-                ) -> VirtualTestResult:
+                supports: str = "rollers", timeout_s: float = 600.0,
+                cancel: threading.Event | None = None) -> VirtualTestResult:
     """Plan, run and analyse one bending test in ``workdir``."""
-    plan = plan_bending(params, fid, time_step=time_step, max_deflection=max_deflection)
+    plan = plan_bending(params, fid, time_step=time_step, max_deflection=max_deflection,
+                        supports=supports)
     workdir.mkdir(parents=True, exist_ok=True)
     deck = write_deck(plan, workdir)
     run_liggghts(deck, workdir, timeout_s=timeout_s, cancel=cancel,
@@ -236,6 +283,11 @@ def analyse(plan: BendingPlan, workdir: Path, fidelity: str) -> VirtualTestResul
         "kinetic_to_work_ratio": qs_ratio,
         "bonds_broken": len(breaks),
         "peak_load_beam_theory_n": 4.0 * props.failure_moment / span,
+        "supports": plan.supports,
+        "failure_moment_to_elastica_limit": (props.failure_moment * span / ei_theory
+                                             / ELASTICA_MAX_MOMENT),
+        "slid_through": bool(not stages.fracture and plan.supports == "rollers"
+                             and stages.drop_fraction > 0.05),
     }
     notes = []
     if not stages.fracture:
@@ -243,6 +295,13 @@ def analyse(plan: BendingPlan, workdir: Path, fidelity: str) -> VirtualTestResul
                      f"beam theory puts it at {figures['peak_load_beam_theory_n']:.3g} N, "
                      f"{4 * props.failure_moment / span / (48 * ei_theory / span**3) * 1e3:.3g}"
                      " mm deflection")
+    if (not stages.fracture and plan.supports == "rollers"
+            and figures["failure_moment_to_elastica_limit"] > 1.0):
+        notes.append(
+            f"this straw cannot break on simple supports {span * 1e3:.3g} mm apart: its "
+            f"failure moment is {figures['failure_moment_to_elastica_limit']:.2f}x the largest "
+            f"moment a simply supported elastica takes ({ELASTICA_MAX_MOMENT} EI / span); it "
+            "slides in over the rollers instead (supports='pinned' holds it)")
     if not qs_ratio < 0.05:
         notes.append(f"kinetic energy reached {qs_ratio:.2g} of the work: not quasi-static")
     rows = [[float(cross[i]) * 1e3, float(deflection[i]) * 1e3, float(load[i]),
@@ -262,9 +321,18 @@ def analyse(plan: BendingPlan, workdir: Path, fidelity: str) -> VirtualTestResul
         curve=[[r[1], r[2]] for r in rows],
         details={"stages": stages.as_dict(), "loading": plan.loading.as_dict(),
                  "specimen": _specimen_dict(plan.specimen, span),
+                 "supports": _supports_dict(plan),
                  "breaks": [b_.as_dict() for b_ in breaks[:20]]},
         notes=notes, files={"curve_csv": csv_path.name, "plot": plot.name,
                             "deck": "in.bending", "log": "log.liggghts"})
+
+
+def _supports_dict(plan: BendingPlan) -> dict[str, float | str]:
+    half, deep, _ = groove(plan.specimen.chain.contact_radius)
+    return {"kind": plan.supports, "radius_mm": SUPPORT_RADIUS_M * 1e3,
+            "groove_flank_deg": GROOVE_FLANK_DEG, "groove_half_width_mm": half * 1e3,
+            "groove_depth_mm": deep * 1e3, "width_mm": FIXTURE_WIDTH_M * 1e3,
+            "indenter_radius_mm": INDENTER_RADIUS_M * 1e3}
 
 
 def _specimen_dict(specimen: Specimen, span: float) -> dict[str, float]:

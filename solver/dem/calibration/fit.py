@@ -10,8 +10,9 @@ proportional update and refined by the secant in log-log space, not a blind sear
 * bending peak: the fracture load is 4 M_f / l with M_f = sigma_max I_b / R_B, so it scales
   with sigma_max (large deflection bends this a little: hence the secant).
 * shear peak: 2 tau_max A_b in the double-shear test: tau_max.
-* repose angle: grows monotonically with the surface energy gamma but not proportionally
-  (friction alone already gives an angle): bracket, then regula falsi on gamma.
+* repose angle: grows with the surface energy gamma but not proportionally (friction alone
+  already gives an angle) and, in a small heap, not smoothly: bracket, then Illinois false
+  position on gamma, keeping the run closest to the target.
 
 Order matters and is fixed: stiffness first (it changes where the straw breaks in bending),
 then the bending strength, then the shear strength, then adhesion (independent of bonds).
@@ -207,15 +208,26 @@ def _fit_gamma(params: DemParameters, targets: Targets, fid: CalibrationFidelity
     while a_hi < goal - tol and g_hi < GAMMA_MAX and run < targets.max_runs_per_target:
         g_lo, a_lo, g_hi = g_hi, a_hi, 2.0 * g_hi
         a_hi = angle(g_hi)
-    best_g, best_a = (g_hi, a_hi)
-    while abs(best_a - goal) > tol and run < targets.max_runs_per_target and a_hi > a_lo:
-        g = g_lo + (goal - a_lo) * (g_hi - g_lo) / (a_hi - a_lo)
+    tried = [(g_lo, a_lo), (g_hi, a_hi)]
+    # Illinois false position: when the same end is kept twice its residual is halved, so
+    # the bracket closes from both sides (plain regula falsi creeps along one side of a
+    # curve that saturates, as the angle does once the heap stands as a cliff)
+    f_lo, f_hi, kept = a_lo - goal, a_hi - goal, ""
+    while (min(abs(a - goal) for _, a in tried) > tol and run < targets.max_runs_per_target
+           and f_hi > f_lo):
+        g = g_lo - f_lo * (g_hi - g_lo) / (f_hi - f_lo)
         a = angle(g)
+        tried.append((g, a))
         if a < goal:
-            g_lo, a_lo = g, a
+            g_lo, f_lo = g, a - goal
+            f_hi = f_hi / 2.0 if kept == "hi" else f_hi
+            kept = "hi"
         else:
-            g_hi, a_hi = g, a
-        best_g, best_a = g, a
+            g_hi, f_hi = g, a - goal
+            f_lo = f_lo / 2.0 if kept == "lo" else f_lo
+            kept = "lo"
+    # the angle of a small heap is noisy in gamma: keep the best run, not the last
+    best_g, best_a = min(tried, key=lambda t: abs(t[1] - goal))
     out.converged[name] = abs(best_a - goal) <= tol
     return _with(params, jkr_surface_energy_straw_straw=best_g)
 

@@ -2,7 +2,9 @@
 
 Cylinders are prisms along y with a flat facet facing the straw, so that a sphere resting on
 one touches a face with its normal along z (not an edge, whose contact normal would push the
-straw sideways along x).
+straw sideways along x). The bending supports are grooved: a V-groove runs round the
+cylinder at y = 0 (a grooved roller, like a sheave), so a straw lying across it sits in the
+groove and is centred in y by the two flanks.
 """
 
 from __future__ import annotations
@@ -27,6 +29,37 @@ def y_cylinder(centre_x: float, centre_z: float, radius: float, width: float,
     ring = [(centre_x + radius * math.cos(start + k * step),
              centre_z + radius * math.sin(start + k * step)) for k in range(SIDES)]
     return _extrude(ring, width)
+
+
+def grooved_y_cylinder(centre_x: float, centre_z: float, radius: float, groove_depth: float,
+                       groove_half_width: float, width: float) -> trimesh.Trimesh:
+    """A ``SIDES``-sided cylinder along y whose bottom-of-groove radius is ``radius``, with a
+    symmetric V-groove round it at y = 0: outside ``|y| > groove_half_width`` the radius is
+    ``radius + groove_depth``; flanks at atan(depth / half-width) to the axis. A facet of
+    every ring faces +z (the straw rests on faces, not edges)."""
+    if not 0.0 < groove_half_width < width / 2.0 or groove_depth <= 0.0:
+        raise ValueError("the groove must be narrower than the cylinder and have a depth")
+    step = 2.0 * math.pi / SIDES
+    start = math.pi / 2.0 + step / 2.0
+    outer = radius + groove_depth
+    stations = [(-width / 2.0, outer), (-groove_half_width, outer), (0.0, radius),
+                (groove_half_width, outer), (width / 2.0, outer)]
+    verts: list[tuple[float, float, float]] = []
+    for y, rho in stations:
+        verts += [(centre_x + rho * math.cos(start + k * step), y,
+                   centre_z + rho * math.sin(start + k * step)) for k in range(SIDES)]
+    faces: list[tuple[int, int, int]] = []
+    for j in range(len(stations) - 1):
+        a0, b0 = j * SIDES, (j + 1) * SIDES
+        for k in range(SIDES):
+            k1 = (k + 1) % SIDES
+            faces += [(a0 + k, a0 + k1, b0 + k1), (a0 + k, b0 + k1, b0 + k)]
+    last = (len(stations) - 1) * SIDES
+    for k in range(1, SIDES - 1):  # end caps (fans)
+        faces += [(0, k + 1, k), (last, last + k, last + k + 1)]
+    mesh = trimesh.Trimesh(vertices=np.array(verts), faces=np.array(faces), process=True)
+    trimesh.repair.fix_normals(mesh)
+    return mesh
 
 
 def blade(centre_x: float, bottom_z: float, thickness: float, height: float,
