@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from solver.dem.post.discharge import track
 from solver.dem.post.fragments import broken_links, fragments, length_histogram
-from solver.dem.post.readers import read_ave_time, read_breaks, read_dump
+from solver.dem.post.readers import Frame, read_ave_time, read_breaks, read_dump
 from solver.dem.post.responses import chopping_rate, cv_pct, sampled_straws
 from solver.errors import SimulationError
 
@@ -79,3 +80,27 @@ def test_readers(tmp_path: Path) -> None:
                                 "ITEM: ATOMS id x y z\n")
     with pytest.raises(SimulationError):
         read_dump(tmp_path / "e")
+
+
+def test_track_entry_exit_and_hold_up_on_a_periodic_slice() -> None:
+    # two straws of 3 spheres (ids 1-3, 4-6), straw 1 cut after its first sphere; lip at
+    # x = 0, outlet plane at x = -1; slice 0.2 m wide, straw 1 lies across the seam
+    frags = fragments(2, 3, 0.01, 1.0, {(1, 0)})  # pieces: [1], [2, 3], [4, 5, 6]
+
+    def frame(step: int, xs: list[float]) -> Frame:
+        ids = np.arange(1, 7)
+        y = np.array([0.19, 0.01, 0.195, 0.1, 0.1, 0.1])
+        pos = np.column_stack([xs, y, np.zeros(6)])
+        return Frame(step=step, ids=ids, mol=np.array([1, 1, 1, 2, 2, 2]), pos=pos,
+                     vel=np.zeros((6, 3)))
+
+    frames = [frame(0, [0.5] * 6),
+              frame(10, [-0.2, 0.3, 0.3, 0.5, 0.5, 0.5]),          # straw 1 enters
+              frame(20, [-0.5, -1.2, -1.3, -0.1, 0.2, 0.2]),       # piece [2,3] leaves
+              frame(30, [-1.5, -1.5, -1.5, -0.5, -0.5, -0.5])]     # piece [1] leaves
+    d = track(frames, frags, 3, 0.1, lip_x=0.0, outlet_x=-1.0, width=0.2, excluded={2})
+    assert d.entry_time_s == {1: 1.0, 2: 2.0}
+    assert d.exit_time_s == [3.0, 2.0, None]  # straw 2 (excluded) is never tracked
+    assert d.exit_y_m[1] == pytest.approx(0.0025, abs=1e-9)  # circular mean of 0.01, 0.195
+    assert d.retained_kg.tolist() == [0.0, 3.0, 1.0, 0.0]  # all of straw 1 once it entered
+    assert d.discharged_kg.tolist() == [0.0, 0.0, 2.0, 3.0]

@@ -30,12 +30,19 @@ class Discharge:
     discharged_kg: NDArray[np.float64]  # per frame, cumulative
 
 
-def _circular_mean_y(y: NDArray[np.float64], width: float | None) -> float:
+def _sums(label: NDArray[np.int64], values: NDArray[np.float64], n: int) -> NDArray[np.float64]:
+    """Per-label sums of ``values`` (labels 0..n-1)."""
+    return np.asarray(np.bincount(label, weights=values, minlength=n), dtype=float)
+
+
+def _circular_mean_y(sin_sum: NDArray[np.float64], cos_sum: NDArray[np.float64],
+                     mean_y: NDArray[np.float64], width: float | None) -> NDArray[np.float64]:
+    """Mean y of each fragment's spheres; on a periodic slice the circular mean (a piece
+    across the seam is not in the middle of the slice)."""
     if width is None:
-        return float(y.mean())
-    ang = 2.0 * np.pi * y / width
-    mean = np.arctan2(np.sin(ang).mean(), np.cos(ang).mean())
-    return float(np.mod(mean / (2.0 * np.pi) * width, width))
+        return mean_y
+    mean = np.arctan2(sin_sum, cos_sum)
+    return np.asarray(np.mod(mean / (2.0 * np.pi) * width, width))
 
 
 def track(frames: list[Frame], frags: list[Fragment], spheres_per_straw: int,
@@ -44,29 +51,52 @@ def track(frames: list[Frame], frags: list[Fragment], spheres_per_straw: int,
     """Entry and exit times and the chamber's hold-up, frame by frame.
 
     ``excluded`` are fragment indices not counted as straw in the machine (rooted stubble).
+    Per frame, every sphere is labelled with its fragment and the fragments' mean positions
+    come from one weighted bincount (a few hundred frames of thousands of spheres: a loop
+    over fragments here took longer than the run's LIGGGHTS time).
     """
     times = np.array([f.step * time_step_s for f in frames])
+    n_frag = len(frags)
+    max_id = max((int(f.ids.max()) for f in frames if f.ids.size), default=0)
+    max_id = max(max_id, max((int(ids.max()) for ids in
+                              (f.atom_ids(spheres_per_straw) for f in frags) if ids.size),
+                             default=0))
+    label = np.full(max_id + 1, -1, dtype=np.int64)
+    for j, frag in enumerate(frags):
+        if j not in excluded:
+            label[frag.atom_ids(spheres_per_straw)] = j
+    mass = np.array([f.mass_kg for f in frags], dtype=float)
+    straw_of = np.array([f.straw for f in frags], dtype=np.int64)
     entry: dict[int, float] = {}
-    exit_t: list[float | None] = [None] * len(frags)
-    exit_y: list[float | None] = [None] * len(frags)
-    frag_ids = [f.atom_ids(spheres_per_straw) for f in frags]
+    exit_t = np.full(n_frag, np.nan)
+    exit_y = np.full(n_frag, np.nan)
     retained = np.zeros(len(frames))
     discharged = np.zeros(len(frames))
     for k, frame in enumerate(frames):
-        index = {int(a): i for i, a in enumerate(frame.ids)}
         for mol in np.unique(frame.mol[frame.pos[:, 0] < lip_x]):
             entry.setdefault(int(mol), float(times[k]))
-        for j, (frag, ids) in enumerate(zip(frags, frag_ids, strict=True)):
-            rows = [index[a] for a in ids if a in index]
-            if not rows or j in excluded:
-                continue
-            x = frame.pos[rows, 0].mean()
-            if exit_t[j] is None and x < outlet_x:
-                exit_t[j] = float(times[k])
-                exit_y[j] = _circular_mean_y(frame.pos[rows, 1], width)
-            if exit_t[j] is not None:
-                discharged[k] += frag.mass_kg
-            elif frag.straw in entry and x >= outlet_x:
-                retained[k] += frag.mass_kg
-    return Discharge(frame_times_s=times, entry_time_s=entry, exit_time_s=exit_t,
-                     exit_y_m=exit_y, retained_kg=retained, discharged_kg=discharged)
+        lab = label[frame.ids]
+        keep = lab >= 0
+        lab = lab[keep]
+        pos = frame.pos[keep]
+        count = np.bincount(lab, minlength=n_frag)
+        present = count > 0
+        safe = np.maximum(count, 1)
+        x = _sums(lab, pos[:, 0], n_frag) / safe
+        leaving = present & np.isnan(exit_t) & (x < outlet_x)
+        if leaving.any():
+            y = pos[:, 1]
+            ang = 2.0 * np.pi * y / width if width is not None else y
+            ys = _circular_mean_y(_sums(lab, np.sin(ang), n_frag), _sums(lab, np.cos(ang), n_frag),
+                                  _sums(lab, y, n_frag) / safe, width)
+            exit_t[leaving] = times[k]
+            exit_y[leaving] = ys[leaving]
+        gone = present & ~np.isnan(exit_t)
+        entered = np.isin(straw_of, np.fromiter(entry, dtype=np.int64, count=len(entry)))
+        inside = present & np.isnan(exit_t) & entered & (x >= outlet_x)
+        discharged[k] = mass[gone].sum()
+        retained[k] = mass[inside].sum()
+    return Discharge(frame_times_s=times, entry_time_s=entry,
+                     exit_time_s=[None if np.isnan(t) else float(t) for t in exit_t],
+                     exit_y_m=[None if np.isnan(y) else float(y) for y in exit_y],
+                     retained_kg=retained, discharged_kg=discharged)

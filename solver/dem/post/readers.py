@@ -49,8 +49,11 @@ def read_dump(path: Path) -> list[Frame]:
         if tuple(header) != DUMP_COLUMNS:
             raise _bad(path, f"columns {header}, expected {list(DUMP_COLUMNS)}")
         body = lines[i + 9:i + 9 + n]
-        data = (np.array([row.split() for row in body], dtype=float) if n
-                else np.empty((0, len(DUMP_COLUMNS))))
+        try:
+            data = np.array(" ".join(body).split(), dtype=float).reshape(n, len(DUMP_COLUMNS))
+        except ValueError:
+            raise _bad(path, f"frame at step {step}: {n} rows of {len(DUMP_COLUMNS)} "
+                       "numbers expected") from None
         order = np.argsort(data[:, 0], kind="stable")
         data = data[order]
         frames.append(Frame(step=step, ids=data[:, 0].astype(np.int64),
