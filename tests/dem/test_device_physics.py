@@ -25,7 +25,14 @@ import pytest
 from numpy.typing import NDArray
 
 from solver.dem.calibration.deckparts import Box, write_data
-from solver.dem.model.deck import BREAKS_FILE, DATA_FILE, g, render_probe_deck
+from solver.dem.model.deck import (
+    BREAKS_FILE,
+    DATA_FILE,
+    g,
+    regroup_roots,
+    render_probe_deck,
+    rooting,
+)
 from solver.dem.model.flail import trailing_angle_rad
 from solver.dem.model.plan import plan_run
 from solver.dem.model.prepare import PreparedRun, prepare_run
@@ -220,6 +227,47 @@ def test_ground_friction_carries_straw_with_the_field(tmp_path: Path) -> None:
     assert soil_vx == pytest.approx(-v, rel=0.05)
     for gap in (smooth_gap, soil_gap):
         assert -0.05 * rc < gap < 0.5 * rc
+
+
+# ------------------------------------------------------------------ rooted stubble
+def test_a_root_freed_behind_the_outlet_is_never_rooted_again(tmp_path: Path) -> None:
+    """Two standing stems on the field, the deck's own rooting lines: stem 1's root starts
+    just behind the outlet plane, knocked forward (+x) so that it comes back ahead of it;
+    stem 2's root is ahead all along. After the regroup that the release loop runs at every
+    batch, only stem 2's root may be held: re-freezing stem 1 would fix the velocity it had
+    then (it once sent a root through the ground and out of the box). A held root keeps its
+    velocity exactly, a free one does not."""
+    def place(prep: PreparedRun) -> Straws:
+        rc = prep.plan.chain.contact_radius
+        x_out = prep.geometry.outlet.plane_x_m
+        rel = np.asarray(prep.plan.chain.positions((0.0, 0.0, 0.0), np.array([0.0, 0.0, 1.0])))
+        y = prep.plan.geometry.width_m / 2.0
+        return [rel - rel[0] + np.array([x_out - 0.02, y, rc]),
+                rel - rel[0] + np.array([x_out + 0.3, y, rc])]
+
+    def body(prep: PreparedRun) -> list[str]:
+        n = prep.plan.chain.sphere_count
+        v = prep.plan.spec.forward_speed_m_s
+        return [*rooting(prep.plan, prep.deck_inputs), f"group rootcand id 1 {n + 1}",
+                "group active molecule 1:2", "group knocked molecule 1",
+                "velocity knocked set 0.5 0 0 units box", "group field molecule 2",
+                f"velocity field set {g(-v)} 0 0 units box",
+                *regroup_roots(), f"run {prep.plan.steps_for(0.08)}",   # stem 1: back ahead
+                *regroup_roots(), "write_dump all custom held.dump id mol x y z vx vy vz",
+                f"run {prep.plan.steps_for(0.05)}"]
+
+    p = probe({}, tmp_path, place, body)
+    log = (tmp_path / "log.probe").read_text()
+    held = [int(line.split()[0]) for line in log.splitlines()
+            if line.endswith("atoms in group roots")]
+    assert held == [0, 1, 1], held  # declared empty; then stem 2's root at each regroup
+    (at_regroup,) = read_dump(tmp_path / "held.dump")
+    n = p.prep.plan.chain.sphere_count
+    root1, root2 = (int(np.searchsorted(p.frame.ids, a)) for a in (1, n + 1))
+    before1, before2 = (int(np.searchsorted(at_regroup.ids, a)) for a in (1, n + 1))
+    assert p.frame.pos[root1, 0] > p.prep.geometry.outlet.plane_x_m  # it did come back
+    assert np.allclose(p.frame.vel[root2], at_regroup.vel[before2], rtol=0, atol=1e-12)
+    assert not np.allclose(p.frame.vel[root1], at_regroup.vel[before1], rtol=0, atol=1e-6)
 
 
 # ------------------------------------------------------------------ device runs

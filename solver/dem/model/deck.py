@@ -212,7 +212,7 @@ def _ground(plan: RunPlan) -> list[str]:
             f"{g(ground.rolling_friction)}, restitution {g(ground.restitution)} (type 3)"]
 
 
-def _rooting(plan: RunPlan, inputs: DeckInputs) -> list[str]:
+def rooting(plan: RunPlan, inputs: DeckInputs) -> list[str]:
     """Standing stubble: root spheres move with the field and feel no force until they have
     passed under the machine (then the stubble left standing is free)."""
     if not _rooted(plan):
@@ -223,9 +223,23 @@ def _rooting(plan: RunPlan, inputs: DeckInputs) -> list[str]:
         "group rootcand initialize",
         "group roots initialize",
         "group ahead initialize",
+        "group behind initialize",
+        "group freed initialize",
         f"region ahead_reg block {g(x)} INF INF INF INF INF units box",
         "fix anchor roots freeze",
     ]
+
+
+def regroup_roots() -> list[str]:
+    """Rebuild ``roots`` = rooted stems' root spheres that have never been behind the outlet
+    plane (LIGGGHTS 3.8 groups only grow, so roots is rebuilt; ``freed`` only grows). A root
+    once behind is freed for good: a blade can knock freed stubble forward again, and
+    re-freezing it there would fix whatever velocity it had, e.g. down through the ground
+    and out of the box (seen: a lost atom at 0.97 s of a 1.6 s bench run)."""
+    return ["unfix anchor", "group roots delete", "group ahead delete",
+            "group ahead region ahead_reg", "group behind delete",
+            "group behind subtract all ahead", "group freed intersect rootcand behind",
+            "group roots subtract rootcand freed", "fix anchor roots freeze"]
 
 
 def _rooted(plan: RunPlan) -> bool:
@@ -290,10 +304,7 @@ def _release(plan: RunPlan, feed: FeedPlan, inputs: DeckInputs) -> list[str]:
             lines += [f"group rootcand id {roots}"]
         lines.append("group rel delete")
         if rooted:
-            # LIGGGHTS 3.8 groups only grow: rebuild roots = rooted and not yet behind
-            lines += ["unfix anchor", "group roots delete", "group ahead delete",
-                      "group ahead region ahead_reg", "group roots intersect rootcand ahead",
-                      "fix anchor roots freeze"]
+            lines += regroup_roots()
     if plan.steps > done:
         lines.append(f"run {plan.steps - done} pre yes post no")
     lines.append(f"write_dump active custom {FINAL_DUMP} id mol x y z vx vy vz")
@@ -319,7 +330,7 @@ def render_deck(plan: RunPlan, feed: FeedPlan, inputs: DeckInputs) -> str:
     """The whole deck as text."""
     sections = [
         *_machine(plan, inputs),
-        _rooting(plan, inputs),
+        rooting(plan, inputs),
         _output(plan, inputs),
         _release(plan, feed, inputs),
     ]

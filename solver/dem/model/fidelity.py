@@ -60,7 +60,7 @@ PRESETS: dict[str, Fidelity] = {
         Fidelity(
             name="bench", purpose="one design point in a few minutes on one core: enough "
             "straw and time for the responses to react to the factors",
-            sphere_radius_mm=3.3, width_m=0.2, simulated_time_s=0.7,
+            sphere_radius_mm=3.3, width_m=0.2, simulated_time_s=1.6,
             release_interval_s=0.01, sample_interval_s=5e-4, dump_interval_s=2e-3,
             bond_damping=0.1, neighbor_skin_m=0.012,
             inlet={"inlet_start_m": 0.41, "inlet_length_m": 0.2},
