@@ -37,7 +37,8 @@ from solver.errors import SimulationError  # noqa: E402
 
 POINTS = [(1800, 1.0, 10.0), (2000, 1.0, 10.0), (2200, 1.0, 10.0), (2000, 0.8, 10.0),
           (2000, 1.2, 10.0)]
-KEYS = ("chopping_rate_pct", "throwing_cv_pct", "torque_mean_nm", "torque_peak_nm",
+KEYS = ("chopping_rate_pct", "chopping_rate_basis", "straws_sampled", "throwing_cv_pct",
+        "throwing_basis", "torque_mean_nm", "torque_peak_nm",
         "power_mean_w", "power_peak_w", "bonds_broken", "bonds_total", "straw_mass_in_kg",
         "retained_final_kg", "straws_entered")
 
@@ -54,20 +55,23 @@ def _one(args: tuple[dict[str, Any], str]) -> dict[str, Any]:
     except SimulationError as err:
         row = {"status": "failed", "reason": err.message, "wall_s": time.monotonic() - t0}
     row.update(spec={k: data[k] for k in ("rotor_speed_rpm", "forward_speed_m_s",
-                                          "clearance_cm")}, variant=data.get("_variant"))
+                                          "clearance_cm", "seed")}, variant=data.get("_variant"))
     return row
 
 
-def sweep(fidelity: str, weak: float | None, jobs: int, work: Path) -> list[dict[str, Any]]:
+def sweep(fidelity: str, weak: float | None, jobs: int, work: Path, *, seeds: int = 1,
+          dumps: str = "none") -> list[dict[str, Any]]:
     tasks = []
     for variant in ("study", "weakened") if weak is not None else ("study",):
-        for a, b, c in POINTS:
-            data: dict[str, Any] = {"rotor_speed_rpm": a, "forward_speed_m_s": b,
-                                    "clearance_cm": c, "fidelity": fidelity, "dumps": "none"}
-            if variant == "weakened" and weak is not None:
-                data["params"] = {"bond_normal_strength": 7.7e6 * weak,
-                                  "bond_tangential_strength": 7.2e6 * weak}
-            tasks.append(({**data}, str(work / f"{variant}-{a}-{b}-{c}")))
+        for seed in range(1, seeds + 1):
+            for a, b, c in POINTS:
+                data: dict[str, Any] = {"rotor_speed_rpm": a, "forward_speed_m_s": b,
+                                        "clearance_cm": c, "fidelity": fidelity,
+                                        "dumps": dumps, "seed": seed}
+                if variant == "weakened" and weak is not None:
+                    data["params"] = {"bond_normal_strength": 7.7e6 * weak,
+                                      "bond_tangential_strength": 7.2e6 * weak}
+                tasks.append(({**data}, str(work / f"{variant}-{a}-{b}-{c}-s{seed}")))
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         rows = list(pool.map(_one, [({k: v for k, v in d.items()}, o) for d, o in tasks]))
     for row, (d, _) in zip(rows, tasks, strict=True):
@@ -174,20 +178,25 @@ def main() -> int:
     ap.add_argument("--weak", type=float, default=None,
                     help="also sweep a straw with the table's strengths x WEAK")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--seeds", type=int, default=1, help="replicate runs per point (seeds 1..N; 1 is the default seed)")
+    ap.add_argument("--dumps", default="none", choices=("none", "final", "keep"),
+                    help="dump policy of the sweep's runs (keep: re-analysable)")
     ap.add_argument("--work", type=Path)
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "dem.json")
     args = ap.parse_args()
     work = args.work or Path(tempfile.mkdtemp(prefix="demdoe-bench-"))
     doc: dict[str, Any] = {"fidelity": args.fidelity, "weak_factor": args.weak}
     if args.sweep or not args.cost:
-        rows = sweep(args.fidelity, args.weak, args.jobs, work)
+        rows = sweep(args.fidelity, args.weak, args.jobs, work, seeds=args.seeds,
+                     dumps=args.dumps)
         doc["sweep"] = rows
-        cols = ["variant", "A", "B", "C", *KEYS, "status", "wall_s"]
+        cols = ["variant", "A", "B", "C", "seed", *KEYS, "status", "wall_s"]
         print("\t".join(cols))
         for r in rows:
             s = r["spec"]
             print("\t".join(_fmt(x) for x in [r["variant"], s["rotor_speed_rpm"],
                                               s["forward_speed_m_s"], s["clearance_cm"],
+                                              s["seed"],
                                               *(r.get(k) for k in KEYS), r["status"],
                                               r["wall_s"]]))
             if r["status"] != "completed":

@@ -10,7 +10,7 @@ import pytest
 from solver.dem.post.discharge import track
 from solver.dem.post.fragments import broken_links, fragments, length_histogram
 from solver.dem.post.readers import Frame, read_ave_time, read_breaks, read_dump
-from solver.dem.post.responses import chopping_rate, cv_pct, sampled_straws
+from solver.dem.post.responses import chopping_rate, cv_pct, sampled_straws, steady_from
 from solver.errors import SimulationError
 
 
@@ -104,3 +104,13 @@ def test_track_entry_exit_and_hold_up_on_a_periodic_slice() -> None:
     assert d.exit_y_m[1] == pytest.approx(0.0025, abs=1e-9)  # circular mean of 0.01, 0.195
     assert d.retained_kg.tolist() == [0.0, 3.0, 1.0, 0.0]  # all of straw 1 once it entered
     assert d.discharged_kg.tolist() == [0.0, 0.0, 2.0, 3.0]
+
+
+def test_steady_state_starts_when_the_first_fed_field_has_passed() -> None:
+    x_max = np.array([0.5, 0.45, 0.6])
+    t_rel = np.array([0.0, 0.1, 0.05])
+    # passages end at 0.8, 0.85 and 0.95 s behind an outlet at x = -0.3 (1 m/s)
+    got = steady_from(x_max, t_rel, outlet_x_m=-0.3, forward_speed=1.0, end_time_s=1.6)
+    assert got == pytest.approx(0.8)
+    assert steady_from(x_max, t_rel, outlet_x_m=-0.3, forward_speed=1.0,
+                       end_time_s=0.7) is None

@@ -12,8 +12,11 @@ the start-up) R1 falls back to all straw that entered the chamber, and
 R2 throwing uniformity = coefficient of variation (sample standard deviation / mean) of the
 discharged mass over 5 sampling areas along the pass. The machine travels at the forward
 speed, so straw thrown in equal time windows lands on equal, successive stretches of
-ground: window k of the discharge period is area k, each (period x speed / 5) long. Across
-the width the same CV over equal strips is reported as an extra.
+ground: window k of the discharge period is area k, each (period x speed / 5) long. The
+period is the machine's working state, from the moment the first fed field has passed under
+it (the chamber has filled; ``throwing_basis`` "steady") to the end; a run too short for
+that uses the whole discharge from the first straw out ("start_up"), which the filling
+chamber dominates. Across the width the same CV over equal strips is reported as an extra.
 """
 
 from __future__ import annotations
@@ -103,9 +106,9 @@ def chopping_rate(frags: list[Fragment], straws: set[int], excluded: set[int],
 
 
 def straw_responses(frags: list[Fragment], disc: Discharge, *, excluded: set[int],
-                    sampled: set[int], qualifying_m: float, areas: int, width_strips: int,
-                    width_m: float, forward_speed: float, end_time_s: float,
-                    feed_mass_rate: float) -> dict[str, Any]:
+                    sampled: set[int], steady_from_s: float | None, qualifying_m: float,
+                    areas: int, width_strips: int, width_m: float, forward_speed: float,
+                    end_time_s: float, feed_mass_rate: float) -> dict[str, Any]:
     """R1, R2 and the straw diagnostics."""
     entered = [j for j, f in enumerate(frags) if f.straw in disc.entry_time_s
                and j not in excluded]
@@ -133,7 +136,8 @@ def straw_responses(frags: list[Fragment], disc: Discharge, *, excluded: set[int
                                               LENGTH_BIN_EDGES_MM).tolist(),
         },
     }
-    out.update(_throwing(exits, areas, width_strips, width_m, forward_speed, end_time_s))
+    out.update(_throwing(exits, areas, width_strips, width_m, forward_speed, end_time_s,
+                         steady_from_s))
     residence = [t - disc.entry_time_s[f.straw] for t, _, f in exits if t is not None]
     out["residence_time_mean_s"] = float(np.mean(residence)) if residence else None
     out["residence_time_median_s"] = float(np.median(residence)) if residence else None
@@ -141,15 +145,30 @@ def straw_responses(frags: list[Fragment], disc: Discharge, *, excluded: set[int
     return out
 
 
+def steady_from(release_x_max_m: NDArray[np.float64], release_time_s: NDArray[np.float64],
+                *, outlet_x_m: float, forward_speed: float, end_time_s: float) -> float | None:
+    """When the first fed field has passed the outlet plane (the machine is in its working
+    state from then on), or None if that is not within the run."""
+    if release_time_s.size == 0:
+        return None
+    t = float((release_time_s + (release_x_max_m - outlet_x_m) / forward_speed).min())
+    return t if t < end_time_s else None
+
+
 def _throwing(exits: list[tuple[float | None, float | None, Fragment]], areas: int,
-              strips: int, width_m: float, speed: float, end: float) -> dict[str, Any]:
+              strips: int, width_m: float, speed: float, end: float,
+              steady_from_s: float | None) -> dict[str, Any]:
+    basis = "steady" if steady_from_s is not None else "start_up"
+    if steady_from_s is not None:
+        exits = [e for e in exits if e[0] is not None and e[0] >= steady_from_s]
     if not exits:
-        return {"throwing_cv_pct": None, "sampling_area_mass_kg": None,
-                "sampling_area_length_m": None, "throwing_cv_width_pct": None}
+        return {"throwing_cv_pct": None, "throwing_basis": basis,
+                "sampling_area_mass_kg": None, "sampling_area_length_m": None,
+                "throwing_cv_width_pct": None}
     t = np.array([e[0] for e in exits], dtype=float)
     m = np.array([e[2].mass_kg for e in exits])
     y = np.array([e[1] for e in exits], dtype=float)
-    start = float(t.min())
+    start = steady_from_s if steady_from_s is not None else float(t.min())
     span = max(end - start, 1e-12)
     k = np.clip(((t - start) / span * areas).astype(int), 0, areas - 1)
     per_area = np.bincount(k, weights=m, minlength=areas).astype(float)
@@ -157,6 +176,7 @@ def _throwing(exits: list[tuple[float | None, float | None, Fragment]], areas: i
     per_strip = np.bincount(s, weights=m, minlength=strips).astype(float)
     return {
         "throwing_cv_pct": cv_pct(per_area),
+        "throwing_basis": basis,
         "sampling_area_mass_kg": per_area.tolist(),
         "sampling_area_length_m": span * speed / areas,
         "discharge_window_s": [start, end],
