@@ -178,7 +178,8 @@ def main() -> int:
     ap.add_argument("--weak", type=float, default=None,
                     help="also sweep a straw with the table's strengths x WEAK")
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--seeds", type=int, default=1, help="replicate runs per point (seeds 1..N; 1 is the default seed)")
+    ap.add_argument("--seeds", type=int, default=1,
+                    help="replicate runs per point (seeds 1..N; 1 is the default seed)")
     ap.add_argument("--dumps", default="none", choices=("none", "final", "keep"),
                     help="dump policy of the sweep's runs (keep: re-analysable)")
     ap.add_argument("--work", type=Path)

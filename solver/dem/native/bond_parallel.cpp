@@ -137,6 +137,9 @@ BondParallel::BondParallel(LAMMPS *lmp) : Bond(lmp)
   maxpre = 0;
   pre_slot = NULL;
   pre = NULL;
+  nmissing = maxmissing = 0;
+  missing = NULL;
+  missing_ncalls = -1;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -159,6 +162,7 @@ BondParallel::~BondParallel()
   delete [] dcache;
   memory->destroy(pre_slot);
   memory->destroy(pre);
+  memory->destroy(missing);
 }
 
 /* ----------------------------------------------------------------------
@@ -393,20 +397,96 @@ void BondParallel::break_bond(int i, int m, int type, int mode,
 }
 
 /* ----------------------------------------------------------------------
-   a partner that is gone (deleted, lost through a wall, or beyond the
-   ghost cutoff) breaks the bond instead of aborting the run
+   a partner that is gone (deleted, or lost through a wall) breaks the
+   bond instead of aborting the run. Called by neighbor while it builds
+   the bond list. On one proc a partner that is not known is gone. On
+   several it may also be an atom of another proc beyond the ghost
+   cutoff, a bond serial would keep: such bonds are only noted here, and
+   compute() decides with all procs (resolve_missing)
 ------------------------------------------------------------------------- */
 
 int BondParallel::partner_missing(int i, int m)
 {
   int type = atom->bond_type[i][m];
   if (type <= 0) return 1;
-  break_bond(i,m,type,BP_PARTNER_MISSING,0.0,0.0,atom->x[i]);
-  if (events_pending) {
-    fflush(events);
-    events_pending = 0;
+  if (comm->nprocs == 1) {
+    break_bond(i,m,type,BP_PARTNER_MISSING,0.0,0.0,atom->x[i]);
+    if (events_pending) {
+      fflush(events);
+      events_pending = 0;
+    }
+    return 1;
   }
+  if (nmissing == maxmissing) {
+    maxmissing += 16;
+    memory->grow(missing,3*maxmissing,"bond:missing");
+  }
+  missing[3*nmissing] = atom->tag[i];
+  missing[3*nmissing+1] = atom->bond_atom[i][m];
+  missing[3*nmissing+2] = type;
+  nmissing++;
   return 1;
+}
+
+/* ----------------------------------------------------------------------
+   after each bond-list build with several procs (collective: compute()
+   runs on all procs every step): a noted partner that some proc owns is
+   an error (ghost cutoff too short), the others are gone and break with
+   mode partner_missing. One MPI_Allreduce per reneighboring when no
+   partner was missing.
+------------------------------------------------------------------------- */
+
+void BondParallel::resolve_missing()
+{
+  missing_ncalls = neighbor->ncalls;
+  int total = 0;
+  MPI_Allreduce(&nmissing,&total,1,MPI_INT,MPI_SUM,world);
+  if (total == 0) return;
+
+  const int nprocs = comm->nprocs;
+  int *counts = new int[nprocs];
+  int *displs = new int[nprocs];
+  int *partners = new int[total];
+  int *mine = new int[nmissing > 0 ? nmissing : 1];
+  for (int k = 0; k < nmissing; k++) mine[k] = missing[3*k+1];
+  MPI_Allgather(&nmissing,1,MPI_INT,counts,1,MPI_INT,world);
+  displs[0] = 0;
+  for (int p = 1; p < nprocs; p++) displs[p] = displs[p-1] + counts[p-1];
+  MPI_Allgatherv(mine,nmissing,MPI_INT,partners,counts,displs,MPI_INT,world);
+
+  const int nlocal = atom->nlocal;
+  int found = 0, found_all = 0, example = 0;
+  for (int k = 0; k < total; k++) {
+    const int j = atom->map(partners[k]);
+    if (j >= 0 && j < nlocal) {
+      if (!found) example = partners[k];
+      found++;
+    }
+  }
+  MPI_Allreduce(&found,&found_all,1,MPI_INT,MPI_SUM,world);
+  delete [] counts;
+  delete [] displs;
+  delete [] partners;
+  delete [] mine;
+  if (found_all > 0) {
+    int example_all = 0;
+    MPI_Allreduce(&example,&example_all,1,MPI_INT,MPI_MAX,world);
+    char str[256];
+    snprintf(str,sizeof(str),"Bond parallel: %d bond partner(s) (e.g. atom %d) "
+             "on another proc beyond the ghost cutoff at step " BIGINT_FORMAT
+             "; raise it with communicate single cutoff C (C > longest bond)",
+             found_all,example_all,update->ntimestep);
+    error->all(FLERR,str);
+  }
+
+  for (int k = 0; k < nmissing; k++) {
+    const int i = atom->map(missing[3*k]);
+    if (i < 0 || i >= nlocal) continue;
+    const int m = find_slot(i,missing[3*k+1],missing[3*k+2]);
+    if (m < 0) continue;
+    break_bond(i,m,missing[3*k+2],BP_PARTNER_MISSING,0.0,0.0,atom->x[i]);
+  }
+  nmissing = 0;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -415,6 +495,9 @@ void BondParallel::compute(int eflag, int vflag)
 {
   if (eflag || vflag) ev_setup(eflag,vflag);
   else evflag = 0;
+
+  // the bond list was rebuilt: were missing partners gone, or elsewhere?
+  if (comm->nprocs > 1 && neighbor->ncalls != missing_ncalls) resolve_missing();
 
   double **x = atom->x;
   double **v = atom->v;
@@ -772,5 +855,6 @@ double BondParallel::memory_usage()
 {
   return 7.0*(atom->nbondtypes+1)*sizeof(double) +
     (double) (atom->nbondtypes+1)*(sizeof(TypeConst)+sizeof(DampCache)) +
-    (double) maxpre*(NPRE*sizeof(double)+sizeof(int));
+    (double) maxpre*(NPRE*sizeof(double)+sizeof(int)) +
+    (double) 3*maxmissing*sizeof(int);
 }

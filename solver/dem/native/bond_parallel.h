@@ -81,6 +81,12 @@ class BondParallel : public Bond {
   int maxpre;
   int *pre_slot;
   double *pre;
+  // bonds whose partner was not on this proc at the last reneighboring,
+  // as (owner tag, partner tag, type), kept until compute() has asked all
+  // procs whether the partner is gone or only beyond the ghost cutoff
+  int nmissing,maxmissing;
+  int *missing;
+  bigint missing_ncalls;   // neighbor->ncalls when the list was last decided
 
   void allocate();
   void derive_type_constants();
@@ -90,6 +96,7 @@ class BondParallel : public Bond {
   void break_bond(int, int, int, int, double, double, const double *);
   void open_events();
   void tally(int, int, int, double, const double *, const double *);
+  void resolve_missing();
 };
 
 }
@@ -110,6 +117,13 @@ The bond history is kept once, with the atom that stores the bond.
 E: Bond style parallel requires ghost atoms store velocity
 
 Use communicate single vel yes.
+
+E: Bond parallel: bond partners on another proc beyond the ghost cutoff
+
+With several procs a bond's partner must be a ghost atom of the proc
+that stores the bond; otherwise the bond would break for a reason that
+depends on the decomposition. Raise the ghost cutoff (communicate
+single cutoff C) to more than the longest bond plus a margin.
 
 E: Incorrect args for bond coefficients
 
