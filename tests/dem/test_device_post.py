@@ -10,7 +10,13 @@ import pytest
 from solver.dem.post.discharge import track
 from solver.dem.post.fragments import broken_links, fragments, length_histogram
 from solver.dem.post.readers import Frame, read_ave_time, read_breaks, read_dump
-from solver.dem.post.responses import chopping_rate, cv_pct, sampled_straws, steady_from
+from solver.dem.post.responses import (
+    chopping_rate,
+    cv_pct,
+    field_passage_s,
+    sampled_straws,
+    steady_from,
+)
 from solver.errors import SimulationError
 
 
@@ -41,10 +47,11 @@ def test_sampled_area_is_the_field_the_machine_has_passed() -> None:
     # point x is behind the outlet at the end iff x - (1 - t) < -0.3
     x_max = np.array([0.4, 0.4, 0.51, 0.2, 0.69])
     t_rel = np.array([0.0, 0.4, 0.2, 0.45, 0.0])
-    got = sampled_straws(x_max, t_rel, outlet_x_m=-0.3, forward_speed=1.0, end_time_s=1.0)
+    got = sampled_straws(field_passage_s(x_max, t_rel, outlet_x_m=-0.3, forward_speed=1.0),
+                         1.0)
     assert got == {1, 4, 5}
-    slower = sampled_straws(x_max, t_rel, outlet_x_m=-0.3, forward_speed=0.5,
-                            end_time_s=1.0)
+    slower = sampled_straws(field_passage_s(x_max, t_rel, outlet_x_m=-0.3, forward_speed=0.5),
+                            1.0)
     assert slower == set()
 
 
@@ -110,7 +117,7 @@ def test_steady_state_starts_when_the_first_fed_field_has_passed() -> None:
     x_max = np.array([0.5, 0.45, 0.6])
     t_rel = np.array([0.0, 0.1, 0.05])
     # passages end at 0.8, 0.85 and 0.95 s behind an outlet at x = -0.3 (1 m/s)
-    got = steady_from(x_max, t_rel, outlet_x_m=-0.3, forward_speed=1.0, end_time_s=1.6)
+    passage = field_passage_s(x_max, t_rel, outlet_x_m=-0.3, forward_speed=1.0)
+    got = steady_from(passage, 1.6)
     assert got == pytest.approx(0.8)
-    assert steady_from(x_max, t_rel, outlet_x_m=-0.3, forward_speed=1.0,
-                       end_time_s=0.7) is None
+    assert steady_from(passage, 0.7) is None

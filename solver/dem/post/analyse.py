@@ -27,6 +27,7 @@ from solver.dem.post.readers import read_ave_time, read_breaks, read_dump
 from solver.dem.post.responses import (
     Series,
     drive_responses,
+    field_passage_s,
     sampled_straws,
     steady_from,
     straw_responses,
@@ -72,14 +73,12 @@ def analyse(prep: PreparedRun) -> dict[str, Any]:
     feed_mass_rate = plan.feed_rate_stems_s * plan.chain.mass
     out: dict[str, Any] = {}
     feed = prep.feed
-    x_max = np.array([p[:, 0].max() for p in feed.release_positions])
-    outlet_x = prep.geometry.outlet.plane_x_m
-    sampled = sampled_straws(x_max, feed.release_time_s, outlet_x_m=outlet_x,
-                             forward_speed=feed.field_speed_m_s, end_time_s=end)
-    steady = steady_from(x_max, feed.release_time_s, outlet_x_m=outlet_x,
-                         forward_speed=feed.field_speed_m_s, end_time_s=end)
+    passage = field_passage_s(np.array([p[:, 0].max() for p in feed.release_positions]),
+                              feed.release_time_s, outlet_x_m=prep.geometry.outlet.plane_x_m,
+                              forward_speed=feed.field_speed_m_s)
     out.update(straw_responses(
-        frags, disc, excluded=excluded, sampled=sampled, steady_from_s=steady,
+        frags, disc, excluded=excluded, sampled=sampled_straws(passage, end),
+        steady_from_s=steady_from(passage, end),
         qualifying_m=plan.spec.qualifying_length_mm / 1000.0,
         areas=plan.geometry.sampling_areas, width_strips=plan.geometry.width_sampling_areas,
         width_m=plan.geometry.width_m, forward_speed=plan.spec.forward_speed_m_s,

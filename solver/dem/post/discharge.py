@@ -57,10 +57,8 @@ def track(frames: list[Frame], frags: list[Fragment], spheres_per_straw: int,
     """
     times = np.array([f.step * time_step_s for f in frames])
     n_frag = len(frags)
-    max_id = max((int(f.ids.max()) for f in frames if f.ids.size), default=0)
-    max_id = max(max_id, max((int(ids.max()) for ids in
-                              (f.atom_ids(spheres_per_straw) for f in frags) if ids.size),
-                             default=0))
+    # the fragments partition every straw's spheres, so they hold every id a frame can have
+    max_id = max((f.straw * spheres_per_straw for f in frags), default=0)
     label = np.full(max_id + 1, -1, dtype=np.int64)
     for j, frag in enumerate(frags):
         if j not in excluded:

@@ -85,15 +85,19 @@ def drive_responses(series: Series, loaded_from_s: float | None) -> dict[str, An
     }
 
 
-def sampled_straws(release_x_max_m: NDArray[np.float64], release_time_s: NDArray[np.float64],
-                   *, outlet_x_m: float, forward_speed: float, end_time_s: float) -> set[int]:
-    """Molecule ids (1-based) of the straws in the sampled area at the end of the run: the
-    field carries each straw's footprint backwards at the forward speed from its release, so
-    the machine has passed over it once its front-most point is behind the outlet plane.
-    Computed from the feed plan, not from where the pieces flew: a straw the blades threw
-    early is in the sample as soon as the field it stood on is."""
-    passed = release_x_max_m - forward_speed * (end_time_s - release_time_s) < outlet_x_m
-    return {int(j) + 1 for j in np.flatnonzero(passed)}
+def field_passage_s(release_x_max_m: NDArray[np.float64], release_time_s: NDArray[np.float64],
+                    *, outlet_x_m: float, forward_speed: float) -> NDArray[np.float64]:
+    """When the machine has passed over each straw's field: the field carries a straw's
+    footprint backwards at the forward speed from its release, so it is behind the machine
+    once its front-most point is behind the outlet plane. From the feed plan, not from where
+    the pieces flew: a straw the blades threw early is in the sample as soon as the field it
+    stood on is."""
+    return np.asarray(release_time_s + (release_x_max_m - outlet_x_m) / forward_speed)
+
+
+def sampled_straws(passage_s: NDArray[np.float64], end_time_s: float) -> set[int]:
+    """Molecule ids (1-based) of the straws in the sampled area at the end of the run."""
+    return {int(j) + 1 for j in np.flatnonzero(passage_s < end_time_s)}
 
 
 def chopping_rate(frags: list[Fragment], straws: set[int], excluded: set[int],
@@ -145,14 +149,12 @@ def straw_responses(frags: list[Fragment], disc: Discharge, *, excluded: set[int
     return out
 
 
-def steady_from(release_x_max_m: NDArray[np.float64], release_time_s: NDArray[np.float64],
-                *, outlet_x_m: float, forward_speed: float, end_time_s: float) -> float | None:
-    """When the first fed field has passed the outlet plane (the machine is in its working
-    state from then on), or None if that is not within the run."""
-    if release_time_s.size == 0:
+def steady_from(passage_s: NDArray[np.float64], end_time_s: float) -> float | None:
+    """When the first fed field has passed the machine (its working state from then on), or
+    None if that is not within the run."""
+    if passage_s.size == 0 or passage_s.min() >= end_time_s:
         return None
-    t = float((release_time_s + (release_x_max_m - outlet_x_m) / forward_speed).min())
-    return t if t < end_time_s else None
+    return float(passage_s.min())
 
 
 def _throwing(exits: list[tuple[float | None, float | None, Fragment]], areas: int,
