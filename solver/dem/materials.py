@@ -28,6 +28,9 @@ from solver.study.load import validation_error_to_input_error
 
 MM = 1e-3
 """Metres per millimetre."""
+MODEL_FIELDS = ("straw_kink_factor",)
+"""Fields of ours that the study's table does not have (each with a default that is our model's
+reading of the study, documented where it is used); every other field is a row of the table."""
 
 
 def _param(
@@ -103,6 +106,9 @@ class DemParameters(BaseModel):
         5.3e7, "N/m3", "half-width of the uniform random spread of kn between bonds")
     bond_shear_range: float = _non_negative(
         4.7e7, "N/m3", "half-width of the uniform random spread of kt between bonds")
+    straw_kink_factor: float = _non_negative(
+        1.0, "-", "kink moment of the straw / Brazier's moment of its tube (0: it never "
+        "kinks, the chain bends elastically up to its failure moment); ours, not the study's")
     # --- straw geometry as modelled ---
     straw_outer_diameter: float = _positive(6.6, "mm", "outer diameter of the straw tube")
     straw_inner_diameter: float = _non_negative(5.5, "mm",

@@ -73,6 +73,41 @@ class TubeSection:
 
 
 @dataclass(frozen=True)
+class Kink:
+    """Where a hollow straw stops bending elastically, and where its kinked wall tears.
+
+    A tube in bending ovalises (Brazier 1927): the flattening section loses stiffness until,
+    at the moment ``moment``, it kinks, far below the moment its wall's strength would
+    carry. A chain of spheres keeps its "section" round, so our bond carries the kink
+    itself: its bending moment is capped at ``moment`` and the rotation beyond it
+    accumulates at that bond (a hinge) until, after ``rotation``, the wall tears (bond_style
+    parallel ``kink M THETA``; break mode ``kink``). Both are properties of the straw, not
+    of the spheres: coarse-graining keeps them.
+    """
+
+    moment: float  # M_k, N m
+    rotation: float  # hinge rotation past M_k at which the kinked wall tears, rad
+
+    def __post_init__(self) -> None:
+        _require_positive(self.moment, "kink_moment", "kink moment")
+        _require_positive(self.rotation, "kink_rotation", "kink rotation")
+
+
+def brazier_moment(section: TubeSection, bending_stiffness: float, poisson: float) -> float:
+    """Brazier's limit moment of an elastic tube, M_k = (2 sqrt2 / 9) pi E r t^2 / sqrt(1 - nu^2)
+    (mean radius r, wall t), with E = EI / I_t: the modulus of the tube of this EI."""
+    _require_positive(bending_stiffness, "bending_stiffness", "bending stiffness")
+    if not -1.0 < poisson < 0.5:
+        raise InputError(f"Poisson ratio must lie in (-1, 0.5), got {poisson!r}",
+                         field="straw_poisson_ratio")
+    wall = (section.outer_diameter - section.inner_diameter) / 2.0
+    mean_radius = (section.outer_diameter + section.inner_diameter) / 4.0
+    modulus = bending_stiffness / section.second_moment
+    return (2.0 * math.sqrt(2.0) / 9.0 * math.pi * modulus * mean_radius * wall**2
+            / math.sqrt(1.0 - poisson**2))
+
+
+@dataclass(frozen=True)
 class StrawProperties:
     """What a straw model must reproduce, whatever it is made of (SI units)."""
 
@@ -84,13 +119,27 @@ class StrawProperties:
     failure_moment: float  # pure-bending moment at first failure, N m
     tensile_failure_force: float  # pure-tension force at failure, N
     shear_failure_force: float  # transverse shear force at failure, N
+    kink: Kink | None = None  # None: bends elastically up to failure_moment
+
+    @property
+    def peak_moment(self) -> float:
+        """The largest bending moment the straw carries: its kink's, if it kinks first."""
+        if self.kink is not None and self.kink.moment < self.failure_moment:
+            return self.kink.moment
+        return self.failure_moment
 
     def relative_differences(self, other: StrawProperties) -> dict[str, float]:
-        """(other - self) / self for every property, to say how far a model is off."""
+        """(other - self) / self for every numeric property, to say how far a model is off
+        (the kink's moment and rotation as ``kink_moment`` and ``kink_rotation``)."""
         out: dict[str, float] = {}
         for name in self.__dataclass_fields__:
+            if name == "kink":
+                continue
             mine, theirs = getattr(self, name), getattr(other, name)
             out[name] = (theirs - mine) / mine
+        if self.kink is not None and other.kink is not None:
+            out["kink_moment"] = other.kink.moment / self.kink.moment - 1.0
+            out["kink_rotation"] = other.kink.rotation / self.kink.rotation - 1.0
         return out
 
 
@@ -130,6 +179,7 @@ class BondParameters:
     tangential_stiffness: float  # kt, N/m^3
     normal_strength: float  # sigma_max, Pa
     tangential_strength: float  # tau_max, Pa
+    kink: Kink | None = None  # the straw's kink, carried by every bond of the chain
 
     def __post_init__(self) -> None:
         _require_positive(self.radius, "bond_radius", "bond radius")
@@ -202,6 +252,7 @@ def bond_for(target: StrawProperties, spacing: float) -> BondParameters:
         tangential_stiffness=target.torsional_stiffness / (2.0 * second * spacing),
         normal_strength=target.failure_moment * radius / second,
         tangential_strength=target.shear_failure_force / area,
+        kink=target.kink,
     )
 
 
@@ -294,6 +345,7 @@ class StrawChain:
             failure_moment=b.failure_moment,
             tensile_failure_force=b.normal_strength * b.area,
             shear_failure_force=b.tangential_strength * b.area,
+            kink=b.kink,
         )
 
 
@@ -464,6 +516,25 @@ def ring_tube_contact_limited(ring: RingTube, contact: ContactRange) -> StrawPro
     )
 
 
+def study_kink(params: DemParameters, ring: StrawProperties, pitch: float) -> Kink | None:
+    """The study straw's kink: ``straw_kink_factor`` x Brazier's moment of the table's tube
+    (the section the chain's mass stands for) at the modulus of the ring tube's EI.
+
+    It tears where the ring tube would have broken: one ring pitch L of it fails at the
+    rotation M_f L / EI (with the contact range, the outermost wall bond's centres part by
+    d_n), so the hinge tears after (M_f - M_k) L / EI past the kink. None if the factor is 0
+    or the straw would fail before it kinks.
+    """
+    if params.straw_kink_factor == 0.0:
+        return None
+    moment = params.straw_kink_factor * brazier_moment(
+        study_section(params), ring.bending_stiffness, params.straw_poisson_ratio)
+    if moment >= ring.failure_moment:
+        return None
+    return Kink(moment=moment,
+                rotation=(ring.failure_moment - moment) * pitch / ring.bending_stiffness)
+
+
 def study_target(params: DemParameters, contact_range: bool = True) -> StrawProperties:
     """The straw our chains reproduce by default: stiffness and strength of the study's
     ring tube as EDEM ran it (stress criterion and loss of contact, :class:`ContactRange`),
@@ -479,6 +550,7 @@ def study_target(params: DemParameters, contact_range: bool = True) -> StrawProp
             if contact_range else tube.properties())
     tube_mass = params.straw_density * study_section(params).area * params.length_m
     return StrawProperties(
+        kink=study_kink(params, ring, tube.spacing),
         length=params.length_m,
         mass=tube_mass,
         axial_stiffness=ring.axial_stiffness,

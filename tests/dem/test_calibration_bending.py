@@ -14,11 +14,13 @@ from solver.dem.materials import DemParameters, parameters_from_mapping
 pytestmark = pytest.mark.liggghts
 
 SMOKE = fidelity_preset("smoke")
-# A straw 60x stiffer in bending than the study's ring tube and a little weaker: it breaks
-# at ~13 mm deflection of the 60 mm span, where large deflection bends the curve.
+# A straw 60x stiffer in bending than the study's ring tube and a little weaker, without a
+# kink (elastic up to its strength): it breaks at ~13 mm deflection of the 60 mm span, where
+# large deflection bends the curve.
 BREAKING = {"bond_normal_stiffness_per_area": 3.0e10,
             "bond_tangential_stiffness_per_area": 2.7e10,
-            "bond_normal_strength": 4.4e6}
+            "bond_normal_strength": 4.4e6, "straw_kink_factor": 0.0}
+ELASTIC = parameters_from_mapping({"straw_kink_factor": 0.0})  # the study's straw, no kink
 
 
 def test_small_deflection_stiffness_matches_beam_theory(tmp_path: Path) -> None:
@@ -53,15 +55,39 @@ def test_bending_curve_shows_linear_nonlinear_and_fracture(tmp_path: Path) -> No
     assert (tmp_path / result.files["plot"]).read_text().lstrip().startswith("<?xml")
 
 
-def test_study_straw_on_rollers_slides_through_without_breaking(tmp_path: Path) -> None:
-    # The study's straw (default parameters) on the simply supported rig: its failure moment
-    # is above what a simply supported elastica can carry on a 60 mm span, so it must slide
-    # in over the grooved rollers, lose load and break nothing; the groove keeps it on the
-    # rig (no sphere leaves the box, which analyse() would report as an error).
-    result = run_bending(DemParameters(), SMOKE, tmp_path)
+def test_study_straw_on_rollers_kinks_at_mid_span_and_tears(tmp_path: Path) -> None:
+    # The default straw kinks (Brazier) at M_k = 1.23 EI / l, well within what a simply
+    # supported elastica carries: linear bending up to the kink (4 M_k / l at the
+    # small-deflection deflection 4 M_k / (l k)), a plateau while the hinge turns (the
+    # nonlinear stage), then the hinge tears at mid-span and the load drops to nothing.
+    params = DemParameters()
+    result = run_bending(params, SMOKE, tmp_path)
+    f, stages = result.figures, result.details["stages"]
+    assert f["supports"] == "rollers" and f["kinked"]
+    assert f["peak_moment_to_elastica_limit"] < 1.0
+    assert f["fractured"] and f["three_stages"], stages
+    kink_load = f["peak_load_beam_theory_n"]
+    assert kink_load == pytest.approx(4 * f["kink_moment_n_m"] / 0.06)
+    kink_mm = kink_load / (48 * f["ei_beam_theory_n_m2"] / 0.06**3) * 1e3
+    assert 0.8 * kink_mm < stages["nonlinear"]["from_mm"] < 1.2 * kink_mm
+    assert f["peak_load_n"] == pytest.approx(kink_load, rel=0.25)
+    assert stages["fracture"]["load_drop_fraction"] > 0.9
+    first = result.details["breaks"][0]
+    spacing = plan_bending(params, SMOKE).specimen.chain.spacing
+    assert first["mode"] == "kink" and abs(first["x_mm"]) <= 1.5 * spacing * 1e3
+    assert f["kinetic_to_work_ratio"] < 0.05
+    assert f["ei_simulated_n_m2"] == pytest.approx(f["ei_beam_theory_n_m2"], rel=0.10)
+
+
+def test_unkinked_straw_on_rollers_slides_through_without_breaking(tmp_path: Path) -> None:
+    # The study's straw without the kink: its failure moment is above what a simply
+    # supported elastica can carry on a 60 mm span, so it must slide in over the grooved
+    # rollers, lose load and break nothing; the groove keeps it on the rig (no sphere leaves
+    # the box, which analyse() would report as an error).
+    result = run_bending(ELASTIC, SMOKE, tmp_path)
     f = result.figures
-    assert f["supports"] == "rollers"
-    assert f["failure_moment_to_elastica_limit"] > 1.0
+    assert f["supports"] == "rollers" and not f["kinked"]
+    assert f["peak_moment_to_elastica_limit"] > 1.0
     assert not f["fractured"] and f["bonds_broken"] == 0
     assert f["slid_through"] and result.details["stages"]["fracture"] is None
     # the load peaks below the small-deflection fracture load 4 M_f / l it never reaches
@@ -70,10 +96,10 @@ def test_study_straw_on_rollers_slides_through_without_breaking(tmp_path: Path) 
     assert f["kinetic_to_work_ratio"] < 0.05
 
 
-def test_study_straw_pinned_shows_three_stages_and_breaks_at_mid_span(tmp_path: Path) -> None:
-    # Pinned at the supports (no sliding in), the study's straw bends linearly, stiffens as
+def test_unkinked_straw_pinned_shows_three_stages_and_breaks_at_mid_span(tmp_path: Path) -> None:
+    # Pinned at the supports (no sliding in), the unkinked straw bends linearly, stiffens as
     # it stretches (membrane tension) and breaks at mid-span with the load dropping to ~0.
-    params = DemParameters()
+    params = ELASTIC
     result = run_bending(params, SMOKE, tmp_path, supports="pinned")
     f, stages = result.figures, result.details["stages"]
     assert f["fractured"] and f["three_stages"], stages

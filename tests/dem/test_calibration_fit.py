@@ -65,6 +65,10 @@ def test_calibration_hits_target_shear_and_bending_peaks(tmp_path: Path) -> None
     assert finals["shear_peak_load_n"].measured == pytest.approx(150.0, rel=0.03)
     assert finals["bending_peak_load_n"].measured == pytest.approx(8.0, rel=0.03)
     assert result.params.bond_tangential_strength < base.bond_tangential_strength
+    # the straw kinks, so its bending peak is the kink's: the kink factor was fitted
+    assert finals["bending_peak_load_n"].parameter == "straw_kink_factor"
+    assert result.params.straw_kink_factor != base.straw_kink_factor
+    assert result.params.bond_normal_strength == base.bond_normal_strength
     assert len(result.iterations) <= 8
 
 

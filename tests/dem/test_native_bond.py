@@ -188,6 +188,53 @@ run 15000
         assert row["nb[1]"] == 0 and row["nb[2]"] == 1
 
 
+def test_kinked_bond_holds_its_kink_moment_then_tears(binary: Path, tmp_path: Path) -> None:
+    # Neither sphere is integrated: they keep their places and atom 2 its spin w about y, so
+    # the relative rotation grows as w t. Elastically the bending moment is kn J/2 w t; with
+    # `kink M THETA` it stops at M once w t reaches M / (kn J/2), the rotation beyond that is
+    # the hinge's, and the bond tears (mode kink) when that reaches THETA. The bond's energy
+    # tells the moment: 0.5 Mb^2 / (kn J/2) plus the shear spring's 0.5 kt A (cj w t)^2
+    # (atom 2's contact point, cj = L/2 from its centre, moves with its spin).
+    write_data(tmp_path / "data", [(0, 0, 0), (SPACING, 0, 0)], [(1, 2)], half_box=0.1,
+               velocities=[(0, 0, 0, 0, 0, 0), (0, 0, 0, 0, 100.0, 0)])
+    w, kink_m, kink_rot = 100.0, 5.0e-5, 0.5
+    bend = KN * math.pi * RADIUS**4 / 4  # kn J/2, N m/rad
+    shear = KT * bond_area()
+    deck = tmp_path / "in.kink"
+    deck.write_text(
+        HEADER
+        + f"""read_data data
+neighbor 0.0005 bin
+bond_style parallel events breaks.txt
+bond_coeff 1 {KN} {KT} {SIGMA_MAX} {TAU_MAX} radius {RADIUS} kink {kink_m} {kink_rot}
+compute nb all bond/parallel
+compute eb all pe bond
+timestep {DT}
+thermo_style custom step time c_eb c_nb[1] c_nb[2] c_nb[6] c_nb[7]
+thermo_modify format float %.15g
+thermo 250
+run 8000
+"""
+    )
+    run_liggghts(deck, tmp_path, timeout_s=60, binary=binary)
+    (event,) = events(tmp_path / "breaks.txt")
+    assert event["mode"] == "kink"
+    t_kink = kink_m / bend / w
+    assert float(event["time"]) == pytest.approx(t_kink + kink_rot / w, abs=1.5 * DT)
+    rows = thermo_tables(tmp_path / "log.liggghts")[0]
+    for r in rows:
+        t = r["Step"] * DT
+        if r["nb[1]"] == 0:  # torn
+            assert r["nb[2]"] == 1 and r["nb[6]"] == 1 and r["eb"] == 0.0
+            continue
+        moment = min(bend * w * t, kink_m)
+        expected = 0.5 * moment**2 / bend + 0.5 * shear * (SPACING / 2 * w * t) ** 2
+        assert r["eb"] == pytest.approx(expected, rel=1e-6, abs=1e-15), t
+        assert r["nb[7]"] == (1 if t > t_kink + DT else 0) or abs(t - t_kink) <= DT
+    assert rows[-1]["nb[1]"] == 0
+    assert any(r["nb[7]"] == 1 for r in rows)  # it was kinked, and intact, for a while
+
+
 def test_cantilever_deflection_matches_beam_theory(binary: Path, tmp_path: Path) -> None:
     # A 10-bond chain clamped at one end, a small tip load; the bonds' bending stiffness is
     # kn * (J/2) per unit relative rotation, i.e. EI = kn * L_b * pi R^4 / 4 for the chain.

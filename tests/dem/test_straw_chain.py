@@ -12,11 +12,14 @@ from solver.dem.materials import DemParameters
 from solver.dem.straw import (
     BondParameters,
     ContactRange,
+    Kink,
     StrawChain,
     TubeSection,
     bond_for,
+    brazier_moment,
     build_chain,
     study_chain,
+    study_kink,
     study_ring_tube,
     study_single_chain,
     study_target,
@@ -233,3 +236,51 @@ def test_coarse_graining_keeps_the_strain_at_break() -> None:
         assert strain(coarse) == pytest.approx(strain(fine), rel=1e-12)
     # default straw: ~0.26 (stress-only reading: ~11, eleven times its own length)
     assert 0.2 < strain(coarse_grain(study_chain(PARAMS), 3.3e-3)) < 0.3
+
+
+def test_brazier_moment_by_hand() -> None:
+    # Brazier (1927): M = (2 sqrt2 / 9) pi E r t^2 / sqrt(1 - nu^2), mean radius r, wall t
+    section = TubeSection(6.6e-3, 5.5e-3)
+    e = 2.0e6
+    ei = e * section.second_moment
+    r, t = (6.6e-3 + 5.5e-3) / 4, 0.55e-3
+    assert brazier_moment(section, ei, 0.4) == pytest.approx(
+        0.31427 * math.pi * e * r * t**2 / math.sqrt(1 - 0.16), rel=1e-4)
+    with pytest.raises(InputError) as err:
+        brazier_moment(section, ei, 0.5)
+    assert err.value.field == "straw_poisson_ratio"
+
+
+def test_study_straw_kinks_below_its_failure_moment_and_tears_where_the_ring_tube_breaks() -> None:
+    target = study_target(PARAMS)
+    kink = target.kink
+    assert kink is not None
+    ring = study_ring_tube(PARAMS)
+    assert kink.moment == pytest.approx(brazier_moment(
+        TubeSection(6.6e-3, 5.5e-3), target.bending_stiffness, 0.4))
+    assert 0.2 < kink.moment / target.failure_moment < 0.4  # 0.31
+    assert target.peak_moment == kink.moment
+    # elastic rotation of one ring pitch at the kink, plus the hinge's, is the pitch's
+    # rotation at failure, M_f L / EI (= d_n / Rc with the contact range)
+    pitch_rotation = target.failure_moment * ring.spacing / target.bending_stiffness
+    assert pitch_rotation == pytest.approx(0.2e-3 / ring.centre_radius, rel=1e-9)
+    assert kink.moment * ring.spacing / target.bending_stiffness + kink.rotation == \
+        pytest.approx(pitch_rotation)
+    # twice the factor, twice the moment; factor 0: no kink
+    double = DemParameters(straw_kink_factor=2.0)
+    assert study_kink(double, target, ring.spacing).moment == pytest.approx(2 * kink.moment)
+    assert study_target(DemParameters(straw_kink_factor=0.0)).kink is None
+    # a kink at or above the failure moment is no kink
+    assert study_kink(DemParameters(straw_kink_factor=5.0), target, ring.spacing) is None
+
+
+def test_kink_is_carried_by_the_bond_and_kept_by_coarse_graining() -> None:
+    fine = study_chain(PARAMS)
+    assert fine.bond.kink == study_target(PARAMS).kink
+    assert fine.properties().kink == fine.bond.kink
+    coarse = coarse_grain(fine, 3.3e-3)
+    assert coarse.bond.kink == fine.bond.kink  # a property of the straw, not the spheres
+    assert coarse.properties().peak_moment == fine.properties().peak_moment
+    with pytest.raises(InputError) as err:
+        Kink(moment=1e-3, rotation=0.0)
+    assert err.value.field == "kink_rotation"

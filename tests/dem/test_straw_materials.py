@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from solver.dem.materials import (
+    MODEL_FIELDS,
     DemParameters,
     effective_modulus,
     load_parameters,
@@ -29,7 +30,8 @@ def test_reference_table_loads_and_equals_defaults() -> None:
 
 def test_every_table_row_is_a_field() -> None:
     rows = [line.split(",")[0] for line in CSV.read_text().splitlines()[1:] if line]
-    assert set(rows) == set(DemParameters.model_fields)
+    assert set(rows) == set(DemParameters.model_fields) - set(MODEL_FIELDS)
+    assert set(MODEL_FIELDS) <= set(DemParameters.model_fields)
 
 
 def test_si_views_and_derived_moduli() -> None:

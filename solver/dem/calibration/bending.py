@@ -21,7 +21,10 @@ Supports (``supports=``):
   notched supports of stem-bending rigs do. A straw still slides in over rollers as it bends:
   a simply supported elastic beam cannot take a mid-span moment above ``ELASTICA_MAX_MOMENT``
   EI / l however far it is pushed (its load peaks at 6.67 EI / l^2 and falls), so a straw
-  whose failure moment is above that slides through without breaking (noted in the result).
+  whose peak moment (its kink's, or without a kink its failure moment) is above that slides
+  through without breaking (noted in the result). The default straw kinks (``Kink``) at
+  1.23 EI / l, 0.43 of that limit: it bends, yields at the kink (the nonlinear stage) and
+  tears there (the load drop).
 * ``"pinned"``: the same grooved supports, and the straw pinned to them at the two support
   points (free to rotate, not to slide in: a pin through the straw at each support, an
   axially restrained three-point bend). The straw then stretches as it bends (membrane
@@ -78,7 +81,7 @@ OVERSHOOT = 1.6
 """Travel beyond the fracture deflection beam theory predicts (large deflection moves it)."""
 CATCH_MARGIN_M = 0.02
 SERIES_FILE = "bending.txt"
-COLUMNS = ("load", "zmid", "zs1", "zs2", "ke", "erot", "broken", "atoms")
+COLUMNS = ("load", "zmid", "zs1", "zs2", "ke", "erot", "broken", "kinked", "atoms")
 
 
 @dataclass(frozen=True)
@@ -123,7 +126,11 @@ def plan_bending(params: DemParameters, fid: CalibrationFidelity, *, time_step: 
     specimen = build_specimen(params, fid.sphere_radius_m, span=span)
     props = specimen.chain.properties()
     k_theory = 48.0 * props.bending_stiffness / span**3
-    fracture = 4.0 * props.failure_moment / span / k_theory  # beam-theory deflection, m
+    # beam-theory deflection at fracture: to the peak moment, plus the kinked hinge's
+    # rotation (each half-span turns by half of it about its support: 4 dz / l = rotation)
+    fracture = 4.0 * props.peak_moment / span / k_theory
+    if props.kink is not None and props.kink.moment < props.failure_moment:
+        fracture += props.kink.rotation * span / 4.0
     limit = MAX_TRAVEL_SPAN_FRACTION * span
     travel = min(limit, OVERSHOOT * fracture) if max_deflection is None else min(
         limit, max_deflection)
@@ -221,7 +228,7 @@ def write_deck(plan: BendingPlan, workdir: Path) -> Path:
         "compute erot all erotate/sphere",
         record_fix("rec", plan.every, SERIES_FILE,
                    ["v_load", "v_zmid", "v_zs1", "v_zs2", "c_ke", "c_erot", "c_bonds[2]",
-                    "v_natoms"]),
+                    "c_bonds[7]", "v_natoms"]),
         f"thermo {max(1, plan.loading.steps // 20)}",
         f"run {plan.loading.steps}",
     ]
@@ -282,10 +289,12 @@ def analyse(plan: BendingPlan, workdir: Path, fidelity: str) -> VirtualTestResul
         "crosshead_stiffness_n_per_mm": kc / 1000.0,
         "kinetic_to_work_ratio": qs_ratio,
         "bonds_broken": len(breaks),
-        "peak_load_beam_theory_n": 4.0 * props.failure_moment / span,
+        "peak_load_beam_theory_n": 4.0 * props.peak_moment / span,
         "supports": plan.supports,
-        "failure_moment_to_elastica_limit": (props.failure_moment * span / ei_theory
-                                             / ELASTICA_MAX_MOMENT),
+        "kink_moment_n_m": None if props.kink is None else props.kink.moment,
+        "kinked": bool(s["kinked"].max() > 0 or any(b_.mode == "kink" for b_ in breaks)),
+        "peak_moment_to_elastica_limit": (props.peak_moment * span / ei_theory
+                                          / ELASTICA_MAX_MOMENT),
         "slid_through": bool(not stages.fracture and plan.supports == "rollers"
                              and stages.drop_fraction > 0.05),
     }
@@ -293,13 +302,13 @@ def analyse(plan: BendingPlan, workdir: Path, fidelity: str) -> VirtualTestResul
     if not stages.fracture:
         notes.append(f"no fracture within {plan.loading.travel * 1000:.3g} mm of travel: "
                      f"beam theory puts it at {figures['peak_load_beam_theory_n']:.3g} N, "
-                     f"{4 * props.failure_moment / span / (48 * ei_theory / span**3) * 1e3:.3g}"
+                     f"{4 * props.peak_moment / span / (48 * ei_theory / span**3) * 1e3:.3g}"
                      " mm deflection")
     if (not stages.fracture and plan.supports == "rollers"
-            and figures["failure_moment_to_elastica_limit"] > 1.0):
+            and figures["peak_moment_to_elastica_limit"] > 1.0):
         notes.append(
             f"this straw cannot break on simple supports {span * 1e3:.3g} mm apart: its "
-            f"failure moment is {figures['failure_moment_to_elastica_limit']:.2f}x the largest "
+            f"peak moment is {figures['peak_moment_to_elastica_limit']:.2f}x the largest "
             f"moment a simply supported elastica takes ({ELASTICA_MAX_MOMENT} EI / span); it "
             "slides in over the rollers instead (supports='pinned' holds it)")
     if not qs_ratio < 0.05:

@@ -8,7 +8,6 @@ from the contact (``exclude molecule all``: they overlap at rest), two atom type
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from solver.dem.adhesion import cohesion_energy_density
+from solver.dem.deckfmt import bond_coeff, g
 from solver.dem.materials import DemParameters, effective_modulus
 from solver.dem.straw import StrawChain
 
@@ -28,13 +28,6 @@ BOND_DAMPING = 0.1
 CONTACT_MODEL = "hertz tangential history"
 STEEL_TYPE = 2
 ROLLER_TYPE = 3
-
-
-def g(value: float) -> str:
-    """A number as the deck prints it (9 significant digits)."""
-    if not math.isfinite(value):
-        raise ValueError(f"non-finite number {value!r} cannot enter a deck")
-    return f"{value + 0.0:.9g}"
 
 
 @dataclass(frozen=True)
@@ -100,9 +93,7 @@ def contact(params: DemParameters, chain: StrawChain, *, cohesion: float = 0.0,
         f"pair_style gran model {CONTACT_MODEL}{keyword} rolling_friction cdt",
         "pair_coeff * *",
         f"bond_style parallel events {breaks_file}",
-        f"bond_coeff 1 {g(b.normal_stiffness)} {g(b.tangential_stiffness)} "
-        f"{g(b.normal_strength)} {g(b.tangential_strength)} radius {g(b.radius)} "
-        f"damp {g(BOND_DAMPING)}",
+        bond_coeff(b, BOND_DAMPING),
         "compute bonds all bond/parallel",
     ]
     return lines

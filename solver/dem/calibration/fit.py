@@ -7,8 +7,10 @@ proportional update and refined by the secant in log-log space, not a blind sear
 * bending EI: EI = kn I_b L, so EI scales with kn. kn and kt (and their random-spread
   ranges) are scaled together: the ratio kt/kn (the straw's "Poisson") stays the study's.
   A small-deflection bending run (span / 100) measures it; one or two runs.
-* bending peak: the fracture load is 4 M_f / l with M_f = sigma_max I_b / R_B, so it scales
-  with sigma_max (large deflection bends this a little: hence the secant).
+* bending peak: a straw that kinks peaks at its kink, 4 M_k / l with M_k proportional to
+  ``straw_kink_factor`` (docs/straw-model.md section 7): that factor. An unkinked straw
+  (``straw_kink_factor: 0``) peaks at fracture, 4 M_f / l with M_f = sigma_max I_b / R_B:
+  sigma_max. Large deflection bends either a little: hence the secant.
 * shear peak: 2 tau_max A_b in the double-shear test: tau_max.
 * repose angle: grows with the surface energy gamma but not proportionally (friction alone
   already gives an angle) and, in a small heap, not smoothly: bracket, then Illinois false
@@ -35,6 +37,7 @@ from solver.dem.calibration.shear import run_shear
 from solver.dem.calibration.specimen import BENDING_SPAN_M
 from solver.dem.calibration.targets import Targets
 from solver.dem.materials import DemParameters, parameters_from_mapping
+from solver.dem.straw import study_target
 from solver.errors import ModelError
 
 GAMMA_MAX = 20.0
@@ -153,10 +156,16 @@ def calibrate(base: DemParameters, targets: Targets, fid: CalibrationFidelity, w
             return float(r.figures["peak_load_n"])
         goal_peak = targets.bending_peak_load_n
         strength_base = params
-        params = _proportional(
-            "bending_peak_load_n", "bond_normal_strength", strength_base, goal_peak,
-            lambda p, x: _with(p, bond_normal_strength=x), peak_run,
-            params.bond_normal_strength, tol, max_runs, result)
+        if study_target(params).kink is not None:
+            params = _proportional(
+                "bending_peak_load_n", "straw_kink_factor", strength_base, goal_peak,
+                lambda p, x: _with(p, straw_kink_factor=x), peak_run,
+                params.straw_kink_factor, tol, max_runs, result)
+        else:
+            params = _proportional(
+                "bending_peak_load_n", "bond_normal_strength", strength_base, goal_peak,
+                lambda p, x: _with(p, bond_normal_strength=x), peak_run,
+                params.bond_normal_strength, tol, max_runs, result)
 
     if targets.shear_peak_load_n is not None:
         def shear_run(p: DemParameters, run: int) -> float:

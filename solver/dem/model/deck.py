@@ -10,9 +10,9 @@ reader (and the tests) can see what a switch changed. Commands and syntax are LI
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from solver.dem.deckfmt import bond_coeff, g
 from solver.dem.geometry import GeometryFiles
 from solver.dem.model.datafile import SimulationBox, atom_id
 from solver.dem.model.feed import FeedPlan
@@ -28,13 +28,6 @@ DATA_FILE = "straws.data"
 THERMO_LINES = 50
 """Thermo rows over the run (the log stays small; the CSVs carry the time series)."""
 TIMESTEP_CHECK_EVERY_S = 0.005
-
-
-def g(value: float) -> str:
-    """A number as the deck prints it: 9 significant digits, no locale, no surprises."""
-    if not math.isfinite(value):
-        raise ValueError(f"non-finite number {value!r} cannot enter a deck")
-    return f"{value + 0.0:.9g}"  # + 0.0 turns -0.0 into 0.0
 
 
 @dataclass(frozen=True)
@@ -116,9 +109,7 @@ def _contact(plan: RunPlan) -> list[str]:
         "pair_coeff * *",
         f"bond_style parallel events {BREAKS_FILE}",
         moist,
-        f"bond_coeff 1 {g(b.normal_stiffness)} {g(b.tangential_stiffness)} "
-        f"{g(b.normal_strength)} {g(b.tangential_strength)} radius {g(b.radius)} "
-        f"damp {g(plan.fidelity.bond_damping)}",
+        bond_coeff(b, plan.fidelity.bond_damping),
     ]
 
 

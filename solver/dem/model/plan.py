@@ -191,7 +191,10 @@ def _chain(params: DemParameters, fid: Fidelity, spec: RunSpec) -> tuple[StrawCh
             b, normal_stiffness=b.normal_stiffness * scale["stiffness"],
             tangential_stiffness=b.tangential_stiffness * scale["stiffness"],
             normal_strength=b.normal_strength * scale["strength"],
-            tangential_strength=b.tangential_strength * scale["strength"]))
+            tangential_strength=b.tangential_strength * scale["strength"],
+            # Brazier's moment is proportional to the wall's modulus
+            kink=None if b.kink is None else replace(
+                b.kink, moment=b.kink.moment * scale["stiffness"])))
     return chain, scale
 
 

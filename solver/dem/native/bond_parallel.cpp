@@ -18,6 +18,14 @@
      sigma_max < Fn/A + 2 |Mt| R_B / J   (mode normal)  or
      tau_max   < |Ft|/A + 2 |Mn| R_B / J (mode shear).
    A broken bond gets a negative type, so neighbor skips it for good.
+
+   Optional kink (bond_coeff ... kink M THETA): a hollow straw does not
+   bend elastically up to its wall's strength; it ovalises and kinks
+   (Brazier) at a bending moment M well below that. A chain of spheres
+   keeps its section round, so the kink is put into the bond: the bending
+   moment is capped at M (elastic predictor, radial return; the rotation
+   beyond it accumulates as the hinge's rotation), and the kinked wall
+   tears (mode kink) once that rotation reaches THETA.
 ------------------------------------------------------------------------- */
 
 #include <cmath>
@@ -43,7 +51,8 @@ using namespace LAMMPS_NS;
 // per bond-list entry, from the first pass of compute()
 enum {PRE_R = 0, PRE_RINV, PRE_TWIST, PRE_FT, PRE_MB, NPRE};
 
-static const char *mode_name[] = {"intact","normal","shear","partner_missing"};
+static const char *mode_name[] = {"intact","normal","shear","partner_missing",
+                                   "kink"};
 
 /* ---------------------------------------------------------------------- */
 
@@ -132,6 +141,7 @@ BondParallel::BondParallel(LAMMPS *lmp) : Bond(lmp)
   events = NULL;
   events_pending = 0;
   kn = kt = sigma_max = tau_max = rb = rb_factor = damp = NULL;
+  kink_moment = kink_rotation = NULL;
   tconst = NULL;
   dcache = NULL;
   maxpre = 0;
@@ -157,6 +167,8 @@ BondParallel::~BondParallel()
     memory->destroy(rb);
     memory->destroy(rb_factor);
     memory->destroy(damp);
+    memory->destroy(kink_moment);
+    memory->destroy(kink_rotation);
   }
   delete [] tconst;
   delete [] dcache;
@@ -197,6 +209,8 @@ void BondParallel::allocate()
   memory->create(rb,n+1,"bond:rb");
   memory->create(rb_factor,n+1,"bond:rb_factor");
   memory->create(damp,n+1,"bond:damp");
+  memory->create(kink_moment,n+1,"bond:kink_moment");
+  memory->create(kink_rotation,n+1,"bond:kink_rotation");
 
   memory->create(setflag,n+1,"bond:setflag");
   for (int i = 1; i <= n; i++) setflag[i] = 0;
@@ -239,6 +253,7 @@ void BondParallel::derive_type_constants()
 
 /* ----------------------------------------------------------------------
    bond_coeff T kn kt sigma_max tau_max radius R|radius_factor L [damp B]
+              [kink M THETA]
 ------------------------------------------------------------------------- */
 
 void BondParallel::coeff(int narg, char **arg)
@@ -259,8 +274,18 @@ void BondParallel::coeff(int narg, char **arg)
     error->all(FLERR,"Bond parallel: sigma_max and tau_max must be > 0");
 
   double rb_one = 0.0, factor_one = 0.0, damp_one = 0.0;
+  double kink_m_one = 0.0, kink_rot_one = 0.0;
   int iarg = 5;
   while (iarg < narg) {
+    if (strcmp(arg[iarg],"kink") == 0) {
+      if (iarg+3 > narg) error->all(FLERR,"Incorrect args for bond coefficients");
+      kink_m_one = force->numeric(FLERR,arg[iarg+1]);
+      kink_rot_one = force->numeric(FLERR,arg[iarg+2]);
+      if (kink_m_one <= 0.0 || kink_rot_one <= 0.0)
+        error->all(FLERR,"Bond parallel: kink moment and rotation must be > 0");
+      iarg += 3;
+      continue;
+    }
     if (iarg+2 > narg) error->all(FLERR,"Incorrect args for bond coefficients");
     double value = force->numeric(FLERR,arg[iarg+1]);
     if (strcmp(arg[iarg],"radius") == 0) {
@@ -289,6 +314,8 @@ void BondParallel::coeff(int narg, char **arg)
     rb[i] = rb_one;
     rb_factor[i] = factor_one;
     damp[i] = damp_one;
+    kink_moment[i] = kink_m_one;
+    kink_rotation[i] = kink_rot_one;
     setflag[i] = 1;
     count++;
   }
@@ -645,6 +672,29 @@ void BondParallel::compute(int eflag, int vflag)
     }
     const double Fn = tc->knA*(r - h[BPH_R0]);
 
+    // a kinked tube carries no more than its kink moment: the part of
+    // this step's bending beyond it is hinge rotation, and the hinge
+    // tears after kink_rotation of it (compared as squares first: no
+    // square root for a bond below the kink)
+
+    const double mk = kink_moment[type];
+    if (mk > 0.0) {
+      const double mb2 = dot3(Mb,Mb);
+      if (mb2 > mk*mk) {
+        const double mag = sqrt(mb2);
+        h[BPH_KINK] += (mag - mk)/tc->knJ2;
+        const double back = mk/mag;
+        for (int k = 0; k < 3; k++) Mb[k] *= back;
+        if (h[BPH_KINK] >= kink_rotation[type]) {
+          const double sigma = Fn/tc->A + 2.0*mk*tc->R/tc->J;
+          const double tau = sqrt(dot3(Ft,Ft))/tc->A + 2.0*fabs(twist_mag)*tc->R/tc->J;
+          double pos[3] = {xi[0]+ci*nrm[0], xi[1]+ci*nrm[1], xi[2]+ci*nrm[2]};
+          break_bond(i1,m,type,BP_KINK,sigma,tau,pos);
+          continue;
+        }
+      }
+    }
+
     // strength check on the elastic loads. Far from both strengths (any
     // bond most of the time) squared loads decide, without square roots
     // or divisions; within 1e-9 of a strength the exact stresses do, so
@@ -789,6 +839,8 @@ void BondParallel::write_restart(FILE *fp)
   fwrite(&rb[1],sizeof(double),n,fp);
   fwrite(&rb_factor[1],sizeof(double),n,fp);
   fwrite(&damp[1],sizeof(double),n,fp);
+  fwrite(&kink_moment[1],sizeof(double),n,fp);
+  fwrite(&kink_rotation[1],sizeof(double),n,fp);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -797,8 +849,9 @@ void BondParallel::read_restart(FILE *fp)
 {
   allocate();
   int n = atom->nbondtypes;
-  double *arrays[7] = {kn,kt,sigma_max,tau_max,rb,rb_factor,damp};
-  for (int a = 0; a < 7; a++) {
+  double *arrays[9] = {kn,kt,sigma_max,tau_max,rb,rb_factor,damp,
+                       kink_moment,kink_rotation};
+  for (int a = 0; a < 9; a++) {
     if (comm->me == 0) {
       if (fread(&arrays[a][1],sizeof(double),n,fp) != (size_t) n)
         error->one(FLERR,"Bond parallel: truncated restart file");
@@ -814,11 +867,14 @@ void BondParallel::write_data(FILE *fp)
 {
   for (int i = 1; i <= atom->nbondtypes; i++) {
     if (rb_factor[i] > 0.0)
-      fprintf(fp,"%d %g %g %g %g radius_factor %g damp %g\n",i,kn[i],kt[i],
+      fprintf(fp,"%d %g %g %g %g radius_factor %g damp %g",i,kn[i],kt[i],
               sigma_max[i],tau_max[i],rb_factor[i],damp[i]);
     else
-      fprintf(fp,"%d %g %g %g %g radius %g damp %g\n",i,kn[i],kt[i],
+      fprintf(fp,"%d %g %g %g %g radius %g damp %g",i,kn[i],kt[i],
               sigma_max[i],tau_max[i],rb[i],damp[i]);
+    if (kink_moment[i] > 0.0)
+      fprintf(fp," kink %g %g",kink_moment[i],kink_rotation[i]);
+    fprintf(fp,"\n");
   }
 }
 
@@ -853,7 +909,7 @@ double BondParallel::single(int type, double rsq, int i, int j, double &fforce)
 
 double BondParallel::memory_usage()
 {
-  return 7.0*(atom->nbondtypes+1)*sizeof(double) +
+  return 9.0*(atom->nbondtypes+1)*sizeof(double) +
     (double) (atom->nbondtypes+1)*(sizeof(TypeConst)+sizeof(DampCache)) +
     (double) maxpre*(NPRE*sizeof(double)+sizeof(int)) +
     (double) 3*maxmissing*sizeof(int);

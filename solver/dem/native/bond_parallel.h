@@ -28,7 +28,8 @@ BondStyle(parallel,BondParallel)
 namespace LAMMPS_NS {
 
 // why a bond broke; stored in the bond's history and in the events file
-enum {BP_INTACT = 0, BP_NORMAL = 1, BP_SHEAR = 2, BP_PARTNER_MISSING = 3};
+enum {BP_INTACT = 0, BP_NORMAL = 1, BP_SHEAR = 2, BP_PARTNER_MISSING = 3,
+      BP_KINK = 4};
 
 class BondParallel : public Bond {
  public:
@@ -53,6 +54,8 @@ class BondParallel : public Bond {
   double *rb;              // bond radius, m (used when rb_factor <= 0)
   double *rb_factor;       // bond radius = rb_factor * min(r_i,r_j)
   double *damp;            // fraction of critical damping
+  double *kink_moment;     // bending moment at which the tube kinks, N m (0 = never)
+  double *kink_rotation;   // rotation past the kink at which it tears, rad
 
   class FixBondParallelHistory *fix_hist;
   char *events_file;       // where break events go, NULL = nowhere
@@ -128,5 +131,6 @@ single cutoff C) to more than the longest bond plus a margin.
 E: Incorrect args for bond coefficients
 
 bond_coeff T kn kt sigma_max tau_max radius R | radius_factor L [damp B]
+           [kink M THETA]
 
 */

@@ -22,7 +22,7 @@
 
 using namespace LAMMPS_NS;
 
-#define NCOUNT 5
+#define NCOUNT 7
 
 /* ---------------------------------------------------------------------- */
 
@@ -69,7 +69,7 @@ void ComputeBondParallel::init()
 
 void ComputeBondParallel::count(double *all)
 {
-  double local[NCOUNT] = {0.0,0.0,0.0,0.0,0.0};
+  double local[NCOUNT] = {0.0,0.0,0.0,0.0,0.0,0.0,0.0};
   int *num_bond = atom->num_bond;
   int **bond_type = atom->bond_type;
   int nlocal = atom->nlocal;
@@ -77,6 +77,7 @@ void ComputeBondParallel::count(double *all)
     for (int m = 0; m < num_bond[i]; m++) {
       if (bond_type[i][m] > 0) {
         local[0] += 1.0;
+        if (fix_hist->slot(i,m)[BPH_KINK] > 0.0) local[6] += 1.0;
         continue;
       }
       local[1] += 1.0;
@@ -84,6 +85,7 @@ void ComputeBondParallel::count(double *all)
       if (mode == BP_NORMAL) local[2] += 1.0;
       else if (mode == BP_SHEAR) local[3] += 1.0;
       else if (mode == BP_PARTNER_MISSING) local[4] += 1.0;
+      else if (mode == BP_KINK) local[5] += 1.0;
     }
   MPI_Allreduce(local,all,NCOUNT,MPI_DOUBLE,MPI_SUM,world);
 }

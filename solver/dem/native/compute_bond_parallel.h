@@ -13,7 +13,8 @@
      compute ID all bond/parallel
      c_ID     = broken bonds
      c_ID[1]  = intact, [2] broken, [3] broken in normal mode,
-     c_ID[4]  = broken in shear mode, [5] broken because the partner left
+     c_ID[4]  = broken in shear mode, [5] broken because the partner left,
+     c_ID[6]  = broken by tearing at a kink, [7] intact but kinked
 ------------------------------------------------------------------------- */
 
 #ifdef COMPUTE_CLASS

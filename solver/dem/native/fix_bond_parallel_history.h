@@ -31,7 +31,8 @@ enum {BPH_R0 = 0,        // bond length at formation, 0 = not yet formed
       BPH_MTW = 4,       // accumulated twisting moment vector (3)
       BPH_MB = 7,        // accumulated bending moment vector (3)
       BPH_STATE = 10,    // 0 intact, else BondParallel break mode
-      BPH_NHIST = 11};
+      BPH_KINK = 11,     // rotation accumulated past the kink moment, rad
+      BPH_NHIST = 12};
 
 // The history lives with the atom that stores the bond (newton_bond on:
 // exactly one atom per bond), slot m of atom i for bond m of atom i.
