@@ -4,13 +4,18 @@
    0.8/1.2 m/s at 2000 rpm, for the default straw (the study's, as EDEM ran it:
    docs/straw-model.md section 3) and, with ``--weak F``, also for a straw whose table
    strengths are scaled by F, at ``--fidelity`` (default bench). Prints chopping rate,
-   throwing CV, torque and power mean/peak, bonds broken, retained mass, status.
+   throwing CV (and the CV counting noise alone would give), torque and power mean/peak,
+   bonds broken, retained mass, status; then, per response, its least-squares trend with
+   rotor speed and with forward speed over all replicates (slope, standard error, p) and
+   whether it rises beyond twice its error. ``--seeds N --first-seed F`` runs replicates;
+   ``--also FILE`` adds rows of an earlier run of this command to the table and the trends.
 2. Cost (``--cost``): wall time and particle-steps per second per preset (smoke, bench; the
    study preset is only sized, it is a cluster job), and the cost per active
    particle-step of our deck against the bare bonded-straw deck (the same straws, bonds and
    contacts, released together on a plane: no meshes, no feed loop, no output).
 
-Usage: python -m bench.dem [--sweep] [--cost] [--jobs 2] [--out bench/results/dem.json]
+Usage: python -m bench.dem [--sweep [--seeds N] [--first-seed F] [--also FILE]] [--cost]
+       [--jobs 2] [--out bench/results/dem.json]
 """
 
 from __future__ import annotations
@@ -23,6 +28,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -38,7 +45,8 @@ from solver.errors import SimulationError  # noqa: E402
 POINTS = [(1800, 1.0, 10.0), (2000, 1.0, 10.0), (2200, 1.0, 10.0), (2000, 0.8, 10.0),
           (2000, 1.2, 10.0)]
 KEYS = ("chopping_rate_pct", "chopping_rate_basis", "straws_sampled", "throwing_cv_pct",
-        "throwing_basis", "torque_mean_nm", "torque_peak_nm",
+        "throwing_basis", "throwing_cv_noise_pct", "thrown_pieces_effective",
+        "torque_mean_nm", "torque_peak_nm",
         "power_mean_w", "power_peak_w", "bonds_broken", "bonds_total", "straw_mass_in_kg",
         "retained_final_kg", "straws_entered")
 
@@ -60,10 +68,10 @@ def _one(args: tuple[dict[str, Any], str]) -> dict[str, Any]:
 
 
 def sweep(fidelity: str, weak: float | None, jobs: int, work: Path, *, seeds: int = 1,
-          dumps: str = "none") -> list[dict[str, Any]]:
+          first_seed: int = 1, dumps: str = "none") -> list[dict[str, Any]]:
     tasks = []
     for variant in ("study", "weakened") if weak is not None else ("study",):
-        for seed in range(1, seeds + 1):
+        for seed in range(first_seed, first_seed + seeds):
             for a, b, c in POINTS:
                 data: dict[str, Any] = {"rotor_speed_rpm": a, "forward_speed_m_s": b,
                                         "clearance_cm": c, "fidelity": fidelity,
@@ -77,6 +85,37 @@ def sweep(fidelity: str, weak: float | None, jobs: int, work: Path, *, seeds: in
     for row, (d, _) in zip(rows, tasks, strict=True):
         row["variant"] = "weakened" if "params" in d else "study"
     return rows
+
+
+TREND_RESPONSES = ("chopping_rate_pct", "torque_mean_nm", "power_mean_w", "bonds_broken")
+
+
+def trends(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Does a response rise with rotor speed (at B 1.0, C 10) and with forward speed (at A
+    2000, C 10), beyond the scatter of the replicates? Least-squares slope over every
+    completed run (replicates as separate points), its standard error and two-sided p
+    (scipy.stats.linregress), and the per-level means."""
+    from scipy import stats
+
+    out: dict[str, dict[str, Any]] = {}
+    for factor, key, fixed in (("A", "rotor_speed_rpm", ("forward_speed_m_s", 1.0)),
+                               ("B", "forward_speed_m_s", ("rotor_speed_rpm", 2000))):
+        runs = [r for r in rows if r["status"] == "completed" and r["variant"] == "study"
+                and r["spec"][fixed[0]] == fixed[1]]
+        for name in TREND_RESPONSES:
+            pts = [(float(r["spec"][key]), float(r[name])) for r in runs
+                   if r.get(name) is not None]
+            levels = sorted({x for x, _ in pts})
+            if len(levels) < 2:
+                continue
+            fit = stats.linregress([x for x, _ in pts], [y for _, y in pts])
+            out[f"{name} vs {factor}"] = {
+                "slope": float(fit.slope), "slope_se": float(fit.stderr),
+                "p_value": float(fit.pvalue), "runs": len(pts),
+                "means": {str(lv): float(np.mean([y for x, y in pts if x == lv]))
+                          for lv in levels},
+                "rises": bool(fit.slope > 2.0 * fit.stderr)}
+    return out
 
 
 def _active_particle_steps(spec: RunSpec, run_dir: Path) -> tuple[int, Any]:
@@ -179,7 +218,11 @@ def main() -> int:
                     help="also sweep a straw with the table's strengths x WEAK")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seeds", type=int, default=1,
-                    help="replicate runs per point (seeds 1..N; 1 is the default seed)")
+                    help="replicate runs per point (seeds F..F+N-1; 1 is the default seed)")
+    ap.add_argument("--first-seed", type=int, default=1, help="F: the first seed")
+    ap.add_argument("--also", type=Path, action="append", default=[],
+                    help="a JSON this command wrote earlier: its sweep rows join the table "
+                         "and the trends (replicates run at another time)")
     ap.add_argument("--dumps", default="none", choices=("none", "final", "keep"),
                     help="dump policy of the sweep's runs (keep: re-analysable)")
     ap.add_argument("--work", type=Path)
@@ -188,8 +231,9 @@ def main() -> int:
     work = args.work or Path(tempfile.mkdtemp(prefix="demdoe-bench-"))
     doc: dict[str, Any] = {"fidelity": args.fidelity, "weak_factor": args.weak}
     if args.sweep or not args.cost:
-        rows = sweep(args.fidelity, args.weak, args.jobs, work, seeds=args.seeds,
-                     dumps=args.dumps)
+        rows = [r for f in args.also for r in json.loads(f.read_text()).get("sweep", [])]
+        rows += sweep(args.fidelity, args.weak, args.jobs, work, seeds=args.seeds,
+                      first_seed=args.first_seed, dumps=args.dumps)
         doc["sweep"] = rows
         cols = ["variant", "A", "B", "C", "seed", *KEYS, "status", "wall_s"]
         print("\t".join(cols))
@@ -202,6 +246,9 @@ def main() -> int:
                                               r["wall_s"]]))
             if r["status"] != "completed":
                 print(f"  reason: {r.get('reason')}")
+        doc["trends"] = trends(rows)
+        for name, t in doc["trends"].items():
+            print(f"trend {name}: " + json.dumps(t))
     if args.cost:
         doc["cost"] = cost(work)
         for name, c in doc["cost"].items():

@@ -13,7 +13,9 @@ from solver.dem.post.readers import Frame, read_ave_time, read_breaks, read_dump
 from solver.dem.post.responses import (
     chopping_rate,
     cv_pct,
+    effective_pieces,
     field_passage_s,
+    noise_cv_pct,
     sampled_straws,
     steady_from,
 )
@@ -121,3 +123,19 @@ def test_steady_state_starts_when_the_first_fed_field_has_passed() -> None:
     got = steady_from(passage, 1.6)
     assert got == pytest.approx(0.8)
     assert steady_from(passage, 0.7) is None
+
+
+def test_throwing_noise_floor_is_the_cv_of_randomly_landing_pieces() -> None:
+    # Independent check by simulation: throw the same pieces into 5 areas at random many
+    # times; the root mean square of R2's own sample CV matches sqrt(K / n_eff).
+    rng = np.random.default_rng(7)
+    masses = rng.lognormal(-9.0, 0.8, 60)
+    k = 5
+    cvs = [cv_pct(np.bincount(rng.integers(0, k, masses.size), weights=masses, minlength=k))
+           for _ in range(4000)]
+    rms = float(np.sqrt(np.mean(np.square(np.array(cvs, dtype=float)))))
+    assert noise_cv_pct(masses, k) == pytest.approx(rms, rel=0.03)
+    assert effective_pieces(np.ones(40)) == pytest.approx(40.0)
+    assert effective_pieces(np.array([1.0, 1e-9, 1e-9])) == pytest.approx(1.0, rel=1e-6)
+    assert noise_cv_pct(np.ones(500), 5) == pytest.approx(10.0)  # the study's R2 scale
+    assert noise_cv_pct(np.ones(3), 1) is None

@@ -17,6 +17,13 @@ period is the machine's working state, from the moment the first fed field has p
 it (the chamber has filled; ``throwing_basis`` "steady") to the end; a run too short for
 that uses the whole discharge from the first straw out ("start_up"), which the filling
 chamber dominates. Across the width the same CV over equal strips is reported as an extra.
+
+A slice of the machine throws tens of pieces in a run, the field thousands: R2 of a run is
+then mostly counting noise. ``throwing_cv_noise_pct`` says how much: the CV the same pieces
+would give if each landed in a random area: its root mean square is sqrt(K / n_eff) with
+n_eff = M^2 / sum m^2 (Kish's effective number of pieces, M their mass, K areas; the sample
+CV, as R2 is). An R2 near it says nothing about
+the machine's uniformity; the study's 8-11 % needs n_eff of a few hundred.
 """
 
 from __future__ import annotations
@@ -42,6 +49,24 @@ def cv_pct(values: NDArray[np.float64]) -> float | None:
     if values.size < 2 or values.mean() <= 0.0:
         return None
     return float(values.std(ddof=1) / values.mean() * 100.0)
+
+
+def effective_pieces(masses: NDArray[np.float64]) -> float:
+    """Kish's effective number, (sum m)^2 / sum m^2: n for n equal pieces, fewer when a few
+    heavy pieces carry the mass."""
+    square = float(np.sum(masses**2))
+    return float(np.sum(masses)) ** 2 / square if square > 0.0 else 0.0
+
+
+def noise_cv_pct(masses: NDArray[np.float64], bins: int) -> float | None:
+    """Root mean square of the sample CV (percent) of the mass per bin when each piece lands
+    in one of ``bins`` bins at random. The bins' masses add up to M, so the sample mean is
+    M / K exactly, and E[sum (M_k - M/K)^2] = sum m^2 (K - 1) / K: over K - 1 and (M/K)^2,
+    CV^2 = K / n_eff."""
+    n_eff = effective_pieces(masses)
+    if bins < 2 or n_eff <= 0.0:
+        return None
+    return math.sqrt(bins / n_eff) * 100.0
 
 
 @dataclass(frozen=True)
@@ -166,7 +191,8 @@ def _throwing(exits: list[tuple[float | None, float | None, Fragment]], areas: i
     if not exits:
         return {"throwing_cv_pct": None, "throwing_basis": basis,
                 "sampling_area_mass_kg": None, "sampling_area_length_m": None,
-                "throwing_cv_width_pct": None}
+                "throwing_cv_width_pct": None, "throwing_cv_noise_pct": None,
+                "thrown_pieces_effective": 0.0}
     t = np.array([e[0] for e in exits], dtype=float)
     m = np.array([e[2].mass_kg for e in exits])
     y = np.array([e[1] for e in exits], dtype=float)
@@ -179,6 +205,8 @@ def _throwing(exits: list[tuple[float | None, float | None, Fragment]], areas: i
     return {
         "throwing_cv_pct": cv_pct(per_area),
         "throwing_basis": basis,
+        "throwing_cv_noise_pct": noise_cv_pct(m, areas),
+        "thrown_pieces_effective": effective_pieces(m),
         "sampling_area_mass_kg": per_area.tolist(),
         "sampling_area_length_m": span * speed / areas,
         "discharge_window_s": [start, end],
