@@ -107,8 +107,8 @@ class DemParameters(BaseModel):
     bond_shear_range: float = _non_negative(
         4.7e7, "N/m3", "half-width of the uniform random spread of kt between bonds")
     straw_kink_factor: float = _non_negative(
-        1.0, "-", "kink moment of the straw / Brazier's moment of its tube (0: it never "
-        "kinks, the chain bends elastically up to its failure moment); ours, not the study's")
+        0.0, "-", "kink moment of the straw / Brazier's moment of its tube (0, the default: "
+        "the study's straw, which never kinks; 1: Brazier's); ours, not the study's")
     # --- straw geometry as modelled ---
     straw_outer_diameter: float = _positive(6.6, "mm", "outer diameter of the straw tube")
     straw_inner_diameter: float = _non_negative(5.5, "mm",

@@ -538,7 +538,9 @@ def study_kink(params: DemParameters, ring: StrawProperties, pitch: float) -> Ki
 def study_target(params: DemParameters, contact_range: bool = True) -> StrawProperties:
     """The straw our chains reproduce by default: stiffness and strength of the study's
     ring tube as EDEM ran it (stress criterion and loss of contact, :class:`ContactRange`),
-    mass of the tube in its table (rho A_t L, the tube the chain stands for).
+    mass of the tube in its table (rho A_t L, the tube the chain stands for), and, if
+    ``straw_kink_factor`` > 0, the kink a hollow stem has before either (:func:`study_kink`;
+    docs/straw-model.md section 7).
 
     ``contact_range=False`` is the stress-only reading of the table (failure loads ~40x and
     15x higher): a straw that stretches ~11x its length before breaking, which blade

@@ -20,7 +20,9 @@ SMOKE = fidelity_preset("smoke")
 BREAKING = {"bond_normal_stiffness_per_area": 3.0e10,
             "bond_tangential_stiffness_per_area": 2.7e10,
             "bond_normal_strength": 4.4e6, "straw_kink_factor": 0.0}
-ELASTIC = parameters_from_mapping({"straw_kink_factor": 0.0})  # the study's straw, no kink
+ELASTIC = DemParameters()  # the study's straw: no kink
+KINKED = parameters_from_mapping({"straw_kink_factor": 1.0})  # the same straw, kinking at
+# Brazier's moment
 
 
 def test_small_deflection_stiffness_matches_beam_theory(tmp_path: Path) -> None:
@@ -55,12 +57,12 @@ def test_bending_curve_shows_linear_nonlinear_and_fracture(tmp_path: Path) -> No
     assert (tmp_path / result.files["plot"]).read_text().lstrip().startswith("<?xml")
 
 
-def test_study_straw_on_rollers_kinks_at_mid_span_and_tears(tmp_path: Path) -> None:
-    # The default straw kinks (Brazier) at M_k = 1.23 EI / l, well within what a simply
+def test_kinking_straw_on_rollers_kinks_at_mid_span_and_tears(tmp_path: Path) -> None:
+    # The kinking straw (Brazier) kinks at M_k = 1.23 EI / l, well within what a simply
     # supported elastica carries: linear bending up to the kink (4 M_k / l at the
     # small-deflection deflection 4 M_k / (l k)), a plateau while the hinge turns (the
     # nonlinear stage), then the hinge tears at mid-span and the load drops to nothing.
-    params = DemParameters()
+    params = KINKED
     result = run_bending(params, SMOKE, tmp_path)
     f, stages = result.figures, result.details["stages"]
     assert f["supports"] == "rollers" and f["kinked"]
@@ -79,8 +81,8 @@ def test_study_straw_on_rollers_kinks_at_mid_span_and_tears(tmp_path: Path) -> N
     assert f["ei_simulated_n_m2"] == pytest.approx(f["ei_beam_theory_n_m2"], rel=0.10)
 
 
-def test_unkinked_straw_on_rollers_slides_through_without_breaking(tmp_path: Path) -> None:
-    # The study's straw without the kink: its failure moment is above what a simply
+def test_study_straw_on_rollers_slides_through_without_breaking(tmp_path: Path) -> None:
+    # The study's straw (no kink): its failure moment is above what a simply
     # supported elastica can carry on a 60 mm span, so it must slide in over the grooved
     # rollers, lose load and break nothing; the groove keeps it on the rig (no sphere leaves
     # the box, which analyse() would report as an error).
@@ -96,8 +98,8 @@ def test_unkinked_straw_on_rollers_slides_through_without_breaking(tmp_path: Pat
     assert f["kinetic_to_work_ratio"] < 0.05
 
 
-def test_unkinked_straw_pinned_shows_three_stages_and_breaks_at_mid_span(tmp_path: Path) -> None:
-    # Pinned at the supports (no sliding in), the unkinked straw bends linearly, stiffens as
+def test_study_straw_pinned_shows_three_stages_and_breaks_at_mid_span(tmp_path: Path) -> None:
+    # Pinned at the supports (no sliding in), the study's straw bends linearly, stiffens as
     # it stretches (membrane tension) and breaks at mid-span with the load dropping to ~0.
     params = ELASTIC
     result = run_bending(params, SMOKE, tmp_path, supports="pinned")

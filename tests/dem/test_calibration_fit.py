@@ -56,8 +56,13 @@ def test_calibration_hits_target_ei_and_writes_a_params_file(tmp_path: Path) -> 
 
 
 @pytest.mark.liggghts
-def test_calibration_hits_target_shear_and_bending_peaks(tmp_path: Path) -> None:
-    base = parameters_from_mapping(STIFF)
+@pytest.mark.parametrize(("kink", "fitted"), [(0.0, "bond_normal_strength"),
+                                              (1.0, "straw_kink_factor")])
+def test_calibration_hits_target_shear_and_bending_peaks(tmp_path: Path, kink: float,
+                                                         fitted: str) -> None:
+    # An unkinked straw peaks at fracture (sigma_max is fitted); a kinking one at its kink
+    # (the kink factor is fitted, sigma_max left alone)
+    base = parameters_from_mapping({**STIFF, "straw_kink_factor": kink})
     targets = Targets(shear_peak_load_n=150.0, bending_peak_load_n=8.0)
     result = calibrate(base, targets, SMOKE, tmp_path)
     assert result.converged == {"bending_peak_load_n": True, "shear_peak_load_n": True}
@@ -65,10 +70,10 @@ def test_calibration_hits_target_shear_and_bending_peaks(tmp_path: Path) -> None
     assert finals["shear_peak_load_n"].measured == pytest.approx(150.0, rel=0.03)
     assert finals["bending_peak_load_n"].measured == pytest.approx(8.0, rel=0.03)
     assert result.params.bond_tangential_strength < base.bond_tangential_strength
-    # the straw kinks, so its bending peak is the kink's: the kink factor was fitted
-    assert finals["bending_peak_load_n"].parameter == "straw_kink_factor"
-    assert result.params.straw_kink_factor != base.straw_kink_factor
-    assert result.params.bond_normal_strength == base.bond_normal_strength
+    assert finals["bending_peak_load_n"].parameter == fitted
+    assert getattr(result.params, fitted) != getattr(base, fitted)
+    other = ({"bond_normal_strength", "straw_kink_factor"} - {fitted}).pop()
+    assert getattr(result.params, other) == getattr(base, other)
     assert len(result.iterations) <= 8
 
 

@@ -68,14 +68,10 @@ def straw_along_x(prep: PreparedRun, centre: tuple[float, float, float]) -> NDAr
 
 
 def probe(physics: dict[str, Any], run_dir: Path, place: Callable[[PreparedRun], Straws],
-          body: Callable[[PreparedRun], list[str]],
-          params: dict[str, float] | None = None) -> Probe:
-    """Prepare the device run with ``physics`` (and material ``params``), put the probe's
-    straws in its data file and run its machine with ``body`` instead of the feed."""
-    spec = {**POINT, "physics": physics, "dumps": "none"}
-    if params:
-        spec["params"] = params
-    prep = prepare_run(parse_spec(spec), run_dir)
+          body: Callable[[PreparedRun], list[str]]) -> Probe:
+    """Prepare the device run with ``physics``, put the probe's straws in its data file and run
+    its machine with ``body`` instead of the feed."""
+    prep = prepare_run(parse_spec({**POINT, "physics": physics, "dumps": "none"}), run_dir)
     straws = place(prep)
     write_data(run_dir / DATA_FILE, prep.plan.chain, straws,
                Box(lo=prep.box.lo, hi=prep.box.hi))
@@ -240,9 +236,7 @@ def test_a_root_freed_behind_the_outlet_is_never_rooted_again(tmp_path: Path) ->
     stem 2's root is ahead all along. After the regroup that the release loop runs at every
     batch, only stem 2's root may be held: re-freezing stem 1 would fix the velocity it had
     then (it once sent a root through the ground and out of the box). A held root keeps its
-    velocity exactly, a free one does not. The stems do not kink here: this is about the
-    regroup, and a kinking stem folds as it topples, so its root slides back instead of
-    coming back ahead of the outlet."""
+    velocity exactly, a free one does not."""
     def place(prep: PreparedRun) -> Straws:
         rc = prep.plan.chain.contact_radius
         x_out = prep.geometry.outlet.plane_x_m
@@ -262,7 +256,7 @@ def test_a_root_freed_behind_the_outlet_is_never_rooted_again(tmp_path: Path) ->
                 *regroup_roots(), "write_dump all custom held.dump id mol x y z vx vy vz",
                 f"run {prep.plan.steps_for(0.05)}"]
 
-    p = probe({}, tmp_path, place, body, params={"straw_kink_factor": 0.0})
+    p = probe({}, tmp_path, place, body)
     log = (tmp_path / "log.probe").read_text()
     held = [int(line.split()[0]) for line in log.splitlines()
             if line.endswith("atoms in group roots")]

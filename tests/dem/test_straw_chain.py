@@ -251,8 +251,13 @@ def test_brazier_moment_by_hand() -> None:
     assert err.value.field == "straw_poisson_ratio"
 
 
-def test_study_straw_kinks_below_its_failure_moment_and_tears_where_the_ring_tube_breaks() -> None:
-    target = study_target(PARAMS)
+KINKED = DemParameters(straw_kink_factor=1.0)
+
+
+def test_kinking_straw_kinks_below_its_failure_moment_and_tears_where_the_ring_tube_breaks(
+) -> None:
+    assert study_target(PARAMS).kink is None  # the study's straw does not kink
+    target = study_target(KINKED)
     kink = target.kink
     assert kink is not None
     ring = study_ring_tube(PARAMS)
@@ -275,8 +280,8 @@ def test_study_straw_kinks_below_its_failure_moment_and_tears_where_the_ring_tub
 
 
 def test_kink_is_carried_by_the_bond_and_kept_by_coarse_graining() -> None:
-    fine = study_chain(PARAMS)
-    assert fine.bond.kink == study_target(PARAMS).kink
+    fine = study_chain(KINKED)
+    assert fine.bond.kink is not None and fine.bond.kink == study_target(KINKED).kink
     assert fine.properties().kink == fine.bond.kink
     coarse = coarse_grain(fine, 3.3e-3)
     assert coarse.bond.kink == fine.bond.kink  # a property of the straw, not the spheres

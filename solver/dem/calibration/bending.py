@@ -22,9 +22,9 @@ Supports (``supports=``):
   a simply supported elastic beam cannot take a mid-span moment above ``ELASTICA_MAX_MOMENT``
   EI / l however far it is pushed (its load peaks at 6.67 EI / l^2 and falls), so a straw
   whose peak moment (its kink's, or without a kink its failure moment) is above that slides
-  through without breaking (noted in the result). The default straw kinks (``Kink``) at
-  1.23 EI / l, 0.43 of that limit: it bends, yields at the kink (the nonlinear stage) and
-  tears there (the load drop).
+  through without breaking (noted in the result). A straw that kinks (``Kink``;
+  ``straw_kink_factor`` 1: at 1.23 EI / l, 0.43 of that limit) bends, yields at the kink
+  (the nonlinear stage) and tears there (the load drop).
 * ``"pinned"``: the same grooved supports, and the straw pinned to them at the two support
   points (free to rotate, not to slide in: a pin through the straw at each support, an
   axially restrained three-point bend). The straw then stretches as it bends (membrane

@@ -115,6 +115,19 @@ static inline void rotate_perpendicular(double *v, const double *n,
 }
 
 /* ----------------------------------------------------------------------
+   slot of atom i's bond of this type to tag jtag, -1 if none: inlined into
+   the bond loop (a call per bond and step costs more than the search)
+------------------------------------------------------------------------- */
+
+static inline int slot_of(const int *num_bond, int **bond_atom, int **bond_type,
+                          int i, int jtag, int type)
+{
+  for (int m = 0; m < num_bond[i]; m++)
+    if (bond_atom[i][m] == jtag && bond_type[i][m] == type) return m;
+  return -1;
+}
+
+/* ----------------------------------------------------------------------
    cos and sin of the small per-step spin angle: series to within
    round-off of libm for |a| < 1e-3 (next terms a^6/720, a^7/5040)
 ------------------------------------------------------------------------- */
@@ -387,12 +400,7 @@ void BondParallel::open_events()
 
 int BondParallel::find_slot(int i, int jtag, int type)
 {
-  int *num_bond = atom->num_bond;
-  int **bond_atom = atom->bond_atom;
-  int **bond_type = atom->bond_type;
-  for (int m = 0; m < num_bond[i]; m++)
-    if (bond_atom[i][m] == jtag && bond_type[i][m] == type) return m;
-  return -1;
+  return slot_of(atom->num_bond,atom->bond_atom,atom->bond_type,i,jtag,type);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -526,6 +534,38 @@ void BondParallel::compute(int eflag, int vflag)
   // the bond list was rebuilt: were missing partners gone, or elsewhere?
   if (comm->nprocs > 1 && neighbor->ncalls != missing_ncalls) resolve_missing();
 
+  const int nbondlist = neighbor->nbondlist;
+  if (nbondlist > maxpre) {
+    maxpre = nbondlist + nbondlist/4 + 16;
+    memory->destroy(pre_slot);
+    memory->destroy(pre);
+    memory->create(pre_slot,maxpre,"bond:pre_slot");
+    memory->create(pre,maxpre*NPRE,"bond:pre");
+  }
+
+  compute_list(eflag);
+
+  if (events_pending) {
+    fflush(events);
+    events_pending = 0;
+  }
+}
+
+/* ----------------------------------------------------------------------
+   the bonds of the list. Compiled twice, for x86-64-v3 (AVX2, FMA) and
+   for the baseline, the first the CPU runs chosen at load time (GCC
+   target_clones; a virtual function cannot be cloned, hence this one):
+   the straight-line double arithmetic of a bond is what FMA and the
+   wider register file shorten (30 % fewer instructions, callgrind).
+   With FMA the last bits of a force differ from the baseline build's;
+   one binary on one CPU is deterministic, serial and MPI alike.
+------------------------------------------------------------------------- */
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("arch=x86-64-v3","default")))
+#endif
+void BondParallel::compute_list(int eflag)
+{
   double **x = atom->x;
   double **v = atom->v;
   double **omega = atom->omega;
@@ -544,14 +584,6 @@ void BondParallel::compute(int eflag, int vflag)
   // time has passed: increments then would load the bond a second time
   const double dt = update->setupflag ? 0.0 : update->dt;
 
-  if (nbondlist > maxpre) {
-    maxpre = nbondlist + nbondlist/4 + 16;
-    memory->destroy(pre_slot);
-    memory->destroy(pre);
-    memory->create(pre_slot,maxpre,"bond:pre_slot");
-    memory->create(pre,maxpre*NPRE,"bond:pre");
-  }
-
   // first pass: what needs no more than positions and the stored loads,
   // i.e. the square roots and divisions, many bonds at a time (in the
   // second pass they would stall each bond's long chain of dependencies)
@@ -563,7 +595,7 @@ void BondParallel::compute(int eflag, int vflag)
     const int type = bondlist[n][2];
     if (type <= 0) continue;
     // the owner's slot of this bond (type > 0: not broken since reneighbor)
-    const int m = find_slot(i1,tag[i2],type);
+    const int m = slot_of(num_bond,bond_atom,bond_type,i1,tag[i2],type);
     if (m < 0) continue;
     const double *xi = x[i1], *xj = x[i2];
     const double d0 = xj[0]-xi[0], d1 = xj[1]-xi[1], d2 = xj[2]-xi[2];
@@ -593,7 +625,7 @@ void BondParallel::compute(int eflag, int vflag)
     if (bond_type[i1][m] != type) {
       // a second bond of the same pair and type, whose twin broke earlier
       // in this pass: its own slot and stored loads
-      m = find_slot(i1,tag[i2],type);
+      m = slot_of(num_bond,bond_atom,bond_type,i1,tag[i2],type);
       if (m < 0) continue;
       h = fix_hist->slot(i1,m);
       double ft2 = dot3(&h[BPH_FT],&h[BPH_FT]), mb2 = dot3(&h[BPH_MB],&h[BPH_MB]);
@@ -781,11 +813,6 @@ void BondParallel::compute(int eflag, int vflag)
       double d12[3] = {-del[0],-del[1],-del[2]};
       tally(i1,i2,nlocal,ebond,d12,F1);
     }
-  }
-
-  if (events_pending) {
-    fflush(events);
-    events_pending = 0;
   }
 }
 

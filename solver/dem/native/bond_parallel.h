@@ -92,6 +92,7 @@ class BondParallel : public Bond {
   bigint missing_ncalls;   // neighbor->ncalls when the list was last decided
 
   void allocate();
+  void compute_list(int);
   void derive_type_constants();
   void type_constants(int, double, TypeConst &) const;
   int find_slot(int, int, int);
