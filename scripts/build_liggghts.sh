@@ -146,10 +146,11 @@ done
 cp "$native"/*.cpp "$native"/*.h "$tree/src/"
 # dump_mesh_vtk needs VTK, which we do not build against.
 rm -f "$tree"/src/dump_mesh_vtk.cpp "$tree"/src/dump_mesh_vtk.h
-# Our bond loop at -O3 (inlined, unrolled 3-vectors); the engine keeps its own -O2, so the
-# bonded and unbonded benchmark decks differ only by our code (docs/liggghts-build.md).
+# Our bond loop at -O3 (inlined, unrolled 3-vectors), without fused multiply-adds so that
+# its AVX2 clone computes what the baseline does, bit for bit; the engine keeps its own -O2,
+# so the bonded and unbonded benchmark decks differ only by our code (docs/liggghts-build.md).
 for mk in "$tree/src/MAKE/Makefile.serial" "$tree/src/MAKE/Makefile.mpi"; do
-  printf '\n# demdoe\nbond_parallel.o: CCFLAGS += -O3\n' >> "$mk"
+  printf '\n# demdoe\nbond_parallel.o: CCFLAGS += -O3 -ffp-contract=off\n' >> "$mk"
 done
 jobs="${DEMDOE_BUILD_JOBS:-$(nproc)}"
 buildlog="$dest/build.log"

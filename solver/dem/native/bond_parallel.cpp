@@ -552,13 +552,12 @@ void BondParallel::compute(int eflag, int vflag)
 }
 
 /* ----------------------------------------------------------------------
-   the bonds of the list. Compiled twice, for x86-64-v3 (AVX2, FMA) and
-   for the baseline, the first the CPU runs chosen at load time (GCC
-   target_clones; a virtual function cannot be cloned, hence this one):
-   the straight-line double arithmetic of a bond is what FMA and the
-   wider register file shorten (30 % fewer instructions, callgrind).
-   With FMA the last bits of a force differ from the baseline build's;
-   one binary on one CPU is deterministic, serial and MPI alike.
+   the bonds of the list. Compiled twice, for x86-64-v3 (AVX2) and for
+   the baseline, the first the CPU runs chosen at load time (GCC
+   target_clones; a virtual function cannot be cloned, hence this one).
+   The build turns floating-point contraction off for this file: without
+   fused multiply-adds both clones do the same IEEE operations in the same
+   order (a chaotic heap would otherwise take another path on another CPU).
 ------------------------------------------------------------------------- */
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
