@@ -289,3 +289,12 @@ def test_kink_is_carried_by_the_bond_and_kept_by_coarse_graining() -> None:
     with pytest.raises(InputError) as err:
         Kink(moment=1e-3, rotation=0.0)
     assert err.value.field == "kink_rotation"
+
+
+def test_the_kinking_example_params_file_makes_the_straw_kink() -> None:
+    from pathlib import Path
+
+    from solver.dem.materials import load_parameters
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "kinking_straw.yaml"
+    assert study_target(load_parameters(path)).kink == study_target(KINKED).kink
