@@ -122,11 +122,17 @@ class StrawProperties:
     kink: Kink | None = None  # None: bends elastically up to failure_moment
 
     @property
+    def governing_kink(self) -> Kink | None:
+        """The kink, if the straw kinks before it fails in bending (else it never shows)."""
+        if self.kink is not None and self.kink.moment < self.failure_moment:
+            return self.kink
+        return None
+
+    @property
     def peak_moment(self) -> float:
         """The largest bending moment the straw carries: its kink's, if it kinks first."""
-        if self.kink is not None and self.kink.moment < self.failure_moment:
-            return self.kink.moment
-        return self.failure_moment
+        kink = self.governing_kink
+        return self.failure_moment if kink is None else kink.moment
 
     def relative_differences(self, other: StrawProperties) -> dict[str, float]:
         """(other - self) / self for every numeric property, to say how far a model is off

@@ -129,8 +129,8 @@ def plan_bending(params: DemParameters, fid: CalibrationFidelity, *, time_step: 
     # beam-theory deflection at fracture: to the peak moment, plus the kinked hinge's
     # rotation (each half-span turns by half of it about its support: 4 dz / l = rotation)
     fracture = 4.0 * props.peak_moment / span / k_theory
-    if props.kink is not None and props.kink.moment < props.failure_moment:
-        fracture += props.kink.rotation * span / 4.0
+    if props.governing_kink is not None:
+        fracture += props.governing_kink.rotation * span / 4.0
     limit = MAX_TRAVEL_SPAN_FRACTION * span
     travel = min(limit, OVERSHOOT * fracture) if max_deflection is None else min(
         limit, max_deflection)

@@ -156,16 +156,13 @@ def calibrate(base: DemParameters, targets: Targets, fid: CalibrationFidelity, w
             return float(r.figures["peak_load_n"])
         goal_peak = targets.bending_peak_load_n
         strength_base = params
-        if study_target(params).kink is not None:
-            params = _proportional(
-                "bending_peak_load_n", "straw_kink_factor", strength_base, goal_peak,
-                lambda p, x: _with(p, straw_kink_factor=x), peak_run,
-                params.straw_kink_factor, tol, max_runs, result)
-        else:
-            params = _proportional(
-                "bending_peak_load_n", "bond_normal_strength", strength_base, goal_peak,
-                lambda p, x: _with(p, bond_normal_strength=x), peak_run,
-                params.bond_normal_strength, tol, max_runs, result)
+        # what sets the peak: the kink if the straw kinks first, else the bond strength
+        knob = ("straw_kink_factor" if study_target(params).kink is not None
+                else "bond_normal_strength")
+        params = _proportional(
+            "bending_peak_load_n", knob, strength_base, goal_peak,
+            lambda p, x: _with(p, **{knob: x}), peak_run,
+            getattr(params, knob), tol, max_runs, result)
 
     if targets.shear_peak_load_n is not None:
         def shear_run(p: DemParameters, run: int) -> float:
