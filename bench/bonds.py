@@ -20,10 +20,14 @@ Every deck starts with the same small seeded random velocities and spins (a few 
 without them all spheres of a straw in this regular stack feel the same forces, the straws
 move as rigid bodies and the bonds never carry a load, which would time a bond style with
 nothing to do.
-Particle-steps/s = atoms x steps / loop time (LIGGGHTS' own "Loop time").
+Particle-steps/s = atoms x steps / loop time (LIGGGHTS' own "Loop time"). Every deck runs
+``--repeats`` times, the decks taking turns, and the fastest run of each counts: on a shared
+machine noise only ever adds time (the same unbonded deck has been seen 30 % apart within
+one run), so the minimum is the estimate of the deck's own cost, and the table shows the
+spread (slowest / fastest) beside it.
 Target (issue 3): bonds cost at most 25 % more per particle-step (ratio <= 1.25).
 
-Usage: python -m bench.bonds [--steps 4000] [--out bench/results/bonds.json]
+Usage: python -m bench.bonds [--steps 4000] [--repeats 3] [--out bench/results/bonds.json]
 """
 
 from __future__ import annotations
@@ -171,11 +175,11 @@ def deck(kind: str, chain: StrawChain, straws: int, steps: int, dt: float,
     return path
 
 
-def measure(kind: str, size: str, steps: int, work: Path) -> dict[str, Any]:
+def measure(kind: str, size: str, steps: int, work: Path, repeat: int = 0) -> dict[str, Any]:
     radius, straws = SIZES[size]
     chain = _chain(radius)
     dt = 0.5 * chain_time_steps(chain, DemParameters(), 1.0).recommended
-    run_dir = work / f"{size}_{kind}"
+    run_dir = work / f"{size}_{kind}_{repeat}"
     run_dir.mkdir(parents=True)
     path = deck(kind, chain, straws, steps, dt, run_dir)
     binary = Path(shutil.which("liggghts") or "") if kind == "stock" else liggghts_binary()
@@ -204,17 +208,27 @@ def _n(value: float | None) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=4000)
+    ap.add_argument("--repeats", type=int, default=3, help="runs per deck (fastest counts)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "bonds.json")
     args = ap.parse_args(argv)
     kinds = ["bonded", "unbonded", "bonded_excl"] + (["stock"] if shutil.which("liggghts")
                                                      else [])
-    rows: list[dict[str, Any]] = []
+    if args.repeats < 1:
+        ap.error("--repeats must be at least 1")
+    runs: dict[tuple[str, str], list[dict[str, Any]]] = {}
     with tempfile.TemporaryDirectory(prefix="demdoe-bonds-") as tmp:
-        for size in SIZES:
-            for kind in kinds:
-                rows.append(measure(kind, size, args.steps, Path(tmp)))
+        for repeat in range(args.repeats):
+            for size in SIZES:
+                for kind in kinds:
+                    runs.setdefault((size, kind), []).append(
+                        measure(kind, size, args.steps, Path(tmp), repeat))
+    rows: list[dict[str, Any]] = []
+    for tries in runs.values():
+        best = min(tries, key=lambda r: r["loop_s"])
+        rows.append({**best, "repeats": len(tries), "loop_s_all": [r["loop_s"] for r in tries],
+                     "spread": max(r["loop_s"] for r in tries) / best["loop_s"]})
     summary = {}
-    print(f"{'size':7s} {'kind':11s} {'atoms':>6s} {'steps':>6s} {'loop s':>8s} "
+    print(f"{'size':7s} {'kind':11s} {'atoms':>6s} {'steps':>6s} {'loop s':>8s} {'spread':>6s} "
           f"{'p-steps/s':>11s} {'cost vs unbonded':>17s} {'neighbors':>9s} {'contacts':>8s} "
           f"{'bonds':>5s}  pair/bond/neigh/other s")
     for size in SIZES:
@@ -222,17 +236,24 @@ def main(argv: list[str] | None = None) -> int:
         for r in (r for r in rows if r["size"] == size):
             r["cost_ratio_vs_unbonded"] = base["particle_steps_per_s"] / r["particle_steps_per_s"]
             print(f"{size:7s} {r['kind']:11s} {r['atoms']:6d} {r['steps']:6d} "
-                  f"{r['loop_s']:8.2f} {r['particle_steps_per_s']:11.4g} "
+                  f"{r['loop_s']:8.3f} {r['spread']:6.2f} {r['particle_steps_per_s']:11.4g} "
                   f"{r['cost_ratio_vs_unbonded']:17.3f} {_n(r['neighbors']):>9s} "
                   f"{_n(r['contacts_mean']):>8s} {_n(r['bonds_intact_end']):>5s}  " + "/".join(
                       f"{r['breakdown_s'].get(k, 0.0):.2f}" for k in ("pair", "bond", "neigh",
                                                                      "other")))
         bonded = next(r for r in rows if r["size"] == size and r["kind"] == "bonded")
         excl = next(r for r in rows if r["size"] == size and r["kind"] == "bonded_excl")
+        bond_s = bonded["breakdown_s"].get("bond", 0.0)
         summary[size] = {"bond_cost_ratio": bonded["cost_ratio_vs_unbonded"],
+                         "bond_ns_per_bond_step": 1e9 * bond_s / (
+                             bonded["steps"] * (bonded["bonds_intact_end"] or 1)),
                          "device_style_exclude_ratio": excl["cost_ratio_vs_unbonded"],
                          "target_ratio": 1.25,
                          "meets_target": bonded["cost_ratio_vs_unbonded"] <= 1.25}
+    for size, sm in summary.items():
+        print(f"{size}: bonded / unbonded {sm['bond_cost_ratio']:.3f} (target <= 1.25: "
+              f"{'met' if sm['meets_target'] else 'not met'}), bond time "
+              f"{sm['bond_ns_per_bond_step']:.1f} ns per bond-step")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"rows": rows, "summary": summary}, indent=2) + "\n")
     print(f"wrote {args.out}")

@@ -6,16 +6,17 @@
    strengths are scaled by F, at ``--fidelity`` (default bench). Prints chopping rate,
    throwing CV (and the CV counting noise alone would give), torque and power mean/peak,
    bonds broken, retained mass, status; then, per response, its least-squares trend with
-   rotor speed and with forward speed over all replicates (slope, standard error, p) and
-   whether it rises beyond twice its error. ``--seeds N --first-seed F`` runs replicates;
+   rotor speed and with forward speed over all replicates (slope, standard error, p; and
+   with the seed as a block, since a seed fixes the feed) and whether it rises beyond twice
+   its error. ``--seeds N --first-seed F`` runs replicates;
    ``--also FILE`` adds rows of an earlier run of this command to the table and the trends.
 2. Cost (``--cost``): wall time and particle-steps per second per preset (smoke, bench; the
    study preset is only sized, it is a cluster job), and the cost per active
    particle-step of our deck against the bare bonded-straw deck (the same straws, bonds and
    contacts, released together on a plane: no meshes, no feed loop, no output).
 
-Usage: python -m bench.dem [--sweep [--seeds N] [--first-seed F] [--also FILE]] [--cost]
-       [--jobs 2] [--out bench/results/dem.json]
+Usage: python -m bench.dem [--sweep [--factor A|B] [--seeds N] [--first-seed F] [--also FILE]]
+       [--cost] [--jobs 2] [--out bench/results/dem.json]
 """
 
 from __future__ import annotations
@@ -67,12 +68,17 @@ def _one(args: tuple[dict[str, Any], str]) -> dict[str, Any]:
     return row
 
 
+FACTOR_POINTS = {"A": [p for p in POINTS if p[1] == 1.0],
+                 "B": [p for p in POINTS if p[0] == 2000], "both": POINTS}
+
+
 def sweep(fidelity: str, weak: float | None, jobs: int, work: Path, *, seeds: int = 1,
-          first_seed: int = 1, dumps: str = "none") -> list[dict[str, Any]]:
+          first_seed: int = 1, dumps: str = "none", factor: str = "both"
+          ) -> list[dict[str, Any]]:
     tasks = []
     for variant in ("study", "weakened") if weak is not None else ("study",):
         for seed in range(first_seed, first_seed + seeds):
-            for a, b, c in POINTS:
+            for a, b, c in FACTOR_POINTS[factor]:
                 data: dict[str, Any] = {"rotor_speed_rpm": a, "forward_speed_m_s": b,
                                         "clearance_cm": c, "fidelity": fidelity,
                                         "dumps": dumps, "seed": seed}
@@ -90,11 +96,32 @@ def sweep(fidelity: str, weak: float | None, jobs: int, work: Path, *, seeds: in
 TREND_RESPONSES = ("chopping_rate_pct", "torque_mean_nm", "power_mean_w", "bonds_broken")
 
 
+def _blocked_slope(pts: list[tuple[float, float, int]]) -> tuple[float, float, float] | None:
+    """Slope of y on x with one intercept per seed (a randomised block design), its standard
+    error and two-sided p; None without two seeds that each saw two levels. Why: a seed
+    fixes the feed (where and when each stem enters), and at the rotor-speed points the
+    feed does not depend on the factor, so the same seed is the same straw at every level
+    (common random numbers). The seed-to-seed part of the scatter then cancels in the
+    comparison, and the slope's error is the within-seed scatter only."""
+    import statsmodels.api as sm
+
+    seeds = sorted({s for _, _, s in pts if len({x for x, _, t in pts if t == s}) >= 2})
+    use = [p for p in pts if p[2] in seeds]
+    if len(seeds) < 2 or len(use) <= len(seeds) + 1:
+        return None
+    x = np.array([p[0] for p in use])
+    dummies = np.array([[float(p[2] == s) for s in seeds] for p in use])
+    fit = sm.OLS(np.array([p[1] for p in use]), np.column_stack([x, dummies])).fit()
+    return float(fit.params[0]), float(fit.bse[0]), float(fit.pvalues[0])
+
+
 def trends(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """Does a response rise with rotor speed (at B 1.0, C 10) and with forward speed (at A
     2000, C 10), beyond the scatter of the replicates? Least-squares slope over every
     completed run (replicates as separate points), its standard error and two-sided p
-    (scipy.stats.linregress), and the per-level means."""
+    (scipy.stats.linregress), and the per-level means; and the same slope with the seed as
+    a block (:func:`_blocked_slope`). "rises" is the blocked verdict where there is one
+    (slope > 2 standard errors), else the pooled one."""
     from scipy import stats
 
     out: dict[str, dict[str, Any]] = {}
@@ -103,18 +130,24 @@ def trends(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
         runs = [r for r in rows if r["status"] == "completed" and r["variant"] == "study"
                 and r["spec"][fixed[0]] == fixed[1]]
         for name in TREND_RESPONSES:
-            pts = [(float(r["spec"][key]), float(r[name])) for r in runs
-                   if r.get(name) is not None]
-            levels = sorted({x for x, _ in pts})
+            pts = [(float(r["spec"][key]), float(r[name]), int(r["spec"]["seed"]))
+                   for r in runs if r.get(name) is not None]
+            levels = sorted({x for x, _, _ in pts})
             if len(levels) < 2:
                 continue
-            fit = stats.linregress([x for x, _ in pts], [y for _, y in pts])
-            out[f"{name} vs {factor}"] = {
+            fit = stats.linregress([x for x, _, _ in pts], [y for _, y, _ in pts])
+            entry: dict[str, Any] = {
                 "slope": float(fit.slope), "slope_se": float(fit.stderr),
                 "p_value": float(fit.pvalue), "runs": len(pts),
-                "means": {str(lv): float(np.mean([y for x, y in pts if x == lv]))
+                "means": {str(lv): float(np.mean([y for x, y, _ in pts if x == lv]))
                           for lv in levels},
                 "rises": bool(fit.slope > 2.0 * fit.stderr)}
+            blocked = _blocked_slope(pts)
+            if blocked is not None:
+                entry.update(slope_blocked=blocked[0], slope_blocked_se=blocked[1],
+                             p_value_blocked=blocked[2],
+                             rises=bool(blocked[0] > 2.0 * blocked[1]))
+            out[f"{name} vs {factor}"] = entry
     return out
 
 
@@ -220,6 +253,8 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, default=1,
                     help="replicate runs per point (seeds F..F+N-1; 1 is the default seed)")
     ap.add_argument("--first-seed", type=int, default=1, help="F: the first seed")
+    ap.add_argument("--factor", choices=tuple(FACTOR_POINTS), default="both",
+                    help="sweep only the rotor-speed (A) or the forward-speed (B) points")
     ap.add_argument("--also", type=Path, action="append", default=[],
                     help="a JSON this command wrote earlier: its sweep rows join the table "
                          "and the trends (replicates run at another time)")
@@ -233,7 +268,8 @@ def main() -> int:
     if args.sweep or not args.cost:
         rows = [r for f in args.also for r in json.loads(f.read_text()).get("sweep", [])]
         rows += sweep(args.fidelity, args.weak, args.jobs, work, seeds=args.seeds,
-                      first_seed=args.first_seed, dumps=args.dumps)
+                      first_seed=args.first_seed, dumps=args.dumps,
+                      factor=args.factor)
         doc["sweep"] = rows
         cols = ["variant", "A", "B", "C", "seed", *KEYS, "status", "wall_s"]
         print("\t".join(cols))

@@ -16,7 +16,7 @@ set -euo pipefail
 
 # Bump when the build steps or flags below change, and keep solver/dem/binary.py in step
 # (tests/dem/test_native_build.py checks that both agree).
-RECIPE=2
+RECIPE=3
 SRC_SHA256=c18721d9a870c5170f03b91e4f1ffe13335c66ed1f0ff2c64ebd3be91c37867a
 SRC_TARBALL=liggghts_3.8.0+repack1.orig.tar.xz
 SRC_DIRNAME=LIGGGHTS-PUBLIC-3.8.0
@@ -147,10 +147,12 @@ cp "$native"/*.cpp "$native"/*.h "$tree/src/"
 # dump_mesh_vtk needs VTK, which we do not build against.
 rm -f "$tree"/src/dump_mesh_vtk.cpp "$tree"/src/dump_mesh_vtk.h
 # Our bond loop at -O3 (inlined, unrolled 3-vectors), without fused multiply-adds so that
-# its AVX2 clone computes what the baseline does, bit for bit; the engine keeps its own -O2,
-# so the bonded and unbonded benchmark decks differ only by our code (docs/liggghts-build.md).
+# its AVX2 clone computes what the baseline does, bit for bit, and without errno from sqrt
+# so that four square roots are one vector instruction (IEEE sqrt is exact either way); the
+# engine keeps its own -O2, so the bonded and unbonded benchmark decks differ only by our
+# code (docs/liggghts-build.md).
 for mk in "$tree/src/MAKE/Makefile.serial" "$tree/src/MAKE/Makefile.mpi"; do
-  printf '\n# demdoe\nbond_parallel.o: CCFLAGS += -O3 -ffp-contract=off\n' >> "$mk"
+  printf '\n# demdoe\nbond_parallel.o: CCFLAGS += -O3 -ffp-contract=off -fno-math-errno\n' >> "$mk"
 done
 jobs="${DEMDOE_BUILD_JOBS:-$(nproc)}"
 buildlog="$dest/build.log"

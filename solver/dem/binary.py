@@ -16,7 +16,7 @@ from pathlib import Path
 from solver.errors import SimulationError
 
 #: Must equal RECIPE in scripts/build_liggghts.sh (bumped when build steps or flags change).
-RECIPE = 2
+RECIPE = 3
 #: SHA-256 of Debian's liggghts_3.8.0+repack1.orig.tar.xz, the only upstream input.
 SOURCE_SHA256 = "c18721d9a870c5170f03b91e4f1ffe13335c66ed1f0ff2c64ebd3be91c37867a"
 FLAVOURS = ("serial", "mpi")

@@ -41,3 +41,34 @@ def test_trend_slope_error_and_verdict() -> None:
     assert not out["torque_mean_nm vs A"]["rises"]
     assert "power_mean_w vs A" not in out  # no values
     assert out["chopping_rate_pct vs B"]["runs"] == 5  # 4 replicates at 1.0 and one at 0.8
+
+
+def test_seed_as_block_removes_the_feed_scatter() -> None:
+    """Seeds that differ by a lot (their feed) but rise alike within themselves: the pooled
+    slope drowns in the seed-to-seed scatter, the blocked one does not; its slope and error
+    agree with a least-squares fit with one intercept per seed done here by numpy."""
+    rng = np.random.default_rng(11)
+    rows, offsets = [], rng.normal(0, 4, 6)
+    for seed, off in enumerate(offsets):
+        for a in (1800, 2000, 2200):
+            rows.append(_row(a, 1.0, 88 + off + 0.005 * (a - 1800) + rng.normal(0, 0.3),
+                             0.15, seed))
+    r1 = trends(rows)["chopping_rate_pct vs A"]
+    x = np.array([r["spec"]["rotor_speed_rpm"] for r in rows], dtype=float)
+    y = np.array([r["chopping_rate_pct"] for r in rows])
+    seeds = np.array([r["spec"]["seed"] for r in rows])
+    design = np.column_stack([x] + [(seeds == s).astype(float) for s in range(6)])
+    coef, res, *_ = np.linalg.lstsq(design, y, rcond=None)
+    sigma2 = float(res[0]) / (len(y) - design.shape[1])
+    se = np.sqrt(sigma2 * np.linalg.inv(design.T @ design)[0, 0])
+    assert r1["slope_blocked"] == pytest.approx(coef[0])
+    assert r1["slope_blocked_se"] == pytest.approx(se)
+    assert r1["slope"] < 2 * r1["slope_se"]  # pooled: not beyond the feed scatter
+    assert r1["rises"]  # blocked: it is
+
+
+def test_blocked_slope_needs_two_seeds_with_two_levels() -> None:
+    rows = [_row(1800, 1.0, 90.0, 0.1, 1), _row(2000, 1.0, 91.0, 0.1, 1),
+            _row(2200, 1.0, 92.5, 0.1, 2)]
+    r1 = trends(rows)["chopping_rate_pct vs A"]
+    assert "slope_blocked" not in r1 and r1["rises"] == (r1["slope"] > 2 * r1["slope_se"])

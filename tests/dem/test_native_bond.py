@@ -415,3 +415,59 @@ bond_coeff 1 {KN} {KT} 1e15 1e15 radius {RADIUS}
     totals = [r["KinEng"] + r["er"] + r["eb"] for r in rows]
     assert max(r["eb"] for r in rows) > 0.1 * totals[0]  # the bonds do take up energy
     assert max(totals) - min(totals) < 0.01 * totals[0]
+
+
+def _tumbling_chains(tmp_path: Path, chains: int = 8, n: int = 12) -> None:
+    """Free chains with arbitrary velocities and spins, one of them spinning so fast that
+    its axis turns by more than 1e-3 rad per step (the block kernel's exact fallbacks)."""
+    positions, bonds, mols, vel = [], [], [], []
+    for c in range(chains):
+        spin = 700.0 if c == chains - 1 else 90.0
+        for i in range(n):
+            positions.append((i * SPACING, c * 4e-3, 0.5e-3 * math.sin(c)))
+            mols.append(c + 1)
+            k = c * n + i
+            vel.append((0.05 * math.sin(k), 0.04 * math.cos(2 * k), -0.03 * math.sin(3 * k),
+                        spin * math.cos(k), -spin * math.sin(2 * k), spin * math.cos(5 * k)))
+            if i:
+                bonds.append((len(positions) - 1, len(positions)))
+    write_data(tmp_path / "data", positions, bonds, half_box=0.06, molecules=mols,
+               velocities=vel)
+
+
+@pytest.mark.parametrize("kink", ["", "kink 1e-10 0.02"], ids=["elastic", "kinking"])
+def test_four_bond_blocks_equal_the_scalar_loop_bit_for_bit(
+    binary: Path, tmp_path: Path, kink: str
+) -> None:
+    """The default kernel computes bonds four at a time; `kernel scalar` one at a time. With
+    bonds that bend, twist, break (and kink) during the run, both give the same positions,
+    velocities and spins to the last bit, and the same break events."""
+    _tumbling_chains(tmp_path)
+    dumps = {}
+    for kernel in ("blocks", "scalar"):
+        deck = tmp_path / f"in.{kernel}"
+        deck.write_text(
+            HEADER
+            + f"""read_data data
+bond_style parallel events {kernel}.events kernel {kernel}
+bond_coeff 1 {KN} {KT} 3e3 3e3 radius {RADIUS} damp 0.1 {kink}
+communicate single vel yes
+neighbor 0.0005 bin
+fix integr all nve/sphere
+timestep {DT}
+compute nb all bond/parallel
+thermo_style custom step c_nb[1] c_nb[2] c_nb[6]
+thermo 500
+run 3000
+write_dump all custom {kernel}.dump id x y z vx vy vz omegax omegay omegaz modify sort id """
+            + 'format "%d' + " %.17g" * 9 + '"\n'
+        )
+        run_liggghts(deck, tmp_path, timeout_s=60, binary=binary, log_name=f"log.{kernel}")
+        dumps[kernel] = (tmp_path / f"{kernel}.dump").read_text().splitlines()[9:]
+    broken = events(tmp_path / "blocks.events")
+    assert broken == events(tmp_path / "scalar.events")
+    assert 0 < len(broken) < 88 * 0.8  # some bonds broke, most did not
+    if kink:
+        assert any(e["mode"] == "kink" for e in broken)
+    assert len(dumps["blocks"]) == 96
+    assert dumps["blocks"] == dumps["scalar"]

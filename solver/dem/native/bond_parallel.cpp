@@ -48,9 +48,6 @@ using namespace LAMMPS_NS;
 
 #define HIST_FIX_ID "bond_parallel_history"
 
-// per bond-list entry, from the first pass of compute()
-enum {PRE_R = 0, PRE_RINV, PRE_TWIST, PRE_FT, PRE_MB, NPRE};
-
 static const char *mode_name[] = {"intact","normal","shear","partner_missing",
                                    "kink"};
 
@@ -78,7 +75,7 @@ static inline double len3(const double *a)
    the axial part, restore the magnitude (the bond turned, it did not
    unload), then turn it with the pair's mean spin about n over dt
    (c, s = cos and sin of that angle, the same for all vectors of the
-   bond). inv2 = 1/|v|^2 (0 for v = 0), from the first pass. With
+   bond). inv2 = 1/|v|^2 (0 for v = 0), computed early. With
    p = vn^2/|v|^2 the magnitude ratio is |v|/|v_perp| = 1/sqrt(1 - p),
    taken from its series while the axis turned by less than ~1e-3 rad per
    step (any stable time step): within round-off of the quotient of the
@@ -112,6 +109,20 @@ static inline void rotate_perpendicular(double *v, const double *n,
   } else {
     v[0] = p0; v[1] = p1; v[2] = p2;
   }
+}
+
+/* ----------------------------------------------------------------------
+   the bond's normal and shear stress, sigma = Fn/A + 2 |Mb| R/J and
+   tau = |Ft|/A + 2 |Mtw| R/J, from the magnitudes (one formula for the
+   strength check of both loops and for a kink's tear)
+------------------------------------------------------------------------- */
+
+static inline void bond_stresses(double A, double J, double R, double Fn,
+                                 double mb, double ft, double twist,
+                                 double &sigma, double &tau)
+{
+  sigma = Fn/A + 2.0*mb*R/J;
+  tau = ft/A + 2.0*fabs(twist)*R/J;
 }
 
 /* ----------------------------------------------------------------------
@@ -153,13 +164,15 @@ BondParallel::BondParallel(LAMMPS *lmp) : Bond(lmp)
   events_file = NULL;
   events = NULL;
   events_pending = 0;
+  kernel_blocks = 1;
   kn = kt = sigma_max = tau_max = rb = rb_factor = damp = NULL;
   kink_moment = kink_rotation = NULL;
   tconst = NULL;
   dcache = NULL;
-  maxpre = 0;
-  pre_slot = NULL;
-  pre = NULL;
+  slots = NULL;
+  blockable = NULL;
+  maxslots = 0;
+  slots_ncalls = -1;
   nmissing = maxmissing = 0;
   missing = NULL;
   missing_ncalls = -1;
@@ -185,13 +198,15 @@ BondParallel::~BondParallel()
   }
   delete [] tconst;
   delete [] dcache;
-  memory->destroy(pre_slot);
-  memory->destroy(pre);
   memory->destroy(missing);
+  memory->destroy(slots);
+  memory->destroy(blockable);
 }
 
 /* ----------------------------------------------------------------------
-   bond_style parallel [events FILE]
+   bond_style parallel [events FILE] [kernel blocks|scalar]
+   (kernel scalar: one bond at a time, the reference the four-bond blocks
+   are tested against; both give the same result, bit for bit)
 ------------------------------------------------------------------------- */
 
 void BondParallel::settings(int narg, char **arg)
@@ -203,6 +218,12 @@ void BondParallel::settings(int narg, char **arg)
       delete [] events_file;
       events_file = new char[strlen(arg[iarg+1])+1];
       strcpy(events_file,arg[iarg+1]);
+      iarg += 2;
+    } else if (strcmp(arg[iarg],"kernel") == 0) {
+      if (iarg+2 > narg) error->all(FLERR,"Illegal bond_style parallel command");
+      if (strcmp(arg[iarg+1],"blocks") == 0) kernel_blocks = 1;
+      else if (strcmp(arg[iarg+1],"scalar") == 0) kernel_blocks = 0;
+      else error->all(FLERR,"Illegal bond_style parallel command");
       iarg += 2;
     } else error->all(FLERR,"Illegal bond_style parallel command");
   }
@@ -534,15 +555,7 @@ void BondParallel::compute(int eflag, int vflag)
   // the bond list was rebuilt: were missing partners gone, or elsewhere?
   if (comm->nprocs > 1 && neighbor->ncalls != missing_ncalls) resolve_missing();
 
-  const int nbondlist = neighbor->nbondlist;
-  if (nbondlist > maxpre) {
-    maxpre = nbondlist + nbondlist/4 + 16;
-    memory->destroy(pre_slot);
-    memory->destroy(pre);
-    memory->create(pre_slot,maxpre,"bond:pre_slot");
-    memory->create(pre,maxpre*NPRE,"bond:pre");
-  }
-
+  if (update->setupflag || neighbor->ncalls != slots_ncalls) find_slots();
   compute_list(eflag);
 
   if (events_pending) {
@@ -552,16 +565,310 @@ void BondParallel::compute(int eflag, int vflag)
 }
 
 /* ----------------------------------------------------------------------
-   the bonds of the list. Compiled twice, for x86-64-v3 (AVX2) and for
-   the baseline, the first the CPU runs chosen at load time (GCC
-   target_clones; a virtual function cannot be cloned, hence this one).
-   The build turns floating-point contraction off for this file: without
-   fused multiply-adds both clones do the same IEEE operations in the same
-   order (a chaotic heap would otherwise take another path on another CPU).
+   each bond-list entry's slot, once per bond-list build. Local indices and
+   bond slots change only when neighbor rebuilds the list (atoms migrate
+   or are sorted then) or between runs (every setup searches again); a
+   bond that breaks meanwhile keeps its slot with a negative type, which
+   compute_list checks. Of two bonds of the same pair and type this finds
+   the first; compute_list searches again once that one broke.
+------------------------------------------------------------------------- */
+
+void BondParallel::find_slots()
+{
+  const int nbondlist = neighbor->nbondlist;
+  if (nbondlist > maxslots) {
+    maxslots = nbondlist + nbondlist/4 + 16;
+    memory->destroy(slots);
+    memory->destroy(blockable);
+    memory->create(slots,maxslots,"bond:slots");
+    memory->create(blockable,maxslots,"bond:blockable");
+  }
+  int **bondlist = neighbor->bondlist;
+  const int *tag = atom->tag;
+  for (int n = 0; n < nbondlist; n++) {
+    const int type = bondlist[n][2];
+    slots[n] = type > 0 ? slot_of(atom->num_bond,atom->bond_atom,atom->bond_type,
+                                  bondlist[n][0],tag[bondlist[n][1]],type) : -1;
+  }
+  slots_ncalls = neighbor->ncalls;
+
+  // a slot that two entries share (two bonds of the same pair and type) is
+  // left to the scalar loop, which finds the second its own slot once the
+  // first broke; marked by a count per owner slot
+  const int nlocal = atom->nlocal, per = atom->bond_per_atom;
+  int *uses = NULL;
+  memory->create(uses,nlocal*per > 0 ? nlocal*per : 1,"bond:uses");
+  memset(uses,0,sizeof(int)*(nlocal*per > 0 ? nlocal*per : 1));
+  for (int n = 0; n < nbondlist; n++)
+    if (slots[n] >= 0) uses[bondlist[n][0]*per + slots[n]]++;
+
+  // four entries from n on make a block if all are intact, have slots of
+  // their own, and are of one type with a fixed bond radius
+  int run = 0;       // entries ending at n that could join a block
+  for (int n = nbondlist - 1; n >= 0; n--) {
+    const int type = bondlist[n][2];
+    const int ok = slots[n] >= 0 && uses[bondlist[n][0]*per + slots[n]] == 1 &&
+      rb_factor[type] <= 0.0;
+    run = ok && (run == 0 || bondlist[n+1][2] == type) ? run + 1 : (ok ? 1 : 0);
+    blockable[n] = run >= 4;
+  }
+  memory->destroy(uses);
+}
+
+/* ----------------------------------------------------------------------
+   the bond of list entry n broke in this pass: its slot is gone, and no
+   block that holds it may start
+------------------------------------------------------------------------- */
+
+inline void BondParallel::entry_broke(int n)
+{
+  slots[n] = -1;
+  for (int k = n - 3 > 0 ? n - 3 : 0; k <= n; k++) blockable[k] = 0;
+}
+
+/* ----------------------------------------------------------------------
+   four bonds at once (GCC vector extensions: one AVX2 register per
+   quantity in the x86-64-v3 clone, two SSE2 halves in the baseline one).
+   Why: a bond's ~250 operations are one long dependency chain; four
+   independent chains side by side take about the time of one. The
+   arithmetic is the scalar loop's, operation for operation and in its
+   order (no contraction in this file), so each lane's result is the one
+   the scalar loop gives, bit for bit; `kernel scalar` is the reference.
+   Only the common path is vectorised: a lane that needs anything else (a
+   stored vector's axis turned by more than ~1e-3 rad, a spin angle beyond
+   the series, a bond past its kink moment) ends the block there, and the
+   scalar loop takes that bond. A block starts only where all four bonds
+   are intact, distinct, of one fixed-radius type and share the cached
+   damping. Loads are written back and forces added lane by lane, in the
+   bond list's order, as the scalar loop does (two bonds of a chain share
+   an atom). Returns the number of bonds done; the scalar loop takes the
+   next one.
+------------------------------------------------------------------------- */
+
+// (the -Wpsabi note on 32-byte vector arguments concerns calls between
+// objects; these helpers are always inlined)
+#pragma GCC diagnostic ignored "-Wpsabi"
+typedef double v4d __attribute__((vector_size(32)));
+typedef long v4l __attribute__((vector_size(32)));
+
+static inline __attribute__((always_inline)) v4d vabs(v4d a)
+{
+  return (v4d) ((v4l) a & (v4l) {0x7fffffffffffffffL,0x7fffffffffffffffL,
+                                 0x7fffffffffffffffL,0x7fffffffffffffffL});
+}
+
+static inline __attribute__((always_inline)) v4d vdot(const v4d *a,
+                                                        const v4d *b)
+{
+  return a[0]*b[0] + a[1]*b[1] + a[2]*b[2];
+}
+
+// rotate_perpendicular on four lanes: series scale only; lanes where the
+// scalar code would take its exact branch are flagged in `odd`
+static inline __attribute__((always_inline))
+void vrotate(v4d *v, const v4d *n, v4d inv2, v4l turn, v4d c, v4d s, v4l &odd)
+{
+  const v4d vn = vdot(v,n);
+  v4d p0 = v[0] - vn*n[0], p1 = v[1] - vn*n[1], p2 = v[2] - vn*n[2];
+  const v4d pr = vn*vn*inv2;
+  const v4l keep = inv2 == 0.0;
+  odd |= ~keep & ~(pr < 1e-6);
+  const v4d scale = 1.0 + pr*(0.5 + 0.375*pr);
+  p0 *= scale; p1 *= scale; p2 *= scale;
+  const v4d r0 = p0*c + (n[1]*p2 - n[2]*p1)*s;
+  const v4d r1 = p1*c + (n[2]*p0 - n[0]*p2)*s;
+  const v4d r2 = p2*c + (n[0]*p1 - n[1]*p0)*s;
+  v[0] = keep ? v[0] : (turn ? r0 : p0);
+  v[1] = keep ? v[1] : (turn ? r1 : p1);
+  v[2] = keep ? v[2] : (turn ? r2 : p2);
+}
+
+inline __attribute__((always_inline))
+int BondParallel::block4(int n0, double dt)
+{
+  int **bondlist = neighbor->bondlist;
+  const double *radius = atom->radius;
+  const double *rmass = atom->rmass;
+  if (!blockable[n0]) return 0;
+  const int type = bondlist[n0][2];
+  const int damped = damp[type] > 0.0;
+  const DampCache &dc = dcache[type];
+  int i1[4], i2[4], ms[4];
+  double *h[4];
+  for (int k = 0; k < 4; k++) {
+    i1[k] = bondlist[n0+k][0];
+    i2[k] = bondlist[n0+k][1];
+    ms[k] = slots[n0+k];
+  }
+  const v4d ri = {radius[i1[0]], radius[i1[1]], radius[i1[2]], radius[i1[3]]};
+  const v4d rj = {radius[i2[0]], radius[i2[1]], radius[i2[2]], radius[i2[3]]};
+  if (damped) {
+    const v4d mi = {rmass[i1[0]], rmass[i1[1]], rmass[i1[2]], rmass[i1[3]]};
+    const v4d mj = {rmass[i2[0]], rmass[i2[1]], rmass[i2[2]], rmass[i2[3]]};
+    const v4l other = (mi != dc.mi) | (mj != dc.mj) | (ri != dc.ri) | (rj != dc.rj);
+    if (other[0] | other[1] | other[2] | other[3]) return 0;
+  }
+  for (int k = 0; k < 4; k++) h[k] = fix_hist->slot(i1[k],ms[k]);
+
+  // per-atom arrays are one block of 3 doubles per atom (Memory::grow), so
+  // atom i's row is base + 3 i: no row pointer to load per atom
+  const double *x = atom->x[0], *v = atom->v[0], *omega = atom->omega[0];
+  const TypeConst &tc = tconst[type];
+#define LANES(a,c) ((v4d) {a[3*i1[0]+c], a[3*i1[1]+c], a[3*i1[2]+c], a[3*i1[3]+c]})
+#define LANESJ(a,c) ((v4d) {a[3*i2[0]+c], a[3*i2[1]+c], a[3*i2[2]+c], a[3*i2[3]+c]})
+#define HIST(c) ((v4d) {h[0][c], h[1][c], h[2][c], h[3][c]})
+
+  v4d xi[3], xj[3], vi[3], vj[3], wi[3], wj[3];
+  for (int c = 0; c < 3; c++) {
+    xi[c] = LANES(x,c); xj[c] = LANESJ(x,c);
+    vi[c] = LANES(v,c); vj[c] = LANESJ(v,c);
+    wi[c] = LANES(omega,c); wj[c] = LANESJ(omega,c);
+  }
+  v4d Ft[3] = {HIST(BPH_FT), HIST(BPH_FT+1), HIST(BPH_FT+2)};
+  v4d Mtw[3] = {HIST(BPH_MTW), HIST(BPH_MTW+1), HIST(BPH_MTW+2)};
+  v4d Mb[3] = {HIST(BPH_MB), HIST(BPH_MB+1), HIST(BPH_MB+2)};
+  v4d r0 = HIST(BPH_R0);
+#undef LANES
+#undef LANESJ
+#undef HIST
+
+  // the square roots and quotients: four at once, and off the chain of
+  // the increments (a sqrt per lane is one vsqrtpd with -fno-math-errno)
+  const v4d del[3] = {xj[0]-xi[0], xj[1]-xi[1], xj[2]-xi[2]};
+  const v4d rsq = vdot(del,del), tw2 = vdot(Mtw,Mtw);
+  v4d r, twist_len;
+  for (int l = 0; l < 4; l++) {
+    r[l] = sqrt(rsq[l]);
+    twist_len[l] = sqrt(tw2[l]);
+  }
+  const v4d rinv = 1.0/r;
+  const v4d ft2 = vdot(Ft,Ft), mb2 = vdot(Mb,Mb);
+  const v4d zero = {0.0,0.0,0.0,0.0};
+  const v4d ft_inv2 = ft2 > 0.0 ? 1.0/ft2 : zero;
+  const v4d mb_inv2 = mb2 > 0.0 ? 1.0/mb2 : zero;
+  v4l odd = r == 0.0;       // the scalar loop skips a bond of length 0
+  const v4d nrm[3] = {del[0]*rinv, del[1]*rinv, del[2]*rinv};
+  r0 = r0 <= 0.0 ? r : r0;
+  const v4d ci = ri + 0.5*(r - ri - rj);
+  const v4d cj = r - ci;
+
+  const v4d dv[3] = {vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]};
+  const v4d sw[3] = {ci*wi[0] + cj*wj[0], ci*wi[1] + cj*wj[1], ci*wi[2] + cj*wj[2]};
+  const v4d vn = vdot(dv,nrm);
+  const v4d wrel[3] = {wj[0] - wi[0], wj[1] - wi[1], wj[2] - wi[2]};
+  const v4d wn = vdot(wrel,nrm);
+  const v4d vt[3] = {dv[0] - vn*nrm[0] - (sw[1]*nrm[2] - sw[2]*nrm[1]),
+                     dv[1] - vn*nrm[1] - (sw[2]*nrm[0] - sw[0]*nrm[2]),
+                     dv[2] - vn*nrm[2] - (sw[0]*nrm[1] - sw[1]*nrm[0])};
+  const v4d wt[3] = {wrel[0] - wn*nrm[0], wrel[1] - wn*nrm[1], wrel[2] - wn*nrm[2]};
+
+  const v4d spin_dt = 0.5*((wi[0]*nrm[0] + wi[1]*nrm[1] + wi[2]*nrm[2]) +
+                           (wj[0]*nrm[0] + wj[1]*nrm[1] + wj[2]*nrm[2]))*dt;
+  const v4l turn = spin_dt != 0.0;
+  odd |= turn & ~(vabs(spin_dt) < 1e-3);
+  const v4d a2 = spin_dt*spin_dt;
+  const v4d cs = turn ? 1.0 - a2*(0.5 - a2*(1.0/24.0)) : (v4d) {1.0,1.0,1.0,1.0};
+  const v4d sn = turn ? spin_dt*(1.0 - a2*((1.0/6.0) - a2*(1.0/120.0)))
+                      : (v4d) {0.0,0.0,0.0,0.0};
+  vrotate(Ft,nrm,ft_inv2,turn,cs,sn,odd);
+  vrotate(Mb,nrm,mb_inv2,turn,cs,sn,odd);
+  const v4d twist = vdot(Mtw,nrm);
+  v4d twist_mag = twist < 0.0 ? -twist_len : twist_len;
+
+  twist_mag += tc.ktJ*wn*dt;
+  for (int k = 0; k < 3; k++) {
+    Ft[k] += tc.ktA*vt[k]*dt;
+    Mtw[k] = twist_mag*nrm[k];
+    Mb[k] += tc.knJ2*wt[k]*dt;
+  }
+  const v4d Fn = tc.knA*(r - r0);
+  const v4d Mb2 = vdot(Mb,Mb);
+  const double mk = kink_moment[type];
+  if (mk > 0.0) odd |= Mb2 > mk*mk;
+
+  const v4d Ft2 = vdot(Ft,Ft);
+  const double smax = sigma_max[type], tmax = tau_max[type];
+  const v4d s_left = smax - Fn*tc.invA;
+  const v4d t_left = tmax - tc.kRJ*vabs(twist_mag);
+  const double tol = 1e-9;
+  const v4l intact =
+    (s_left > tol*(smax + vabs(Fn*tc.invA))) &
+    (tc.kRJ*tc.kRJ*Mb2 < (1.0 - tol)*s_left*s_left) &
+    (t_left > tol*(tmax + tc.kRJ*vabs(twist_mag))) &
+    (Ft2*tc.invA*tc.invA < (1.0 - tol)*t_left*t_left);
+
+  v4d fdn = {0.0,0.0,0.0,0.0};
+  v4d fdt[3] = {fdn,fdn,fdn}, mdw[3] = {fdn,fdn,fdn};
+  if (damped) {
+    fdn = dc.cn*vn;
+    for (int k = 0; k < 3; k++) {
+      fdt[k] = dc.ct*vt[k];
+      mdw[k] = dc.ctw*wn*nrm[k] + dc.cb*wt[k];
+    }
+  }
+  v4d F1[3], M1[3];
+  for (int k = 0; k < 3; k++) {
+    F1[k] = (Fn + fdn)*nrm[k] + Ft[k] + fdt[k];
+    M1[k] = Mtw[k] + Mb[k] + mdw[k];
+  }
+  const v4d nxF[3] = {nrm[1]*F1[2] - nrm[2]*F1[1], nrm[2]*F1[0] - nrm[0]*F1[2],
+                      nrm[0]*F1[1] - nrm[1]*F1[0]};
+  v4d Ti[3], Tj[3];
+  for (int k = 0; k < 3; k++) {
+    Ti[k] = ci*nxF[k] + M1[k];
+    Tj[k] = cj*nxF[k] - M1[k];
+  }
+
+  // write back and add, lane by lane, up to the first odd lane
+  double *f = atom->f[0], *torque = atom->torque[0];
+  for (int l = 0; l < 4; l++) {
+    if (odd[l]) return l;
+    double *hl = h[l];
+    hl[BPH_R0] = r0[l];
+    for (int k = 0; k < 3; k++) {
+      hl[BPH_FT+k] = Ft[k][l];
+      hl[BPH_MTW+k] = Mtw[k][l];
+      hl[BPH_MB+k] = Mb[k][l];
+    }
+    if (!intact[l]) {
+      double sigma,tau;
+      bond_stresses(tc.A,tc.J,tc.R,Fn[l],sqrt(Mb2[l]),sqrt(Ft2[l]),twist_mag[l],
+                    sigma,tau);
+      if (sigma > smax || tau > tmax) {
+        const int mode = (sigma/smax >= tau/tmax) ? BP_NORMAL : BP_SHEAR;
+        const double ip[3] = {xi[0][l], xi[1][l], xi[2][l]};
+        double pos[3] = {ip[0]+ci[l]*nrm[0][l], ip[1]+ci[l]*nrm[1][l],
+                         ip[2]+ci[l]*nrm[2][l]};
+        break_bond(i1[l],ms[l],type,mode,sigma,tau,pos);
+        entry_broke(n0+l);
+        continue;
+      }
+    }
+    double *fi = f + 3*i1[l], *fj = f + 3*i2[l];
+    double *ti = torque + 3*i1[l], *tj = torque + 3*i2[l];
+    for (int k = 0; k < 3; k++) {
+      fi[k] += F1[k][l];
+      ti[k] += Ti[k][l];
+      fj[k] -= F1[k][l];
+      tj[k] += Tj[k][l];
+    }
+  }
+  return 4;
+}
+
+/* ----------------------------------------------------------------------
+   the bonds of the list. Compiled three times, for x86-64-v4 (AVX-512:
+   32 vector registers, fewer spills in the four-bond blocks), x86-64-v3
+   (AVX2) and the baseline, the first the CPU runs chosen at load time
+   (GCC target_clones; a virtual function cannot be cloned, hence this
+   one). The build turns floating-point contraction off for this file:
+   without fused multiply-adds all clones do the same IEEE operations in
+   the same order (a chaotic heap would otherwise take another path on
+   another CPU).
 ------------------------------------------------------------------------- */
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("arch=x86-64-v3","default")))
+__attribute__((target_clones("arch=x86-64-v4","arch=x86-64-v3","default")))
 #endif
 void BondParallel::compute_list(int eflag)
 {
@@ -583,58 +890,32 @@ void BondParallel::compute_list(int eflag)
   // time has passed: increments then would load the bond a second time
   const double dt = update->setupflag ? 0.0 : update->dt;
 
-  // first pass: what needs no more than positions and the stored loads,
-  // i.e. the square roots and divisions, many bonds at a time (in the
-  // second pass they would stall each bond's long chain of dependencies)
+  // four bonds at a time where they allow it, else one
 
+  const int blocks = kernel_blocks && !evflag;
   for (int n = 0; n < nbondlist; n++) {
-    pre_slot[n] = -1;
-    const int i1 = bondlist[n][0];
-    const int i2 = bondlist[n][1];
-    const int type = bondlist[n][2];
-    if (type <= 0) continue;
-    // the owner's slot of this bond (type > 0: not broken since reneighbor)
-    const int m = slot_of(num_bond,bond_atom,bond_type,i1,tag[i2],type);
-    if (m < 0) continue;
-    const double *xi = x[i1], *xj = x[i2];
-    const double d0 = xj[0]-xi[0], d1 = xj[1]-xi[1], d2 = xj[2]-xi[2];
-    const double r = sqrt(d0*d0 + d1*d1 + d2*d2);
-    if (r == 0.0) continue;
-    pre_slot[n] = m;
-    const double *h = fix_hist->slot(i1,m);
-    const double ft2 = dot3(&h[BPH_FT],&h[BPH_FT]);
-    const double mb2 = dot3(&h[BPH_MB],&h[BPH_MB]);
-    double *q = &pre[n*NPRE];
-    q[PRE_R] = r;
-    q[PRE_RINV] = 1.0/r;
-    q[PRE_TWIST] = sqrt(dot3(&h[BPH_MTW],&h[BPH_MTW]));
-    q[PRE_FT] = ft2 > 0.0 ? 1.0/ft2 : 0.0;
-    q[PRE_MB] = mb2 > 0.0 ? 1.0/mb2 : 0.0;
-  }
-
-  for (int n = 0; n < nbondlist; n++) {
-    int m = pre_slot[n];
-    if (m < 0) continue;
+    if (blocks && n + 4 <= nbondlist) {
+      const int done = block4(n,dt);
+      if (done == 4) {
+        n += 3;
+        continue;
+      }
+      n += done;      // the bond the block could not take
+    }
     const int i1 = bondlist[n][0];     // owner of the bond, always local
     const int i2 = bondlist[n][1];
     const int type = bondlist[n][2];
-    double *h;
-    const double *q = &pre[n*NPRE];
-    double qdup[NPRE];
+    if (type <= 0) continue;
+    // the owner's slot of this bond (type > 0: not broken since reneighbor);
+    // a second bond of the same pair and type has its own, once its twin
+    // broke earlier in this pass
+    int m = slots[n];
+    if (m < 0) continue;
     if (bond_type[i1][m] != type) {
-      // a second bond of the same pair and type, whose twin broke earlier
-      // in this pass: its own slot and stored loads
       m = slot_of(num_bond,bond_atom,bond_type,i1,tag[i2],type);
       if (m < 0) continue;
-      h = fix_hist->slot(i1,m);
-      double ft2 = dot3(&h[BPH_FT],&h[BPH_FT]), mb2 = dot3(&h[BPH_MB],&h[BPH_MB]);
-      qdup[PRE_R] = q[PRE_R];
-      qdup[PRE_RINV] = q[PRE_RINV];
-      qdup[PRE_TWIST] = sqrt(dot3(&h[BPH_MTW],&h[BPH_MTW]));
-      qdup[PRE_FT] = ft2 > 0.0 ? 1.0/ft2 : 0.0;
-      qdup[PRE_MB] = mb2 > 0.0 ? 1.0/mb2 : 0.0;
-      q = qdup;
-    } else h = fix_hist->slot(i1,m);
+    }
+    double *h = fix_hist->slot(i1,m);
 
     // everything of both atoms in locals: the stores into h and f below
     // would otherwise make the compiler reload them
@@ -649,8 +930,14 @@ void BondParallel::compute_list(int eflag)
     // geometry: unit axis from i1 to i2, contact point midway in the gap
 
     const double del[3] = {xj[0]-xi[0], xj[1]-xi[1], xj[2]-xi[2]};
-    const double r = q[PRE_R];
-    const double rinv = q[PRE_RINV];
+    const double r = sqrt(del[0]*del[0] + del[1]*del[1] + del[2]*del[2]);
+    if (r == 0.0) continue;
+    const double rinv = 1.0/r;
+    const double ft2 = dot3(&h[BPH_FT],&h[BPH_FT]);
+    const double mb2 = dot3(&h[BPH_MB],&h[BPH_MB]);
+    const double ft_inv2 = ft2 > 0.0 ? 1.0/ft2 : 0.0;
+    const double mb_inv2 = mb2 > 0.0 ? 1.0/mb2 : 0.0;
+    const double twist_len = sqrt(dot3(&h[BPH_MTW],&h[BPH_MTW]));
     const double nrm[3] = {del[0]*rinv, del[1]*rinv, del[2]*rinv};
     if (h[BPH_R0] <= 0.0) h[BPH_R0] = r;
 
@@ -689,10 +976,10 @@ void BondParallel::compute_list(int eflag)
     double cs = 1.0, sn = 0.0;
     const int turn = spin_dt != 0.0;
     if (turn) small_sincos(spin_dt,&cs,&sn);
-    rotate_perpendicular(Ft,nrm,q[PRE_FT],turn,cs,sn);
-    rotate_perpendicular(Mb,nrm,q[PRE_MB],turn,cs,sn);
+    rotate_perpendicular(Ft,nrm,ft_inv2,turn,cs,sn);
+    rotate_perpendicular(Mb,nrm,mb_inv2,turn,cs,sn);
     double twist = dot3(Mtw,nrm);
-    double twist_mag = q[PRE_TWIST];
+    double twist_mag = twist_len;
     if (twist < 0.0) twist_mag = -twist_mag;
 
     twist_mag += tc->ktJ*wn*dt;
@@ -717,10 +1004,11 @@ void BondParallel::compute_list(int eflag)
         const double back = mk/mag;
         for (int k = 0; k < 3; k++) Mb[k] *= back;
         if (h[BPH_KINK] >= kink_rotation[type]) {
-          const double sigma = Fn/tc->A + 2.0*mk*tc->R/tc->J;
-          const double tau = sqrt(dot3(Ft,Ft))/tc->A + 2.0*fabs(twist_mag)*tc->R/tc->J;
+          double sigma,tau;
+          bond_stresses(tc->A,tc->J,tc->R,Fn,mk,sqrt(dot3(Ft,Ft)),twist_mag,sigma,tau);
           double pos[3] = {xi[0]+ci*nrm[0], xi[1]+ci*nrm[1], xi[2]+ci*nrm[2]};
           break_bond(i1,m,type,BP_KINK,sigma,tau,pos);
+          entry_broke(n);
           continue;
         }
       }
@@ -743,13 +1031,13 @@ void BondParallel::compute_list(int eflag)
       t_left > tol*(tmax + tc->kRJ*fabs(twist_mag)) &&
       Ft2*tc->invA*tc->invA < (1.0 - tol)*t_left*t_left;
     if (!intact) {
-      const double A = tc->A, J = tc->J, R = tc->R;
-      const double sigma = Fn/A + 2.0*sqrt(Mb2)*R/J;
-      const double tau = sqrt(Ft2)/A + 2.0*fabs(twist_mag)*R/J;
+      double sigma,tau;
+      bond_stresses(tc->A,tc->J,tc->R,Fn,sqrt(Mb2),sqrt(Ft2),twist_mag,sigma,tau);
       if (sigma > smax || tau > tmax) {
         int mode = (sigma/smax >= tau/tmax) ? BP_NORMAL : BP_SHEAR;
         double pos[3] = {xi[0]+ci*nrm[0], xi[1]+ci*nrm[1], xi[2]+ci*nrm[2]};
         break_bond(i1,m,type,mode,sigma,tau,pos);
+        entry_broke(n);
         continue;
       }
     }
@@ -937,6 +1225,5 @@ double BondParallel::memory_usage()
 {
   return 9.0*(atom->nbondtypes+1)*sizeof(double) +
     (double) (atom->nbondtypes+1)*(sizeof(TypeConst)+sizeof(DampCache)) +
-    (double) maxpre*(NPRE*sizeof(double)+sizeof(int)) +
-    (double) 3*maxmissing*sizeof(int);
+    (double) 2*maxslots*sizeof(int) + (double) 3*maxmissing*sizeof(int);
 }

@@ -61,6 +61,7 @@ class BondParallel : public Bond {
   char *events_file;       // where break events go, NULL = nowhere
   FILE *events;
   int events_pending;      // lines written since the last fflush
+  int kernel_blocks;       // 1: bonds four at a time where they allow it (default)
 
   // per bond type, derived in init_style() from the coefficients: the
   // products compute() needs for every bond (fixed bond radius only)
@@ -78,12 +79,12 @@ class BondParallel : public Bond {
     double cn,ct,ctw,cb;
   };
   DampCache *dcache;
-  // per entry of the bond list, filled by a first pass of compute(): the
-  // slot, and the square roots and quotients that do not depend on this
-  // step's increments (out of the second pass' dependency chain)
-  int maxpre;
-  int *pre_slot;
-  double *pre;
+  // slot of each bond-list entry in its owner's bond arrays, -1 for none:
+  // searched when the list is rebuilt (or a run sets up), not every step
+  int *slots;
+  int *blockable;          // 1: entries n..n+3 can go as one block
+  int maxslots;
+  bigint slots_ncalls;     // neighbor->ncalls the slots were found at
   // bonds whose partner was not on this proc at the last reneighboring,
   // as (owner tag, partner tag, type), kept until compute() has asked all
   // procs whether the partner is gone or only beyond the ghost cutoff
@@ -92,7 +93,10 @@ class BondParallel : public Bond {
   bigint missing_ncalls;   // neighbor->ncalls when the list was last decided
 
   void allocate();
+  void find_slots();
+  inline void entry_broke(int);
   void compute_list(int);
+  inline int block4(int, double);
   void derive_type_constants();
   void type_constants(int, double, TypeConst &) const;
   int find_slot(int, int, int);
@@ -128,6 +132,10 @@ With several procs a bond's partner must be a ghost atom of the proc
 that stores the bond; otherwise the bond would break for a reason that
 depends on the decomposition. Raise the ghost cutoff (communicate
 single cutoff C) to more than the longest bond plus a margin.
+
+E: Illegal bond_style parallel command
+
+bond_style parallel [events FILE] [kernel blocks|scalar]
 
 E: Incorrect args for bond coefficients
 
