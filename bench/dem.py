@@ -9,14 +9,15 @@
    rotor speed and with forward speed over all replicates (slope, standard error, p; and
    with the seed as a block, since a seed fixes the feed) and whether it rises beyond twice
    its error. ``--seeds N --first-seed F`` runs replicates;
-   ``--also FILE`` adds rows of an earlier run of this command to the table and the trends.
+   ``--also FILE`` adds rows of an earlier run of this command to the table and the trends;
+   ``--collect DIR`` the finished runs of an earlier sweep's ``--work`` directory.
 2. Cost (``--cost``): wall time and particle-steps per second per preset (smoke, bench; the
    study preset is only sized, it is a cluster job), and the cost per active
    particle-step of our deck against the bare bonded-straw deck (the same straws, bonds and
    contacts, released together on a plane: no meshes, no feed loop, no output).
 
 Usage: python -m bench.dem [--sweep [--factor A|B] [--seeds N] [--first-seed F] [--also FILE]]
-       [--cost] [--jobs 2] [--out bench/results/dem.json]
+       [--collect WORK_DIR] [--cost] [--jobs 2] [--out bench/results/dem.json]
 """
 
 from __future__ import annotations
@@ -66,6 +67,25 @@ def _one(args: tuple[dict[str, Any], str]) -> dict[str, Any]:
     row.update(spec={k: data[k] for k in ("rotor_speed_rpm", "forward_speed_m_s",
                                           "clearance_cm", "seed")}, variant=data.get("_variant"))
     return row
+
+
+def collect(work: Path) -> list[dict[str, Any]]:
+    """Rows of the runs a sweep finished under ``work`` (one directory per run, each with its
+    result.json), e.g. of a sweep that was stopped before it wrote its JSON. Why: a sweep
+    writes its table only at the end, and replicates are hours of machine time."""
+    rows = []
+    for result in sorted(work.glob("*/result.json")):
+        doc = json.loads(result.read_text())
+        if doc.get("status") != "completed":
+            continue
+        spec = doc["spec"]
+        rows.append({**{k: doc["responses"].get(k) for k in KEYS}, "status": "completed",
+                     "wall_s": doc["timings"]["liggghts_s"],
+                     "particle_steps_per_s": doc["timings"]["particle_steps_per_s"],
+                     "spec": {k: spec[k] for k in ("rotor_speed_rpm", "forward_speed_m_s",
+                                                   "clearance_cm", "seed")},
+                     "variant": "weakened" if spec.get("params") else "study"})
+    return rows
 
 
 FACTOR_POINTS = {"A": [p for p in POINTS if p[1] == 1.0],
@@ -258,6 +278,10 @@ def main() -> int:
     ap.add_argument("--also", type=Path, action="append", default=[],
                     help="a JSON this command wrote earlier: its sweep rows join the table "
                          "and the trends (replicates run at another time)")
+    ap.add_argument("--collect", type=Path, action="append", default=[],
+                    help="a --work directory of an earlier (possibly stopped) sweep: its "
+                         "finished runs join the table and the trends; with --collect alone "
+                         "nothing is run")
     ap.add_argument("--dumps", default="none", choices=("none", "final", "keep"),
                     help="dump policy of the sweep's runs (keep: re-analysable)")
     ap.add_argument("--work", type=Path)
@@ -265,11 +289,12 @@ def main() -> int:
     args = ap.parse_args()
     work = args.work or Path(tempfile.mkdtemp(prefix="demdoe-bench-"))
     doc: dict[str, Any] = {"fidelity": args.fidelity, "weak_factor": args.weak}
-    if args.sweep or not args.cost:
+    if args.sweep or args.collect or not args.cost:
         rows = [r for f in args.also for r in json.loads(f.read_text()).get("sweep", [])]
-        rows += sweep(args.fidelity, args.weak, args.jobs, work, seeds=args.seeds,
-                      first_seed=args.first_seed, dumps=args.dumps,
-                      factor=args.factor)
+        rows += [r for d in args.collect for r in collect(d)]
+        if args.sweep or not args.collect:
+            rows += sweep(args.fidelity, args.weak, args.jobs, work, seeds=args.seeds,
+                          first_seed=args.first_seed, dumps=args.dumps, factor=args.factor)
         doc["sweep"] = rows
         cols = ["variant", "A", "B", "C", "seed", *KEYS, "status", "wall_s"]
         print("\t".join(cols))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -72,3 +74,27 @@ def test_blocked_slope_needs_two_seeds_with_two_levels() -> None:
             _row(2200, 1.0, 92.5, 0.1, 2)]
     r1 = trends(rows)["chopping_rate_pct vs A"]
     assert "slope_blocked" not in r1 and r1["rises"] == (r1["slope"] > 2 * r1["slope_se"])
+
+
+def test_collect_reads_the_finished_runs_of_a_stopped_sweep(tmp_path: Path) -> None:
+    from bench.dem import KEYS, collect
+
+    def run_dir(name: str, status: str, r1: float, params: dict[str, float]) -> None:
+        d = tmp_path / name
+        d.mkdir()
+        responses = {k: 1.0 for k in KEYS} | {"chopping_rate_pct": r1}
+        d.joinpath("result.json").write_text(json.dumps({
+            "status": status, "responses": responses,
+            "timings": {"liggghts_s": 3.0, "particle_steps_per_s": 1e6},
+            "spec": {"rotor_speed_rpm": 1800.0, "forward_speed_m_s": 1.0, "clearance_cm": 10.0,
+                     "seed": 2, "params": params}}))
+
+    run_dir("study-1800-1.0-10.0-s2", "completed", 88.5, {})
+    run_dir("weakened-1800-1.0-10.0-s2", "completed", 95.0, {"bond_normal_strength": 1e6})
+    run_dir("study-2000-1.0-10.0-s2", "failed", 0.0, {})
+    (tmp_path / "study-2200-1.0-10.0-s2").mkdir()  # still running: no result.json yet
+    rows = collect(tmp_path)
+    assert [(r["variant"], r["chopping_rate_pct"]) for r in rows] == [("study", 88.5),
+                                                                       ("weakened", 95.0)]
+    assert rows[0]["spec"] == {"rotor_speed_rpm": 1800.0, "forward_speed_m_s": 1.0,
+                               "clearance_cm": 10.0, "seed": 2}
