@@ -80,7 +80,8 @@ def collect(work: Path) -> list[dict[str, Any]]:
             continue
         spec = doc["spec"]
         rows.append({**{k: doc["responses"].get(k) for k in KEYS}, "status": "completed",
-                     "wall_s": doc["timings"]["liggghts_s"],
+                     "wall_s": sum(doc["timings"].get(k, 0.0)
+                                   for k in ("prepare_s", "liggghts_s", "post_s")),
                      "particle_steps_per_s": doc["timings"]["particle_steps_per_s"],
                      "spec": {k: spec[k] for k in ("rotor_speed_rpm", "forward_speed_m_s",
                                                    "clearance_cm", "seed")},

@@ -85,7 +85,8 @@ def test_collect_reads_the_finished_runs_of_a_stopped_sweep(tmp_path: Path) -> N
         responses = {k: 1.0 for k in KEYS} | {"chopping_rate_pct": r1}
         d.joinpath("result.json").write_text(json.dumps({
             "status": status, "responses": responses,
-            "timings": {"liggghts_s": 3.0, "particle_steps_per_s": 1e6},
+            "timings": {"prepare_s": 0.5, "liggghts_s": 3.0, "post_s": 1.0,
+                        "particle_steps_per_s": 1e6},
             "spec": {"rotor_speed_rpm": 1800.0, "forward_speed_m_s": 1.0, "clearance_cm": 10.0,
                      "seed": 2, "params": params}}))
 
@@ -96,5 +97,6 @@ def test_collect_reads_the_finished_runs_of_a_stopped_sweep(tmp_path: Path) -> N
     rows = collect(tmp_path)
     assert [(r["variant"], r["chopping_rate_pct"]) for r in rows] == [("study", 88.5),
                                                                        ("weakened", 95.0)]
+    assert rows[0]["wall_s"] == 4.5
     assert rows[0]["spec"] == {"rotor_speed_rpm": 1800.0, "forward_speed_m_s": 1.0,
                                "clearance_cm": 10.0, "seed": 2}
