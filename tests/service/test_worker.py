@@ -121,11 +121,19 @@ def test_cancel_mid_run_kills_the_process_group(live: Service) -> None:
     r = live.client.post(f"/studies/{sid}/cancel", headers=live.headers("alice"))
     assert r.status_code == 200 and r.json()["state"] == "cancelled"
     wait_for(lambda: not group_alive(info["pgid"]), 10, "the run's process group to end")
-    runs = wait_for(
-        lambda: (rs := _runs(live, sid)) and all(x["state"] == "cancelled" for x in rs) and rs,
-        15,
-        "every run cancelled",
-    )
+    seen: list[tuple[int, str]] = []
+
+    def all_cancelled() -> list[dict[str, Any]] | None:
+        rs = _runs(live, sid)
+        seen[:] = [(x["run_no"], x["state"]) for x in rs]
+        return rs if rs and all(x["state"] == "cancelled" for x in rs) else None
+
+    # One CI run (of many) timed out here after 15 s with the cause unknown: the wait is 30 s
+    # now, and a timeout says which runs were in which state.
+    try:
+        runs = wait_for(all_cancelled, 30, "every run cancelled")
+    except AssertionError as err:
+        raise AssertionError(f"{err}; runs (no, state): {seen}") from None
     assert all(x["result"] is None for x in runs)
     assert (
         live.client.get(f"/studies/{sid}/analysis", headers=live.headers("alice")).status_code
