@@ -53,20 +53,30 @@ KEYS = ("chopping_rate_pct", "chopping_rate_basis", "straws_sampled", "throwing_
         "retained_final_kg", "straws_entered")
 
 
+def _labels(spec: dict[str, Any]) -> dict[str, Any]:
+    """What a row says of its run: the swept fields, and the straw variant (a run with
+    parameter overrides is the weakened straw)."""
+    return {"spec": {k: spec[k] for k in ("rotor_speed_rpm", "forward_speed_m_s",
+                                          "clearance_cm", "seed")},
+            "variant": "weakened" if spec.get("params") else "study"}
+
+
+def _completed(responses: dict[str, Any], wall_s: float,
+               timings: dict[str, Any]) -> dict[str, Any]:
+    return {**{k: responses.get(k) for k in KEYS}, "status": "completed", "wall_s": wall_s,
+            "particle_steps_per_s": timings["particle_steps_per_s"]}
+
+
 def _one(args: tuple[dict[str, Any], str]) -> dict[str, Any]:
     data, out = args
     spec = parse_spec(data)
     t0 = time.monotonic()
     try:
         r = simulate(spec, Path(out))
-        row = {k: r.responses.get(k) for k in KEYS}
-        row.update(status="completed", wall_s=time.monotonic() - t0,
-                   particle_steps_per_s=r.document["timings"]["particle_steps_per_s"])
+        row = _completed(r.responses, time.monotonic() - t0, r.document["timings"])
     except SimulationError as err:
         row = {"status": "failed", "reason": err.message, "wall_s": time.monotonic() - t0}
-    row.update(spec={k: data[k] for k in ("rotor_speed_rpm", "forward_speed_m_s",
-                                          "clearance_cm", "seed")}, variant=data.get("_variant"))
-    return row
+    return {**row, **_labels(data)}
 
 
 def collect(work: Path) -> list[dict[str, Any]]:
@@ -78,14 +88,9 @@ def collect(work: Path) -> list[dict[str, Any]]:
         doc = json.loads(result.read_text())
         if doc.get("status") != "completed":
             continue
-        spec = doc["spec"]
-        rows.append({**{k: doc["responses"].get(k) for k in KEYS}, "status": "completed",
-                     "wall_s": sum(doc["timings"].get(k, 0.0)
-                                   for k in ("prepare_s", "liggghts_s", "post_s")),
-                     "particle_steps_per_s": doc["timings"]["particle_steps_per_s"],
-                     "spec": {k: spec[k] for k in ("rotor_speed_rpm", "forward_speed_m_s",
-                                                   "clearance_cm", "seed")},
-                     "variant": "weakened" if spec.get("params") else "study"})
+        timings = doc["timings"]
+        wall = sum(timings.get(k, 0.0) for k in ("prepare_s", "liggghts_s", "post_s"))
+        rows.append({**_completed(doc["responses"], wall, timings), **_labels(doc["spec"])})
     return rows
 
 
@@ -106,12 +111,9 @@ def sweep(fidelity: str, weak: float | None, jobs: int, work: Path, *, seeds: in
                 if variant == "weakened" and weak is not None:
                     data["params"] = {"bond_normal_strength": 7.7e6 * weak,
                                       "bond_tangential_strength": 7.2e6 * weak}
-                tasks.append(({**data}, str(work / f"{variant}-{a}-{b}-{c}-s{seed}")))
+                tasks.append((data, str(work / f"{variant}-{a}-{b}-{c}-s{seed}")))
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        rows = list(pool.map(_one, [({k: v for k, v in d.items()}, o) for d, o in tasks]))
-    for row, (d, _) in zip(rows, tasks, strict=True):
-        row["variant"] = "weakened" if "params" in d else "study"
-    return rows
+        return list(pool.map(_one, tasks))
 
 
 TREND_RESPONSES = ("chopping_rate_pct", "torque_mean_nm", "power_mean_w", "bonds_broken")
