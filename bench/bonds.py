@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import platform
 import re
 import shutil
 import sys
@@ -201,6 +202,29 @@ def measure(kind: str, size: str, steps: int, work: Path, repeat: int = 0) -> di
             "bonds_broken_end": last.get("c_bonds[2]")}
 
 
+_V3 = {"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "abm", "movbe", "xsave"}
+_V4 = _V3 | {"avx512f", "avx512bw", "avx512cd", "avx512dq", "avx512vl"}
+
+
+def machine() -> dict[str, Any]:
+    """The CPU the ratios were measured on, and which clone of the bond loop it runs (GCC's
+    target_clones pick the x86-64-v4, -v3 or baseline build by these flags). Why: the ratio
+    is the bonds' cost against the engine's, and both move differently from one CPU to
+    another (1.37 on an AMD EPYC Zen 4, 1.66-1.74 on an Intel Xeon, the same binary)."""
+    model, flags = platform.processor() or platform.machine(), set[str]()
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text().splitlines():
+            key, _, value = line.partition(":")
+            if key.strip() == "model name" and model in ("", platform.machine()):
+                model = value.strip()
+            elif key.strip() == "flags" and not flags:
+                flags = set(value.split())
+    clone = "x86-64-v4" if flags >= _V4 else "x86-64-v3" if flags >= _V3 else "default"
+    return {"cpu": model, "bond_kernel_clone": clone if flags else "unknown",
+            "platform": platform.platform()}
+
+
 def _n(value: float | None) -> str:
     return "-" if value is None else f"{value:.0f}"
 
@@ -228,6 +252,8 @@ def main(argv: list[str] | None = None) -> int:
         rows.append({**best, "repeats": len(tries), "loop_s_all": [r["loop_s"] for r in tries],
                      "spread": max(r["loop_s"] for r in tries) / best["loop_s"]})
     summary = {}
+    host = machine()
+    print(f"cpu: {host['cpu']} (bond loop clone {host['bond_kernel_clone']})")
     print(f"{'size':7s} {'kind':11s} {'atoms':>6s} {'steps':>6s} {'loop s':>8s} {'spread':>6s} "
           f"{'p-steps/s':>11s} {'cost vs unbonded':>17s} {'neighbors':>9s} {'contacts':>8s} "
           f"{'bonds':>5s}  pair/bond/neigh/other s")
@@ -255,7 +281,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{'met' if sm['meets_target'] else 'not met'}), bond time "
               f"{sm['bond_ns_per_bond_step']:.1f} ns per bond-step")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"rows": rows, "summary": summary}, indent=2) + "\n")
+    doc = {"machine": host, "rows": rows, "summary": summary}
+    args.out.write_text(json.dumps(doc, indent=2) + "\n")
     print(f"wrote {args.out}")
     return 0
 

@@ -46,11 +46,13 @@ from solver.errors import SimulationError  # noqa: E402
 
 POINTS = [(1800, 1.0, 10.0), (2000, 1.0, 10.0), (2200, 1.0, 10.0), (2000, 0.8, 10.0),
           (2000, 1.2, 10.0)]
-KEYS = ("chopping_rate_pct", "chopping_rate_basis", "straws_sampled", "throwing_cv_pct",
+KEYS = ("chopping_rate_pct", "chopping_rate_basis", "straws_sampled",
+        "chopping_rate_counting_se_pct", "straws_unchopped", "throwing_cv_pct",
         "throwing_basis", "throwing_cv_noise_pct", "thrown_pieces_effective",
         "torque_mean_nm", "torque_peak_nm",
         "power_mean_w", "power_peak_w", "bonds_broken", "bonds_total", "straw_mass_in_kg",
-        "retained_final_kg", "straws_entered")
+        "retained_final_kg", "straws_entered", "straws_broken", "hit_events_per_broken_straw",
+        "single_sphere_mass_pct")
 
 
 def _labels(spec: dict[str, Any]) -> dict[str, Any]:
@@ -116,7 +118,8 @@ def sweep(fidelity: str, weak: float | None, jobs: int, work: Path, *, seeds: in
         return list(pool.map(_one, tasks))
 
 
-TREND_RESPONSES = ("chopping_rate_pct", "torque_mean_nm", "power_mean_w", "bonds_broken")
+TREND_RESPONSES = ("chopping_rate_pct", "torque_mean_nm", "power_mean_w", "bonds_broken",
+                   "hit_events_per_broken_straw")
 
 
 def _blocked_slope(pts: list[tuple[float, float, int]]) -> tuple[float, float, float] | None:
@@ -144,7 +147,9 @@ def trends(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     completed run (replicates as separate points), its standard error and two-sided p
     (scipy.stats.linregress), and the per-level means; and the same slope with the seed as
     a block (:func:`_blocked_slope`). "rises" is the blocked verdict where there is one
-    (slope > 2 standard errors), else the pooled one."""
+    (slope > 2 standard errors), else the pooled one. ``residual_sd`` is one run's scatter
+    about the pooled line; for R1, ``counting_se_rms`` (root mean square of the runs' own
+    counting errors) says how much of that scatter is which straws a run happened to hold."""
     from scipy import stats
 
     out: dict[str, dict[str, Any]] = {}
@@ -165,6 +170,14 @@ def trends(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
                 "means": {str(lv): float(np.mean([y for x, y, _ in pts if x == lv]))
                           for lv in levels},
                 "rises": bool(fit.slope > 2.0 * fit.stderr)}
+            if len(pts) > 2:
+                resid = [y - (fit.intercept + fit.slope * x) for x, y, _ in pts]
+                entry["residual_sd"] = float(np.sqrt(np.sum(np.square(resid)) / (len(pts) - 2)))
+            if name == "chopping_rate_pct":
+                se = [float(r["chopping_rate_counting_se_pct"]) for r in runs
+                      if r.get("chopping_rate_counting_se_pct") is not None]
+                if se:
+                    entry["counting_se_rms"] = float(np.sqrt(np.mean(np.square(se))))
             blocked = _blocked_slope(pts)
             if blocked is not None:
                 entry.update(slope_blocked=blocked[0], slope_blocked_se=blocked[1],

@@ -39,6 +39,8 @@ def test_trend_slope_error_and_verdict() -> None:
     se = np.sqrt(resid @ resid / (len(x) - 2) / ((x - x.mean()) @ (x - x.mean())))
     assert r1["slope"] == pytest.approx(slope) and r1["slope_se"] == pytest.approx(se)
     assert r1["runs"] == 12 and r1["rises"]
+    assert r1["residual_sd"] == pytest.approx(np.sqrt(resid @ resid / (len(x) - 2)))
+    assert "counting_se_rms" not in r1  # the rows carry no counting errors
     assert r1["means"]["1800.0"] == pytest.approx(y[x == 1800].mean())
     assert not out["torque_mean_nm vs A"]["rises"]
     assert "power_mean_w vs A" not in out  # no values
@@ -67,6 +69,15 @@ def test_seed_as_block_removes_the_feed_scatter() -> None:
     assert r1["slope_blocked_se"] == pytest.approx(se)
     assert r1["slope"] < 2 * r1["slope_se"]  # pooled: not beyond the feed scatter
     assert r1["rises"]  # blocked: it is
+
+
+def test_counting_error_of_r1_is_reported_beside_its_scatter() -> None:
+    rows = [_row(a, 1.0, 90.0 + 0.01 * (a - 1800) + d, 0.1, 1) | {
+        "chopping_rate_counting_se_pct": se}
+        for a, d, se in ((1800, 0.5, 3.0), (2000, -1.0, 4.0), (2200, 0.5, None))]
+    r1 = trends(rows)["chopping_rate_pct vs A"]
+    assert r1["counting_se_rms"] == pytest.approx(np.sqrt((9.0 + 16.0) / 2))
+    assert "counting_se_rms" not in trends(rows)["torque_mean_nm vs A"]
 
 
 def test_blocked_slope_needs_two_seeds_with_two_levels() -> None:

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import statsmodels.api as sm
 
 from solver.dem.post.discharge import track
-from solver.dem.post.fragments import broken_links, fragments, length_histogram
+from solver.dem.post.fragments import broken_links, fragments, hit_events, length_histogram
 from solver.dem.post.readers import Frame, read_ave_time, read_breaks, read_dump
 from solver.dem.post.responses import (
     chopping_rate,
@@ -16,8 +17,10 @@ from solver.dem.post.responses import (
     effective_pieces,
     field_passage_s,
     noise_cv_pct,
+    ratio_se_pct,
     sampled_straws,
     steady_from,
+    straw_tallies,
 )
 from solver.errors import SimulationError
 
@@ -31,6 +34,15 @@ def test_fragments_are_the_pieces_between_broken_bonds() -> None:
                                                              (2, 0, 10)]
     assert sum(f.mass_kg for f in frags) == pytest.approx(10.0)
     assert list(frags[1].atom_ids(10)) == [4, 5, 6, 7]
+
+
+def test_hit_events_merge_the_breaks_of_one_strike() -> None:
+    # straw 1: a strike tearing out a sphere (two breaks 0.1 ms apart), another 20 ms
+    # later; straw 2: one break; straw 3: breaks 3 ms apart are two events at a 2 ms gap
+    breaks = [(1, 0.1000), (1, 0.1001), (2, 0.5), (1, 0.1201), (3, 0.2), (3, 0.203)]
+    assert hit_events(breaks, 0.002) == {1: 2, 2: 1, 3: 2}
+    assert hit_events(breaks, 0.005) == {1: 2, 2: 1, 3: 1}
+    assert hit_events([], 0.002) == {}
 
 
 def test_a_bond_between_two_straws_is_refused() -> None:
@@ -123,6 +135,34 @@ def test_steady_state_starts_when_the_first_fed_field_has_passed() -> None:
     got = steady_from(passage, 1.6)
     assert got == pytest.approx(0.8)
     assert steady_from(passage, 0.7) is None
+
+
+def test_straw_tallies_are_per_straw_and_leave_out_stubble() -> None:
+    frags = fragments(3, 30, 0.01, 1e-4, {(1, 9), (1, 19), (3, 4)})
+    chopped, counted = straw_tallies(frags, {1, 2, 3}, {0}, qualifying_m=0.1)
+    # straw 1: root piece left out, two 100 mm pieces; straw 2 whole (300 mm); straw 3: a
+    # 50 mm piece and a 250 mm one
+    assert chopped.tolist() == pytest.approx([20e-4, 0.0, 5e-4])
+    assert counted.tolist() == pytest.approx([20e-4, 30e-4, 30e-4])
+    rate, _ = chopping_rate(frags, {1, 2, 3}, {0}, qualifying_m=0.1)
+    assert rate == pytest.approx(100.0 * chopped.sum() / counted.sum())
+
+
+def test_chopping_rate_counting_error_is_the_ratio_estimators() -> None:
+    # Independent checks: statsmodels' weighted fit of chopped = R x counted (weights 1 /
+    # counted gives R = sum c / sum m) with HC1 errors, and a bootstrap over the straws.
+    rng = np.random.default_rng(11)
+    counted = rng.uniform(0.8, 1.2, 47)
+    chopped = np.where(rng.random(47) < 0.8, counted, counted * rng.uniform(0.3, 0.9, 47))
+    fit = sm.WLS(chopped, counted, weights=1.0 / counted).fit(cov_type="HC1")
+    se = ratio_se_pct(chopped, counted)
+    assert fit.params[0] == pytest.approx(chopped.sum() / counted.sum())
+    assert se == pytest.approx(100.0 * fit.bse[0], rel=1e-9)
+    pick = rng.integers(0, 47, (20000, 47))
+    boot = chopped[pick].sum(axis=1) / counted[pick].sum(axis=1) * 100.0
+    assert se == pytest.approx(float(boot.std()) * np.sqrt(47 / 46), rel=0.05)
+    assert ratio_se_pct(counted, counted) == pytest.approx(0.0)  # every straw chopped
+    assert ratio_se_pct(chopped[:1], counted[:1]) is None
 
 
 def test_throwing_noise_floor_is_the_cv_of_randomly_landing_pieces() -> None:

@@ -21,9 +21,9 @@ from solver.dem.model.deck import (
 )
 from solver.dem.model.prepare import PreparedRun
 from solver.dem.post.discharge import Discharge, track
-from solver.dem.post.fragments import Fragment, broken_links, fragments
+from solver.dem.post.fragments import Fragment, broken_links, fragments, hit_events
 from solver.dem.post.plots import write_plots
-from solver.dem.post.readers import read_ave_time, read_breaks, read_dump
+from solver.dem.post.readers import BondBreak, read_ave_time, read_breaks, read_dump
 from solver.dem.post.responses import (
     Series,
     drive_responses,
@@ -51,6 +51,24 @@ def _stubble(prep: PreparedRun, frags: list[Fragment]) -> set[int]:
         return set()
     reach = prep.plan.geometry.tip_ground_gap_m + 2.0 * prep.plan.chain.spacing
     return {j for j, f in enumerate(frags) if f.first == 0 and f.length_m <= reach}
+
+
+def _hits(prep: PreparedRun, breaks: list[BondBreak], frags: list[Fragment],
+          entered: set[int], excluded: set[int]) -> dict[str, Any]:
+    """How the entered straw was broken: hit events per broken straw (:func:`hit_events`,
+    merged within half the interval between two blades of a row passing one place), and
+    the mass share of pieces of one sphere (what a hit tears out of a coarse chain)."""
+    n = prep.plan.chain.sphere_count
+    per_row = int(prep.geometry.summary["blades_per_row"])
+    gap = 0.5 * 60.0 / (prep.plan.spec.rotor_speed_rpm * per_row)
+    events = hit_events((((b.tag1 - 1) // n + 1, b.time_s) for b in breaks), gap)
+    counted = [f for j, f in enumerate(frags) if f.straw in entered and j not in excluded]
+    mass = sum(f.mass_kg for f in counted)
+    broken = [c for s, c in events.items() if s in entered]
+    return {"hit_events_per_broken_straw": float(np.mean(broken)) if broken else None,
+            "straws_broken": len(broken),
+            "single_sphere_mass_pct": (100.0 * sum(f.mass_kg for f in counted if f.spheres == 1)
+                                       / mass if mass > 0 else None)}
 
 
 def analyse(prep: PreparedRun) -> dict[str, Any]:
@@ -86,6 +104,7 @@ def analyse(prep: PreparedRun) -> dict[str, Any]:
     first_entry = min(disc.entry_time_s.values()) if disc.entry_time_s else None
     out.update(drive_responses(series, first_entry))
     out["bonds_broken"] = len(breaks)
+    out.update(_hits(prep, breaks, frags, set(disc.entry_time_s), excluded))
     out["bonds_total"] = straws * (n - 1)
     out["bond_break_modes"] = {m: sum(1 for b in breaks if b.mode == m)
                                for m in sorted({b.mode for b in breaks})}

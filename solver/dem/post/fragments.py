@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,6 +58,24 @@ def fragments(straws: int, spheres_per_straw: int, spacing_m: float, sphere_mass
             out.append(Fragment(straw=straw, first=start, spheres=n, length_m=n * spacing_m,
                                 mass_kg=n * sphere_mass_kg))
             start = end
+    return out
+
+
+def hit_events(breaks: Iterable[tuple[int, float]], gap_s: float) -> dict[int, int]:
+    """Per straw (1-based), how many separate events broke its bonds: breaks of one straw
+    closer than ``gap_s`` to the one before are one event.
+
+    Why: a blade that strikes a coarse sphere tears it from both neighbours within a fraction
+    of a millisecond, two or more breaks of one hit; the hits, not the breaks, are what a
+    faster rotor should multiply. With ``gap_s`` below the interval between two blades of one
+    row passing the same place, two hits are never merged by this count."""
+    times: dict[int, list[float]] = {}
+    for straw, t in breaks:
+        times.setdefault(straw, []).append(t)
+    out: dict[int, int] = {}
+    for straw, ts in times.items():
+        ts.sort()
+        out[straw] = 1 + sum(1 for a, b in pairwise(ts) if b - a > gap_s)
     return out
 
 

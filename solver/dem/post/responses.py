@@ -128,10 +128,42 @@ def sampled_straws(passage_s: NDArray[np.float64], end_time_s: float) -> set[int
 def chopping_rate(frags: list[Fragment], straws: set[int], excluded: set[int],
                   qualifying_m: float) -> tuple[float | None, float]:
     """(R1 in percent or None, mass counted) over the fragments of ``straws``."""
-    counted = [f for j, f in enumerate(frags) if f.straw in straws and j not in excluded]
-    mass = sum(f.mass_kg for f in counted)
-    chopped = sum(f.mass_kg for f in counted if f.length_m <= qualifying_m + 1e-12)
-    return (chopped / mass * 100.0 if mass > 0 else None), mass
+    chopped, counted = straw_tallies(frags, straws, excluded, qualifying_m)
+    mass = float(counted.sum())
+    return (float(chopped.sum()) / mass * 100.0 if mass > 0 else None), mass
+
+
+def straw_tallies(frags: list[Fragment], straws: set[int], excluded: set[int],
+                  qualifying_m: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(chopped mass, counted mass) of each of ``straws`` that has counted mass, in straw
+    order: R1 is the ratio of their sums."""
+    chopped: dict[int, float] = {}
+    counted: dict[int, float] = {}
+    for j, f in enumerate(frags):
+        if f.straw not in straws or j in excluded:
+            continue
+        counted[f.straw] = counted.get(f.straw, 0.0) + f.mass_kg
+        if f.length_m <= qualifying_m + 1e-12:
+            chopped[f.straw] = chopped.get(f.straw, 0.0) + f.mass_kg
+    keys = sorted(k for k, m in counted.items() if m > 0.0)
+    return (np.array([chopped.get(k, 0.0) for k in keys]), np.array([counted[k] for k in keys]))
+
+
+def ratio_se_pct(chopped: NDArray[np.float64], counted: NDArray[np.float64]) -> float | None:
+    """Standard error (percentage points) of R1 = sum(chopped) / sum(counted) from which
+    straws happened to be in the run: the ratio estimator's linearised variance over n
+    straws, sum((c - R m)^2) / (n (n - 1) mbar^2).
+
+    Why: R1 of a bench run is decided by the few straws that keep a piece longer than the
+    qualifying length (one straw is ~2 % of the sampled mass), so its run-to-run scatter is
+    mostly this counting error. Set beside a factor's effect it says whether a run holds
+    enough straw to see it; ``None`` below two straws."""
+    n = counted.size
+    if n < 2 or counted.sum() <= 0.0:
+        return None
+    r = chopped.sum() / counted.sum()
+    resid = chopped - r * counted
+    return float(np.sqrt(np.sum(resid**2) / (n * (n - 1))) / counted.mean() * 100.0)
 
 
 def straw_responses(frags: list[Fragment], disc: Discharge, *, excluded: set[int],
@@ -144,6 +176,8 @@ def straw_responses(frags: list[Fragment], disc: Discharge, *, excluded: set[int
     mass_in = sum(frags[j].mass_kg for j in entered)
     r1_entered, _ = chopping_rate(frags, set(disc.entry_time_s), excluded, qualifying_m)
     r1_sampled, mass_sampled = chopping_rate(frags, sampled, excluded, qualifying_m)
+    basis = set(sampled) if r1_sampled is not None else set(disc.entry_time_s)
+    chopped, counted = straw_tallies(frags, basis, excluded, qualifying_m)
     exits = [(disc.exit_time_s[j], disc.exit_y_m[j], frags[j]) for j in entered
              if disc.exit_time_s[j] is not None]
     out: dict[str, Any] = {
@@ -151,6 +185,8 @@ def straw_responses(frags: list[Fragment], disc: Discharge, *, excluded: set[int
         "chopping_rate_basis": "sampled_area" if r1_sampled is not None else "entered",
         "chopping_rate_sampled_pct": r1_sampled,
         "chopping_rate_entered_pct": r1_entered,
+        "chopping_rate_counting_se_pct": ratio_se_pct(chopped, counted),
+        "straws_unchopped": int(np.count_nonzero(chopped < counted * (1.0 - 1e-9))),
         "straws_sampled": len(sampled),
         "straw_mass_sampled_kg": mass_sampled,
         "straw_mass_in_kg": mass_in,
