@@ -27,7 +27,7 @@ one run), so the minimum is the estimate of the deck's own cost, and the table s
 spread (slowest / fastest) beside it.
 Target (issue 3): bonds cost at most 25 % more per particle-step (ratio <= 1.25).
 
-Usage: python -m bench.bonds [--steps 4000] [--repeats 3] [--out bench/results/bonds.json]
+Usage: python -m bench.bonds [--steps 4000] [--repeats 5] [--out bench/results/bonds.json]
 """
 
 from __future__ import annotations
@@ -232,7 +232,7 @@ def _n(value: float | None) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=4000)
-    ap.add_argument("--repeats", type=int, default=3, help="runs per deck (fastest counts)")
+    ap.add_argument("--repeats", type=int, default=5, help="runs per deck (fastest counts)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "bonds.json")
     args = ap.parse_args(argv)
     kinds = ["bonded", "unbonded", "bonded_excl"] + (["stock"] if shutil.which("liggghts")

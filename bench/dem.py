@@ -51,8 +51,7 @@ KEYS = ("chopping_rate_pct", "chopping_rate_basis", "straws_sampled",
         "throwing_basis", "throwing_cv_noise_pct", "thrown_pieces_effective",
         "torque_mean_nm", "torque_peak_nm",
         "power_mean_w", "power_peak_w", "bonds_broken", "bonds_total", "straw_mass_in_kg",
-        "retained_final_kg", "straws_entered", "straws_broken", "hit_events_per_broken_straw",
-        "single_sphere_mass_pct")
+        "retained_final_kg", "straws_entered", "strikes_per_straw", "single_sphere_mass_pct")
 
 
 def _labels(spec: dict[str, Any]) -> dict[str, Any]:
@@ -119,7 +118,7 @@ def sweep(fidelity: str, weak: float | None, jobs: int, work: Path, *, seeds: in
 
 
 TREND_RESPONSES = ("chopping_rate_pct", "torque_mean_nm", "power_mean_w", "bonds_broken",
-                   "hit_events_per_broken_straw")
+                   "strikes_per_straw")
 
 
 def _blocked_slope(pts: list[tuple[float, float, int]]) -> tuple[float, float, float] | None:
@@ -184,6 +183,35 @@ def trends(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
                              p_value_blocked=blocked[2],
                              rises=bool(blocked[0] > 2.0 * blocked[1]))
             out[f"{name} vs {factor}"] = entry
+    through = _r1_through_strikes([r for r in rows if r["status"] == "completed"
+                                   and r["variant"] == "study"
+                                   and r["spec"]["forward_speed_m_s"] == 1.0])
+    if through is not None:
+        out["chopping_rate_pct vs strikes_per_straw"] = through
+    return out
+
+
+def _r1_through_strikes(runs: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """Does rotor speed act on R1 only through how often a straw is struck? Least squares of
+    R1 on strikes per straw, and on strikes and A together (statsmodels OLS): a strike's
+    worth of R1, and what A adds once the strikes are known. None with fewer than 5 runs."""
+    import statsmodels.api as sm
+
+    use = [r for r in runs if r.get("chopping_rate_pct") is not None
+           and r.get("strikes_per_straw") is not None]
+    if len(use) < 5:
+        return None
+    y = np.array([float(r["chopping_rate_pct"]) for r in use])
+    k = np.array([float(r["strikes_per_straw"]) for r in use])
+    a = np.array([float(r["spec"]["rotor_speed_rpm"]) for r in use])
+    alone = sm.OLS(y, sm.add_constant(k)).fit()
+    out: dict[str, Any] = {"runs": len(use), "per_strike": float(alone.params[1]),
+                           "per_strike_se": float(alone.bse[1]),
+                           "p_value": float(alone.pvalues[1])}
+    if len(set(a.tolist())) > 1:
+        both = sm.OLS(y, sm.add_constant(np.column_stack([k, a]))).fit()
+        out.update(a_given_strikes=float(both.params[2]), a_given_strikes_se=float(both.bse[2]),
+                   a_given_strikes_p=float(both.pvalues[2]))
     return out
 
 

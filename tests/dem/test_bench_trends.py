@@ -80,6 +80,28 @@ def test_counting_error_of_r1_is_reported_beside_its_scatter() -> None:
     assert "counting_se_rms" not in trends(rows)["torque_mean_nm vs A"]
 
 
+def test_r1_through_strikes_matches_a_least_squares_fit() -> None:
+    # R1 made of strikes alone (4 points per strike) plus scatter; strikes rise with A
+    rng = np.random.default_rng(5)
+    rows = []
+    for seed in range(5):
+        for a in (1800, 2000, 2200):
+            k = 6.0 + 0.002 * (a - 1800) + rng.normal(0, 0.3)
+            rows.append(_row(a, 1.0, 60 + 4 * k + rng.normal(0, 1), 0.1, seed)
+                        | {"strikes_per_straw": k})
+    got = trends(rows)["chopping_rate_pct vs strikes_per_straw"]
+    k = np.array([r["strikes_per_straw"] for r in rows])
+    a = np.array([r["spec"]["rotor_speed_rpm"] for r in rows], dtype=float)
+    y = np.array([r["chopping_rate_pct"] for r in rows])
+    coef = np.linalg.lstsq(np.column_stack([np.ones_like(k), k]), y, rcond=None)[0]
+    both = np.linalg.lstsq(np.column_stack([np.ones_like(k), k, a]), y, rcond=None)[0]
+    assert got["runs"] == 15
+    assert got["per_strike"] == pytest.approx(coef[1])
+    assert got["a_given_strikes"] == pytest.approx(both[2], abs=1e-9)
+    assert got["p_value"] < 1e-3 and got["a_given_strikes_p"] > 0.01
+    assert "chopping_rate_pct vs strikes_per_straw" not in trends(rows[:4])
+
+
 def test_blocked_slope_needs_two_seeds_with_two_levels() -> None:
     rows = [_row(1800, 1.0, 90.0, 0.1, 1), _row(2000, 1.0, 91.0, 0.1, 1),
             _row(2200, 1.0, 92.5, 0.1, 2)]

@@ -9,7 +9,7 @@ import pytest
 import statsmodels.api as sm
 
 from solver.dem.post.discharge import track
-from solver.dem.post.fragments import broken_links, fragments, hit_events, length_histogram
+from solver.dem.post.fragments import broken_links, fragments, length_histogram, strikes
 from solver.dem.post.readers import Frame, read_ave_time, read_breaks, read_dump
 from solver.dem.post.responses import (
     chopping_rate,
@@ -40,9 +40,9 @@ def test_hit_events_merge_the_breaks_of_one_strike() -> None:
     # straw 1: a strike tearing out a sphere (two breaks 0.1 ms apart), another 20 ms
     # later; straw 2: one break; straw 3: breaks 3 ms apart are two events at a 2 ms gap
     breaks = [(1, 0.1000), (1, 0.1001), (2, 0.5), (1, 0.1201), (3, 0.2), (3, 0.203)]
-    assert hit_events(breaks, 0.002) == {1: 2, 2: 1, 3: 2}
-    assert hit_events(breaks, 0.005) == {1: 2, 2: 1, 3: 1}
-    assert hit_events([], 0.002) == {}
+    assert strikes(breaks, 0.002) == {1: 2, 2: 1, 3: 2}
+    assert strikes(breaks, 0.005) == {1: 2, 2: 1, 3: 1}
+    assert strikes([], 0.002) == {}
 
 
 def test_a_bond_between_two_straws_is_refused() -> None:

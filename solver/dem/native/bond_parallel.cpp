@@ -172,6 +172,8 @@ BondParallel::BondParallel(LAMMPS *lmp) : Bond(lmp)
   slots = NULL;
   blockable = NULL;
   maxslots = 0;
+  uses = NULL;
+  maxuses = 0;
   slots_ncalls = -1;
   nmissing = maxmissing = 0;
   missing = NULL;
@@ -201,6 +203,7 @@ BondParallel::~BondParallel()
   memory->destroy(missing);
   memory->destroy(slots);
   memory->destroy(blockable);
+  memory->destroy(uses);
 }
 
 /* ----------------------------------------------------------------------
@@ -596,9 +599,13 @@ void BondParallel::find_slots()
   // left to the scalar loop, which finds the second its own slot once the
   // first broke; marked by a count per owner slot
   const int nlocal = atom->nlocal, per = atom->bond_per_atom;
-  int *uses = NULL;
-  memory->create(uses,nlocal*per > 0 ? nlocal*per : 1,"bond:uses");
-  memset(uses,0,sizeof(int)*(nlocal*per > 0 ? nlocal*per : 1));
+  const int nuses = nlocal*per > 0 ? nlocal*per : 1;
+  if (nuses > maxuses) {
+    maxuses = nuses + nuses/4;
+    memory->destroy(uses);
+    memory->create(uses,maxuses,"bond:uses");
+  }
+  memset(uses,0,sizeof(int)*nuses);
   for (int n = 0; n < nbondlist; n++)
     if (slots[n] >= 0) uses[bondlist[n][0]*per + slots[n]]++;
 
@@ -612,7 +619,6 @@ void BondParallel::find_slots()
     run = ok && (run == 0 || bondlist[n+1][2] == type) ? run + 1 : (ok ? 1 : 0);
     blockable[n] = run >= 4;
   }
-  memory->destroy(uses);
 }
 
 /* ----------------------------------------------------------------------
@@ -857,18 +863,19 @@ int BondParallel::block4(int n0, double dt)
 }
 
 /* ----------------------------------------------------------------------
-   the bonds of the list. Compiled three times, for x86-64-v4 (AVX-512:
-   32 vector registers, fewer spills in the four-bond blocks), x86-64-v3
-   (AVX2) and the baseline, the first the CPU runs chosen at load time
-   (GCC target_clones; a virtual function cannot be cloned, hence this
-   one). The build turns floating-point contraction off for this file:
+   the bonds of the list. Compiled twice, for x86-64-v3 (AVX2) and the
+   baseline, the one the CPU runs chosen at load time (GCC target_clones;
+   a virtual function cannot be cloned, hence this one). An x86-64-v4
+   (AVX-512) clone was dropped: its 32 registers spill less, yet on an
+   Intel Xeon it took 35 ns per bond-step against the AVX2 clone's 27
+   (bench.bonds; docs/liggghts-build.md, "Compiler flags"). The build turns floating-point contraction off for this file:
    without fused multiply-adds all clones do the same IEEE operations in
    the same order (a chaotic heap would otherwise take another path on
    another CPU).
 ------------------------------------------------------------------------- */
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("arch=x86-64-v4","arch=x86-64-v3","default")))
+__attribute__((target_clones("arch=x86-64-v3","default")))
 #endif
 void BondParallel::compute_list(int eflag)
 {
@@ -1225,5 +1232,5 @@ double BondParallel::memory_usage()
 {
   return 9.0*(atom->nbondtypes+1)*sizeof(double) +
     (double) (atom->nbondtypes+1)*(sizeof(TypeConst)+sizeof(DampCache)) +
-    (double) 2*maxslots*sizeof(int) + (double) 3*maxmissing*sizeof(int);
+    (double) (2*maxslots + maxuses)*sizeof(int) + (double) 3*maxmissing*sizeof(int);
 }

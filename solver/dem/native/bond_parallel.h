@@ -84,6 +84,8 @@ class BondParallel : public Bond {
   int *slots;
   int *blockable;          // 1: entries n..n+3 can go as one block
   int maxslots;
+  int *uses;               // find_slots' count of entries per owner slot
+  int maxuses;
   bigint slots_ncalls;     // neighbor->ncalls the slots were found at
   // bonds whose partner was not on this proc at the last reneighboring,
   // as (owner tag, partner tag, type), kept until compute() has asked all

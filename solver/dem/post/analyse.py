@@ -21,7 +21,7 @@ from solver.dem.model.deck import (
 )
 from solver.dem.model.prepare import PreparedRun
 from solver.dem.post.discharge import Discharge, track
-from solver.dem.post.fragments import Fragment, broken_links, fragments, hit_events
+from solver.dem.post.fragments import Fragment, broken_links, fragments, strikes
 from solver.dem.post.plots import write_plots
 from solver.dem.post.readers import BondBreak, read_ave_time, read_breaks, read_dump
 from solver.dem.post.responses import (
@@ -54,19 +54,19 @@ def _stubble(prep: PreparedRun, frags: list[Fragment]) -> set[int]:
 
 
 def _hits(prep: PreparedRun, breaks: list[BondBreak], frags: list[Fragment],
-          entered: set[int], excluded: set[int]) -> dict[str, Any]:
-    """How the entered straw was broken: hit events per broken straw (:func:`hit_events`,
-    merged within half the interval between two blades of a row passing one place), and
-    the mass share of pieces of one sphere (what a hit tears out of a coarse chain)."""
+          basis: set[int], excluded: set[int]) -> dict[str, Any]:
+    """How R1's straws were broken: strikes per straw (:func:`strikes`, breaks merged
+    within half the interval between two blades of a row passing one place; a straw never
+    struck counts 0), and the mass share of pieces of one sphere (what a strike tears out of
+    a coarse chain)."""
     n = prep.plan.chain.sphere_count
     per_row = int(prep.geometry.summary["blades_per_row"])
     gap = 0.5 * 60.0 / (prep.plan.spec.rotor_speed_rpm * per_row)
-    events = hit_events((((b.tag1 - 1) // n + 1, b.time_s) for b in breaks), gap)
-    counted = [f for j, f in enumerate(frags) if f.straw in entered and j not in excluded]
+    events = strikes((((b.tag1 - 1) // n + 1, b.time_s) for b in breaks), gap)
+    counted = [f for j, f in enumerate(frags) if f.straw in basis and j not in excluded]
     mass = sum(f.mass_kg for f in counted)
-    broken = [c for s, c in events.items() if s in entered]
-    return {"hit_events_per_broken_straw": float(np.mean(broken)) if broken else None,
-            "straws_broken": len(broken),
+    return {"strikes_per_straw": (float(np.mean([events.get(s, 0) for s in basis]))
+                                  if basis else None),
             "single_sphere_mass_pct": (100.0 * sum(f.mass_kg for f in counted if f.spheres == 1)
                                        / mass if mass > 0 else None)}
 
@@ -94,8 +94,9 @@ def analyse(prep: PreparedRun) -> dict[str, Any]:
     passage = field_passage_s(np.array([p[:, 0].max() for p in feed.release_positions]),
                               feed.release_time_s, outlet_x_m=prep.geometry.outlet.plane_x_m,
                               forward_speed=feed.field_speed_m_s)
+    sampled = sampled_straws(passage, end)
     out.update(straw_responses(
-        frags, disc, excluded=excluded, sampled=sampled_straws(passage, end),
+        frags, disc, excluded=excluded, sampled=sampled,
         steady_from_s=steady_from(passage, end),
         qualifying_m=plan.spec.qualifying_length_mm / 1000.0,
         areas=plan.geometry.sampling_areas, width_strips=plan.geometry.width_sampling_areas,
@@ -104,7 +105,7 @@ def analyse(prep: PreparedRun) -> dict[str, Any]:
     first_entry = min(disc.entry_time_s.values()) if disc.entry_time_s else None
     out.update(drive_responses(series, first_entry))
     out["bonds_broken"] = len(breaks)
-    out.update(_hits(prep, breaks, frags, set(disc.entry_time_s), excluded))
+    out.update(_hits(prep, breaks, frags, sampled or set(disc.entry_time_s), excluded))
     out["bonds_total"] = straws * (n - 1)
     out["bond_break_modes"] = {m: sum(1 for b in breaks if b.mode == m)
                                for m in sorted({b.mode for b in breaks})}

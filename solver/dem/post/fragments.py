@@ -61,7 +61,7 @@ def fragments(straws: int, spheres_per_straw: int, spacing_m: float, sphere_mass
     return out
 
 
-def hit_events(breaks: Iterable[tuple[int, float]], gap_s: float) -> dict[int, int]:
+def strikes(breaks: Iterable[tuple[int, float]], gap_s: float) -> dict[int, int]:
     """Per straw (1-based), how many separate events broke its bonds: breaks of one straw
     closer than ``gap_s`` to the one before are one event.
 
