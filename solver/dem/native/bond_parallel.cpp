@@ -868,10 +868,11 @@ int BondParallel::block4(int n0, double dt)
    a virtual function cannot be cloned, hence this one). An x86-64-v4
    (AVX-512) clone was dropped: its 32 registers spill less, yet on an
    Intel Xeon it took 35 ns per bond-step against the AVX2 clone's 27
-   (bench.bonds; docs/liggghts-build.md, "Compiler flags"). The build turns floating-point contraction off for this file:
-   without fused multiply-adds all clones do the same IEEE operations in
-   the same order (a chaotic heap would otherwise take another path on
-   another CPU).
+   (bench.bonds; docs/liggghts-build.md, "Compiler flags"). The build
+   turns floating-point contraction off for this file: without fused
+   multiply-adds all clones do the same IEEE operations in the same
+   order (a chaotic heap would otherwise take another path on another
+   CPU).
 ------------------------------------------------------------------------- */
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)

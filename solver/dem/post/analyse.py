@@ -53,7 +53,7 @@ def _stubble(prep: PreparedRun, frags: list[Fragment]) -> set[int]:
     return {j for j, f in enumerate(frags) if f.first == 0 and f.length_m <= reach}
 
 
-def _hits(prep: PreparedRun, breaks: list[BondBreak], frags: list[Fragment],
+def _how_broken(prep: PreparedRun, breaks: list[BondBreak], frags: list[Fragment],
           basis: set[int], excluded: set[int]) -> dict[str, Any]:
     """How R1's straws were broken: strikes per straw (:func:`strikes`, breaks merged
     within half the interval between two blades of a row passing one place; a straw never
@@ -105,7 +105,7 @@ def analyse(prep: PreparedRun) -> dict[str, Any]:
     first_entry = min(disc.entry_time_s.values()) if disc.entry_time_s else None
     out.update(drive_responses(series, first_entry))
     out["bonds_broken"] = len(breaks)
-    out.update(_hits(prep, breaks, frags, sampled or set(disc.entry_time_s), excluded))
+    out.update(_how_broken(prep, breaks, frags, sampled or set(disc.entry_time_s), excluded))
     out["bonds_total"] = straws * (n - 1)
     out["bond_break_modes"] = {m: sum(1 for b in breaks if b.mode == m)
                                for m in sorted({b.mode for b in breaks})}
