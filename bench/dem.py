@@ -51,7 +51,8 @@ KEYS = ("chopping_rate_pct", "chopping_rate_basis", "straws_sampled",
         "throwing_basis", "throwing_cv_noise_pct", "thrown_pieces_effective",
         "torque_mean_nm", "torque_peak_nm",
         "power_mean_w", "power_peak_w", "bonds_broken", "bonds_total", "straw_mass_in_kg",
-        "retained_final_kg", "straws_entered", "strikes_per_straw", "single_sphere_mass_pct")
+        "retained_final_kg", "straws_entered", "strikes_per_straw", "single_sphere_mass_pct",
+        "straw_time_share_pct")
 
 
 def _labels(spec: dict[str, Any]) -> dict[str, Any]:
@@ -303,6 +304,8 @@ def cost(work: Path) -> dict[str, Any]:
 def _fmt(v: Any) -> str:
     if isinstance(v, float):
         return f"{v:.4g}"
+    if isinstance(v, dict):
+        return "/".join(_fmt(x) for x in v.values())
     return "-" if v is None else str(v)
 
 

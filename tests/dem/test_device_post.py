@@ -22,6 +22,7 @@ from solver.dem.post.responses import (
     steady_from,
     straw_tallies,
 )
+from solver.dem.post.zones import Reach, time_shares
 from solver.errors import SimulationError
 
 
@@ -179,3 +180,21 @@ def test_throwing_noise_floor_is_the_cv_of_randomly_landing_pieces() -> None:
     assert effective_pieces(np.array([1.0, 1e-9, 1e-9])) == pytest.approx(1.0, rel=1e-6)
     assert noise_cv_pct(np.ones(500), 5) == pytest.approx(10.0)  # the study's R2 scale
     assert noise_cv_pct(np.ones(3), 1) is None
+
+
+def test_time_shares_count_sphere_frames_by_zone_from_the_first_break() -> None:
+    reach = Reach(axis_z_m=0.3, pin_radius_m=0.12, tip_radius_m=0.25, ground_reach_z_m=0.05,
+                  outlet_x_m=-0.33, lip_x_m=0.35)
+    # straw 1 (ids 1-3): on the ground (z 0.01), in the blades' reach (0.2 below the axis),
+    # beyond the tips (0.3 from the axis); straw 2 (ids 4-6): inside the pin circle, one
+    # sphere thrown out behind the outlet, and id 6 is stubble
+    pos = np.array([[0.0, 0, 0.01], [0.0, 0, 0.1], [0.3, 0, 0.3],
+                    [0.0, 0, 0.25], [-0.5, 0, 0.1], [0.1, 0, 0.02]])
+    frames = [Frame(step=s, ids=np.arange(1, 7), mol=np.array([1, 1, 1, 2, 2, 2]), pos=pos,
+                    vel=np.zeros((6, 3))) for s in (0, 10, 20)]
+    # straw 1 first broke at step 10, straw 2 at step 0 (dt 1 s)
+    got = time_shares(frames, {1, 2}, {1: 10.0, 2: 0.0}, 1.0, reach, {6})
+    # counted: straw 2's id 4 in 3 frames; straw 1's three spheres in 2 frames
+    assert got == pytest.approx({"inside_pins": 300 / 9, "blades": 200 / 9,
+                                 "beyond_tips": 200 / 9, "ground": 200 / 9})
+    assert time_shares(frames, {1}, {}, 1.0, reach, set()) is None  # never broken

@@ -23,7 +23,7 @@ from solver.dem.model.prepare import PreparedRun
 from solver.dem.post.discharge import Discharge, track
 from solver.dem.post.fragments import Fragment, broken_links, fragments, strikes
 from solver.dem.post.plots import write_plots
-from solver.dem.post.readers import BondBreak, read_ave_time, read_breaks, read_dump
+from solver.dem.post.readers import BondBreak, Frame, read_ave_time, read_breaks, read_dump
 from solver.dem.post.responses import (
     Series,
     drive_responses,
@@ -32,6 +32,7 @@ from solver.dem.post.responses import (
     steady_from,
     straw_responses,
 )
+from solver.dem.post.zones import Reach, time_shares
 
 
 def read_series(run_dir: Path) -> Series:
@@ -54,21 +55,36 @@ def _stubble(prep: PreparedRun, frags: list[Fragment]) -> set[int]:
 
 
 def _how_broken(prep: PreparedRun, breaks: list[BondBreak], frags: list[Fragment],
-          basis: set[int], excluded: set[int]) -> dict[str, Any]:
+                frames: list[Frame], basis: set[int], excluded: set[int]) -> dict[str, Any]:
     """How R1's straws were broken: strikes per straw (:func:`strikes`, breaks merged
     within half the interval between two blades of a row passing one place; a straw never
-    struck counts 0), and the mass share of pieces of one sphere (what a strike tears out of
-    a coarse chain)."""
+    struck counts 0), the mass share of pieces of one sphere (what a strike tears out of a
+    coarse chain), and where the straws spent their time once first broken
+    (:func:`time_shares`)."""
     n = prep.plan.chain.sphere_count
-    per_row = int(prep.geometry.summary["blades_per_row"])
+    summary = prep.geometry.summary
+    per_row = int(summary["blades_per_row"])
     gap = 0.5 * 60.0 / (prep.plan.spec.rotor_speed_rpm * per_row)
     events = strikes((((b.tag1 - 1) // n + 1, b.time_s) for b in breaks), gap)
     counted = [f for j, f in enumerate(frags) if f.straw in basis and j not in excluded]
     mass = sum(f.mass_kg for f in counted)
+    first: dict[int, float] = {}
+    for b in breaks:
+        s = (b.tag1 - 1) // n + 1
+        first[s] = min(first.get(s, b.time_s), b.time_s)
+    reach = Reach(axis_z_m=float(summary["axis_height_m"]),
+                  pin_radius_m=float(summary["pin_radius_m"]),
+                  tip_radius_m=float(summary["blade_tip_radius_m"]),
+                  ground_reach_z_m=float(summary["tip_ground_gap_m"]),
+                  outlet_x_m=prep.geometry.outlet.plane_x_m,
+                  lip_x_m=float(summary["front_lip_x_m"]))
+    stubble_ids = {int(i) for j in excluded for i in frags[j].atom_ids(n)}
     return {"strikes_per_straw": (float(np.mean([events.get(s, 0) for s in basis]))
                                   if basis else None),
             "single_sphere_mass_pct": (100.0 * sum(f.mass_kg for f in counted if f.spheres == 1)
-                                       / mass if mass > 0 else None)}
+                                       / mass if mass > 0 else None),
+            "straw_time_share_pct": time_shares(frames, basis, first, prep.plan.time_step_s,
+                                                reach, stubble_ids)}
 
 
 def analyse(prep: PreparedRun) -> dict[str, Any]:
@@ -105,7 +121,8 @@ def analyse(prep: PreparedRun) -> dict[str, Any]:
     first_entry = min(disc.entry_time_s.values()) if disc.entry_time_s else None
     out.update(drive_responses(series, first_entry))
     out["bonds_broken"] = len(breaks)
-    out.update(_how_broken(prep, breaks, frags, sampled or set(disc.entry_time_s), excluded))
+    out.update(_how_broken(prep, breaks, frags, frames, sampled or set(disc.entry_time_s),
+                           excluded))
     out["bonds_total"] = straws * (n - 1)
     out["bond_break_modes"] = {m: sum(1 for b in breaks if b.mode == m)
                                for m in sorted({b.mode for b in breaks})}

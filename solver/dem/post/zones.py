@@ -1,0 +1,62 @@
+"""Where the straw spends its time in the machine once the blades have reached it.
+
+A straw is chopped only while it is in the blades' reach: between the pin circle and the
+tip circle, and above the tips' lowest pass over the ground. R1 follows how often a straw
+is struck (docs/device-model.md), so the share of its time it spends there, against on the
+ground under the rotor or beyond the tips, is what says why a faster rotor strikes it more
+often or not. Counted over sphere-frames of the dumps: every sphere of the given straws
+(stubble left out) in every frame from the straw's first break on, while it is between the
+outlet plane and the front lip.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from solver.dem.post.readers import Frame
+
+ZONES = ("inside_pins", "blades", "beyond_tips", "ground")
+
+
+@dataclass(frozen=True)
+class Reach:
+    """The rotor's reach in the x-z plane (axis along y at x = 0)."""
+
+    axis_z_m: float
+    pin_radius_m: float
+    tip_radius_m: float
+    ground_reach_z_m: float  # the tips' lowest pass: below it nothing is struck
+    outlet_x_m: float
+    lip_x_m: float
+
+
+def time_shares(frames: list[Frame], straws: set[int], first_break_s: dict[int, float],
+                time_step_s: float, reach: Reach, excluded_ids: set[int]
+                ) -> dict[str, float] | None:
+    """Percent of sphere-frames in each of :data:`ZONES`; None when no sphere was counted.
+
+    ``ground`` is below the tips' lowest pass, whatever the radius; the others split the
+    rest by the distance from the axis: inside the pin circle, between pins and tips (the
+    blades' reach), beyond the tips (towards the housing, or in front of the rotor)."""
+    counts = np.zeros(len(ZONES))
+    excluded = np.array(sorted(excluded_ids), dtype=np.int64)
+    for frame in frames:
+        t = frame.step * time_step_s
+        live = np.array([s for s in straws if first_break_s.get(s, np.inf) <= t], dtype=np.int64)
+        if live.size == 0:
+            continue
+        m = np.isin(frame.mol, live) & ~np.isin(frame.ids, excluded)
+        x, z = frame.pos[m, 0], frame.pos[m, 2]
+        inside = (x > reach.outlet_x_m) & (x < reach.lip_x_m)
+        ground = inside & (z < reach.ground_reach_z_m)
+        above = inside & ~ground
+        rho = np.hypot(x, z - reach.axis_z_m)
+        counts += [np.sum(above & (rho < reach.pin_radius_m)),
+                   np.sum(above & (rho >= reach.pin_radius_m) & (rho <= reach.tip_radius_m)),
+                   np.sum(above & (rho > reach.tip_radius_m)), np.sum(ground)]
+    total = counts.sum()
+    if total == 0:
+        return None
+    return {z: float(100.0 * c / total) for z, c in zip(ZONES, counts, strict=True)}
