@@ -65,13 +65,13 @@ def _how_broken(prep: PreparedRun, breaks: list[BondBreak], frags: list[Fragment
     summary = prep.geometry.summary
     per_row = int(summary["blades_per_row"])
     gap = 0.5 * 60.0 / (prep.plan.spec.rotor_speed_rpm * per_row)
-    events = strikes((((b.tag1 - 1) // n + 1, b.time_s) for b in breaks), gap)
+    by_straw = [((b.tag1 - 1) // n + 1, b.time_s) for b in breaks]
+    events = strikes(by_straw, gap)
+    first: dict[int, float] = {}
+    for s, t in by_straw:
+        first[s] = min(first.get(s, t), t)
     counted = [f for j, f in enumerate(frags) if f.straw in basis and j not in excluded]
     mass = sum(f.mass_kg for f in counted)
-    first: dict[int, float] = {}
-    for b in breaks:
-        s = (b.tag1 - 1) // n + 1
-        first[s] = min(first.get(s, b.time_s), b.time_s)
     reach = Reach(axis_z_m=float(summary["axis_height_m"]),
                   pin_radius_m=float(summary["pin_radius_m"]),
                   tip_radius_m=float(summary["blade_tip_radius_m"]),
@@ -121,8 +121,9 @@ def analyse(prep: PreparedRun) -> dict[str, Any]:
     first_entry = min(disc.entry_time_s.values()) if disc.entry_time_s else None
     out.update(drive_responses(series, first_entry))
     out["bonds_broken"] = len(breaks)
-    out.update(_how_broken(prep, breaks, frags, frames, sampled or set(disc.entry_time_s),
-                           excluded))
+    # the straws R1 was taken over (straw_responses decides the basis)
+    basis = sampled if out["chopping_rate_basis"] == "sampled_area" else set(disc.entry_time_s)
+    out.update(_how_broken(prep, breaks, frags, frames, basis, excluded))
     out["bonds_total"] = straws * (n - 1)
     out["bond_break_modes"] = {m: sum(1 for b in breaks if b.mode == m)
                                for m in sorted({b.mode for b in breaks})}

@@ -128,7 +128,11 @@ def sampled_straws(passage_s: NDArray[np.float64], end_time_s: float) -> set[int
 def chopping_rate(frags: list[Fragment], straws: set[int], excluded: set[int],
                   qualifying_m: float) -> tuple[float | None, float]:
     """(R1 in percent or None, mass counted) over the fragments of ``straws``."""
-    chopped, counted = straw_tallies(frags, straws, excluded, qualifying_m)
+    return _rate(*straw_tallies(frags, straws, excluded, qualifying_m))
+
+
+def _rate(chopped: NDArray[np.float64], counted: NDArray[np.float64]
+          ) -> tuple[float | None, float]:
     mass = float(counted.sum())
     return (float(chopped.sum()) / mass * 100.0 if mass > 0 else None), mass
 
@@ -174,10 +178,11 @@ def straw_responses(frags: list[Fragment], disc: Discharge, *, excluded: set[int
     entered = [j for j, f in enumerate(frags) if f.straw in disc.entry_time_s
                and j not in excluded]
     mass_in = sum(frags[j].mass_kg for j in entered)
-    r1_entered, _ = chopping_rate(frags, set(disc.entry_time_s), excluded, qualifying_m)
-    r1_sampled, mass_sampled = chopping_rate(frags, sampled, excluded, qualifying_m)
-    basis = set(sampled) if r1_sampled is not None else set(disc.entry_time_s)
-    chopped, counted = straw_tallies(frags, basis, excluded, qualifying_m)
+    on_entered = straw_tallies(frags, set(disc.entry_time_s), excluded, qualifying_m)
+    on_sampled = straw_tallies(frags, sampled, excluded, qualifying_m)
+    r1_entered, _ = _rate(*on_entered)
+    r1_sampled, mass_sampled = _rate(*on_sampled)
+    chopped, counted = on_sampled if r1_sampled is not None else on_entered
     exits = [(disc.exit_time_s[j], disc.exit_y_m[j], frags[j]) for j in entered
              if disc.exit_time_s[j] is not None]
     out: dict[str, Any] = {
