@@ -203,12 +203,12 @@ def measure(kind: str, size: str, steps: int, work: Path, repeat: int = 0) -> di
 
 
 _V3 = {"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "abm", "movbe", "xsave"}
-_V4 = _V3 | {"avx512f", "avx512bw", "avx512cd", "avx512dq", "avx512vl"}
 
 
 def machine() -> dict[str, Any]:
     """The CPU the ratios were measured on, and which clone of the bond loop it runs (GCC's
-    target_clones pick the x86-64-v4, -v3 or baseline build by these flags). Why: the ratio
+    target_clones pick the x86-64-v3 or the baseline build by these flags; there is no
+    AVX-512 clone, so a v4 CPU runs the v3 one). Why: the ratio
     is the bonds' cost against the engine's, and both move differently from one CPU to
     another (1.37 on an AMD EPYC Zen 4, 1.66-1.74 on an Intel Xeon, the same binary)."""
     model, flags = platform.processor() or platform.machine(), set[str]()
@@ -220,7 +220,7 @@ def machine() -> dict[str, Any]:
                 model = value.strip()
             elif key.strip() == "flags" and not flags:
                 flags = set(value.split())
-    clone = "x86-64-v4" if flags >= _V4 else "x86-64-v3" if flags >= _V3 else "default"
+    clone = "x86-64-v3" if flags >= _V3 else "default"
     return {"cpu": model, "bond_kernel_clone": clone if flags else "unknown",
             "platform": platform.platform()}
 
