@@ -24,4 +24,6 @@ def bond_coeff(bond: BondParameters, damping: float, bond_type: int = 1) -> str:
             f"damp {g(damping)}")
     if bond.kink is not None:
         line += f" kink {g(bond.kink.moment)} {g(bond.kink.rotation)}"
+        if bond.kink.residual != 1.0:
+            line += f" kink_residual {g(bond.kink.residual)}"
     return line

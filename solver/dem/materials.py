@@ -28,7 +28,7 @@ from solver.study.load import validation_error_to_input_error
 
 MM = 1e-3
 """Metres per millimetre."""
-MODEL_FIELDS = ("straw_kink_factor",)
+MODEL_FIELDS = ("straw_kink_factor", "straw_kink_residual", "straw_kink_tear_rotation")
 """Fields of ours that the study's table does not have (each with a default that is our model's
 reading of the study, documented where it is used); every other field is a row of the table."""
 
@@ -109,6 +109,14 @@ class DemParameters(BaseModel):
     straw_kink_factor: float = _non_negative(
         0.0, "-", "kink moment of the straw / Brazier's moment of its tube (0, the default: "
         "the study's straw, which never kinks; 1: Brazier's); ours, not the study's")
+    straw_kink_residual: float = _param(
+        1.0, "-", "moment a kinked straw still carries when its wall tears / its kink moment "
+        "(1, the default: a plateau; below 1 the kink softens linearly with the hinge's "
+        "rotation); ours, not the study's", ge=0.0, le=1.0)
+    straw_kink_tear_rotation: float = _non_negative(
+        0.0, "rad", "hinge rotation past the kink at which the kinked wall tears, e.g. a "
+        "measured fold angle (0, the default: where the ring tube would have broken, "
+        "(M_f - M_k) L / EI); ours, not the study's")
     # --- straw geometry as modelled ---
     straw_outer_diameter: float = _positive(6.6, "mm", "outer diameter of the straw tube")
     straw_inner_diameter: float = _non_negative(5.5, "mm",

@@ -83,14 +83,24 @@ class Kink:
     accumulates at that bond (a hinge) until, after ``rotation``, the wall tears (bond_style
     parallel ``kink M THETA``; break mode ``kink``). Both are properties of the straw, not
     of the spheres: coarse-graining keeps them.
+
+    A real kink softens: the flattened section carries less the further it folds. With
+    ``residual`` below 1 the cap falls linearly with the hinge's rotation, to ``residual``
+    x ``moment`` when the wall tears (``kink_residual``); 1 keeps the plateau.
     """
 
     moment: float  # M_k, N m
     rotation: float  # hinge rotation past M_k at which the kinked wall tears, rad
+    residual: float = 1.0  # moment carried at the tear / M_k
 
     def __post_init__(self) -> None:
         _require_positive(self.moment, "kink_moment", "kink moment")
         _require_positive(self.rotation, "kink_rotation", "kink rotation")
+        if not 0.0 <= self.residual <= 1.0:
+            raise InputError(f"kink residual must be in [0, 1], got {self.residual:g}",
+                             field="kink_residual",
+                             hint="the share of the kink moment the hinge carries when it "
+                             "tears: 1 for a plateau, less for a softening kink")
 
 
 def brazier_moment(section: TubeSection, bending_stiffness: float, poisson: float) -> float:
@@ -193,6 +203,28 @@ class BondParameters:
         _require_positive(self.tangential_stiffness, "bond_tangential_stiffness_per_area", "kt")
         _require_positive(self.normal_strength, "bond_normal_strength", "sigma_max")
         _require_positive(self.tangential_strength, "bond_tangential_strength", "tau_max")
+        self._check_kink_softening()
+
+    def _check_kink_softening(self) -> None:
+        """A softening kink must soften slower than its bond unloads elastically.
+
+        Why: the bond's rotation is its elastic part plus the hinge's. Where the cap falls
+        faster with the hinge's rotation than kn J/2 gives back (M_k (1 - RHO) / THETA >=
+        kn J/2) the softening branch has no equilibrium, and the bond tears the moment it
+        kinks (the native code does so). kn J/2 = EI / L falls as the spheres grow, so a
+        coarse chain allows less softening than the study's: refuse rather than silently
+        turn a softening straw brittle."""
+        kink = self.kink
+        if kink is None or kink.residual == 1.0:
+            return
+        slope = kink.moment * (1.0 - kink.residual) / kink.rotation
+        if slope >= self.bending_spring:
+            least = 1.0 - self.bending_spring * kink.rotation / kink.moment
+            raise InputError(
+                f"a kink residual of {kink.residual:g} softens faster ({slope:.3g} N m/rad) "
+                f"than a bond of this chain unloads ({self.bending_spring:.3g} N m/rad): "
+                "the kink would tear as it forms", field="straw_kink_residual",
+                hint=f"at least {least:.3g} at this sphere size, or smaller spheres")
 
     @property
     def area(self) -> float:
@@ -528,8 +560,9 @@ def study_kink(params: DemParameters, ring: StrawProperties, pitch: float) -> Ki
 
     It tears where the ring tube would have broken: one ring pitch L of it fails at the
     rotation M_f L / EI (with the contact range, the outermost wall bond's centres part by
-    d_n), so the hinge tears after (M_f - M_k) L / EI past the kink. None if the factor is 0
-    or the straw would fail before it kinks.
+    d_n), so the hinge tears after (M_f - M_k) L / EI past the kink, unless
+    ``straw_kink_tear_rotation`` gives that rotation (a measured fold angle). None if the
+    factor is 0 or the straw would fail before it kinks.
     """
     if params.straw_kink_factor == 0.0:
         return None
@@ -537,8 +570,9 @@ def study_kink(params: DemParameters, ring: StrawProperties, pitch: float) -> Ki
         study_section(params), ring.bending_stiffness, params.straw_poisson_ratio)
     if moment >= ring.failure_moment:
         return None
-    return Kink(moment=moment,
-                rotation=(ring.failure_moment - moment) * pitch / ring.bending_stiffness)
+    rotation = (params.straw_kink_tear_rotation
+                or (ring.failure_moment - moment) * pitch / ring.bending_stiffness)
+    return Kink(moment=moment, rotation=rotation, residual=params.straw_kink_residual)
 
 
 def study_target(params: DemParameters, contact_range: bool = True) -> StrawProperties:

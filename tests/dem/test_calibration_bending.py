@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from solver.dem.calibration import fidelity_preset
@@ -79,6 +80,31 @@ def test_kinking_straw_on_rollers_kinks_at_mid_span_and_tears(tmp_path: Path) ->
     assert first["mode"] == "kink" and abs(first["x_mm"]) <= 1.5 * spacing * 1e3
     assert f["kinetic_to_work_ratio"] < 0.05
     assert f["ei_simulated_n_m2"] == pytest.approx(f["ei_beam_theory_n_m2"], rel=0.10)
+
+
+def test_softening_kink_loses_load_before_its_hinge_tears(tmp_path: Path) -> None:
+    # A straw that folds 0.3 rad past its kink before the wall tears, carrying half its kink
+    # moment by then: after the kink the load falls while the mid-span hinge turns, where
+    # the plateau (above) holds it.
+    residual = 0.5
+    params = parameters_from_mapping({"straw_kink_factor": 1.0, "straw_kink_residual": residual,
+                                      "straw_kink_tear_rotation": 0.3})
+    result = run_bending(params, SMOKE, tmp_path, max_deflection=20e-3)
+    f = result.figures
+    assert f["supports"] == "rollers" and f["kinked"] and f["fractured"]
+    assert f["peak_load_n"] == pytest.approx(f["peak_load_beam_theory_n"], rel=0.25)
+    first = result.details["breaks"][0]
+    assert first["mode"] == "kink"
+    with (tmp_path / result.files["curve_csv"]).open() as fh:
+        rows = list(csv.DictReader(fh))
+    intact = [float(r["load_n"]) / f["peak_load_n"] for r in rows
+              if float(r["bonds_broken"]) == 0]
+    after_peak = intact[int(np.argmax(intact)):]
+    # a softening branch, not one step's drop: the load passes down through the band
+    # between the kink load and the residual's, and the wall tears on its way down
+    assert sum(residual + 0.05 < q < 0.95 for q in after_peak) >= 3, after_peak
+    assert 0.5 * residual < after_peak[-1] < (1.0 + residual) / 2
+    assert f["kinetic_to_work_ratio"] < 0.05
 
 
 def test_study_straw_on_rollers_slides_through_without_breaking(tmp_path: Path) -> None:

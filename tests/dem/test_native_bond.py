@@ -188,25 +188,35 @@ run 15000
         assert row["nb[1]"] == 0 and row["nb[2]"] == 1
 
 
-def test_kinked_bond_holds_its_kink_moment_then_tears(binary: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize(("kink_m", "residual"), [(5.0e-5, 1.0), (2.0e-5, 0.5)],
+                         ids=["plateau", "softening"])
+def test_kinked_bond_holds_its_kink_moment_then_tears(binary: Path, tmp_path: Path,
+                                                      kink_m: float, residual: float) -> None:
     # Neither sphere is integrated: they keep their places and atom 2 its spin w about y, so
-    # the relative rotation grows as w t. Elastically the bending moment is kn J/2 w t; with
-    # `kink M THETA` it stops at M once w t reaches M / (kn J/2), the rotation beyond that is
-    # the hinge's, and the bond tears (mode kink) when that reaches THETA. The bond's energy
-    # tells the moment: 0.5 Mb^2 / (kn J/2) plus the shear spring's 0.5 kt A (cj w t)^2
-    # (atom 2's contact point, cj = L/2 from its centre, moves with its spin).
+    # the relative rotation phi = w t grows steadily. Elastically the bending moment is
+    # kn J/2 phi; with `kink M THETA` it stops at M once phi reaches M / (kn J/2), and the
+    # rotation beyond that is the elastic part's plus the hinge's, theta. With
+    # `kink_residual RHO` the cap falls linearly, M (1 - s theta) with s = (1 - RHO) / THETA,
+    # so with phi = M_b / (kn J/2) + theta the moment is M (1 - s phi) / (1 - M s / (kn J/2)),
+    # and the bond tears (mode kink) when theta reaches THETA, at phi = THETA + RHO M /
+    # (kn J/2). The bond's energy tells the moment: 0.5 Mb^2 / (kn J/2) plus the shear
+    # spring's 0.5 kt A (cj w t)^2 (atom 2's contact point, cj = L/2 from its centre, moves
+    # with its spin).
     write_data(tmp_path / "data", [(0, 0, 0), (SPACING, 0, 0)], [(1, 2)], half_box=0.1,
                velocities=[(0, 0, 0, 0, 0, 0), (0, 0, 0, 0, 100.0, 0)])
-    w, kink_m, kink_rot = 100.0, 5.0e-5, 0.5
+    w, kink_rot = 100.0, 0.5
     bend = KN * math.pi * RADIUS**4 / 4  # kn J/2, N m/rad
+    soften = (1.0 - residual) / kink_rot
+    assert kink_m * soften / bend < 1.0  # no snap-back: the softening branch is stable
     shear = KT * bond_area()
+    extra = "" if residual == 1.0 else f" kink_residual {residual}"
     deck = tmp_path / "in.kink"
     deck.write_text(
         HEADER
         + f"""read_data data
 neighbor 0.0005 bin
 bond_style parallel events breaks.txt
-bond_coeff 1 {KN} {KT} {SIGMA_MAX} {TAU_MAX} radius {RADIUS} kink {kink_m} {kink_rot}
+bond_coeff 1 {KN} {KT} {SIGMA_MAX} {TAU_MAX} radius {RADIUS} kink {kink_m} {kink_rot}{extra}
 compute nb all bond/parallel
 compute eb all pe bond
 timestep {DT}
@@ -220,19 +230,54 @@ run 8000
     (event,) = events(tmp_path / "breaks.txt")
     assert event["mode"] == "kink"
     t_kink = kink_m / bend / w
-    assert float(event["time"]) == pytest.approx(t_kink + kink_rot / w, abs=1.5 * DT)
+    t_tear = (kink_rot + residual * kink_m / bend) / w
+    assert float(event["time"]) == pytest.approx(t_tear, abs=1.5 * DT)
     rows = thermo_tables(tmp_path / "log.liggghts")[0]
     for r in rows:
         t = r["Step"] * DT
         if r["nb[1]"] == 0:  # torn
             assert r["nb[2]"] == 1 and r["nb[6]"] == 1 and r["eb"] == 0.0
             continue
-        moment = min(bend * w * t, kink_m)
+        phi = w * t
+        moment = bend * phi if t <= t_kink else \
+            kink_m * (1.0 - soften * phi) / (1.0 - kink_m * soften / bend)
         expected = 0.5 * moment**2 / bend + 0.5 * shear * (SPACING / 2 * w * t) ** 2
         assert r["eb"] == pytest.approx(expected, rel=1e-6, abs=1e-15), t
         assert r["nb[7]"] == (1 if t > t_kink + DT else 0) or abs(t - t_kink) <= DT
     assert rows[-1]["nb[1]"] == 0
     assert any(r["nb[7]"] == 1 for r in rows)  # it was kinked, and intact, for a while
+    if residual < 1.0:  # and it did soften: the last intact row carries well below M
+        last = [r for r in rows if r["nb[1]"] == 1][-1]
+        held = math.sqrt(2 * bend * (last["eb"] - 0.5 * shear * (SPACING / 2 * w *
+                                                                   last["Step"] * DT) ** 2))
+        assert held < (1.0 + residual) / 2 * kink_m
+
+
+def test_snapping_kink_tears_where_it_kinks(binary: Path, tmp_path: Path) -> None:
+    # A cap that falls faster with the hinge's rotation than the bond unloads (M s > kn J/2)
+    # has no equilibrium on its softening branch: the hinge folds at once and tears at the
+    # step the moment reaches M.
+    write_data(tmp_path / "data", [(0, 0, 0), (SPACING, 0, 0)], [(1, 2)], half_box=0.1,
+               velocities=[(0, 0, 0, 0, 0, 0), (0, 0, 0, 0, 100.0, 0)])
+    kink_m, kink_rot, residual, w = 5.0e-5, 0.05, 0.0, 100.0
+    bend = KN * math.pi * RADIUS**4 / 4
+    assert kink_m * (1.0 - residual) / kink_rot > bend
+    kink = f"kink {kink_m} {kink_rot} kink_residual {residual}"
+    deck = tmp_path / "in.snap"
+    deck.write_text(
+        HEADER
+        + f"""read_data data
+neighbor 0.0005 bin
+bond_style parallel events breaks.txt
+bond_coeff 1 {KN} {KT} {SIGMA_MAX} {TAU_MAX} radius {RADIUS} {kink}
+timestep {DT}
+run 8000
+"""
+    )
+    run_liggghts(deck, tmp_path, timeout_s=60, binary=binary)
+    (event,) = events(tmp_path / "breaks.txt")
+    assert event["mode"] == "kink"
+    assert float(event["time"]) == pytest.approx(kink_m / bend / w, abs=1.5 * DT)
 
 
 def test_cantilever_deflection_matches_beam_theory(binary: Path, tmp_path: Path) -> None:
@@ -435,7 +480,8 @@ def _tumbling_chains(tmp_path: Path, chains: int = 8, n: int = 12) -> None:
                velocities=vel)
 
 
-@pytest.mark.parametrize("kink", ["", "kink 1e-10 0.02"], ids=["elastic", "kinking"])
+@pytest.mark.parametrize("kink", ["", "kink 1e-10 0.02", "kink 1e-10 0.02 kink_residual 0.5"],
+                         ids=["elastic", "kinking", "softening"])
 def test_four_bond_blocks_equal_the_scalar_loop_bit_for_bit(
     binary: Path, tmp_path: Path, kink: str
 ) -> None:

@@ -6,8 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
 from solver.dem.coarse_grain import coarse_grain
+from solver.dem.deckfmt import bond_coeff, g
 from solver.dem.materials import DemParameters
 from solver.dem.straw import (
     BondParameters,
@@ -289,6 +291,23 @@ def test_kink_is_carried_by_the_bond_and_kept_by_coarse_graining() -> None:
     with pytest.raises(InputError) as err:
         Kink(moment=1e-3, rotation=0.0)
     assert err.value.field == "kink_rotation"
+
+
+def test_a_softening_kink_reaches_the_bond_line_and_a_plateau_writes_nothing_new() -> None:
+    soft = study_target(DemParameters(straw_kink_factor=1.0, straw_kink_residual=0.4)).kink
+    plateau = study_target(KINKED).kink
+    assert soft is not None and plateau is not None
+    assert soft.residual == 0.4 and plateau.residual == 1.0
+    assert (soft.moment, soft.rotation) == (plateau.moment, plateau.rotation)
+    chain = study_chain(DemParameters(straw_kink_factor=1.0, straw_kink_residual=0.4))
+    line = bond_coeff(chain.bond, 0.1)
+    assert line.endswith(f"kink {g(soft.moment)} {g(soft.rotation)} kink_residual 0.4")
+    assert "kink_residual" not in bond_coeff(study_chain(KINKED).bond, 0.1)
+    with pytest.raises(InputError) as err:
+        Kink(moment=1e-3, rotation=0.05, residual=1.5)
+    assert err.value.field == "kink_residual"
+    with pytest.raises(ValidationError):
+        DemParameters(straw_kink_residual=-0.1)
 
 
 def test_the_kinking_example_params_file_makes_the_straw_kink() -> None:

@@ -11,8 +11,9 @@ calibration can match, so they are detected from the curve rather than assumed:
 * end of the linear stage: the first point beyond the window where the load departs from the
   initial line by more than ``tolerance`` (relative), i.e. the curve is no longer linear;
 * fracture: after the peak the load falls below ``(1 - drop)`` x peak, and bonds broke
-  between the peak and that point (a straw slipping off its supports also loses its load,
-  but breaks nothing).
+  between the peak and the lowest load after it (a straw slipping off its supports also
+  loses its load, but breaks nothing; a softening kink loses much of it before its hinge
+  tears).
 """
 
 from __future__ import annotations
@@ -109,7 +110,7 @@ def detect_stages(disp: NDArray[np.float64], load: NDArray[np.float64], stiffnes
     drop_disp = float(disp[peak + int(below[0])]) if len(below) else None
     fractured = drop_fraction >= drop
     if fractured and broken is not None:
-        end = peak + int(below[0]) if len(below) else len(load) - 1
+        end = peak + int(np.argmin(after))
         fractured = bool(broken[end] > broken[max(peak - 1, 0)])
     return Stages(linear_end=linear_end, peak_displacement=peak_disp, peak_load=peak_load,
                   fracture=fractured, drop_fraction=drop_fraction,

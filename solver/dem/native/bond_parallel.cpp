@@ -25,7 +25,15 @@
    keeps its section round, so the kink is put into the bond: the bending
    moment is capped at M (elastic predictor, radial return; the rotation
    beyond it accumulates as the hinge's rotation), and the kinked wall
-   tears (mode kink) once that rotation reaches THETA.
+   tears (mode kink) once that rotation reaches THETA. With kink_residual
+   RHO < 1 the kink softens, as a real one does: the cap falls linearly
+   with the hinge's rotation, from M to RHO M at THETA. The return is
+   exact for the linear cap: the step's hinge rotation d solves
+   trial - (kn J/2) d = cap(theta + d), so d = (trial - cap) / (kn J/2 -
+   M (1 - RHO) / THETA). Where the cap falls faster than the bond unloads
+   (that denominator <= 0: snap-back, no equilibrium on the softening
+   branch) the hinge folds at once and tears. RHO 1 (the default) is a
+   plateau.
 ------------------------------------------------------------------------- */
 
 #include <cmath>
@@ -166,7 +174,7 @@ BondParallel::BondParallel(LAMMPS *lmp) : Bond(lmp)
   events_pending = 0;
   kernel_blocks = 1;
   kn = kt = sigma_max = tau_max = rb = rb_factor = damp = NULL;
-  kink_moment = kink_rotation = NULL;
+  kink_moment = kink_rotation = kink_soften = NULL;
   tconst = NULL;
   dcache = NULL;
   slots = NULL;
@@ -197,6 +205,7 @@ BondParallel::~BondParallel()
     memory->destroy(damp);
     memory->destroy(kink_moment);
     memory->destroy(kink_rotation);
+    memory->destroy(kink_soften);
   }
   delete [] tconst;
   delete [] dcache;
@@ -248,6 +257,7 @@ void BondParallel::allocate()
   memory->create(damp,n+1,"bond:damp");
   memory->create(kink_moment,n+1,"bond:kink_moment");
   memory->create(kink_rotation,n+1,"bond:kink_rotation");
+  memory->create(kink_soften,n+1,"bond:kink_soften");
 
   memory->create(setflag,n+1,"bond:setflag");
   for (int i = 1; i <= n; i++) setflag[i] = 0;
@@ -290,7 +300,7 @@ void BondParallel::derive_type_constants()
 
 /* ----------------------------------------------------------------------
    bond_coeff T kn kt sigma_max tau_max radius R|radius_factor L [damp B]
-              [kink M THETA]
+              [kink M THETA] [kink_residual RHO]
 ------------------------------------------------------------------------- */
 
 void BondParallel::coeff(int narg, char **arg)
@@ -311,7 +321,7 @@ void BondParallel::coeff(int narg, char **arg)
     error->all(FLERR,"Bond parallel: sigma_max and tau_max must be > 0");
 
   double rb_one = 0.0, factor_one = 0.0, damp_one = 0.0;
-  double kink_m_one = 0.0, kink_rot_one = 0.0;
+  double kink_m_one = 0.0, kink_rot_one = 0.0, residual_one = 1.0;
   int iarg = 5;
   while (iarg < narg) {
     if (strcmp(arg[iarg],"kink") == 0) {
@@ -336,11 +346,17 @@ void BondParallel::coeff(int narg, char **arg)
     } else if (strcmp(arg[iarg],"damp") == 0) {
       if (value < 0.0) error->all(FLERR,"Bond parallel: damp must be >= 0");
       damp_one = value;
+    } else if (strcmp(arg[iarg],"kink_residual") == 0) {
+      if (value < 0.0 || value > 1.0)
+        error->all(FLERR,"Bond parallel: kink_residual must be in [0,1]");
+      residual_one = value;
     } else error->all(FLERR,"Incorrect args for bond coefficients");
     iarg += 2;
   }
   if (rb_one <= 0.0 && factor_one <= 0.0)
     error->all(FLERR,"Bond parallel: give radius R or radius_factor L");
+  if (residual_one != 1.0 && kink_m_one <= 0.0)
+    error->all(FLERR,"Bond parallel: kink_residual needs kink M THETA");
 
   int count = 0;
   for (int i = ilo; i <= ihi; i++) {
@@ -353,6 +369,7 @@ void BondParallel::coeff(int narg, char **arg)
     damp[i] = damp_one;
     kink_moment[i] = kink_m_one;
     kink_rotation[i] = kink_rot_one;
+    kink_soften[i] = kink_m_one > 0.0 ? (1.0 - residual_one)/kink_rot_one : 0.0;
     setflag[i] = 1;
     count++;
   }
@@ -790,7 +807,13 @@ int BondParallel::block4(int n0, double dt)
   const v4d Fn = tc.knA*(r - r0);
   const v4d Mb2 = vdot(Mb,Mb);
   const double mk = kink_moment[type];
-  if (mk > 0.0) odd |= Mb2 > mk*mk;
+  if (kink_soften[type] > 0.0) {
+    // a softening hinge carries less than mk once it has turned: its cap
+    // as the scalar loop computes it, lane by lane
+    v4d cap;
+    for (int l = 0; l < 4; l++) cap[l] = kink_cap(type,h[l][BPH_KINK]);
+    odd |= Mb2 > cap*cap;
+  } else if (mk > 0.0) odd |= Mb2 > mk*mk;
 
   const v4d Ft2 = vdot(Ft,Ft);
   const double smax = sigma_max[type], tmax = tau_max[type];
@@ -998,22 +1021,26 @@ void BondParallel::compute_list(int eflag)
     }
     const double Fn = tc->knA*(r - h[BPH_R0]);
 
-    // a kinked tube carries no more than its kink moment: the part of
-    // this step's bending beyond it is hinge rotation, and the hinge
-    // tears after kink_rotation of it (compared as squares first: no
-    // square root for a bond below the kink)
+    // a kinked tube carries no more than its cap (the kink moment, less
+    // as a softening hinge turns): the part of this step's bending beyond
+    // it is hinge rotation, and the hinge tears after kink_rotation of it
+    // (compared as squares first: no square root for a bond below the cap)
 
-    const double mk = kink_moment[type];
-    if (mk > 0.0) {
+    if (kink_moment[type] > 0.0) {
+      const double cap = kink_cap(type,h[BPH_KINK]);
       const double mb2 = dot3(Mb,Mb);
-      if (mb2 > mk*mk) {
+      if (mb2 > cap*cap) {
         const double mag = sqrt(mb2);
-        h[BPH_KINK] += (mag - mk)/tc->knJ2;
-        const double back = mk/mag;
+        const double stiff = tc->knJ2 - kink_moment[type]*kink_soften[type];
+        if (stiff > 0.0) h[BPH_KINK] += (mag - cap)/stiff;
+        else h[BPH_KINK] = kink_rotation[type];  // snap-back
+        const double held = kink_cap(type,h[BPH_KINK]);
+        const double back = held/mag;
         for (int k = 0; k < 3; k++) Mb[k] *= back;
         if (h[BPH_KINK] >= kink_rotation[type]) {
           double sigma,tau;
-          bond_stresses(tc->A,tc->J,tc->R,Fn,mk,sqrt(dot3(Ft,Ft)),twist_mag,sigma,tau);
+          bond_stresses(tc->A,tc->J,tc->R,Fn,held,sqrt(dot3(Ft,Ft)),twist_mag,sigma,
+                        tau);
           double pos[3] = {xi[0]+ci*nrm[0], xi[1]+ci*nrm[1], xi[2]+ci*nrm[2]};
           break_bond(i1,m,type,BP_KINK,sigma,tau,pos);
           entry_broke(n);
@@ -1163,6 +1190,7 @@ void BondParallel::write_restart(FILE *fp)
   fwrite(&damp[1],sizeof(double),n,fp);
   fwrite(&kink_moment[1],sizeof(double),n,fp);
   fwrite(&kink_rotation[1],sizeof(double),n,fp);
+  fwrite(&kink_soften[1],sizeof(double),n,fp);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -1171,9 +1199,9 @@ void BondParallel::read_restart(FILE *fp)
 {
   allocate();
   int n = atom->nbondtypes;
-  double *arrays[9] = {kn,kt,sigma_max,tau_max,rb,rb_factor,damp,
-                       kink_moment,kink_rotation};
-  for (int a = 0; a < 9; a++) {
+  double *arrays[10] = {kn,kt,sigma_max,tau_max,rb,rb_factor,damp,
+                        kink_moment,kink_rotation,kink_soften};
+  for (int a = 0; a < 10; a++) {
     if (comm->me == 0) {
       if (fread(&arrays[a][1],sizeof(double),n,fp) != (size_t) n)
         error->one(FLERR,"Bond parallel: truncated restart file");
@@ -1196,6 +1224,8 @@ void BondParallel::write_data(FILE *fp)
               sigma_max[i],tau_max[i],rb[i],damp[i]);
     if (kink_moment[i] > 0.0)
       fprintf(fp," kink %g %g",kink_moment[i],kink_rotation[i]);
+    if (kink_soften[i] > 0.0)
+      fprintf(fp," kink_residual %.17g",1.0 - kink_soften[i]*kink_rotation[i]);
     fprintf(fp,"\n");
   }
 }

@@ -56,6 +56,15 @@ class BondParallel : public Bond {
   double *damp;            // fraction of critical damping
   double *kink_moment;     // bending moment at which the tube kinks, N m (0 = never)
   double *kink_rotation;   // rotation past the kink at which it tears, rad
+  double *kink_soften;     // kink moment lost per rad of hinge rotation, as a
+                           // fraction of it: (1 - residual) / THETA, 1/rad
+
+  // the bending moment a kinked hinge still carries after `theta` of
+  // rotation: the kink moment, falling linearly to RHO of it at THETA
+  double kink_cap(int type, double theta) const {
+    const double t = theta < kink_rotation[type] ? theta : kink_rotation[type];
+    return kink_moment[type]*(1.0 - kink_soften[type]*t);
+  }
 
   class FixBondParallelHistory *fix_hist;
   char *events_file;       // where break events go, NULL = nowhere
@@ -142,6 +151,6 @@ bond_style parallel [events FILE] [kernel blocks|scalar]
 E: Incorrect args for bond coefficients
 
 bond_coeff T kn kt sigma_max tau_max radius R | radius_factor L [damp B]
-           [kink M THETA]
+           [kink M THETA] [kink_residual RHO]
 
 */
