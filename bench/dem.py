@@ -1,14 +1,15 @@
 """DEM device-model benchmark: does it behave like the machine, and what does it cost?
 
 1. Sweep (``--sweep``): rotor speed 1800/2000/2200 rpm at 1.0 m/s, 10 cm, and forward speed
-   0.8/1.2 m/s at 2000 rpm, for the default straw (the study's, as EDEM ran it:
+   0.8/1.2 m/s at 2000 rpm (``--factor C``: clearance 8/10/12 cm at 2000 rpm, 1.0 m/s
+   instead), for the default straw (the study's, as EDEM ran it:
    docs/straw-model.md section 3) and, with ``--weak F``, also for a straw whose table
    strengths are scaled by F, at ``--fidelity`` (default bench). Prints chopping rate,
    throwing CV (and the CV counting noise alone would give), torque and power mean/peak,
    bonds broken, retained mass, status; then, per response, its least-squares trend with
-   rotor speed and with forward speed over all replicates (slope, standard error, p; and
-   with the seed as a block, since a seed fixes the feed) and whether it rises beyond twice
-   its error. ``--seeds N --first-seed F`` runs replicates;
+   rotor speed, with forward speed and with clearance over all replicates (slope, standard
+   error, p; and with the seed as a block, since a seed fixes the feed) and whether it
+   rises beyond twice its error. ``--seeds N --first-seed F`` runs replicates;
    ``--also FILE`` adds rows of an earlier run of this command to the table and the trends;
    ``--collect DIR`` the finished runs of an earlier sweep's ``--work`` directory.
 2. Cost (``--cost``): wall time and particle-steps per second per preset (smoke, bench; the
@@ -16,7 +17,7 @@
    particle-step of our deck against the bare bonded-straw deck (the same straws, bonds and
    contacts, released together on a plane: no meshes, no feed loop, no output).
 
-Usage: python -m bench.dem [--sweep [--factor A|B] [--seeds N] [--first-seed F] [--also FILE]]
+Usage: python -m bench.dem [--sweep [--factor A|B|C] [--seeds N] [--first-seed F] [--also FILE]]
        [--collect WORK_DIR] [--cost] [--jobs 2] [--out bench/results/dem.json]
 """
 
@@ -46,6 +47,10 @@ from solver.errors import SimulationError  # noqa: E402
 
 POINTS = [(1800, 1.0, 10.0), (2000, 1.0, 10.0), (2200, 1.0, 10.0), (2000, 0.8, 10.0),
           (2000, 1.2, 10.0)]
+CLEARANCE_POINTS = [(2000, 1.0, 8.0), (2000, 1.0, 10.0), (2000, 1.0, 12.0)]
+"""The study's clearance levels at the centre of A and B (its BBD runs them at 8 / 10 / 12 cm)."""
+CENTRE = {"rotor_speed_rpm": 2000, "forward_speed_m_s": 1.0, "clearance_cm": 10.0}
+"""Where the factors not swept in a trend are held."""
 KEYS = ("chopping_rate_pct", "chopping_rate_basis", "straws_sampled",
         "chopping_rate_counting_se_pct", "straws_unchopped", "throwing_cv_pct",
         "throwing_basis", "throwing_cv_noise_pct", "thrown_pieces_effective",
@@ -97,7 +102,8 @@ def collect(work: Path) -> list[dict[str, Any]]:
 
 
 FACTOR_POINTS = {"A": [p for p in POINTS if p[1] == 1.0],
-                 "B": [p for p in POINTS if p[0] == 2000], "both": POINTS}
+                 "B": [p for p in POINTS if p[0] == 2000], "C": CLEARANCE_POINTS,
+                 "both": POINTS}
 
 
 def sweep(fidelity: str, weak: float | None, jobs: int, work: Path, *, seeds: int = 1,
@@ -142,10 +148,12 @@ def _blocked_slope(pts: list[tuple[float, float, int]]) -> tuple[float, float, f
 
 
 def trends(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Does a response rise with rotor speed (at B 1.0, C 10) and with forward speed (at A
-    2000, C 10), beyond the scatter of the replicates? Least-squares slope over every
-    completed run (replicates as separate points), its standard error and two-sided p
-    (scipy.stats.linregress), and the per-level means; and the same slope with the seed as
+    """Does a response rise with rotor speed (at B 1.0, C 10), with forward speed (at A
+    2000, C 10) and with clearance (at A 2000, B 1.0), beyond the scatter of the
+    replicates? Each trend takes the runs where the other two factors sit at the centre
+    (:data:`CENTRE`), so no run of one sweep leaks into another's slope. Least-squares
+    slope over every completed run (replicates as separate points), its standard error and
+    two-sided p (scipy.stats.linregress), and the per-level means; and the same slope with the seed as
     a block (:func:`_blocked_slope`). "rises" is the blocked verdict where there is one
     (slope > 2 standard errors), else the pooled one. ``residual_sd`` is one run's scatter
     about the pooled line; for R1, ``counting_se_rms`` (root mean square of the runs' own
@@ -153,10 +161,10 @@ def trends(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     from scipy import stats
 
     out: dict[str, dict[str, Any]] = {}
-    for factor, key, fixed in (("A", "rotor_speed_rpm", ("forward_speed_m_s", 1.0)),
-                               ("B", "forward_speed_m_s", ("rotor_speed_rpm", 2000))):
+    for factor, key in (("A", "rotor_speed_rpm"), ("B", "forward_speed_m_s"),
+                        ("C", "clearance_cm")):
         runs = [r for r in rows if r["status"] == "completed" and r["variant"] == "study"
-                and r["spec"][fixed[0]] == fixed[1]]
+                and _held(r, key)]
         for name in TREND_RESPONSES:
             pts = [(float(r["spec"][key]), float(r[name]), int(r["spec"]["seed"]))
                    for r in runs if r.get(name) is not None]
@@ -186,10 +194,17 @@ def trends(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
             out[f"{name} vs {factor}"] = entry
     through = _r1_through_strikes([r for r in rows if r["status"] == "completed"
                                    and r["variant"] == "study"
-                                   and r["spec"]["forward_speed_m_s"] == 1.0])
+                                   and _held(r, "rotor_speed_rpm")])
     if through is not None:
         out["chopping_rate_pct vs strikes_per_straw"] = through
     return out
+
+
+def _held(row: dict[str, Any], swept: str) -> bool:
+    """The run has every factor but ``swept`` at the centre (a row without a clearance is
+    an older JSON's, whose sweeps all ran at 10 cm)."""
+    spec = {"clearance_cm": 10.0, **row["spec"]}
+    return all(float(spec[k]) == v for k, v in CENTRE.items() if k != swept)
 
 
 def _r1_through_strikes(runs: list[dict[str, Any]]) -> dict[str, Any] | None:
@@ -321,7 +336,9 @@ def main() -> int:
                     help="replicate runs per point (seeds F..F+N-1; 1 is the default seed)")
     ap.add_argument("--first-seed", type=int, default=1, help="F: the first seed")
     ap.add_argument("--factor", choices=tuple(FACTOR_POINTS), default="both",
-                    help="sweep only the rotor-speed (A) or the forward-speed (B) points")
+                    help="sweep only the rotor-speed (A), the forward-speed (B) or the "
+                         "clearance (C: 8 / 10 / 12 cm at 2000 rpm, 1.0 m/s) points; both: "
+                         "A and B")
     ap.add_argument("--also", type=Path, action="append", default=[],
                     help="a JSON this command wrote earlier: its sweep rows join the table "
                          "and the trends (replicates run at another time)")

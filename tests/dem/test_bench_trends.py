@@ -133,3 +133,26 @@ def test_collect_reads_the_finished_runs_of_a_stopped_sweep(tmp_path: Path) -> N
     assert rows[0]["wall_s"] == 4.5
     assert rows[0]["spec"] == {"rotor_speed_rpm": 1800.0, "forward_speed_m_s": 1.0,
                                "clearance_cm": 10.0, "seed": 2}
+
+
+def test_each_trend_holds_the_other_factors_at_the_centre() -> None:
+    """Clearance runs at 2000 rpm and 1.0 m/s join neither the rotor-speed nor the
+    forward-speed slope, and the clearance slope takes only them and the centre runs."""
+    rows = [_row(a, 1.0, 80 + 0.01 * (a - 1800) + s, 0.15, s) for s in range(3)
+            for a in (1800, 2000, 2200)]
+    for s in range(3):
+        for c, r1 in ((8.0, 70.0), (12.0, 99.0)):
+            row = _row(2000, 1.0, r1 + s, 0.15, s)
+            row["spec"]["clearance_cm"] = c
+            rows.append(row)
+    out = trends(rows)
+    assert out["chopping_rate_pct vs A"]["runs"] == 9
+    assert out["chopping_rate_pct vs A"]["slope"] == pytest.approx(0.01)
+    c = out["chopping_rate_pct vs C"]
+    assert c["runs"] == 9 and set(c["means"]) == {"8.0", "10.0", "12.0"}
+    # the centre run of seed s has R1 80 + 2 + s: levels 70 / 82 / 99 plus the seed's offset
+    x = np.array([v for _ in range(3) for v in (8.0, 10.0, 12.0)])
+    y = np.array([v + s for s in range(3) for v in (70.0, 82.0, 99.0)])
+    assert c["slope"] == pytest.approx(np.polyfit(x, y, 1)[0])
+    assert c["slope_blocked"] == pytest.approx(np.polyfit(x, y, 1)[0])  # equal offsets
+    assert "chopping_rate_pct vs B" not in out  # one forward speed only
