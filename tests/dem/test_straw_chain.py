@@ -310,6 +310,22 @@ def test_a_softening_kink_reaches_the_bond_line_and_a_plateau_writes_nothing_new
         DemParameters(straw_kink_residual=-0.1)
 
 
+def test_a_chain_refuses_a_kink_that_softens_faster_than_its_bonds_unload() -> None:
+    # kn J/2 = EI / L: the study's 1.1 mm bonds carry a residual of 0.3, coarse 6.7 mm ones
+    # need at least 1 - (kn J/2) THETA / M_k, and say so
+    fine = study_chain(DemParameters(straw_kink_factor=1.0, straw_kink_residual=0.3))
+    kink = fine.bond.kink
+    assert kink is not None and kink.moment * 0.7 / kink.rotation < fine.bond.bending_spring
+    with pytest.raises(InputError) as err:
+        coarse_grain(fine, 3.3e-3)
+    assert err.value.field == "straw_kink_residual"
+    coarse_spring = coarse_grain(study_chain(KINKED), 3.3e-3).bond.bending_spring
+    least = 1.0 - coarse_spring * kink.rotation / kink.moment
+    assert err.value.hint is not None and f"{least:.3g}" in err.value.hint
+    coarse_grain(study_chain(DemParameters(straw_kink_factor=1.0,
+                                           straw_kink_residual=least + 0.01)), 3.3e-3)
+
+
 def test_the_kinking_example_params_file_makes_the_straw_kink() -> None:
     from pathlib import Path
 
