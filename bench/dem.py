@@ -153,11 +153,12 @@ def trends(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     replicates? Each trend takes the runs where the other two factors sit at the centre
     (:data:`CENTRE`), so no run of one sweep leaks into another's slope. Least-squares
     slope over every completed run (replicates as separate points), its standard error and
-    two-sided p (scipy.stats.linregress), and the per-level means; and the same slope with the seed as
-    a block (:func:`_blocked_slope`). "rises" is the blocked verdict where there is one
-    (slope > 2 standard errors), else the pooled one. ``residual_sd`` is one run's scatter
-    about the pooled line; for R1, ``counting_se_rms`` (root mean square of the runs' own
-    counting errors) says how much of that scatter is which straws a run happened to hold."""
+    two-sided p (scipy.stats.linregress), and the per-level means; and the same slope with
+    the seed as a block (:func:`_blocked_slope`). "rises" is the blocked verdict where
+    there is one (slope > 2 standard errors), else the pooled one. ``residual_sd`` is one
+    run's scatter about the pooled line; for R1, ``counting_se_rms`` (root mean square of
+    the runs' own counting errors) says how much of that scatter is which straws a run
+    happened to hold."""
     from scipy import stats
 
     out: dict[str, dict[str, Any]] = {}
