@@ -48,6 +48,21 @@ def hertz_contact_time(mass_eff: float, radius_eff: float, modulus_eff: float,
     return 2.87 * (mass_eff**2 / (radius_eff * modulus_eff**2 * velocity)) ** 0.2
 
 
+def hertz_max_overlap(mass_eff: float, radius_eff: float, modulus_eff: float,
+                      velocity: float) -> float:
+    """Deepest overlap of an elastic Hertz impact, (15 m* v^2 / (16 E* sqrt(R*)))^(2/5), m.
+
+    Why: the time step resolves an impact, but not whether the sphere stops before it has
+    passed through what it hit. Where the overlap reaches the contact radius, a blade or a
+    wall no thicker than a sphere lets it through (a lost atom), and Hertz is long past its
+    small-overlap validity. The kinetic energy 1/2 m v^2 equals the Hertz work
+    (8/15) E* sqrt(R*) delta^(5/2) at the deepest point."""
+    if not (math.isfinite(velocity) and velocity > 0.0):
+        raise InputError(f"impact velocity must be positive, got {velocity!r}",
+                         field="impact_velocity")
+    return (15.0 * mass_eff * velocity**2 / (16.0 * modulus_eff * math.sqrt(radius_eff))) ** 0.4
+
+
 def bond_axial_time_step(mass: float, stiffness: float) -> float:
     """sqrt(m/k), s, with k the larger of the bond's axial and shear springs (N/m)."""
     return math.sqrt(mass / stiffness)
@@ -72,6 +87,7 @@ class TimeStepReport:
     bond_axial: float
     bond_rotational: float
     impact_velocity: float
+    impact_overlap: float = 0.0  # deepest Hertz overlap of a blade impact / contact radius
 
     @property
     def critical_limits(self) -> dict[str, float]:
@@ -111,7 +127,8 @@ class TimeStepReport:
         out.update({f"recommended_{k}_s": v for k, v in self.recommended_limits.items()})
         out.update(critical_s=self.critical, recommended_s=self.recommended,
                    governing=self.governing, hertz_contact_time_s=self.hertz_contact_time,
-                   impact_velocity_m_s=self.impact_velocity)
+                   impact_velocity_m_s=self.impact_velocity,
+                   impact_overlap_fraction=self.impact_overlap)
         return out
 
 
@@ -140,6 +157,7 @@ def chain_time_steps(chain: StrawChain, params: DemParameters,
         bond_axial=bond_axial_time_step(mass, k_axial),
         bond_rotational=bond_rotational_time_step(chain.sphere_inertia, k_rot),
         impact_velocity=impact_velocity,
+        impact_overlap=hertz_max_overlap(mass, radius, e_blade, impact_velocity) / radius,
     )
 
 

@@ -16,6 +16,7 @@ from solver.dem.timestep import (
     chain_time_steps,
     choose_time_step,
     hertz_contact_time,
+    hertz_max_overlap,
     rayleigh_time_step,
 )
 from solver.errors import InputError
@@ -92,3 +93,35 @@ def test_coarse_chain_allows_a_larger_step() -> None:
     v = blade_tip_speed(2200, 0.25)
     assert (chain_time_steps(coarse, PARAMS, v).recommended
             > 5 * chain_time_steps(fine, PARAMS, v).recommended)
+
+
+def test_hertz_overlap_matches_an_integrated_impact() -> None:
+    # m x'' = -(4/3) E* sqrt(R) x^1.5 from x' = v: the deepest x, by scipy's integrator
+    from scipy.integrate import solve_ivp
+
+    m, r, e, v = 1.7e-5, 3.9e-3, 3.3e6, 57.6
+
+    def rhs(_: float, y: list[float]) -> list[float]:
+        return [y[1], -(4.0 / 3.0) * e * math.sqrt(r) * max(y[0], 0.0) ** 1.5 / m]
+
+    def turning(_: float, y: list[float]) -> float:
+        return y[1]
+
+    turning.terminal = True  # type: ignore[attr-defined]
+    sol = solve_ivp(rhs, (0.0, 1.0), [0.0, v], events=turning, rtol=1e-10, atol=1e-14)
+    assert hertz_max_overlap(m, r, e, v) == pytest.approx(sol.y_events[0][0][0], rel=1e-6)
+    # and the impact lasts the contact time: twice the time to the turning point
+    assert hertz_contact_time(m, r, e, v) == pytest.approx(2 * sol.t_events[0][0], rel=2e-3)
+
+
+def test_impact_overlap_grows_as_the_spheres_shrink() -> None:
+    # the chain keeps the tube's mass per length, so a finer sphere is denser and a blade
+    # strike at tip speed presses it further in, relative to its size
+    fine = study_chain(DemParameters())
+    v = blade_tip_speed(2400, 0.25)
+    overlaps = [chain_time_steps(c, DemParameters(), v).impact_overlap
+                for c in (coarse_grain(fine, 3.3e-3), coarse_grain(fine, 1.65e-3), fine)]
+    assert overlaps == sorted(overlaps)
+    assert overlaps[0] < 1.0 < overlaps[1]  # 1.65 mm spheres pass through a blade
+    report = chain_time_steps(fine, DemParameters(), v)
+    assert report.as_dict()["impact_overlap_fraction"] == report.impact_overlap
