@@ -208,9 +208,9 @@ _V3 = {"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "abm", "movbe", "xsave"}
 def machine() -> dict[str, Any]:
     """The CPU the ratios were measured on, and which clone of the bond loop it runs (GCC's
     target_clones pick the x86-64-v3 or the baseline build by these flags; there is no
-    AVX-512 clone, so a v4 CPU runs the v3 one). Why: the ratio
-    is the bonds' cost against the engine's, and both move differently from one CPU to
-    another (1.37 on an AMD EPYC Zen 4, 1.66-1.74 on an Intel Xeon, the same binary)."""
+    AVX-512 clone, so a v4 CPU runs the v3 one). Why: the ratio is the bonds' cost against
+    the engine's, and both move differently from one CPU to another (coarse 1.37-1.41 on
+    AMD EPYCs, 1.55-1.74 on an Intel Xeon)."""
     model, flags = platform.processor() or platform.machine(), set[str]()
     cpuinfo = Path("/proc/cpuinfo")
     if cpuinfo.is_file():

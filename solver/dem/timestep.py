@@ -39,12 +39,16 @@ def rayleigh_time_step(radius: float, density: float, shear_modulus: float,
         0.1631 * poisson_ratio + 0.8766)
 
 
-def hertz_contact_time(mass_eff: float, radius_eff: float, modulus_eff: float,
-                       velocity: float) -> float:
-    """Duration of an elastic Hertz impact, 2.87 (m*^2 / (R* E*^2 v))^(1/5), s."""
+def _require_impact_velocity(velocity: float) -> None:
     if not (math.isfinite(velocity) and velocity > 0.0):
         raise InputError(f"impact velocity must be positive, got {velocity!r}",
                          field="impact_velocity")
+
+
+def hertz_contact_time(mass_eff: float, radius_eff: float, modulus_eff: float,
+                       velocity: float) -> float:
+    """Duration of an elastic Hertz impact, 2.87 (m*^2 / (R* E*^2 v))^(1/5), s."""
+    _require_impact_velocity(velocity)
     return 2.87 * (mass_eff**2 / (radius_eff * modulus_eff**2 * velocity)) ** 0.2
 
 
@@ -57,9 +61,7 @@ def hertz_max_overlap(mass_eff: float, radius_eff: float, modulus_eff: float,
     wall no thicker than a sphere lets it through (a lost atom), and Hertz is long past its
     small-overlap validity. The kinetic energy 1/2 m v^2 equals the Hertz work
     (8/15) E* sqrt(R*) delta^(5/2) at the deepest point."""
-    if not (math.isfinite(velocity) and velocity > 0.0):
-        raise InputError(f"impact velocity must be positive, got {velocity!r}",
-                         field="impact_velocity")
+    _require_impact_velocity(velocity)
     return (15.0 * mass_eff * velocity**2 / (16.0 * modulus_eff * math.sqrt(radius_eff))) ** 0.4
 
 
@@ -87,7 +89,7 @@ class TimeStepReport:
     bond_axial: float
     bond_rotational: float
     impact_velocity: float
-    impact_overlap: float = 0.0  # deepest Hertz overlap of a blade impact / contact radius
+    impact_overlap: float  # deepest Hertz overlap of a blade impact / contact radius
 
     @property
     def critical_limits(self) -> dict[str, float]:

@@ -50,7 +50,7 @@ def test_bond_limit_and_tip_speed_by_hand() -> None:
 
 def _report() -> TimeStepReport:
     return TimeStepReport(rayleigh=1e-4, hertz_contact_time=4e-5, bond_axial=3e-5,
-                          bond_rotational=2e-5, impact_velocity=40.0)
+                          bond_rotational=2e-5, impact_velocity=40.0, impact_overlap=0.5)
 
 
 def test_choice_is_minimum_of_factored_limits() -> None:

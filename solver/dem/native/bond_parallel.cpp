@@ -659,7 +659,7 @@ inline void BondParallel::entry_broke(int n)
    the scalar loop gives, bit for bit; `kernel scalar` is the reference.
    Only the common path is vectorised: a lane that needs anything else (a
    stored vector's axis turned by more than ~1e-3 rad, a spin angle beyond
-   the series, a bond past its kink moment) ends the block there, and the
+   the series, a bond past its kink cap) ends the block there, and the
    scalar loop takes that bond. A block starts only where all four bonds
    are intact, distinct, of one fixed-radius type and share the cached
    damping. Loads are written back and forces added lane by lane, in the

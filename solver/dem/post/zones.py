@@ -42,9 +42,10 @@ def time_shares(frames: list[Frame], straws: set[int], first_break_s: dict[int, 
     blades' reach), beyond the tips (towards the housing, or in front of the rotor)."""
     counts = np.zeros(len(ZONES))
     excluded = np.array(sorted(excluded_ids), dtype=np.int64)
+    ids = np.array(sorted(straws), dtype=np.int64)
+    first = np.array([first_break_s.get(int(s), np.inf) for s in ids])
     for frame in frames:
-        t = frame.step * time_step_s
-        live = np.array([s for s in straws if first_break_s.get(s, np.inf) <= t], dtype=np.int64)
+        live = ids[first <= frame.step * time_step_s]
         if live.size == 0:
             continue
         m = np.isin(frame.mol, live) & ~np.isin(frame.ids, excluded)
