@@ -73,9 +73,13 @@ def test_non_steady_feed_changes_only_the_release_loop(tmp_path: Path) -> None:
     assert other[loop:] != base[loop:]
 
 
-def test_wear_changes_the_rotor_and_nothing_else_of_the_machine(tmp_path: Path) -> None:
-    new = prepare_run(parse_spec(BASE), tmp_path / "new")
-    worn = prepare_run(parse_spec({**BASE, "physics": {"blade_wear": {"enabled": True}}}),
+@pytest.mark.parametrize("geometry", [{}, {"stationary_blade_reach_m": 0.04}])
+def test_wear_changes_the_rotor_and_nothing_else_of_the_machine(
+        tmp_path: Path, geometry: dict[str, float]) -> None:
+    """Counter-knives too stay where they were mounted while the tips wear back."""
+    base = {**BASE, "geometry": geometry}
+    new = prepare_run(parse_spec(base), tmp_path / "new")
+    worn = prepare_run(parse_spec({**base, "physics": {"blade_wear": {"enabled": True}}}),
                        tmp_path / "worn")
     for part in ("housing.stl", "stationary_blades.stl", "ground.stl"):
         assert (new.run_dir / "mesh" / part).read_text() == \

@@ -45,6 +45,15 @@ def test_bad_input_names_the_field(change: dict[str, Any], field: str) -> None:
     assert _field_of({**BASE, **change}) == field
 
 
+def test_counter_knives_leave_the_clearance_free() -> None:
+    """In line, a 5 cm clearance leaves 1 cm past the blades (refused above); knives between
+    the rows take none of it, so the same clearance plans."""
+    plan = plan_run(parse_spec({**BASE, "clearance_cm": 5.0,
+                                "geometry": {"stationary_blade_reach_m": 0.04}}))
+    assert plan.geometry.stationary_blade_reach_m == pytest.approx(0.04)
+    assert plan.geometry.clearance_m == pytest.approx(0.05)
+
+
 def test_spec_key_is_stable_and_follows_every_field() -> None:
     a = parse_spec(BASE)
     assert a.key() == parse_spec(dict(BASE)).key()
@@ -103,6 +112,10 @@ def test_wear_keeps_the_housing_and_grows_the_clearance() -> None:
     assert g1.clearance_m - g0.clearance_m == pytest.approx(0.005)
     assert g1.tip_ground_gap_m + g1.blade_tip_radius_m == pytest.approx(
         g0.tip_ground_gap_m + g0.blade_tip_radius_m)
+    knives = {**BASE, "geometry": {"stationary_blade_reach_m": 0.04}}
+    worn_k = plan_run(parse_spec({**knives, "physics": {"blade_wear": {
+        "enabled": True, "worn_length_mm": 5}}})).geometry
+    assert worn_k.stationary_blade_reach_m == pytest.approx(0.035)
 
 
 def test_only_the_study_switch_is_on_by_default() -> None:

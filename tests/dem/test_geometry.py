@@ -22,6 +22,7 @@ from solver.dem.geometry import (
     layout_of,
     parse_geometry,
 )
+from solver.dem.geometry.layout import SEAM_GAP_M
 from solver.errors import InputError
 
 
@@ -116,6 +117,42 @@ def test_stationary_blades_leave_the_gap_they_promise(default_build: GeometryFil
     # Their angular position, from the triangles' centre.
     c = stat.reshape(-1, 3).mean(axis=0)
     assert math.degrees(math.atan2(c[2] - axis_z, c[0])) == pytest.approx(60.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("clearance", [0.08, 0.12])
+def test_counter_knives_stand_between_the_rows_inside_the_tip_circle(
+        tmp_path: Path, clearance: float) -> None:
+    """Measured from the STL: the reach holds for any clearance, the side gap is as reported.
+
+    The side gap is measured against the rotor's own triangles: every rotor vertex farther
+    out than the knives' inner edge, folded onto the slice's period.
+    """
+    p = ChopperGeometry(clearance_m=clearance, stationary_blade_reach_m=0.04)
+    files = build_geometry(p, tmp_path)
+    axis_z = files.rotor_axis.point[2]
+    tris = read_ascii_stl(_path(files, "stationary_blades"))
+    assert nearest_to_axis(tris, axis_z) == pytest.approx(0.25 - 0.04, abs=1e-9)
+    knives = tris.reshape(-1, 3)
+    # One whole knife between the two rows, and the seam's knife as two halves.
+    ys = np.unique(np.round(knives[:, 1], 9))
+    assert ys.tolist() == pytest.approx([SEAM_GAP_M, 0.003, 0.097, 0.103, 0.197,
+                                         0.2 - SEAM_GAP_M])
+    rotor = read_ascii_stl(_path(files, "rotor")).reshape(-1, 3)
+    swept = rotor[radii(rotor, axis_z) > 0.21 + 1e-9][:, 1]
+    folded = np.concatenate([swept, swept - p.width_m, swept + p.width_m])
+    knife_faces = np.array([0.003, 0.097, 0.103, 0.197])
+    measured = min(float(np.abs(folded - y).min()) for y in knife_faces)
+    assert measured == pytest.approx(files.summary["stationary_side_gap_m"], abs=1e-9)
+    assert files.summary["stationary_side_gap_m"] == pytest.approx(0.003, abs=1e-9)
+    assert files.summary["stationary_layout"] == "between_rows"
+    assert files.summary["stationary_gap_m"] == pytest.approx(-0.04)
+
+
+def test_counter_knives_with_walls_leave_the_ends_free(tmp_path: Path) -> None:
+    p = ChopperGeometry(width_m=0.3, ends="walls", stationary_blade_reach_m=0.03)
+    knives = read_ascii_stl(_path(build_geometry(p, tmp_path), "stationary_blades"))
+    centres = np.unique(np.round(knives.reshape(-1, 3)[:, 1], 9))
+    assert centres.tolist() == pytest.approx([0.097, 0.103, 0.197, 0.203])
 
 
 def test_blade_counts_kinds_and_helical_phases(tmp_path: Path) -> None:
@@ -301,6 +338,12 @@ def test_summary_numbers(default_build: GeometryFiles) -> None:
         ({"housing_front_deg": -40.0}, "inlet_height_m"),
         ({"stationary_blade_angles_deg": [60.0, 250.0]}, "stationary_blade_angles_deg.1"),
         ({"stationary_blade_angles_deg": [60.0, 62.0]}, "stationary_blade_angles_deg"),
+        ({"stationary_blade_reach_m": 0.18}, "stationary_blade_reach_m"),
+        ({"stationary_blade_reach_m": -0.1}, "stationary_blade_reach_m"),
+        ({"stationary_blade_reach_m": 0.04, "stationary_blade_thickness_m": 0.02},
+         "stationary_blade_thickness_m"),
+        ({"stationary_blade_reach_m": 0.04, "stationary_blade_height_m": 0.05},
+         "stationary_blade_height_m"),
         ({"inlet_start_m": 0.3}, "inlet_start_m"),
         ({"landing_start_m": 0.2}, "landing_start_m"),
         ({"straight_blades_per_row": 0, "l_blades_per_row": 0}, "straight_blades_per_row"),

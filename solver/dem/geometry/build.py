@@ -99,7 +99,7 @@ def geometry_summary(params: ChopperGeometry) -> dict[str, SummaryValue]:
     front_x, front_z = lay.front_edge
     rear_x, rear_z = lay.rear_edge
     kinds = [b.kind for b in lay.blades]
-    return {
+    summary: dict[str, SummaryValue] = {
         "width_m": params.width_m,
         "ends": params.ends,
         "rotor_sense": params.rotor_sense,
@@ -117,6 +117,7 @@ def geometry_summary(params: ChopperGeometry) -> dict[str, SummaryValue]:
         "helix_step_deg": params.helix_step_deg,
         "helix_periodic": _helix_closes(params, lay),
         "stationary_blades": len(lay.stationary_blades),
+        "stationary_layout": "between_rows" if lay.stationary_between_rows else "in_line",
         "stationary_gap_m": (lay.stationary_inner_m - params.blade_tip_radius_m
                              if lay.stationary_blades else params.clearance_m),
         "housing_front_deg": params.housing_front_deg,
@@ -129,6 +130,9 @@ def geometry_summary(params: ChopperGeometry) -> dict[str, SummaryValue]:
         "tip_ground_gap_m": params.tip_ground_gap_m,
         "stubble_height_m": params.stubble_height_m,
     }
+    if lay.stationary_side_gap_m is not None:
+        summary["stationary_side_gap_m"] = lay.stationary_side_gap_m
+    return summary
 
 
 def _helix_closes(params: ChopperGeometry, lay: Layout) -> bool:

@@ -130,13 +130,17 @@ def _check_housing(p: ChopperGeometry, lay: Layout) -> None:
 def _check_stationary(p: ChopperGeometry, lay: Layout) -> None:
     if not p.stationary_blade_angles_deg:
         return
-    gap = lay.stationary_inner_m - p.blade_tip_radius_m
-    if gap <= _TOL:
-        raise InputError(
-            f"stationary blades {p.stationary_blade_height_m} m high reach the blade-tip "
-            f"circle (clearance {p.clearance_m} m)", field="stationary_blade_height_m",
-            hint=f"lower than {p.clearance_m} m, or a larger clearance",
-        )
+    if lay.stationary_between_rows:
+        _check_counter_knives(p, lay)
+    else:
+        gap = lay.stationary_inner_m - p.blade_tip_radius_m
+        if gap <= _TOL:
+            raise InputError(
+                f"stationary blades {p.stationary_blade_height_m} m high reach the blade-tip "
+                f"circle (clearance {p.clearance_m} m)", field="stationary_blade_height_m",
+                hint=f"lower than {p.clearance_m} m, a larger clearance, or counter-knives "
+                "between the rows (stationary_blade_reach_m)",
+            )
     if p.stationary_blade_thickness_m > p.row_pitch_m + _TOL:
         raise InputError("stationary blades are thicker than the row pitch",
                          field="stationary_blade_thickness_m")
@@ -154,6 +158,32 @@ def _check_stationary(p: ChopperGeometry, lay: Layout) -> None:
         if b - a < 2.0 * half - _TOL:
             raise InputError(f"stationary blades at {a} and {b} deg overlap",
                              field="stationary_blade_angles_deg")
+
+
+def _check_counter_knives(p: ChopperGeometry, lay: Layout) -> None:
+    """Knives between the rows: one way to size them, clear of the tube, the wall and flails."""
+    if "stationary_blade_height_m" in p.model_fields_set:
+        raise InputError("give stationary blades a height (in line with the rows) or a reach "
+                         "(between the rows), not both", field="stationary_blade_height_m",
+                         hint="drop stationary_blade_height_m: a counter-knife's height is "
+                         "the clearance plus its reach")
+    reach = p.stationary_blade_reach_m
+    if lay.stationary_inner_m <= p.shaft_radius_m + _TOL:
+        raise InputError(f"counter-knives reaching {reach} m inside the tip circle run into the "
+                         f"rotor tube (radius {p.shaft_radius_m} m)",
+                         field="stationary_blade_reach_m",
+                         hint=f"less than {p.blade_tip_radius_m - p.shaft_radius_m:.4g} m")
+    if lay.stationary_height_m <= _TOL:
+        raise InputError(f"counter-knives with a reach of {reach} m do not stand in from the "
+                         f"housing wall (clearance {p.clearance_m} m)",
+                         field="stationary_blade_reach_m",
+                         hint=f"more than {-p.clearance_m} m")
+    side = lay.stationary_side_gap_m
+    if side is not None and side <= _TOL:
+        raise InputError(f"counter-knives {p.stationary_blade_thickness_m} m thick cross the "
+                         f"band a flail sweeps (side gap {side * 1000:.3g} mm)",
+                         field="stationary_blade_thickness_m",
+                         hint="thinner knives, shorter L-feet or a larger row pitch")
 
 
 def _check_field(p: ChopperGeometry) -> None:

@@ -21,6 +21,10 @@ ROW_TOLERANCE = 1e-6
 """Relative slack when checking that the width is a whole number of row pitches."""
 
 
+SEAM_GAP_M = 1e-4
+"""Gap left on each side of a periodic seam between the two halves of a counter-knife."""
+
+
 @dataclass(frozen=True)
 class BladePlacement:
     """One flail blade: its row, its slot around the rotor and its angle at time zero."""
@@ -36,10 +40,15 @@ class BladePlacement:
 
 @dataclass(frozen=True)
 class StationaryPlacement:
-    """One stationary blade on the housing, in line with a flail row."""
+    """One stationary blade on the housing: in line with a flail row, or between two rows.
+
+    A counter-knife on a periodic seam is two half-thickness plates, one at each end of the
+    slice, which the periodic images join into one.
+    """
 
     angle_rad: float
     y_m: float
+    thickness_m: float
 
 
 @dataclass(frozen=True)
@@ -174,21 +183,73 @@ class Layout:
         return self.axis_z + self.housing_vertex_radius_m
 
     @property
-    def stationary_outer_m(self) -> float:
-        """Outer end of a stationary blade: just behind the housing shell, so no gap shows."""
-        return self.housing_vertex_radius_m + 0.25 * self.p.stationary_blade_height_m
+    def stationary_between_rows(self) -> bool:
+        """Counter-knives between the flail rows (a reach is given) rather than in line."""
+        return self.p.stationary_blade_reach_m is not None
 
     @property
     def stationary_inner_m(self) -> float:
+        """Radius of a stationary blade's inner edge."""
+        if self.p.stationary_blade_reach_m is not None:
+            return self.p.blade_tip_radius_m - self.p.stationary_blade_reach_m
         return self.housing_radius_m - self.p.stationary_blade_height_m
+
+    @property
+    def stationary_height_m(self) -> float:
+        """How far a stationary blade stands in from the wall."""
+        return self.housing_radius_m - self.stationary_inner_m
+
+    @property
+    def stationary_outer_m(self) -> float:
+        """Outer end of a stationary blade: just behind the housing shell, so no gap shows."""
+        return self.housing_vertex_radius_m + 0.25 * self.stationary_height_m
 
     @cached_property
     def stationary_blades(self) -> tuple[StationaryPlacement, ...]:
-        return tuple(
-            StationaryPlacement(angle_rad=math.radians(a), y_m=(row + 0.5) * self.p.row_pitch_m)
-            for a in self.p.stationary_blade_angles_deg
-            for row in range(self.rows)
-        )
+        """Every stationary blade; counter-knives sit on the row boundaries.
+
+        Between rows means at ``y = k pitch``. With walls the ends get none (a knife there
+        would stand in the side plate); with periodic ends the seam's knife is split in
+        two halves so that a slice has as many knives per row as the full machine's inner
+        rows.
+        """
+        p = self.p
+        t = p.stationary_blade_thickness_m
+        if not self.stationary_between_rows:
+            ys = [((row + 0.5) * p.row_pitch_m, t) for row in range(self.rows)]
+        else:
+            ys = [(k * p.row_pitch_m, t) for k in range(1, self.rows)]
+            if p.ends == "periodic":
+                # Faces on the seam itself would coincide with their periodic images, which
+                # LIGGGHTS refuses as a corrupt mesh; SEAM_GAP_M keeps them apart.
+                half = t / 2.0 - SEAM_GAP_M
+                ys += [(SEAM_GAP_M + half / 2.0, half),
+                       (p.width_m - SEAM_GAP_M - half / 2.0, half)]
+        return tuple(StationaryPlacement(angle_rad=math.radians(a), y_m=y, thickness_m=w)
+                     for a in p.stationary_blade_angles_deg for y, w in ys)
+
+    @cached_property
+    def stationary_side_gap_m(self) -> float | None:
+        """Narrowest gap along the axis between a counter-knife and the band a flail sweeps.
+
+        The band is a blade's plate at every radius the knife spans and, where the knife
+        reaches the tips, its L-foot; periodic images count. None for in-line blades, which
+        stand outside the tip circle.
+        """
+        if not self.stationary_between_rows or not self.stationary_blades:
+            return None
+        p = self.p
+        half_t = p.blade_thickness_m / 2.0
+        bands: list[tuple[float, float]] = []
+        for b in self.blades:
+            bands.append((b.y_m - half_t, b.y_m + half_t))
+            if b.foot_sign and self.stationary_inner_m < self.blade_outer_face_m:
+                lo = b.y_m + half_t if b.foot_sign > 0 else b.y_m - half_t - p.l_foot_length_m
+                bands.append((lo, lo + p.l_foot_length_m))
+        shifts = (-p.width_m, 0.0, p.width_m) if p.ends == "periodic" else (0.0,)
+        return min(max(lo + d - (s.y_m + s.thickness_m / 2.0),
+                       (s.y_m - s.thickness_m / 2.0) - (hi + d))
+                   for s in self.stationary_blades for lo, hi in bands for d in shifts)
 
     # --- surfaces along the width ------------------------------------------------------
     @property

@@ -84,7 +84,7 @@ def stationary_mesh(lay: Layout) -> trimesh.Trimesh | None:
     for s in lay.stationary_blades:
         frame = rotor_frame(s.angle_rad, s.y_m, lay.axis_z)
         shift = trimesh.transformations.translation_matrix((0.0, centre_r, 0.0))
-        extents = (p.stationary_blade_thickness_m, span, p.stationary_blade_width_m)
+        extents = (s.thickness_m, span, p.stationary_blade_width_m)
         boxes.append(trimesh.creation.box(extents=extents, transform=frame @ shift))
     return join(boxes)
 

@@ -137,9 +137,10 @@ def _parameters(spec: RunSpec) -> DemParameters:
 def _geometry(spec: RunSpec, fid: Fidelity) -> tuple[ChopperGeometry, ChopperGeometry]:
     """The spec's geometry at its clearance; with blade wear, tips worn back by w.
 
-    Wear shortens the blades while the axis and the housing stay: R_tip - w, clearance + w,
-    tip-ground gap + w. The housing (radius R_tip + clearance) is then identical file for
-    file, so the switch changes only the rotor mesh. Returns (as built new, as simulated).
+    Wear shortens the blades while the axis, the housing and any counter-knives stay: R_tip
+    - w, clearance + w, tip-ground gap + w, a knife's reach - w. The housing (radius R_tip +
+    clearance) is then identical file for file, so the switch changes only the rotor mesh.
+    Returns (as built new, as simulated).
     """
     data: dict[str, Any] = {"width_m": fid.width_m, **fid.inlet, **spec.geometry,
                             "clearance_m": spec.clearance_m}
@@ -152,16 +153,20 @@ def _geometry(spec: RunSpec, fid: Fidelity) -> tuple[ChopperGeometry, ChopperGeo
     if w >= base.blade_length_m - 0.01:
         raise InputError(f"a wear of {wear.worn_length_mm:g} mm leaves less than 10 mm of "
                          "blade", field="physics.blade_wear.worn_length_mm")
-    worn = {**base.model_dump(), "blade_tip_radius_m": base.blade_tip_radius_m - w,
-            "blade_length_m": base.blade_length_m - w, "clearance_m": base.clearance_m + w,
-            "tip_ground_gap_m": base.tip_ground_gap_m + w}
+    worn: dict[str, Any] = {
+        **base.model_dump(exclude_unset=True), "blade_tip_radius_m": base.blade_tip_radius_m - w,
+        "blade_length_m": base.blade_length_m - w, "clearance_m": base.clearance_m + w,
+        "tip_ground_gap_m": base.tip_ground_gap_m + w}
+    if base.stationary_blade_reach_m is not None:
+        # The knives stay where they were mounted: the worn tip circle falls back from them.
+        worn["stationary_blade_reach_m"] = base.stationary_blade_reach_m - w
     return base, parse_geometry(worn, field_prefix="physics.blade_wear")
 
 
 def _check_clearance(spec: RunSpec, geo: ChopperGeometry) -> None:
     """The gap between stationary blades and flail tips must pass at least a stem."""
     gap = geo.clearance_m
-    if geo.stationary_blade_angles_deg:
+    if geo.stationary_blade_angles_deg and geo.stationary_blade_reach_m is None:
         gap -= geo.stationary_blade_height_m
     stem = 2.0 * DemParameters().outer_diameter_m
     if gap < stem:
