@@ -28,7 +28,8 @@ def _field_of(data: dict[str, Any]) -> str | None:
     ({"forward_speed_m_s": 0}, "forward_speed_m_s"),
     ({"clearance_cm": -1}, "clearance_cm"),
     ({"fidelity": "ultra"}, "fidelity"),
-    ({"clearance_cm": 5.0}, "clearance_cm"),  # 1 cm left past the stationary blades
+    ({"clearance_cm": 5.0, "geometry": {"stationary_blade_reach_m": None}},
+     "clearance_cm"),  # 1 cm left past the stationary blades in line with the rows
     ({"geometry": {"clearance_m": 0.1}}, "geometry"),
     ({"geometry": {"blade_length_m": 0.5}}, "geometry.blade_length_m"),
     ({"physics": {"air_drag": {"enabled": True, "drag_coefficient": -1}}},
@@ -46,10 +47,9 @@ def test_bad_input_names_the_field(change: dict[str, Any], field: str) -> None:
 
 
 def test_counter_knives_leave_the_clearance_free() -> None:
-    """In line, a 5 cm clearance leaves 1 cm past the blades (refused above); knives between
-    the rows take none of it, so the same clearance plans."""
-    plan = plan_run(parse_spec({**BASE, "clearance_cm": 5.0,
-                                "geometry": {"stationary_blade_reach_m": 0.04}}))
+    """In line, a 5 cm clearance leaves 1 cm past the blades (refused above); the default
+    counter-knives between the rows take none of it, so the same clearance plans."""
+    plan = plan_run(parse_spec({**BASE, "clearance_cm": 5.0}))
     assert plan.geometry.stationary_blade_reach_m == pytest.approx(0.04)
     assert plan.geometry.clearance_m == pytest.approx(0.05)
 

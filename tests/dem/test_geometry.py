@@ -108,10 +108,11 @@ def test_housing_minus_farthest_blade_point_is_the_clearance(tmp_path: Path,
     assert wall - tip == pytest.approx(clearance, abs=1e-9)
 
 
-def test_stationary_blades_leave_the_gap_they_promise(default_build: GeometryFiles) -> None:
-    p = ChopperGeometry()
-    axis_z = default_build.rotor_axis.point[2]
-    stat = read_ascii_stl(_path(default_build, "stationary_blades"))
+def test_stationary_blades_in_line_leave_the_gap_they_promise(tmp_path: Path) -> None:
+    p = ChopperGeometry(stationary_blade_reach_m=None)
+    files = build_geometry(p, tmp_path)
+    axis_z = files.rotor_axis.point[2]
+    stat = read_ascii_stl(_path(files, "stationary_blades"))
     gap = nearest_to_axis(stat, axis_z) - p.blade_tip_radius_m
     assert gap == pytest.approx(p.clearance_m - p.stationary_blade_height_m, abs=1e-9)
     # Their angular position, from the triangles' centre.
@@ -127,7 +128,7 @@ def test_counter_knives_stand_between_the_rows_inside_the_tip_circle(
     The side gap is measured against the rotor's own triangles: every rotor vertex farther
     out than the knives' inner edge, folded onto the slice's period.
     """
-    p = ChopperGeometry(clearance_m=clearance, stationary_blade_reach_m=0.04)
+    p = ChopperGeometry(clearance_m=clearance)  # the default: counter-knives, reach 4 cm
     files = build_geometry(p, tmp_path)
     axis_z = files.rotor_axis.point[2]
     tris = read_ascii_stl(_path(files, "stationary_blades"))
@@ -199,7 +200,7 @@ def test_every_stl_is_ascii_with_the_triangle_counts_of_its_parts(
         "rotor": 2 * p.shaft_sections * n_y + 2 * p.shaft_sections
         + 12 * (n_blades - n_l) + 20 * n_l,
         "housing": 2 * (n_arc + lip) * n_y,
-        "stationary_blades": 12 * lay.rows * len(p.stationary_blade_angles_deg),
+        "stationary_blades": 12 * len(lay.stationary_blades),
         "ground": 2 * n_x * n_y,
     }
     assert {part.name for part in default_build.parts} == set(expected)
@@ -309,8 +310,12 @@ def test_summary_numbers(default_build: GeometryFiles) -> None:
     assert s["blade_tip_radius_m"] == 0.25 and s["clearance_m"] == 0.1
     assert s["housing_inner_radius_m"] == pytest.approx(0.35)
     assert s["axis_height_m"] == pytest.approx(0.30)
-    assert s["blades_total"] == 6 and s["stationary_blades"] == 2
-    assert s["stationary_gap_m"] == pytest.approx(0.06)
+    assert s["blades_total"] == 6 and s["stationary_blades"] == 3  # the seam's in halves
+    assert s["stationary_gap_m"] == pytest.approx(-0.04)
+    assert s["stationary_side_gap_m"] == pytest.approx(0.003)
+    in_line = geometry_summary(ChopperGeometry(stationary_blade_reach_m=None))
+    assert in_line["stationary_blades"] == 2 and "stationary_side_gap_m" not in in_line
+    assert in_line["stationary_gap_m"] == pytest.approx(0.06)
     assert geometry_summary(ChopperGeometry()) == s
     assert geometry_summary(ChopperGeometry(helix_step_deg=50.0))["helix_periodic"] is False
 
@@ -321,8 +326,10 @@ def test_summary_numbers(default_build: GeometryFiles) -> None:
         ({"clearance_m": 0.0}, "clearance_m"),
         ({"clearance_m": -0.02}, "clearance_m"),
         ({"shaft_radius_m": -0.1}, "shaft_radius_m"),
-        ({"stationary_blade_height_m": 0.1}, "stationary_blade_height_m"),
-        ({"clearance_m": 0.03}, "stationary_blade_height_m"),
+        ({"stationary_blade_reach_m": None, "stationary_blade_height_m": 0.1},
+         "stationary_blade_height_m"),
+        ({"stationary_blade_reach_m": None, "clearance_m": 0.03}, "stationary_blade_height_m"),
+        ({"stationary_blade_height_m": 0.02}, "stationary_blade_height_m"),  # and a reach
         ({"straight_blades_per_row": 4, "l_blades_per_row": 4, "blade_width_m": 0.1},
          "blade_width_m"),
         ({"l_blades_per_row": 1, "straight_blades_per_row": 2, "helix_step_deg": 0.0,
@@ -361,7 +368,8 @@ def test_bad_geometry_is_refused_naming_the_parameter(overrides: dict[str, Any],
 
 def test_cross_field_problems_raise_input_error_on_construction_too() -> None:
     with pytest.raises(InputError) as err:
-        ChopperGeometry(clearance_m=0.12, stationary_blade_height_m=0.12)
+        ChopperGeometry(clearance_m=0.12, stationary_blade_height_m=0.12,
+                        stationary_blade_reach_m=None)
     assert err.value.field == "stationary_blade_height_m"
     assert "blade-tip circle" in err.value.message
 

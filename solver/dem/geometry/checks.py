@@ -33,9 +33,9 @@ def check_geometry(p: ChopperGeometry) -> None:
     _check_slice(p, lay)
     _check_blades(p, lay)
     _check_housing(p, lay)
-    _check_stationary(p, lay)
     _check_field(p)
     _check_blade_overlaps(p, lay)
+    _check_stationary(p, lay)  # after the blades: knives are fitted to a rotor that exists
 
 
 def _check_slice(p: ChopperGeometry, lay: Layout) -> None:
@@ -165,8 +165,9 @@ def _check_counter_knives(p: ChopperGeometry, lay: Layout) -> None:
     if "stationary_blade_height_m" in p.model_fields_set:
         raise InputError("give stationary blades a height (in line with the rows) or a reach "
                          "(between the rows), not both", field="stationary_blade_height_m",
-                         hint="drop stationary_blade_height_m: a counter-knife's height is "
-                         "the clearance plus its reach")
+                         hint="set stationary_blade_reach_m to null for blades in line "
+                         "with the rows; a counter-knife's height is the clearance plus its "
+                         "reach")
     reach = p.stationary_blade_reach_m
     if lay.stationary_inner_m <= p.shaft_radius_m + _TOL:
         raise InputError(f"counter-knives reaching {reach} m inside the tip circle run into the "

@@ -117,15 +117,16 @@ class ChopperGeometry(BaseModel):
         json_schema_extra={"unit": "deg"},
     )
     stationary_blade_height_m: float = _length(
-        0.04, "how far a stationary blade stands in from the housing wall", le=0.5
+        0.04, "how far a stationary blade in line with the rows (stationary_blade_reach_m "
+        "None) stands in from the housing wall", le=0.5
     )
     stationary_blade_reach_m: float | None = Field(
-        default=None, ge=-0.5, le=0.5,
-        description="None: the stationary blades stand in line with the flail rows, "
-        "stationary_blade_height_m in from the wall and short of the tips. A length: they "
-        "are counter-knives standing between the flail rows (and across a periodic seam), "
-        "their inner edge this far inside the blade-tip circle whatever the clearance, so "
-        "each flail passes beside one with a side gap a stem cannot slip through [m]",
+        default=0.04, ge=-0.5, le=0.5,
+        description="a length: the stationary blades are counter-knives standing between the "
+        "flail rows (and across a periodic seam), their inner edge this far inside the "
+        "blade-tip circle whatever the clearance, so each flail passes beside one with a "
+        "side gap a stem cannot slip through. None: they stand in line with the flail rows, "
+        "stationary_blade_height_m in from the wall and short of the tips [m]",
         json_schema_extra={"unit": "m"},
     )
     stationary_blade_width_m: float = _length(
