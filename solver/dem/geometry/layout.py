@@ -42,8 +42,9 @@ class BladePlacement:
 class StationaryPlacement:
     """One stationary blade on the housing: in line with a flail row, or between two rows.
 
-    A counter-knife on a periodic seam is two half-thickness plates, one at each end of the
-    slice, which the periodic images join into one.
+    A counter-knife on a periodic seam is two plates, one at each end of the slice, which the
+    periodic images join into one knife of the full thickness with a slit of twice
+    ``SEAM_GAP_M`` down its middle.
     """
 
     angle_rad: float
