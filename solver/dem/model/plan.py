@@ -164,10 +164,14 @@ def _geometry(spec: RunSpec, fid: Fidelity) -> tuple[ChopperGeometry, ChopperGeo
 
 
 def _check_clearance(spec: RunSpec, geo: ChopperGeometry) -> None:
-    """The gap between stationary blades and flail tips must pass at least a stem."""
+    """The gap between stationary blades and flail tips must pass at least a stem.
+
+    Only blades in line with the rows narrow it; counter-knives stand beside the flails.
+    """
+    lay = layout_of(geo)
     gap = geo.clearance_m
-    if geo.stationary_blade_angles_deg and geo.stationary_blade_reach_m is None:
-        gap -= geo.stationary_blade_height_m
+    if lay.stationary_blades and not lay.stationary_between_rows:
+        gap = lay.stationary_inner_m - geo.blade_tip_radius_m
     stem = 2.0 * DemParameters().outer_diameter_m
     if gap < stem:
         raise InputError(
