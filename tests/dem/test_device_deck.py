@@ -127,3 +127,18 @@ def test_deck_never_contains_user_text(tmp_path: Path) -> None:
     assert "shell" not in deck and "python" not in deck
     with pytest.raises(Exception):  # noqa: B017 - pydantic refuses text where numbers go
         parse_spec({**BASE, "rotor_speed_rpm": "2000\nshell rm -rf /"})
+
+
+def test_the_study_preset_deck_takes_its_bins_and_its_stiffened_contact(
+        tmp_path: Path) -> None:
+    small = {"fidelity": "study", "simulated_time_s": 0.02, "geometry": {"width_m": 0.1}}
+    study = _deck(tmp_path, "study", **small)
+    plan = plan_run(parse_spec({**BASE, **small}))
+    neigh = [ln for ln in study.splitlines() if ln.startswith("neigh_modify")]
+    assert neigh == ["neigh_modify    delay 0 exclude molecule all binsize 0.005"]
+    e_line = next(ln for ln in study.splitlines() if "youngsModulus" in ln)
+    assert float(e_line.split()[-3]) == pytest.approx(plan.materials.youngs_modulus[0],
+                                                      rel=1e-8)
+    assert plan.contact.factor > 10.0
+    smoke = _deck(tmp_path, "smoke")
+    assert "binsize" not in smoke

@@ -73,11 +73,15 @@ def test_presets_keep_the_studys_straw() -> None:
         assert plan.time_step_s <= plan.time_steps.critical
 
 
-def test_study_preset_uses_the_studys_step_and_the_others_the_recommended() -> None:
+def test_every_preset_takes_the_recommended_step_and_the_study_its_two_seconds() -> None:
+    # the study's own 2e-6 s leaves fewer than 10 steps per strike once its contact holds a
+    # blade strike (tests/dem/test_contact_stiffening.py), so no preset fixes the step
+    for name in PRESETS:
+        plan = plan_run(parse_spec({**BASE, "fidelity": name}))
+        assert plan.time_step_s == plan.time_steps.recommended, name
     study = plan_run(parse_spec({**BASE, "fidelity": "study"}))
-    assert study.time_step_s == 2e-6 and study.simulated_time_s == pytest.approx(2.0)
-    smoke = plan_run(parse_spec(BASE))
-    assert smoke.time_step_s == smoke.time_steps.recommended
+    assert study.simulated_time_s == pytest.approx(2.0, rel=1e-6)
+    assert study.time_steps.critical < 2e-6
 
 
 def test_time_step_does_not_depend_on_rotor_speed_inside_the_study_box() -> None:

@@ -129,7 +129,9 @@ def write_data(path: Path, chain: StrawChain, pieces: Sequence[NDArray[np.float6
             bonds.append(f"{len(bonds) + 1} 1 {a} {a + 1}")
     lines = [
         "demdoe virtual calibration test", "",
-        f"{len(atoms)} atoms", "3 atom types", f"{len(bonds)} bonds", "1 bond types", "",
+        f"{len(atoms)} atoms", "3 atom types", f"{len(bonds)} bonds", "1 bond types",
+        # room for a bond even in a deck of single spheres (the bond style wants it)
+        "1 extra bond per atom", "",
         f"{g(box.lo[0])} {g(box.hi[0])} xlo xhi",
         f"{g(box.lo[1])} {g(box.hi[1])} ylo yhi",
         f"{g(box.lo[2])} {g(box.hi[2])} zlo zhi",

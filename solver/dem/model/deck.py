@@ -59,7 +59,9 @@ def _header(plan: RunPlan, box: SimulationBox) -> list[str]:
         f"read_data       {DATA_FILE}",
         f"neighbor        {g(plan.fidelity.neighbor_skin_m)} bin",
         # bonded neighbours overlap at rest and granular lists ignore special_bonds
-        "neigh_modify    delay 0 exclude molecule all",
+        "neigh_modify    delay 0 exclude molecule all" + (
+            "" if plan.fidelity.neighbor_bin_m is None
+            else f" binsize {g(plan.fidelity.neighbor_bin_m)}"),
         f"timestep        {g(plan.time_step_s)}",
     ]
 

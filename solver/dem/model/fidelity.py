@@ -4,8 +4,10 @@ A preset fixes only what trades accuracy for cost: sphere size (coarse-grained s
 straw's mass, EA, EI, GJ and strengths stay those of the study's straw,
 solver/dem/coarse_grain.py), simulated width, simulated time and output resolution. The
 time step is not a preset value: it follows from the chain and the fastest blade impact
-(solver/dem/timestep.py with its safety factors), except for ``study``, which uses the
-study's 2e-6 s after checking it against the critical step.
+(solver/dem/timestep.py with its safety factors). ``study`` does not use the study's 2e-6 s:
+our tube-matched chain at the study's sphere size is stiff in rotation (critical step
+2.27 us, recommended 0.45 us), and once its contact is stiffened so that a blade strike does
+not press a sphere through the blade, 2e-6 s leaves fewer than 10 steps per strike.
 """
 
 from __future__ import annotations
@@ -13,6 +15,12 @@ from __future__ import annotations
 from pydantic import BaseModel, ConfigDict, Field
 
 from solver.errors import InputError
+
+IMPACT_OVERLAP_LIMIT = 0.65
+"""Why 0.65: the coarse spheres of smoke and bench, with the study's modulus, are pressed in
+0.63 of their radius by a strike at the reference 62.8 m/s, and stop in front of the blade.
+Every preset holds its spheres to that, so the study-size ones (2.6 radii with the study's
+modulus: through the blade) meet a blade the way the coarse ones do."""
 
 
 class Fidelity(BaseModel):
@@ -36,6 +44,18 @@ class Fidelity(BaseModel):
     neighbor_skin_m: float = Field(
         gt=0.0, description="neighbour skin; the rotor's mesh lists are rebuilt whenever it "
         "turns by half of it, which dominates the cost of sparse coarse runs")
+    neighbor_bin_m: float | None = Field(
+        default=None, gt=0.0, description="bin size of the neighbour search; None = "
+        "LIGGGHTS' own, half the cutoff. Why: the turning rotor's mesh lists are rebuilt "
+        "every few dozen steps at a cost that grows as triangle area / bin^2; at the study's "
+        "2.8 mm cutoff the default 1.4 mm bins made a step with parked straw 8x as costly "
+        "as with 5 mm bins")
+    impact_overlap_limit: float | None = Field(
+        default=IMPACT_OVERLAP_LIMIT, gt=0.0, lt=1.0,
+        description="deepest overlap a blade strike at the reference tip speed may press a "
+        "straw sphere in, as a fraction of its contact radius; the straw's contact modulus "
+        "is raised as far as that needs (solver/dem/contact_stiffening.py); None = the "
+        "study's modulus whatever the overlap")
     inlet: dict[str, float] = Field(
         default_factory=dict, description="where straw is released (geometry inlet_start_m, "
         "inlet_length_m); the machine itself is never changed by a preset")
@@ -66,11 +86,11 @@ PRESETS: dict[str, Fidelity] = {
             inlet={"inlet_start_m": 0.41, "inlet_length_m": 0.2},
         ),
         Fidelity(
-            name="study", purpose="the study's sphere size, time step and 2 s over the full "
-            "2.4 m width (a cluster job)",
-            sphere_radius_mm=0.55, width_m=2.4, simulated_time_s=2.0, time_step_s=2e-6,
+            name="study", purpose="the study's sphere size and 2 s over the full 2.4 m width "
+            "(a cluster job; the chain's own time step, not the study's 2e-6 s)",
+            sphere_radius_mm=0.55, width_m=2.4, simulated_time_s=2.0,
             release_interval_s=0.005, sample_interval_s=2e-4, dump_interval_s=5e-3,
-            bond_damping=0.1, neighbor_skin_m=0.0015,
+            bond_damping=0.1, neighbor_skin_m=0.0015, neighbor_bin_m=0.005,
         ),
     )
 }

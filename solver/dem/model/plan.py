@@ -16,6 +16,7 @@ from typing import Any
 
 from solver.dem.adhesion import cohesion_energy_density
 from solver.dem.coarse_grain import coarse_grain
+from solver.dem.contact_stiffening import ContactStiffening, stiffen_contact
 from solver.dem.geometry import ChopperGeometry, parse_geometry
 from solver.dem.geometry.layout import layout_of
 from solver.dem.materials import (
@@ -68,6 +69,7 @@ class RunPlan:
     time_step_s: float
     steps: int
     materials: Materials
+    contact: ContactStiffening
     feed_rate_stems_s: float
     stem_density_per_m2: float
     omega_rad_s: float
@@ -95,6 +97,7 @@ class RunPlan:
             "simulated_time_s": self.simulated_time_s,
             "time_step_limits": self.time_steps.as_dict(),
             "time_step_reference_rpm": max(REFERENCE_RPM, self.spec.rotor_speed_rpm),
+            "contact": self.contact.as_dict(),
             "feed_rate_stems_s": self.feed_rate_stems_s,
             "stem_density_per_m2": self.stem_density_per_m2,
             "omega_rad_s": self.omega_rad_s,
@@ -261,10 +264,13 @@ def plan_run(spec: RunSpec) -> RunPlan:
     params = _parameters(spec)
     new, geo = _geometry(spec, fid)
     chain, scale = _chain(params, fid, spec)
-    tip_speed_rpm = max(REFERENCE_RPM, spec.rotor_speed_rpm)
-    # the new blade's tip: a switch (wear) must not change the integration step
-    impact = tip_speed_rpm * 2.0 * math.pi / 60.0 * new.blade_tip_radius_m
-    report = chain_time_steps(chain, params, impact)
+    # the new blade's tip: a switch (wear) must not change the integration step; and the
+    # contact modulus is the preset's at the reference speed, the same at every design point
+    reference = REFERENCE_RPM * 2.0 * math.pi / 60.0 * new.blade_tip_radius_m
+    stiffening = stiffen_contact(chain, params, reference, fid.impact_overlap_limit)
+    contact_params = stiffening.applied_to(params)
+    impact = reference * max(1.0, spec.rotor_speed_rpm / REFERENCE_RPM)
+    report = chain_time_steps(chain, contact_params, impact)
     requested = spec.time_step_s if spec.time_step_s is not None else fid.time_step_s
     try:
         dt = choose_time_step(report, requested)
@@ -279,7 +285,8 @@ def plan_run(spec: RunSpec) -> RunPlan:
     return RunPlan(
         spec=spec, fidelity=fid, params=params, geometry=geo, chain=chain,
         time_steps=report, time_step_s=dt, steps=max(1, round(duration / dt)),
-        materials=_materials(params, spec, chain), feed_rate_stems_s=rate,
+        materials=_materials(contact_params, spec, chain), contact=stiffening,
+        feed_rate_stems_s=rate,
         stem_density_per_m2=density, omega_rad_s=spec.rotor_speed_rpm * 2.0 * math.pi / 60.0,
         bond_scale=scale,
     )
