@@ -114,7 +114,8 @@ def wall_model() -> str:
 
 def write_data(path: Path, chain: StrawChain, pieces: Sequence[NDArray[np.float64]],
                box: Box) -> Path:
-    """Each piece (n x 3 centres) a molecule with bonds between consecutive spheres."""
+    """Each piece (n x 3 centres) a molecule with bonds between consecutive spheres. A deck
+    of single spheres still gets room for one bond per atom: the bond style wants it."""
     diameter = 2.0 * chain.contact_radius
     density = chain.density()
     atoms: list[str] = []
@@ -130,8 +131,7 @@ def write_data(path: Path, chain: StrawChain, pieces: Sequence[NDArray[np.float6
     lines = [
         "demdoe virtual calibration test", "",
         f"{len(atoms)} atoms", "3 atom types", f"{len(bonds)} bonds", "1 bond types",
-        # room for a bond even in a deck of single spheres (the bond style wants it)
-        "1 extra bond per atom", "",
+        *([] if bonds else ["1 extra bond per atom"]), "",
         f"{g(box.lo[0])} {g(box.hi[0])} xlo xhi",
         f"{g(box.lo[1])} {g(box.hi[1])} ylo yhi",
         f"{g(box.lo[2])} {g(box.hi[2])} zlo zhi",
