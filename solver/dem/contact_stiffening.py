@@ -8,12 +8,17 @@ through. The run then measures spheres passing through steel, not straw being hi
 
 A preset therefore states how deep a strike may press a sphere in (``impact_overlap_limit``,
 a fraction of the contact radius, at the reference tip speed), and the straw's contact
-modulus is raised to the smallest value that keeps it, never lowered. Only the contact
-changes: the bonds (the straw's EA, EI, GJ and strengths) come from the tube, the pull-off
-force of the wet adhesion is kept by re-deriving the cohesion energy density from the new
-modulus (solver/dem/adhesion.py), and LIGGGHTS' Hertz damping follows the restitution
-coefficient whatever the modulus. What it does change is the contact's compliance: a stiffer
-straw surface, shorter contacts, less elastic energy stored per strike.
+modulus is raised to the smallest value that keeps it, never lowered. The field surface
+(the ground mesh and the catch walls on the box faces, soil of 10 MPa) is stiffened by the
+same factor: a study-size fragment thrown onto it at 56 m/s went through the box's front
+catch wall when only the straw was stiffened (against soil the straw's own modulus hardly
+counts). So every contact of straw is the same factor stiffer and the surfaces keep their
+ratios. Only the contacts change: the bonds (the straw's EA, EI, GJ and strengths) come
+from the tube, the pull-off force of the wet adhesion is kept by re-deriving the cohesion
+energy density from the new modulus (solver/dem/adhesion.py), and LIGGGHTS' Hertz damping
+follows the restitution coefficient whatever the modulus. What it does change is the
+contacts' compliance: stiffer surfaces, shorter contacts, less elastic energy stored per
+strike.
 """
 
 from __future__ import annotations

@@ -4,6 +4,7 @@ through the stiffened one."""
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -17,6 +18,7 @@ from solver.dem.materials import DemParameters, effective_modulus
 from solver.dem.model.fidelity import IMPACT_OVERLAP_LIMIT, PRESETS
 from solver.dem.model.plan import plan_run
 from solver.dem.model.spec import parse_spec
+from solver.dem.simulate import simulate
 from solver.dem.straw import study_chain
 from solver.dem.timestep import hertz_max_overlap
 from solver.errors import InputError
@@ -68,6 +70,10 @@ def test_the_coarse_presets_are_unchanged_and_the_study_preset_is_stiffened() ->
     assert study.time_steps.impact_overlap <= IMPACT_OVERLAP_LIMIT * (1 + 1e-9)
     e_used = study.materials.youngs_modulus[0]
     assert e_used == pytest.approx(study.contact.factor * PARAMS.straw_youngs_modulus)
+    # the field surface by the same factor: every straw contact stiffens alike
+    bench = plan_run(parse_spec({**BASE, "fidelity": "bench"}))
+    soil = bench.materials.youngs_modulus[2]
+    assert study.materials.youngs_modulus[2] == pytest.approx(study.contact.factor * soil)
     assert study.summary()["contact"]["stiffening_factor"] == study.contact.factor
 
 
@@ -95,3 +101,17 @@ def test_a_study_size_sphere_goes_through_the_blade_unless_the_contact_is_stiffe
         assert 0.3 * IMPACT_OVERLAP_LIMIT < r.deepest_overlap_fraction < IMPACT_OVERLAP_LIMIT
     # the stiffened fine sphere meets the blade as the coarse one does: same restitution
     assert held.rebound_velocity_m_s == pytest.approx(coarse.rebound_velocity_m_s, rel=0.02)
+
+
+def test_a_study_size_deck_runs_in_liggghts_with_its_stiffened_contact(tmp_path: Path) -> None:
+    # a 0.1 m slice for 20 ms (one stem): the study preset's own deck (bins, moduli, step)
+    # is accepted and integrates; the straw does not reach the rotor in that time
+    spec = parse_spec({**BASE, "fidelity": "study", "simulated_time_s": 0.02,
+                       "geometry": {"width_m": 0.1, "inlet_start_m": 0.41,
+                                    "inlet_length_m": 0.06}})
+    result = simulate(spec, tmp_path / "study")
+    assert result.status == "completed"
+    saved = json.loads((tmp_path / "study" / "result.json").read_text())
+    assert saved["plan"]["contact"]["stiffening_factor"] == pytest.approx(
+        plan_run(spec).contact.factor)
+    assert saved["plan"]["time_step_s"] < 1e-6

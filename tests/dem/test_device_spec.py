@@ -37,6 +37,7 @@ def _field_of(data: dict[str, Any]) -> str | None:
     ({"physics": {"warp_drive": {}}}, "physics.warp_drive"),
     ({"feed": {"stem_density_per_m2": 90000}, "forward_speed_m_s": 5.0}, "forward_speed_m_s"),
     ({"time_step_s": 5e-4}, "time_step_s"),
+    ({"simulated_time_s": 0.01}, "simulated_time_s"),  # 0.26 stems: nothing to feed
     ({"params": {"bond_normal_strength": -1}}, "params.bond_normal_strength"),
     ({"geometry": {"blade_length_m": 0.055},
       "physics": {"blade_wear": {"enabled": True, "worn_length_mm": 50}}},

@@ -177,6 +177,9 @@ def plan_feed(plan: RunPlan, inlet: Box, domain_top_z: float) -> FeedPlan:
             field.append(cand + shift)
             bounds.append((field[-1].min(axis=0), field[-1].max(axis=0)))
             times.append(t)
+    if not batches:  # a fluctuating feed can round a short run's single stem away
+        raise InputError("the run releases no stem", field="simulated_time_s",
+                         hint="run longer, or raise the forward speed or the stem density")
     # a fixed lift (every release pose has z >= its radius > 0) keeps the box, hence the
     # deck, independent of where the random poses fell
     lift = domain_top_z + LIFT_MARGIN_M + plan.chain.contact_radius

@@ -210,7 +210,11 @@ def _chain(params: DemParameters, fid: Fidelity, spec: RunSpec) -> tuple[StrawCh
     return chain, scale
 
 
-def _materials(params: DemParameters, spec: RunSpec, chain: StrawChain) -> Materials:
+def _materials(params: DemParameters, spec: RunSpec, chain: StrawChain,
+               stiffening: ContactStiffening) -> Materials:
+    """Per-type contact properties; ``params`` carries the straw's (stiffened) contact
+    modulus, and the field surface is stiffened by the same factor, so that a piece thrown
+    onto the ground or a catch wall stops there as it does at the coarse sizes."""
     e_s, nu_s = params.straw_youngs_modulus, params.straw_poisson_ratio
     e_b, nu_b = params.blade_youngs_modulus, params.blade_poisson_ratio
     ground = spec.physics.straw_ground
@@ -232,7 +236,7 @@ def _materials(params: DemParameters, spec: RunSpec, chain: StrawChain) -> Mater
                                        "sjkr2")
     # Steel-steel and steel-ground pairs never touch (meshes); any valid value will do.
     return Materials(
-        youngs_modulus=(e_s, e_b, SOIL_MODULUS_PA),
+        youngs_modulus=(e_s, e_b, SOIL_MODULUS_PA * stiffening.factor),
         poisson_ratio=(nu_s, nu_b, SOIL_POISSON),
         restitution=((ss_e, sb_e, g_e), (sb_e, 0.5, 0.5), (g_e, 0.5, 0.5)),
         friction=((ss_mu, sb_mu, g_mu), (sb_mu, 0.5, 0.5), (g_mu, 0.5, 0.5)),
@@ -256,6 +260,16 @@ def _check_holdup(spec: RunSpec, geo: ChopperGeometry, params: DemParameters,
             f"{HOLDUP_REVOLUTIONS:g} revolutions; the chamber cannot hold it",
             field="forward_speed_m_s",
             hint="lower the forward speed or feed.stem_density_per_m2, or raise the rotor speed")
+
+
+def _check_some_feed(rate: float, duration: float) -> None:
+    """Refuse a run that would release no stem: LIGGGHTS cannot read a deck without straw,
+    and a run with nothing to chop has no responses."""
+    if rate * duration < 0.5:
+        raise InputError(
+            f"the run feeds {rate * duration:.2g} stems ({rate:.3g} stems/s over "
+            f"{duration:.3g} s), less than one", field="simulated_time_s",
+            hint="run longer, or raise the forward speed, the stem density or the width")
 
 
 def plan_run(spec: RunSpec) -> RunPlan:
@@ -282,10 +296,11 @@ def plan_run(spec: RunSpec) -> RunPlan:
     rate = density * geo.width_m * spec.forward_speed_m_s
     _check_holdup(spec, geo, params, rate)
     duration = spec.simulated_time_s or fid.simulated_time_s
+    _check_some_feed(rate, duration)
     return RunPlan(
         spec=spec, fidelity=fid, params=params, geometry=geo, chain=chain,
         time_steps=report, time_step_s=dt, steps=max(1, round(duration / dt)),
-        materials=_materials(contact_params, spec, chain), contact=stiffening,
+        materials=_materials(contact_params, spec, chain, stiffening), contact=stiffening,
         feed_rate_stems_s=rate,
         stem_density_per_m2=density, omega_rad_s=spec.rotor_speed_rpm * 2.0 * math.pi / 60.0,
         bond_scale=scale,
