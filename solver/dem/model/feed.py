@@ -67,14 +67,8 @@ class FeedPlan:
 
 
 def cumulative_stems(plan: RunPlan, t: float) -> float:
-    """Expected stems fed by time t: the steady rate, or its sinusoidal modulation
-    rate0 (1 + a sin(2 pi t / T)) integrated (same mean over whole periods)."""
-    rate = plan.feed_rate_stems_s
-    fluct = plan.spec.physics.non_steady_feed
-    if not fluct.enabled:
-        return rate * t
-    w = 2.0 * math.pi / fluct.period_s
-    return rate * (t + fluct.amplitude / w * (1.0 - math.cos(w * t)))
+    """Expected stems fed by time t (the steady or the fluctuating feed)."""
+    return plan.spec.physics.non_steady_feed.stems_by(plan.feed_rate_stems_s, t)
 
 
 def schedule(plan: RunPlan) -> list[tuple[int, int]]:
@@ -177,9 +171,6 @@ def plan_feed(plan: RunPlan, inlet: Box, domain_top_z: float) -> FeedPlan:
             field.append(cand + shift)
             bounds.append((field[-1].min(axis=0), field[-1].max(axis=0)))
             times.append(t)
-    if not batches:  # a fluctuating feed can round a short run's single stem away
-        raise InputError("the run releases no stem", field="simulated_time_s",
-                         hint="run longer, or raise the forward speed or the stem density")
     # a fixed lift (every release pose has z >= its radius > 0) keeps the box, hence the
     # deck, independent of where the random poses fell
     lift = domain_top_z + LIFT_MARGIN_M + plan.chain.contact_radius

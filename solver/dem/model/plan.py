@@ -262,12 +262,14 @@ def _check_holdup(spec: RunSpec, geo: ChopperGeometry, params: DemParameters,
             hint="lower the forward speed or feed.stem_density_per_m2, or raise the rotor speed")
 
 
-def _check_some_feed(rate: float, duration: float) -> None:
-    """Refuse a run that would release no stem: LIGGGHTS cannot read a deck without straw,
-    and a run with nothing to chop has no responses."""
-    if rate * duration < 0.5:
+def _check_some_feed(spec: RunSpec, rate: float, duration: float) -> None:
+    """Refuse a run that would release no stem (the feed schedule rounds the expected count
+    to whole stems): LIGGGHTS cannot read a deck without straw, and a run with nothing to
+    chop has no responses."""
+    stems = spec.physics.non_steady_feed.stems_by(rate, duration)
+    if stems < 0.5:
         raise InputError(
-            f"the run feeds {rate * duration:.2g} stems ({rate:.3g} stems/s over "
+            f"the run feeds {stems:.2g} stems ({rate:.3g} stems/s on average over "
             f"{duration:.3g} s), less than one", field="simulated_time_s",
             hint="run longer, or raise the forward speed, the stem density or the width")
 
@@ -296,7 +298,7 @@ def plan_run(spec: RunSpec) -> RunPlan:
     rate = density * geo.width_m * spec.forward_speed_m_s
     _check_holdup(spec, geo, params, rate)
     duration = spec.simulated_time_s or fid.simulated_time_s
-    _check_some_feed(rate, duration)
+    _check_some_feed(spec, rate, duration)
     return RunPlan(
         spec=spec, fidelity=fid, params=params, geometry=geo, chain=chain,
         time_steps=report, time_step_s=dt, steps=max(1, round(duration / dt)),

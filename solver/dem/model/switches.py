@@ -9,6 +9,7 @@ everything else off. Each switch changes the deck in exactly one place (see
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -111,6 +112,15 @@ class NonSteadyFeed(_Switch):
     amplitude: float = _f(0.5, "-", "relative amplitude a of the feed-rate fluctuation",
                           ge=0.0, le=1.0)
     period_s: float = _f(0.2, "s", "period T of the fluctuation", gt=0.0, le=100.0)
+
+    def stems_by(self, rate: float, t: float) -> float:
+        """Expected stems fed by time t at mean ``rate``: rate0 (1 + a sin(2 pi t / T))
+        integrated when on (same mean over whole periods), rate0 t when off. One rule for
+        the feed schedule and for the plan's check that a run feeds anything."""
+        if not self.enabled:
+            return rate * t
+        w = 2.0 * math.pi / self.period_s
+        return rate * (t + self.amplitude / w * (1.0 - math.cos(w * t)))
 
 
 class BladeWear(_Switch):
