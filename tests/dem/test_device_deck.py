@@ -64,6 +64,20 @@ def test_each_switch_changes_the_deck_in_its_own_place(tmp_path: Path, name: str
         assert line[1:].startswith(allowed), f"{name} changed {line!r}"
 
 
+def test_rotor_inflow_changes_only_the_air_drag_lines(tmp_path: Path) -> None:
+    """The updraft under the rotor lives in the drag's own variables, at ratio x tip speed."""
+    still = _deck(tmp_path, "still", physics={"air_drag": {"enabled": True}})
+    drawn = _deck(tmp_path, "drawn", physics={"air_drag": {"enabled": True,
+                                                           "rotor_inflow_ratio": 0.2}})
+    changed = _changed(still, drawn)
+    assert changed
+    for line in changed:
+        assert line[1:].startswith(("# switch: air_drag", "variable ", "fix drag")), line
+    omega = BASE["rotor_speed_rpm"] * 2 * math.pi / 60
+    uz = next(ln for ln in drawn.splitlines() if ln.startswith("variable uz atom"))
+    assert float(uz.split()[3].split("*")[0]) == pytest.approx(0.2 * omega * 0.25, rel=1e-6)
+
+
 def test_non_steady_feed_changes_only_the_release_loop(tmp_path: Path) -> None:
     base = _deck(tmp_path, "base")
     other = _deck(tmp_path, "fluct", physics={"non_steady_feed": {"enabled": True,

@@ -229,6 +229,40 @@ def test_ground_friction_carries_straw_with_the_field(tmp_path: Path) -> None:
         assert -0.05 * rc < gap < 0.5 * rc
 
 
+# ------------------------------------------------------------------ air under the rotor
+LIFT_S = 0.1
+INFLOW_RATIO = 0.1
+
+
+def under_the_rotor(inflow_ratio: float, run_dir: Path) -> tuple[Probe, float]:
+    """A straw lying at rest on the ground right under the turning rotor, below the tips'
+    lowest pass, with air drag on; the air under the rotor rises at ``inflow_ratio`` x the
+    tip speed. Returns the probe and the contact radius."""
+    def place(prep: PreparedRun) -> Straws:
+        rc = prep.plan.chain.contact_radius
+        return [straw_along_x(prep, (0.0, prep.plan.geometry.width_m / 2.0, rc + 1e-4))]
+
+    def body(prep: PreparedRun) -> list[str]:
+        return ["group active molecule 1", f"run {prep.plan.steps_for(LIFT_S)}"]
+
+    p = probe({"air_drag": {"enabled": True, "rotor_inflow_ratio": inflow_ratio}}, run_dir,
+              place, body)
+    return p, p.prep.plan.chain.contact_radius
+
+
+def test_rotor_inflow_lifts_straw_off_the_ground_into_the_blades(tmp_path: Path) -> None:
+    """In still air a straw on the ground under the rotor lies there, out of the blades'
+    reach (the tips pass 50 mm above the ground): that is where a bench run's unchopped
+    pieces end. With the rotor drawing air up at 0.1 x the tip speed (5.2 m/s at 2000
+    rpm; 2.3 m/s bears a coarse segment) it rises into the tips and is struck."""
+    still, rc = under_the_rotor(0.0, tmp_path / "still")
+    assert still.breaks == []
+    assert float(still.frame.pos[:, 2].max()) < 2.0 * rc
+    drawn, _ = under_the_rotor(INFLOW_RATIO, tmp_path / "drawn")
+    assert len(drawn.breaks) > 0
+    assert "air rising at" in (tmp_path / "drawn" / "in.probe").read_text()
+
+
 # ------------------------------------------------------------------ rooted stubble
 def test_a_root_freed_behind_the_outlet_is_never_rooted_again(tmp_path: Path) -> None:
     """Two standing stems on the field, the deck's own rooting lines: stem 1's root starts

@@ -22,7 +22,7 @@ from solver.dem.post.responses import (
     steady_from,
     straw_tallies,
 )
-from solver.dem.post.zones import Reach, time_shares
+from solver.dem.post.zones import Reach, time_shares, unchopped_places
 from solver.errors import SimulationError
 
 
@@ -198,3 +198,24 @@ def test_time_shares_count_sphere_frames_by_zone_from_the_first_break() -> None:
     assert got == pytest.approx({"inside_pins": 300 / 9, "blades": 200 / 9,
                                  "beyond_tips": 200 / 9, "ground": 200 / 9})
     assert time_shares(frames, {1}, {}, 1.0, reach, set()) is None  # never broken
+
+
+def test_unchopped_places_sort_the_long_pieces_by_where_they_end() -> None:
+    reach = Reach(axis_z_m=0.3, pin_radius_m=0.12, tip_radius_m=0.25, ground_reach_z_m=0.05,
+                  outlet_x_m=-0.33, lip_x_m=0.35)
+    # five pieces of two spheres each: on the ground under the rotor, up in the chamber,
+    # behind the outlet, ahead of the lip, and one lost (ids 9-10 not in the frame)
+    pos = np.array([[0.0, 0, 0.01], [0.1, 0, 0.02], [0.0, 0, 0.2], [0.1, 0, 0.3],
+                    [-0.5, 0, 0.0], [-0.4, 0, 0.0], [0.5, 0, 0.0], [0.6, 0, 0.0]])
+    frame = Frame(step=0, ids=np.arange(1, 9), mol=np.ones(8, dtype=np.int64), pos=pos,
+                  vel=np.zeros((8, 3)))
+    pieces = [(np.array([1, 2]), 4.0), (np.array([3, 4]), 3.0), (np.array([5, 6]), 2.0),
+              (np.array([7, 8]), 1.0), (np.array([9, 10]), 5.0)]
+    got = unchopped_places(frame, pieces, reach)
+    assert got == pytest.approx({"under_rotor": 40.0, "in_chamber": 30.0, "thrown": 20.0,
+                                 "ahead": 10.0})
+    # a piece straddling the tips' lowest pass counts by its centre (z 0.04: on the ground)
+    frame2 = Frame(step=0, ids=np.array([1, 2]), mol=np.ones(2, dtype=np.int64),
+                   pos=np.array([[0.0, 0, 0.01], [0.0, 0, 0.07]]), vel=np.zeros((2, 3)))
+    assert unchopped_places(frame2, [(np.array([1, 2]), 1.0)], reach)["under_rotor"] == 100.0
+    assert unchopped_places(frame, [], reach) is None

@@ -59,6 +59,13 @@ def test_chopping_rate_follows_from_the_break_events(base_run: RunResult) -> Non
     assert r["chopping_rate_pct"] == pytest.approx(100 * chopped / total)
     assert r["chopping_rate_entered_pct"] == r["chopping_rate_pct"]
     assert r["chopping_rate_sampled_pct"] is None
+    # R1's shortfall, by where its long pieces ended: all of it placed somewhere
+    places = r["unchopped_place_pct"]
+    if r["chopping_rate_pct"] < 100.0:
+        assert set(places) == {"under_rotor", "thrown", "in_chamber", "ahead"}
+        assert sum(places.values()) == pytest.approx(100.0)
+    else:
+        assert places is None
 
 
 def test_power_is_torque_times_omega(base_run: RunResult) -> None:

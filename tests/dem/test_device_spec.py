@@ -34,6 +34,8 @@ def _field_of(data: dict[str, Any]) -> str | None:
     ({"geometry": {"blade_length_m": 0.5}}, "geometry.blade_length_m"),
     ({"physics": {"air_drag": {"enabled": True, "drag_coefficient": -1}}},
      "physics.air_drag.drag_coefficient"),
+    ({"physics": {"air_drag": {"enabled": True, "rotor_inflow_ratio": 1.5}}},
+     "physics.air_drag.rotor_inflow_ratio"),
     ({"physics": {"warp_drive": {}}}, "physics.warp_drive"),
     ({"feed": {"stem_density_per_m2": 90000}, "forward_speed_m_s": 5.0}, "forward_speed_m_s"),
     ({"time_step_s": 5e-4}, "time_step_s"),

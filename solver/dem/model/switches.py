@@ -40,14 +40,27 @@ class WetAdhesion(_Switch):
 
 
 class AirDrag(_Switch):
-    """Quadratic air drag on every straw sphere, F = -1/2 rho_air Cd A |v| v, with A the
-    broadside area of the straw segment the sphere stands for (outer diameter x spacing):
-    a cylinder in cross-flow, the worst case for a tumbling stem. Relative to still air
-    (the machine frame moves through still air, which is not exact at the inlet)."""
+    """Quadratic air drag on every straw sphere, F = 1/2 rho_air Cd A |u - v| (u - v), with A
+    the broadside area of the straw segment the sphere stands for (outer diameter x
+    spacing): a cylinder in cross-flow, the worst case for a tumbling stem.
+
+    The air u is still (the machine frame moves through still air, which is not exact at
+    the inlet), except, with ``rotor_inflow_ratio`` > 0, under the rotor: a flail rotor is a
+    fan, and it draws air up from the ground into its tips. Why it matters: the pieces a
+    run leaves unchopped are long pieces lying flat on the ground under the rotor, below
+    the tips' lowest pass, where no blade reaches them (docs/device-model.md). A 2.3 m/s
+    updraft bears a coarse segment's weight. The inflow is the simplest field that lifts
+    them: straight up at ratio x the tip speed, in the rotor's footprint (|x| < tip
+    radius) below the tip circle, still air elsewhere (not a flow model of the chamber; a
+    swirl about the rotor blew the feed out of the inlet and was dropped). The ratio is a
+    placeholder to be measured under a running rotor (an anemometer in the ground gap)."""
 
     air_density_kg_m3: float = _f(1.2, "kg/m3", "density of air", gt=0.0, le=5.0)
     drag_coefficient: float = _f(1.2, "-", "drag coefficient of a cylinder in cross-flow",
                                  gt=0.0, le=5.0)
+    rotor_inflow_ratio: float = _f(
+        0.0, "-", "speed of the air the rotor draws up from under it, as a fraction of the "
+        "blade tip speed (0 = still air everywhere)", ge=0.0, le=1.0)
 
 
 class MoistureBonds(_Switch):

@@ -28,11 +28,12 @@ from solver.dem.post.responses import (
     Series,
     drive_responses,
     field_passage_s,
+    is_chopped,
     sampled_straws,
     steady_from,
     straw_responses,
 )
-from solver.dem.post.zones import Reach, time_shares
+from solver.dem.post.zones import Reach, time_shares, unchopped_places
 
 
 def read_series(run_dir: Path) -> Series:
@@ -59,8 +60,9 @@ def _how_broken(prep: PreparedRun, breaks: list[BondBreak], frags: list[Fragment
     """How R1's straws were broken: strikes per straw (:func:`strikes`, breaks merged
     within half the interval between two blades of a row passing one place; a straw never
     struck counts 0), the mass share of pieces of one sphere (what a strike tears out of a
-    coarse chain), and where the straws spent their time once first broken
-    (:func:`time_shares`)."""
+    coarse chain), where the straws spent their time once first broken
+    (:func:`time_shares`), and where the unchopped pieces are at the end
+    (:func:`unchopped_places`)."""
     n = prep.plan.chain.sphere_count
     summary = prep.geometry.summary
     per_row = int(summary["blades_per_row"])
@@ -79,12 +81,16 @@ def _how_broken(prep: PreparedRun, breaks: list[BondBreak], frags: list[Fragment
                   outlet_x_m=prep.geometry.outlet.plane_x_m,
                   lip_x_m=float(summary["front_lip_x_m"]))
     stubble_ids = {int(i) for j in excluded for i in frags[j].atom_ids(n)}
+    qualifying = prep.plan.spec.qualifying_length_mm / 1000.0
+    long_pieces = [(f.atom_ids(n), f.mass_kg) for j, f in enumerate(frags)
+                   if f.straw in basis and j not in excluded and not is_chopped(f, qualifying)]
     return {"strikes_per_straw": (float(np.mean([events.get(s, 0) for s in basis]))
                                   if basis else None),
             "single_sphere_mass_pct": (100.0 * sum(f.mass_kg for f in counted if f.spheres == 1)
                                        / mass if mass > 0 else None),
             "straw_time_share_pct": time_shares(frames, basis, first, prep.plan.time_step_s,
-                                                reach, stubble_ids)}
+                                                reach, stubble_ids),
+            "unchopped_place_pct": unchopped_places(frames[-1], long_pieces, reach)}
 
 
 def analyse(prep: PreparedRun) -> dict[str, Any]:

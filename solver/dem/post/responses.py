@@ -137,6 +137,11 @@ def _rate(chopped: NDArray[np.float64], counted: NDArray[np.float64]
     return (float(chopped.sum()) / mass * 100.0 if mass > 0 else None), mass
 
 
+def is_chopped(piece: Fragment, qualifying_m: float) -> bool:
+    """NY/T 500: a piece no longer than the qualifying length is chopped (to round-off)."""
+    return piece.length_m <= qualifying_m + 1e-12
+
+
 def straw_tallies(frags: list[Fragment], straws: set[int], excluded: set[int],
                   qualifying_m: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(chopped mass, counted mass) of each of ``straws`` that has counted mass, in straw
@@ -147,7 +152,7 @@ def straw_tallies(frags: list[Fragment], straws: set[int], excluded: set[int],
         if f.straw not in straws or j in excluded:
             continue
         counted[f.straw] = counted.get(f.straw, 0.0) + f.mass_kg
-        if f.length_m <= qualifying_m + 1e-12:
+        if is_chopped(f, qualifying_m):
             chopped[f.straw] = chopped.get(f.straw, 0.0) + f.mass_kg
     keys = sorted(k for k, m in counted.items() if m > 0.0)
     return (np.array([chopped.get(k, 0.0) for k in keys]), np.array([counted[k] for k in keys]))

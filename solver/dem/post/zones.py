@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from solver.dem.post.readers import Frame
 
@@ -61,3 +62,42 @@ def time_shares(frames: list[Frame], straws: set[int], first_break_s: dict[int, 
     if total == 0:
         return None
     return {z: float(100.0 * c / total) for z, c in zip(ZONES, counts, strict=True)}
+
+
+PLACES = ("under_rotor", "thrown", "in_chamber", "ahead")
+
+
+def unchopped_places(frame: Frame, pieces: list[tuple[NDArray[np.int64], float]],
+                     reach: Reach) -> dict[str, float] | None:
+    """Where the unchopped straw is at the end of the run: percent of the mass of the pieces
+    longer than the qualifying length (``pieces``: each piece's atom ids and mass), by where
+    its centre is in the final frame. None when there is no such piece.
+
+    Why: R1's shortfall is this mass, and where it lies names what failed. ``under_rotor``
+    is on the ground below the tips' lowest pass, between the outlet plane and the front
+    lip: out of every blade's reach in still air, and what a rotor's updraft would lift
+    (the ``air_drag`` switch's ``rotor_inflow_ratio``). ``thrown`` is behind the outlet
+    plane (left the machine in one piece), ``in_chamber`` anywhere else inside, ``ahead``
+    in front of the lip (not yet in, or thrown out of the front)."""
+    mass = np.zeros(len(PLACES))
+    for ids, m in pieces:
+        at = np.searchsorted(frame.ids, ids)
+        ok = (at < frame.ids.size)
+        at = at[ok]
+        at = at[frame.ids[at] == ids[ok]]
+        if at.size == 0:
+            continue  # lost with the box (none in a completed run)
+        x, _, z = frame.pos[at].mean(axis=0)
+        if x <= reach.outlet_x_m:
+            k = 1
+        elif x >= reach.lip_x_m:
+            k = 3
+        elif z < reach.ground_reach_z_m:
+            k = 0
+        else:
+            k = 2
+        mass[k] += m
+    total = mass.sum()
+    if total == 0:
+        return None
+    return {p: float(100.0 * v / total) for p, v in zip(PLACES, mass, strict=True)}
