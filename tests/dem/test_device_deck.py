@@ -42,8 +42,8 @@ def _changed(a: str, b: str) -> list[str]:
 SWITCHES: dict[str, tuple[dict[str, Any], tuple[str, ...]]] = {
     "wet_adhesion": ({"enabled": False}, ("# switch: wet_adhesion", "fix m_coh",
                                           "pair_style")),
-    "air_drag": ({"enabled": True}, ("# switch: air_drag", "variable vmag", "variable drag",
-                                     "fix drag")),
+    "air_drag": ({"enabled": True}, ("# switch: air_drag", "variable wz", "variable wmag",
+                                     "variable drag", "fix drag")),
     "moisture_bonds": ({"enabled": True, "moisture_pct": 70}, ("# switch: moisture_bonds",
                                                                 "bond_coeff")),
     "straw_ground": ({"enabled": True}, ("# switch: straw_ground", "fix m_mu", "fix m_rr",

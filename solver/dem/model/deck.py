@@ -190,23 +190,19 @@ def _air_drag(plan: RunPlan) -> list[str]:
     c = 0.5 * drag.air_density_kg_m3 * drag.drag_coefficient * plan.params.outer_diameter_m \
         * plan.chain.spacing
     if drag.rotor_inflow_ratio == 0.0:
-        return [
-            f"# switch: air_drag on (c = 1/2 rho Cd Do L = {g(c)} kg/m)",
-            "variable vmag atom sqrt(vx*vx+vy*vy+vz*vz)",
-            f"variable dragx atom -{g(c)}*vx*v_vmag",
-            f"variable dragy atom -{g(c)}*vy*v_vmag",
-            f"variable dragz atom -{g(c)}*vz*v_vmag",
-            "fix drag active addforce v_dragx v_dragy v_dragz",
-        ]
-    r = plan.geometry.blade_tip_radius_m
-    za = Layout(plan.geometry).axis_z
-    u = drag.rotor_inflow_ratio * plan.omega_rad_s * r
+        air = [f"# switch: air_drag on (c = 1/2 rho Cd Do L = {g(c)} kg/m)",
+               "variable wz atom -vz"]
+    else:
+        r = plan.geometry.blade_tip_radius_m
+        za = Layout(plan.geometry).axis_z
+        u = drag.rotor_inflow_ratio * plan.omega_rad_s * r
+        air = [f"# switch: air_drag on (c = 1/2 rho Cd Do L = {g(c)} kg/m), air rising at "
+               f"{g(u)} m/s under the rotor",
+               # abs() inside the root: outside |x| < R the first factor is 0 anyway
+               f"variable uz atom {g(u)}*(abs(x)<{g(r)})*(z<{g(za)}-sqrt(abs({g(r * r)}-x*x)))",
+               "variable wz atom v_uz-vz"]
     return [
-        f"# switch: air_drag on (c = 1/2 rho Cd Do L = {g(c)} kg/m), air rising at "
-        f"{g(u)} m/s under the rotor",
-        # abs() inside the root: outside |x| < R the first factor is 0 anyway
-        f"variable uz atom {g(u)}*(abs(x)<{g(r)})*(z<{g(za)}-sqrt(abs({g(r * r)}-x*x)))",
-        "variable wz atom v_uz-vz",
+        *air,
         "variable wmag atom sqrt(vx*vx+vy*vy+v_wz*v_wz)",
         f"variable dragx atom -{g(c)}*vx*v_wmag",
         f"variable dragy atom -{g(c)}*vy*v_wmag",
