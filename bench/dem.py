@@ -57,7 +57,7 @@ KEYS = ("chopping_rate_pct", "chopping_rate_basis", "straws_sampled",
         "torque_mean_nm", "torque_peak_nm",
         "power_mean_w", "power_peak_w", "bonds_broken", "bonds_total", "straw_mass_in_kg",
         "retained_final_kg", "straws_entered", "strikes_per_straw", "single_sphere_mass_pct",
-        "straw_time_share_pct")
+        "straw_time_share_pct", "unchopped_place_pct")
 
 
 def _labels(spec: dict[str, Any]) -> dict[str, Any]:
