@@ -79,25 +79,24 @@ def unchopped_places(frame: Frame, pieces: list[tuple[NDArray[np.int64], float]]
     (the ``air_drag`` switch's ``rotor_inflow_ratio``). ``thrown`` is behind the outlet
     plane (left the machine in one piece), ``in_chamber`` anywhere else inside, ``ahead``
     in front of the lip (not yet in, or thrown out of the front)."""
-    mass = np.zeros(len(PLACES))
+    mass = dict.fromkeys(PLACES, 0.0)
+    if frame.ids.size == 0:
+        return None
     for ids, m in pieces:
-        at = np.searchsorted(frame.ids, ids)
-        ok = (at < frame.ids.size)
-        at = at[ok]
-        at = at[frame.ids[at] == ids[ok]]
+        at = np.searchsorted(frame.ids, ids).clip(max=frame.ids.size - 1)
+        at = at[frame.ids[at] == ids]
         if at.size == 0:
             continue  # lost with the box (none in a completed run)
         x, _, z = frame.pos[at].mean(axis=0)
         if x <= reach.outlet_x_m:
-            k = 1
+            mass["thrown"] += m
         elif x >= reach.lip_x_m:
-            k = 3
+            mass["ahead"] += m
         elif z < reach.ground_reach_z_m:
-            k = 0
+            mass["under_rotor"] += m
         else:
-            k = 2
-        mass[k] += m
-    total = mass.sum()
+            mass["in_chamber"] += m
+    total = sum(mass.values())
     if total == 0:
         return None
-    return {p: float(100.0 * v / total) for p, v in zip(PLACES, mass, strict=True)}
+    return {p: 100.0 * v / total for p, v in mass.items()}
