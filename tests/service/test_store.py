@@ -13,7 +13,7 @@ from solver.study import study_from_mapping
 from store import runs as run_store
 from store.db import engine_for, session_scope
 from store.studies import create_study
-from store.tables import Base, Run
+from store.tables import Base, Run, Study
 from tests.service.conftest import Service
 from tests.service.helpers import surrogate_document
 
@@ -79,3 +79,35 @@ def test_concurrent_completions_close_the_study_exactly_once(svc: Service) -> No
         t.join()
     assert outcomes.count(run_store.Settled.analyse) == 1
     assert outcomes.count(run_store.Settled.open) == len(claims) - 1
+
+
+def test_a_claim_waits_for_a_cancel_instead_of_deadlocking(svc: Service) -> None:
+    """A cancel holds the study's row while it closes the runs; a claim arriving then must
+    wait for the study before it touches its run. (It used to take the run first and then
+    wait for the study through its event row: on PostgreSQL the two deadlocked and the
+    cancel request failed.) The claim then finds the study cancelled and takes nothing."""
+    url = svc.settings.database_url
+    study_id, ids = _new_study(svc)
+    got: list[object] = []
+    cancel = session_scope(url)
+    s = cancel.__enter__()
+    try:
+        s.execute(select(Study.id).where(Study.id == study_id).with_for_update())
+        claimer = threading.Thread(
+            target=lambda: got.append(_claim_in_own_session(url, ids[0])), daemon=True)
+        claimer.start()
+        claimer.join(1.0)  # PostgreSQL: blocked on the study; SQLite: waits for the writer
+        assert run_store.cancel_study(s, study_id)
+    finally:
+        cancel.__exit__(None, None, None)
+    claimer.join(30.0)
+    assert not claimer.is_alive()
+    assert got == [None]
+    with session_scope(url) as s2:
+        run = s2.get(Run, ids[0])
+        assert run is not None and run.state == "cancelled"
+
+
+def _claim_in_own_session(url: str, run_id: int) -> object:
+    with session_scope(url) as s:
+        return run_store.claim(s, run_id, token="late", worker="w")
