@@ -62,12 +62,10 @@ def claim(session: Session, run_id: int, *, token: str, worker: str) -> Claim | 
     and closes its open runs), while the claim's event row references the study and so
     waits for its lock; taking the run first made a claim and a cancel deadlock on
     PostgreSQL (seen in CI). Key share does not hold back other claims of the study."""
-    study_id = session.scalar(select(Run.study_id).where(Run.id == run_id))
-    if study_id is None:
+    owner = select(Run.study_id).where(Run.id == run_id).scalar_subquery()
+    locked = select(Study.id).where(Study.id == owner).with_for_update(read=True, key_share=True)
+    if session.scalar(locked) is None:
         return None
-    session.execute(
-        select(Study.id).where(Study.id == study_id).with_for_update(read=True, key_share=True)
-    )
     live_study = select(Study.id).where(
         Study.state == StudyState.running.value, Study.cancel_requested.is_(False)
     )

@@ -82,8 +82,7 @@ def _how_broken(prep: PreparedRun, breaks: list[BondBreak], frags: list[Fragment
                   lip_x_m=float(summary["front_lip_x_m"]))
     stubble_ids = {int(i) for j in excluded for i in frags[j].atom_ids(n)}
     qualifying = prep.plan.spec.qualifying_length_mm / 1000.0
-    long_pieces = [(f.atom_ids(n), f.mass_kg) for j, f in enumerate(frags)
-                   if f.straw in basis and j not in excluded and not is_chopped(f, qualifying)]
+    long_pieces = [(f.atom_ids(n), f.mass_kg) for f in counted if not is_chopped(f, qualifying)]
     return {"strikes_per_straw": (float(np.mean([events.get(s, 0) for s in basis]))
                                   if basis else None),
             "single_sphere_mass_pct": (100.0 * sum(f.mass_kg for f in counted if f.spheres == 1)

@@ -79,9 +79,9 @@ def unchopped_places(frame: Frame, pieces: list[tuple[NDArray[np.int64], float]]
     (the ``air_drag`` switch's ``rotor_inflow_ratio``). ``thrown`` is behind the outlet
     plane (left the machine in one piece), ``in_chamber`` anywhere else inside, ``ahead``
     in front of the lip (not yet in, or thrown out of the front)."""
-    mass = dict.fromkeys(PLACES, 0.0)
     if frame.ids.size == 0:
         return None
+    mass = dict.fromkeys(PLACES, 0.0)
     for ids, m in pieces:
         at = np.searchsorted(frame.ids, ids).clip(max=frame.ids.size - 1)
         at = at[frame.ids[at] == ids]
