@@ -4,8 +4,11 @@ One run on this machine: the same spheres (straws of the study's straw, coarse r
 the study's r 0.55 mm) dropped as a loose crossed stack onto a floor, integrated for the same
 number of steps with the same step and contact model:
 
-* ``bonded``: our binary, ``atom_style hybrid granular bond``, ``bond_style parallel``;
-* ``unbonded``: our binary, ``atom_style granular``, no bonds (the engine's own cost);
+* ``bonded``: our binary, ``atom_style hybrid granular bond``, ``bond_style parallel``,
+  the calibration decks' header (no spatial sort of atoms: each straw's spheres stay in
+  chain order, which the bond style's four-bond blocks load as rows);
+* ``unbonded``: our binary, ``atom_style granular``, no bonds (the engine's own cost;
+  LIGGGHTS' default sort, which timed the same as none here);
 * ``stock``: Debian's ``liggghts`` 3.8.0 (if installed), ``atom_style granular``.
 
 Contact radius = geometric radius here and chain spacing >= 2 r, so neighbours in a straw do
@@ -142,7 +145,7 @@ def deck(kind: str, chain: StrawChain, straws: int, steps: int, dt: float,
     skin = 0.5 * chain.contact_radius
     if kind in ("bonded", "bonded_excl"):
         dp.write_data(work / dp.DATA_FILE, chain, pieces, box)
-        head = dp.header(dp.DATA_FILE, dt, skin)
+        head = dp.header(dp.DATA_FILE, dt, skin, piece_spheres=chain.sphere_count)
         if kind == "bonded":   # the unbonded decks' neighbour settings: no exclusion
             head = [_NO_EXCLUDE if line.startswith("neigh_modify") else line for line in head]
         contact = dp.contact(params, chain)

@@ -462,9 +462,12 @@ bond_coeff 1 {KN} {KT} 1e15 1e15 radius {RADIUS}
     assert max(totals) - min(totals) < 0.01 * totals[0]
 
 
-def _tumbling_chains(tmp_path: Path, chains: int = 8, n: int = 12) -> None:
+def _tumbling_chains(tmp_path: Path, chains: int = 8, n: int = 12, *,
+                     reversed_bonds: bool = False) -> None:
     """Free chains with arbitrary velocities and spins, one of them spinning so fast that
-    its axis turns by more than 1e-3 rad per step (the block kernel's exact fallbacks)."""
+    its axis turns by more than 1e-3 rad per step (the block kernel's exact fallbacks).
+    Bonds are held by the lower atom of each pair (atoms a..a+4 in turn: the block kernel's
+    chain loads), or with `reversed_bonds` by the higher one (its gathered loads)."""
     positions, bonds, mols, vel = [], [], [], []
     for c in range(chains):
         spin = 700.0 if c == chains - 1 else 90.0
@@ -475,20 +478,23 @@ def _tumbling_chains(tmp_path: Path, chains: int = 8, n: int = 12) -> None:
             vel.append((0.05 * math.sin(k), 0.04 * math.cos(2 * k), -0.03 * math.sin(3 * k),
                         spin * math.cos(k), -spin * math.sin(2 * k), spin * math.cos(5 * k)))
             if i:
-                bonds.append((len(positions) - 1, len(positions)))
+                pair = (len(positions) - 1, len(positions))
+                bonds.append(pair[::-1] if reversed_bonds else pair)
     write_data(tmp_path / "data", positions, bonds, half_box=0.06, molecules=mols,
                velocities=vel)
 
 
+@pytest.mark.parametrize("order", ["chain", "gathered"])
 @pytest.mark.parametrize("kink", ["", "kink 1e-10 0.02", "kink 1e-10 0.02 kink_residual 0.5"],
                          ids=["elastic", "kinking", "softening"])
 def test_four_bond_blocks_equal_the_scalar_loop_bit_for_bit(
-    binary: Path, tmp_path: Path, kink: str
+    binary: Path, tmp_path: Path, kink: str, order: str
 ) -> None:
     """The default kernel computes bonds four at a time; `kernel scalar` one at a time. With
     bonds that bend, twist, break (and kink) during the run, both give the same positions,
-    velocities and spins to the last bit, and the same break events."""
-    _tumbling_chains(tmp_path)
+    velocities and spins to the last bit, and the same break events: with the atoms of each
+    block's bonds in chain order (loaded as whole rows) and not (gathered one by one)."""
+    _tumbling_chains(tmp_path, reversed_bonds=order == "gathered")
     dumps = {}
     for kernel in ("blocks", "scalar"):
         deck = tmp_path / f"in.{kernel}"
@@ -517,3 +523,36 @@ write_dump all custom {kernel}.dump id x y z vx vy vz omegax omegay omegaz modif
         assert any(e["mode"] == "kink" for e in broken)
     assert len(dumps["blocks"]) == 96
     assert dumps["blocks"] == dumps["scalar"]
+
+
+def test_four_bond_blocks_equal_the_scalar_loop_in_a_straw_heap(
+    binary: Path, tmp_path: Path
+) -> None:
+    """In a heap the straws touch, so a sphere's force already holds its contacts when the
+    bonds add theirs, and the order of those additions shows in the last bits. The bench's
+    bonded heap (its calibration-deck header keeps the atoms in chain order) gives the same
+    state after 400 steps with four bonds at a time as with one."""
+    from bench import bonds
+
+    chain = bonds._chain(bonds.SIZES["coarse"][0])
+    dt = 0.5 * bonds.chain_time_steps(chain, bonds.DemParameters(), 1.0).recommended
+    states = {}
+    for kernel in ("blocks", "scalar"):
+        work = tmp_path / kernel
+        work.mkdir()
+        deck = bonds.deck("bonded", chain, 30, 400, dt, work)
+        text = deck.read_text()
+        assert "sort 0 0" in text
+        text = text.replace("bond_style parallel events",
+                            f"bond_style parallel kernel {kernel} events")
+        deck.write_text(
+            text
+            + "write_dump all custom final.dump id x y z vx vy vz omegax omegay omegaz modify "
+            + 'sort id format "%d' + " %.17g" * 9 + '"\n'
+        )
+        run_liggghts(deck, work, timeout_s=120, binary=binary)
+        contacts = [row["ncontact"] for row in thermo_tables(work / "log.liggghts")[-1]]
+        assert max(contacts) > 100  # the straws do touch
+        states[kernel] = (work / "final.dump").read_text().splitlines()[9:]
+    assert len(states["blocks"]) == 30 * chain.sphere_count
+    assert states["blocks"] == states["scalar"]

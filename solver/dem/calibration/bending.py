@@ -190,7 +190,8 @@ def write_deck(plan: BendingPlan, workdir: Path) -> Path:
     lo, hi = box.lo, box.hi
     lines = [
         "# demdoe virtual three-point bending: rendered, do not edit",
-        *dp.header(dp.DATA_FILE, plan.loading.time_step, 0.5 * rc),
+        *dp.header(dp.DATA_FILE, plan.loading.time_step, 0.5 * rc,
+                   piece_spheres=chain.sphere_count),
         *dp.contact(plan.specimen.params, chain),
         "fix indenter all mesh/surface/stress file indenter.stl type 2",
         f"fix support1 all mesh/surface file support1.stl type {dp.ROLLER_TYPE}",

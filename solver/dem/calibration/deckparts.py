@@ -36,14 +36,24 @@ class Box:
     hi: tuple[float, float, float]
 
 
-def header(box_file: str, dt: float, skin: float) -> list[str]:
+CHAIN_BLOCK_SPHERES = 5
+"""A piece of this many spheres has four bonds in a row: one block of the bond style's."""
+
+
+def header(box_file: str, dt: float, skin: float, *, piece_spheres: int) -> list[str]:
+    """The deck's settings up to the data file. Pieces long enough for the bond style's
+    four-bond blocks (``piece_spheres`` >= 5) turn LIGGGHTS' spatial sort of atoms off:
+    each piece's spheres then stay in the order they were read, and a block loads its
+    atoms a..a+4 as whole rows (docs/liggghts-build.md, "The four-bond blocks"). Shorter
+    pieces (the repose heap's) keep the default sort, which changes nothing for them."""
+    sort = " sort 0 0.0" if piece_spheres >= CHAIN_BLOCK_SPHERES else ""
     return [
         "units           si",
         # LIGGGHTS refuses E outside 5 MPa..1 GPa unless told: straw 2.8 MPa, steel 205 GPa
         "soft_particles  yes",
         "hard_particles  yes",
         "atom_style      hybrid granular bond",
-        "atom_modify     map array",
+        f"atom_modify     map array{sort}",
         "boundary        f f f",
         "newton          off on",
         "communicate     single vel yes",

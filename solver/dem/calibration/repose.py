@@ -112,7 +112,8 @@ def write_deck(plan: ReposePlan, workdir: Path) -> Path:
     wm = dp.wall_model()
     lines = [
         "# demdoe virtual angle-of-repose test (collapse of a cylinder of straw pieces)",
-        *dp.header(dp.DATA_FILE, plan.dt, 0.5 * plan.chain.contact_radius),
+        *dp.header(dp.DATA_FILE, plan.dt, 0.5 * plan.chain.contact_radius,
+                   piece_spheres=plan.chain.sphere_count),
         *dp.contact(plan.params, plan.chain, cohesion=plan.cohesion),
         f"fix floor all wall/gran {wm} primitive type {dp.STEEL_TYPE} zplane 0.0",
         *[f"fix side{i} all wall/gran {wm} primitive type {dp.STEEL_TYPE} {kind} {dp.g(pos)}"

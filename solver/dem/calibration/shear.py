@@ -85,7 +85,7 @@ def write_deck(plan: ShearPlan, workdir: Path) -> Path:
     lo, hi = box.lo, box.hi
     lines = [
         "# demdoe virtual double-shear cutting test: rendered, do not edit",
-        *dp.header(dp.DATA_FILE, plan.loading.time_step, 0.5 * rc),
+        *dp.header(dp.DATA_FILE, plan.loading.time_step, 0.5 * rc, piece_spheres=n),
         *dp.contact(plan.specimen.params, chain),
         *[f"fix catch{i} all wall/gran {dp.wall_model()} primitive type 2 {kind} {dp.g(pos)}"
           for i, (kind, pos) in enumerate((("zplane", lo[2] + m), ("xplane", lo[0] + m),

@@ -65,7 +65,7 @@ def blade_strike(chain: StrawChain, params: DemParameters, velocity: float, work
     dp.write_data(workdir / dp.DATA_FILE, chain, [np.array([[-start, 0.0, 0.0]])], box)
     lines = [
         "# demdoe blade strike: rendered, do not edit",
-        *dp.header(dp.DATA_FILE, dt, 0.5 * rc),
+        *dp.header(dp.DATA_FILE, dt, 0.5 * rc, piece_spheres=1),
         *dp.contact(params, chain),
         "fix plate all mesh/surface file plate.stl type 2",
         f"fix walls all wall/gran {dp.wall_model()} mesh n_meshes 1 meshes plate",

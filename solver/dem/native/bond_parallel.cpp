@@ -54,6 +54,24 @@
 
 using namespace LAMMPS_NS;
 
+// (the -Wpsabi note on 32-byte vector arguments concerns calls between
+// objects; these helpers are always inlined)
+#pragma GCC diagnostic ignored "-Wpsabi"
+typedef double v4d __attribute__((vector_size(32)));
+typedef long v4l __attribute__((vector_size(32)));
+
+struct BondParallel::BlockConst {
+  v4d knA,ktA,ktJ,knJ2,invA,kRJ,kRJ2;   // TypeConst's, kRJ2 = kRJ*kRJ
+  v4d smax,tmax;                        // strengths
+  v4d mi,mj,ri,rj,cn,ct,ctw,cb;         // the damping cache
+};
+
+static inline v4d splat(double a)
+{
+  return (v4d) {a,a,a,a};
+}
+
+
 #define HIST_FIX_ID "bond_parallel_history"
 
 static const char *mode_name[] = {"intact","normal","shear","partner_missing",
@@ -177,6 +195,7 @@ BondParallel::BondParallel(LAMMPS *lmp) : Bond(lmp)
   kink_moment = kink_rotation = kink_soften = NULL;
   tconst = NULL;
   dcache = NULL;
+  bconst = NULL;
   slots = NULL;
   blockable = NULL;
   maxslots = 0;
@@ -209,6 +228,7 @@ BondParallel::~BondParallel()
   }
   delete [] tconst;
   delete [] dcache;
+  delete [] bconst;
   memory->destroy(missing);
   memory->destroy(slots);
   memory->destroy(blockable);
@@ -264,8 +284,10 @@ void BondParallel::allocate()
 
   delete [] tconst;
   delete [] dcache;
+  delete [] bconst;
   tconst = new TypeConst[n+1];
   dcache = new DampCache[n+1];
+  bconst = new BlockConst[n+1];
   derive_type_constants();
 }
 
@@ -295,7 +317,23 @@ void BondParallel::derive_type_constants()
     if (setflag[i] && rb_factor[i] <= 0.0) type_constants(i,rb[i],tconst[i]);
     else memset(&tconst[i],0,sizeof(TypeConst));
     dcache[i].mi = -1.0;
+    refresh_block_const(i);
   }
+}
+
+/* the four-lane copies of the constants, for the blocks */
+
+void BondParallel::refresh_block_const(int type)
+{
+  const TypeConst &tc = tconst[type];
+  const DampCache &dc = dcache[type];
+  BlockConst &b = bconst[type];
+  b.knA = splat(tc.knA); b.ktA = splat(tc.ktA); b.ktJ = splat(tc.ktJ);
+  b.knJ2 = splat(tc.knJ2); b.invA = splat(tc.invA); b.kRJ = splat(tc.kRJ);
+  b.kRJ2 = splat(tc.kRJ*tc.kRJ);
+  b.smax = splat(sigma_max[type]); b.tmax = splat(tau_max[type]);
+  b.mi = splat(dc.mi); b.mj = splat(dc.mj); b.ri = splat(dc.ri); b.rj = splat(dc.rj);
+  b.cn = splat(dc.cn); b.ct = splat(dc.ct); b.ctw = splat(dc.ctw); b.cb = splat(dc.cb);
 }
 
 /* ----------------------------------------------------------------------
@@ -634,7 +672,19 @@ void BondParallel::find_slots()
     const int ok = slots[n] >= 0 && uses[bondlist[n][0]*per + slots[n]] == 1 &&
       rb_factor[type] <= 0.0;
     run = ok && (run == 0 || bondlist[n+1][2] == type) ? run + 1 : (ok ? 1 : 0);
-    blockable[n] = run >= 4;
+    blockable[n] = run >= 4 ? BLOCK_GATHER : BLOCK_NONE;
+  }
+
+  // a block whose bonds join atoms a, a+1, ..., a+4 in turn (a straw read
+  // in order, while the atoms keep that order) loads and adds its atoms'
+  // rows as whole vectors
+  for (int n = 0; n + 4 <= nbondlist; n++) {
+    if (!blockable[n]) continue;
+    const int a = bondlist[n][0];
+    int chain = 1;
+    for (int k = 0; k < 4; k++)
+      chain &= bondlist[n+k][0] == a + k && bondlist[n+k][1] == a + k + 1;
+    if (chain) blockable[n] = BLOCK_CHAIN;
   }
 }
 
@@ -657,22 +707,17 @@ inline void BondParallel::entry_broke(int n)
    arithmetic is the scalar loop's, operation for operation and in its
    order (no contraction in this file), so each lane's result is the one
    the scalar loop gives, bit for bit; `kernel scalar` is the reference.
-   Only the common path is vectorised: a lane that needs anything else (a
-   stored vector's axis turned by more than ~1e-3 rad, a spin angle beyond
-   the series, a bond past its kink cap) ends the block there, and the
-   scalar loop takes that bond. A block starts only where all four bonds
-   are intact, distinct, of one fixed-radius type and share the cached
-   damping. Loads are written back and forces added lane by lane, in the
-   bond list's order, as the scalar loop does (two bonds of a chain share
-   an atom). Returns the number of bonds done; the scalar loop takes the
-   next one.
+   Only the common path is vectorised: if a bond of the four needs
+   anything else (a stored vector's axis turned by more than ~1e-3 rad, a
+   spin angle beyond the series, a bond past its kink cap, one that breaks
+   or nears a strength), the block does nothing and returns 0, and the
+   scalar loop takes the first bond. A block starts only where all four
+   bonds are intact, distinct, of one fixed-radius type and share the
+   cached damping. History rows are read and written whole; a chain's
+   atoms (a..a+4) as rows too, other blocks' atoms one by one, and forces
+   are added in the bond list's order, as the scalar loop adds them (two
+   bonds of a chain share an atom). Returns 4 or 0.
 ------------------------------------------------------------------------- */
-
-// (the -Wpsabi note on 32-byte vector arguments concerns calls between
-// objects; these helpers are always inlined)
-#pragma GCC diagnostic ignored "-Wpsabi"
-typedef double v4d __attribute__((vector_size(32)));
-typedef long v4l __attribute__((vector_size(32)));
 
 static inline __attribute__((always_inline)) v4d vabs(v4d a)
 {
@@ -706,87 +751,185 @@ void vrotate(v4d *v, const v4d *n, v4d inv2, v4l turn, v4d c, v4d s, v4l &odd)
   v[2] = keep ? v[2] : (turn ? r2 : p2);
 }
 
-inline __attribute__((always_inline))
-int BondParallel::block4(int n0, double dt)
+// unaligned loads and stores of four doubles
+static inline __attribute__((always_inline)) v4d load4(const double *p)
 {
-  int **bondlist = neighbor->bondlist;
-  const double *radius = atom->radius;
-  const double *rmass = atom->rmass;
-  if (!blockable[n0]) return 0;
-  const int type = bondlist[n0][2];
-  const int damped = damp[type] > 0.0;
-  const DampCache &dc = dcache[type];
-  int i1[4], i2[4], ms[4];
-  double *h[4];
-  for (int k = 0; k < 4; k++) {
-    i1[k] = bondlist[n0+k][0];
-    i2[k] = bondlist[n0+k][1];
-    ms[k] = slots[n0+k];
-  }
-  const v4d ri = {radius[i1[0]], radius[i1[1]], radius[i1[2]], radius[i1[3]]};
-  const v4d rj = {radius[i2[0]], radius[i2[1]], radius[i2[2]], radius[i2[3]]};
-  if (damped) {
-    const v4d mi = {rmass[i1[0]], rmass[i1[1]], rmass[i1[2]], rmass[i1[3]]};
-    const v4d mj = {rmass[i2[0]], rmass[i2[1]], rmass[i2[2]], rmass[i2[3]]};
-    const v4l other = (mi != dc.mi) | (mj != dc.mj) | (ri != dc.ri) | (rj != dc.rj);
-    if (other[0] | other[1] | other[2] | other[3]) return 0;
-  }
-  for (int k = 0; k < 4; k++) h[k] = fix_hist->slot(i1[k],ms[k]);
+  v4d r;
+  __builtin_memcpy(&r,p,sizeof(r));
+  return r;
+}
 
-  // per-atom arrays are one block of 3 doubles per atom (Memory::grow), so
-  // atom i's row is base + 3 i: no row pointer to load per atom
-  const double *x = atom->x[0], *v = atom->v[0], *omega = atom->omega[0];
-  const TypeConst &tc = tconst[type];
+static inline __attribute__((always_inline)) void store4(double *p, v4d r)
+{
+  __builtin_memcpy(p,&r,sizeof(r));
+}
+
+// rows a, b, c, d -> columns: the four bonds' history rows, four values at
+// a time, as lanes (and back: the transpose is its own inverse)
+static inline __attribute__((always_inline))
+void transpose4(v4d &a, v4d &b, v4d &c, v4d &d)
+{
+  const v4d t0 = __builtin_shuffle(a,b,(v4l) {0,4,2,6});
+  const v4d t1 = __builtin_shuffle(a,b,(v4l) {1,5,3,7});
+  const v4d t2 = __builtin_shuffle(c,d,(v4l) {0,4,2,6});
+  const v4d t3 = __builtin_shuffle(c,d,(v4l) {1,5,3,7});
+  a = __builtin_shuffle(t0,t2,(v4l) {0,1,4,5});
+  b = __builtin_shuffle(t1,t3,(v4l) {0,1,4,5});
+  c = __builtin_shuffle(t0,t2,(v4l) {2,3,6,7});
+  d = __builtin_shuffle(t1,t3,(v4l) {2,3,6,7});
+}
+
+// the 3-vectors of four consecutive atoms (12 doubles at p: x0 y0 z0 x1 |
+// y1 z1 x2 y2 | z2 x3 y3 z3) as x, y and z lanes, and back
+static inline __attribute__((always_inline)) void load_rows3(const double *p, v4d *out)
+{
+  const v4d A = load4(p), B = load4(p+4), C = load4(p+8);
+  out[0] = __builtin_shuffle(__builtin_shuffle(A,B,(v4l) {0,3,6,7}),C,(v4l) {0,1,2,5});
+  out[1] = __builtin_shuffle(__builtin_shuffle(A,B,(v4l) {1,4,7,7}),C,(v4l) {0,1,2,6});
+  out[2] = __builtin_shuffle(__builtin_shuffle(A,B,(v4l) {2,5,5,5}),C,(v4l) {0,1,4,7});
+}
+
+static inline __attribute__((always_inline)) void store_rows3(double *p, const v4d *in)
+{
+  const v4d X = in[0], Y = in[1], Z = in[2];
+  store4(p,__builtin_shuffle(__builtin_shuffle(X,Y,(v4l) {0,4,0,1}),Z,(v4l) {0,1,4,3}));
+  store4(p+4,__builtin_shuffle(__builtin_shuffle(Y,Z,(v4l) {1,5,2,2}),X,(v4l) {0,1,6,2}));
+  store4(p+8,__builtin_shuffle(__builtin_shuffle(Z,X,(v4l) {2,7,3,3}),Y,(v4l) {0,1,7,2}));
+}
+
+// a chain's atoms a..a+4: lanes of atoms a..a+3 (i1) and a+1..a+4 (i2)
+static inline __attribute__((always_inline))
+void load_chain(const double *p, v4d *li, v4d *lj)
+{
+  load_rows3(p,li);
+  for (int c = 0; c < 3; c++) {
+    const double last = p[12+c];
+    lj[c] = __builtin_shuffle(li[c],(v4d) {last,last,last,last},(v4l) {1,2,3,4});
+  }
+}
+
+inline __attribute__((always_inline))
+int BondParallel::block4(const PassArrays &pa, int n0, double dt)
+{
+  // one copy of the block per kind of load: where both kinds met in one
+  // body, their vectors were merged through the stack
+  if (blockable[n0] == BLOCK_CHAIN) return block4_of(pa,n0,dt,1);
+  if (blockable[n0] == BLOCK_GATHER) return block4_of(pa,n0,dt,0);
+  return 0;
+}
+
+inline __attribute__((always_inline))
+int BondParallel::block4_of(const PassArrays &pa, int n0, double dt, const int chain)
+{
+  int **bondlist = pa.bondlist;
+  const double *radius = pa.radius;
+  const double *rmass = pa.rmass;
+  const int *row0 = bondlist[n0];
+  const int type = row0[2];
+  const int damped = damp[type] > 0.0;
+  const BlockConst &bc = bconst[type];
+  // a chain's atoms are a, a+1, ..., a+4: nothing more to read of the list
+  const int a = row0[0];
+  int i1[4], i2[4];
+  for (int k = 0; k < 4; k++) {
+    i1[k] = chain ? a + k : bondlist[n0+k][0];
+    i2[k] = chain ? a + k + 1 : bondlist[n0+k][1];
+  }
 #define LANES(a,c) ((v4d) {a[3*i1[0]+c], a[3*i1[1]+c], a[3*i1[2]+c], a[3*i1[3]+c]})
 #define LANESJ(a,c) ((v4d) {a[3*i2[0]+c], a[3*i2[1]+c], a[3*i2[2]+c], a[3*i2[3]+c]})
-#define HIST(c) ((v4d) {h[0][c], h[1][c], h[2][c], h[3][c]})
-
-  v4d xi[3], xj[3], vi[3], vj[3], wi[3], wj[3];
-  for (int c = 0; c < 3; c++) {
-    xi[c] = LANES(x,c); xj[c] = LANESJ(x,c);
-    vi[c] = LANES(v,c); vj[c] = LANESJ(v,c);
-    wi[c] = LANES(omega,c); wj[c] = LANESJ(omega,c);
+#define SCALARS(a) ((v4d) {a[i1[0]], a[i1[1]], a[i1[2]], a[i1[3]]})
+#define SCALARSJ(a) ((v4d) {a[i2[0]], a[i2[1]], a[i2[2]], a[i2[3]]})
+  const v4d ri = chain ? load4(radius + a) : SCALARS(radius);
+  const v4d rj = chain ? load4(radius + a + 1) : SCALARSJ(radius);
+  if (damped) {
+    const v4d mi = chain ? load4(rmass + a) : SCALARS(rmass);
+    const v4d mj = chain ? load4(rmass + a + 1) : SCALARSJ(rmass);
+    const v4l other = (mi != bc.mi) | (mj != bc.mj) | (ri != bc.ri) | (rj != bc.rj);
+    if (other[0] | other[1] | other[2] | other[3]) return 0;
   }
-  v4d Ft[3] = {HIST(BPH_FT), HIST(BPH_FT+1), HIST(BPH_FT+2)};
-  v4d Mtw[3] = {HIST(BPH_MTW), HIST(BPH_MTW+1), HIST(BPH_MTW+2)};
-  v4d Mb[3] = {HIST(BPH_MB), HIST(BPH_MB+1), HIST(BPH_MB+2)};
-  v4d r0 = HIST(BPH_R0);
+  double *h[4];
+  for (int k = 0; k < 4; k++) h[k] = pa.hist[i1[k]] + slots[n0+k]*BPH_NHIST;
+
+  const double *x = pa.x, *v = pa.v, *omega = pa.omega;
+
+  // each quantity is loaded where it is first needed, so that fewer of
+  // them are live at once (AVX2 has 16 vector registers)
+
+  // geometry: unit axis from i1 to i2, contact point midway in the gap
+  v4d nrm[3], r, ci, cj;
+  {
+    v4d xi[3], xj[3];
+    if (chain) load_chain(x + 3*a,xi,xj);
+    else
+      for (int c = 0; c < 3; c++) {
+        xi[c] = LANES(x,c);
+        xj[c] = LANESJ(x,c);
+      }
+    const v4d del[3] = {xj[0]-xi[0], xj[1]-xi[1], xj[2]-xi[2]};
+    const v4d rsq = vdot(del,del);
+    // a sqrt per lane is one vsqrtpd with -fno-math-errno
+    for (int l = 0; l < 4; l++) r[l] = sqrt(rsq[l]);
+    const v4d rinv = 1.0/r;
+    for (int c = 0; c < 3; c++) nrm[c] = del[c]*rinv;
+    ci = ri + 0.5*(r - ri - rj);
+    cj = r - ci;
+  }
+  v4l odd = r == 0.0;       // the scalar loop skips a bond of length 0
+
+  // relative motion at the contact point, and the pair's mean spin about n
+  v4d vn, wn, vt[3], wt[3], spin_dt;
+  {
+    v4d wi[3], wj[3];
+    if (chain) load_chain(omega + 3*a,wi,wj);
+    else
+      for (int c = 0; c < 3; c++) {
+        wi[c] = LANES(omega,c);
+        wj[c] = LANESJ(omega,c);
+      }
+    const v4d sw[3] = {ci*wi[0] + cj*wj[0], ci*wi[1] + cj*wj[1], ci*wi[2] + cj*wj[2]};
+    const v4d wrel[3] = {wj[0] - wi[0], wj[1] - wi[1], wj[2] - wi[2]};
+    wn = vdot(wrel,nrm);
+    for (int c = 0; c < 3; c++) wt[c] = wrel[c] - wn*nrm[c];
+    spin_dt = 0.5*((wi[0]*nrm[0] + wi[1]*nrm[1] + wi[2]*nrm[2]) +
+                   (wj[0]*nrm[0] + wj[1]*nrm[1] + wj[2]*nrm[2]))*dt;
+    v4d vi[3], vj[3];
+    if (chain) load_chain(v + 3*a,vi,vj);
+    else
+      for (int c = 0; c < 3; c++) {
+        vi[c] = LANES(v,c);
+        vj[c] = LANESJ(v,c);
+      }
+    const v4d dv[3] = {vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]};
+    vn = vdot(dv,nrm);
+    vt[0] = dv[0] - vn*nrm[0] - (sw[1]*nrm[2] - sw[2]*nrm[1]);
+    vt[1] = dv[1] - vn*nrm[1] - (sw[2]*nrm[0] - sw[0]*nrm[2]);
+    vt[2] = dv[2] - vn*nrm[2] - (sw[0]*nrm[1] - sw[1]*nrm[0]);
+  }
 #undef LANES
 #undef LANESJ
-#undef HIST
+#undef SCALARS
+#undef SCALARSJ
 
-  // the square roots and quotients: four at once, and off the chain of
-  // the increments (a sqrt per lane is one vsqrtpd with -fno-math-errno)
-  const v4d del[3] = {xj[0]-xi[0], xj[1]-xi[1], xj[2]-xi[2]};
-  const v4d rsq = vdot(del,del), tw2 = vdot(Mtw,Mtw);
-  v4d r, twist_len;
-  for (int l = 0; l < 4; l++) {
-    r[l] = sqrt(rsq[l]);
-    twist_len[l] = sqrt(tw2[l]);
+  // the history rows (BPH_*: r0 Ft | Mtw Mb0 | Mb1 Mb2 state kink) as lanes
+  v4d H[12];
+  for (int q = 0; q < 3; q++) {
+    for (int k = 0; k < 4; k++) H[4*q+k] = load4(h[k] + 4*q);
+    transpose4(H[4*q],H[4*q+1],H[4*q+2],H[4*q+3]);
   }
-  const v4d rinv = 1.0/r;
+  v4d Ft[3] = {H[BPH_FT], H[BPH_FT+1], H[BPH_FT+2]};
+  v4d Mtw[3] = {H[BPH_MTW], H[BPH_MTW+1], H[BPH_MTW+2]};
+  v4d Mb[3] = {H[BPH_MB], H[BPH_MB+1], H[BPH_MB+2]};
+  v4d r0 = H[BPH_R0];
+  r0 = r0 <= 0.0 ? r : r0;
+
+  // carry the stored loads along with the bond's rotation
+  const v4d tw2 = vdot(Mtw,Mtw);
+  v4d twist_len;
+  for (int l = 0; l < 4; l++) twist_len[l] = sqrt(tw2[l]);
   const v4d ft2 = vdot(Ft,Ft), mb2 = vdot(Mb,Mb);
   const v4d zero = {0.0,0.0,0.0,0.0};
   const v4d ft_inv2 = ft2 > 0.0 ? 1.0/ft2 : zero;
   const v4d mb_inv2 = mb2 > 0.0 ? 1.0/mb2 : zero;
-  v4l odd = r == 0.0;       // the scalar loop skips a bond of length 0
-  const v4d nrm[3] = {del[0]*rinv, del[1]*rinv, del[2]*rinv};
-  r0 = r0 <= 0.0 ? r : r0;
-  const v4d ci = ri + 0.5*(r - ri - rj);
-  const v4d cj = r - ci;
-
-  const v4d dv[3] = {vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]};
-  const v4d sw[3] = {ci*wi[0] + cj*wj[0], ci*wi[1] + cj*wj[1], ci*wi[2] + cj*wj[2]};
-  const v4d vn = vdot(dv,nrm);
-  const v4d wrel[3] = {wj[0] - wi[0], wj[1] - wi[1], wj[2] - wi[2]};
-  const v4d wn = vdot(wrel,nrm);
-  const v4d vt[3] = {dv[0] - vn*nrm[0] - (sw[1]*nrm[2] - sw[2]*nrm[1]),
-                     dv[1] - vn*nrm[1] - (sw[2]*nrm[0] - sw[0]*nrm[2]),
-                     dv[2] - vn*nrm[2] - (sw[0]*nrm[1] - sw[1]*nrm[0])};
-  const v4d wt[3] = {wrel[0] - wn*nrm[0], wrel[1] - wn*nrm[1], wrel[2] - wn*nrm[2]};
-
-  const v4d spin_dt = 0.5*((wi[0]*nrm[0] + wi[1]*nrm[1] + wi[2]*nrm[2]) +
-                           (wj[0]*nrm[0] + wj[1]*nrm[1] + wj[2]*nrm[2]))*dt;
   const v4l turn = spin_dt != 0.0;
   odd |= turn & ~(vabs(spin_dt) < 1e-3);
   const v4d a2 = spin_dt*spin_dt;
@@ -798,13 +941,13 @@ int BondParallel::block4(int n0, double dt)
   const v4d twist = vdot(Mtw,nrm);
   v4d twist_mag = twist < 0.0 ? -twist_len : twist_len;
 
-  twist_mag += tc.ktJ*wn*dt;
+  twist_mag += bc.ktJ*wn*dt;
   for (int k = 0; k < 3; k++) {
-    Ft[k] += tc.ktA*vt[k]*dt;
+    Ft[k] += bc.ktA*vt[k]*dt;
     Mtw[k] = twist_mag*nrm[k];
-    Mb[k] += tc.knJ2*wt[k]*dt;
+    Mb[k] += bc.knJ2*wt[k]*dt;
   }
-  const v4d Fn = tc.knA*(r - r0);
+  const v4d Fn = bc.knA*(r - r0);
   const v4d Mb2 = vdot(Mb,Mb);
   const double mk = kink_moment[type];
   if (kink_soften[type] > 0.0) {
@@ -816,23 +959,22 @@ int BondParallel::block4(int n0, double dt)
   } else if (mk > 0.0) odd |= Mb2 > mk*mk;
 
   const v4d Ft2 = vdot(Ft,Ft);
-  const double smax = sigma_max[type], tmax = tau_max[type];
-  const v4d s_left = smax - Fn*tc.invA;
-  const v4d t_left = tmax - tc.kRJ*vabs(twist_mag);
+  const v4d s_left = bc.smax - Fn*bc.invA;
+  const v4d t_left = bc.tmax - bc.kRJ*vabs(twist_mag);
   const double tol = 1e-9;
   const v4l intact =
-    (s_left > tol*(smax + vabs(Fn*tc.invA))) &
-    (tc.kRJ*tc.kRJ*Mb2 < (1.0 - tol)*s_left*s_left) &
-    (t_left > tol*(tmax + tc.kRJ*vabs(twist_mag))) &
-    (Ft2*tc.invA*tc.invA < (1.0 - tol)*t_left*t_left);
+    (s_left > tol*(bc.smax + vabs(Fn*bc.invA))) &
+    (bc.kRJ2*Mb2 < (1.0 - tol)*s_left*s_left) &
+    (t_left > tol*(bc.tmax + bc.kRJ*vabs(twist_mag))) &
+    (Ft2*bc.invA*bc.invA < (1.0 - tol)*t_left*t_left);
 
   v4d fdn = {0.0,0.0,0.0,0.0};
   v4d fdt[3] = {fdn,fdn,fdn}, mdw[3] = {fdn,fdn,fdn};
   if (damped) {
-    fdn = dc.cn*vn;
+    fdn = bc.cn*vn;
     for (int k = 0; k < 3; k++) {
-      fdt[k] = dc.ct*vt[k];
-      mdw[k] = dc.ctw*wn*nrm[k] + dc.cb*wt[k];
+      fdt[k] = bc.ct*vt[k];
+      mdw[k] = bc.ctw*wn*nrm[k] + bc.cb*wt[k];
     }
   }
   v4d F1[3], M1[3];
@@ -848,41 +990,60 @@ int BondParallel::block4(int n0, double dt)
     Tj[k] = cj*nxF[k] - M1[k];
   }
 
-  // write back and add, lane by lane, up to the first odd lane
-  double *f = atom->f[0], *torque = atom->torque[0];
-  for (int l = 0; l < 4; l++) {
-    if (odd[l]) return l;
-    double *hl = h[l];
-    hl[BPH_R0] = r0[l];
+  double *f = pa.f, *torque = pa.torque;
+  const v4l fine = ~odd & intact;
+  if (fine[0] & fine[1] & fine[2] & fine[3]) {
+    // the common case: all four hold and none needs the scalar loop. The
+    // history rows go back whole (state and kink as they were read); a
+    // chain's forces are added as the scalar loop adds them, atom a+k
+    // getting (f - F1 of bond k-1) + F1 of bond k (x - (+0) and
+    // x + (-0) are exact, for atom a)
+    H[BPH_R0] = r0;
     for (int k = 0; k < 3; k++) {
-      hl[BPH_FT+k] = Ft[k][l];
-      hl[BPH_MTW+k] = Mtw[k][l];
-      hl[BPH_MB+k] = Mb[k][l];
+      H[BPH_FT+k] = Ft[k];
+      H[BPH_MTW+k] = Mtw[k];
+      H[BPH_MB+k] = Mb[k];
     }
-    if (!intact[l]) {
-      double sigma,tau;
-      bond_stresses(tc.A,tc.J,tc.R,Fn[l],sqrt(Mb2[l]),sqrt(Ft2[l]),twist_mag[l],
-                    sigma,tau);
-      if (sigma > smax || tau > tmax) {
-        const int mode = (sigma/smax >= tau/tmax) ? BP_NORMAL : BP_SHEAR;
-        const double ip[3] = {xi[0][l], xi[1][l], xi[2][l]};
-        double pos[3] = {ip[0]+ci[l]*nrm[0][l], ip[1]+ci[l]*nrm[1][l],
-                         ip[2]+ci[l]*nrm[2][l]};
-        break_bond(i1[l],ms[l],type,mode,sigma,tau,pos);
-        entry_broke(n0+l);
-        continue;
+    for (int q = 0; q < 3; q++) {
+      transpose4(H[4*q],H[4*q+1],H[4*q+2],H[4*q+3]);
+      for (int k = 0; k < 4; k++) store4(h[k] + 4*q,H[4*q+k]);
+    }
+    if (chain) {
+      const v4d pz = {0.0,0.0,0.0,0.0}, nz = {-0.0,-0.0,-0.0,-0.0};
+      const v4l before = {0,4,5,6};
+      double *pf = f + 3*a, *pt = torque + 3*a;
+      v4d fa[3], ta[3];
+      load_rows3(pf,fa);
+      load_rows3(pt,ta);
+      for (int k = 0; k < 3; k++) {
+        fa[k] = (fa[k] - __builtin_shuffle(pz,F1[k],before)) + F1[k];
+        ta[k] = (ta[k] + __builtin_shuffle(nz,Tj[k],before)) + Ti[k];
+      }
+      store_rows3(pf,fa);
+      store_rows3(pt,ta);
+      for (int k = 0; k < 3; k++) {
+        pf[12+k] -= F1[k][3];
+        pt[12+k] += Tj[k][3];
+      }
+      return 4;
+    }
+    for (int l = 0; l < 4; l++) {
+      double *fi = f + 3*i1[l], *fj = f + 3*i2[l];
+      double *ti = torque + 3*i1[l], *tj = torque + 3*i2[l];
+      for (int k = 0; k < 3; k++) {
+        fi[k] += F1[k][l];
+        ti[k] += Ti[k][l];
+        fj[k] -= F1[k][l];
+        tj[k] += Tj[k][l];
       }
     }
-    double *fi = f + 3*i1[l], *fj = f + 3*i2[l];
-    double *ti = torque + 3*i1[l], *tj = torque + 3*i2[l];
-    for (int k = 0; k < 3; k++) {
-      fi[k] += F1[k][l];
-      ti[k] += Ti[k][l];
-      fj[k] -= F1[k][l];
-      tj[k] += Tj[k][l];
-    }
+    return 4;
   }
-  return 4;
+
+  // else none: the scalar loop takes this bond, and a block may start at
+  // the next (the same operations, so the same bits). Why not lane by
+  // lane: a lane picked by a variable index keeps every vector in memory
+  return 0;
 }
 
 /* ----------------------------------------------------------------------
@@ -923,10 +1084,15 @@ void BondParallel::compute_list(int eflag)
 
   // four bonds at a time where they allow it, else one
 
+  if (nbondlist == 0) return;      // (and the arrays below may not exist)
   const int blocks = kernel_blocks && !evflag;
+  // per-atom arrays are one block of 3 doubles per atom (Memory::grow), so
+  // atom i's row is base + 3 i: no row pointer to load per atom
+  const PassArrays pa = {bondlist, x[0], v[0], omega[0], radius, rmass, f[0], torque[0],
+                         fix_hist->rows()};
   for (int n = 0; n < nbondlist; n++) {
     if (blocks && n + 4 <= nbondlist) {
-      const int done = block4(n,dt);
+      const int done = block4(pa,n,dt);
       if (done == 4) {
         n += 3;
         continue;
@@ -1096,6 +1262,7 @@ void BondParallel::compute_list(int eflag)
         dc.ctw = b*sqrt(Ieff*kt[type]*tc->J);
         dc.cb = b*sqrt(Ieff*0.5*kn[type]*tc->J);
         dc.mi = mi; dc.mj = mj; dc.ri = ri; dc.rj = rj;
+        refresh_block_const(type);
       }
       fdn = dc.cn*vn;
       for (int k = 0; k < 3; k++) {

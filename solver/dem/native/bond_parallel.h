@@ -88,10 +88,18 @@ class BondParallel : public Bond {
     double cn,ct,ctw,cb;
   };
   DampCache *dcache;
+  // the constants the four-bond blocks use, per type, as vectors: read as
+  // memory operands instead of a broadcast each (bond_parallel.cpp)
+  struct BlockConst;
+  BlockConst *bconst;
+  void refresh_block_const(int);
   // slot of each bond-list entry in its owner's bond arrays, -1 for none:
   // searched when the list is rebuilt (or a run sets up), not every step
   int *slots;
-  int *blockable;          // 1: entries n..n+3 can go as one block
+  // entries n..n+3 as one block: not, with their atoms' rows gathered,
+  // or as a chain of atoms a..a+4 (rows loaded whole)
+  enum {BLOCK_NONE = 0, BLOCK_GATHER = 1, BLOCK_CHAIN = 2};
+  int *blockable;
   int maxslots;
   int *uses;               // find_slots' count of entries per owner slot
   int maxuses;
@@ -107,7 +115,16 @@ class BondParallel : public Bond {
   void find_slots();
   inline void entry_broke(int);
   void compute_list(int);
-  inline int block4(int, double);
+  // the arrays one pass over the bond list reads, loaded once for all blocks
+  struct PassArrays {
+    int **bondlist;
+    const double *x,*v,*omega,*radius,*rmass;   // per-atom rows (3 or 1 doubles)
+    double *f,*torque;
+    double **hist;
+  };
+  inline int block4(const PassArrays &, int, double);
+  inline __attribute__((always_inline)) int block4_of(const PassArrays &, int, double,
+                                                      const int);
   void derive_type_constants();
   void type_constants(int, double, TypeConst &) const;
   int find_slot(int, int, int);

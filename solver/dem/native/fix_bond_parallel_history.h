@@ -60,6 +60,9 @@ class FixBondParallelHistory : public Fix {
 
   // history of bond slot m of local atom i
   inline double *slot(int i, int m) { return hist[i] + m*BPH_NHIST; }
+  // the row pointers behind slot(): slot(i,m) is rows()[i] + m*BPH_NHIST (for a
+  // loop that keeps them in a local across many bonds)
+  inline double **rows() { return hist; }
   int slots() const { return nslot; }
 
  private:
