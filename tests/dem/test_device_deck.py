@@ -42,8 +42,7 @@ def _changed(a: str, b: str) -> list[str]:
 SWITCHES: dict[str, tuple[dict[str, Any], tuple[str, ...]]] = {
     "wet_adhesion": ({"enabled": False}, ("# switch: wet_adhesion", "fix m_coh",
                                           "pair_style")),
-    "air_drag": ({"enabled": True}, ("# switch: air_drag", "variable wz", "variable wmag",
-                                     "variable drag", "fix drag")),
+    "air_drag": ({"enabled": True}, ("# switch: air_drag", "fix drag")),
     "moisture_bonds": ({"enabled": True, "moisture_pct": 70}, ("# switch: moisture_bonds",
                                                                 "bond_coeff")),
     "straw_ground": ({"enabled": True}, ("# switch: straw_ground", "fix m_mu", "fix m_rr",
@@ -65,17 +64,26 @@ def test_each_switch_changes_the_deck_in_its_own_place(tmp_path: Path, name: str
 
 
 def test_rotor_inflow_changes_only_the_air_drag_lines(tmp_path: Path) -> None:
-    """The updraft under the rotor lives in the drag's own variables, at ratio x tip speed."""
+    """The updraft under the rotor is the drag fix's own arguments: U = ratio x tip speed,
+    under the tip circle about the rotor axis."""
     still = _deck(tmp_path, "still", physics={"air_drag": {"enabled": True}})
     drawn = _deck(tmp_path, "drawn", physics={"air_drag": {"enabled": True,
                                                            "rotor_inflow_ratio": 0.2}})
     changed = _changed(still, drawn)
     assert changed
     for line in changed:
-        assert line[1:].startswith(("# switch: air_drag", "variable ", "fix drag")), line
+        assert line[1:].startswith(("# switch: air_drag", "fix drag")), line
     omega = BASE["rotor_speed_rpm"] * 2 * math.pi / 60
-    uz = next(ln for ln in drawn.splitlines() if ln.startswith("variable uz atom"))
-    assert float(uz.split()[3].split("*")[0]) == pytest.approx(0.2 * omega * 0.25, rel=1e-6)
+    fix = next(ln for ln in drawn.splitlines() if ln.startswith("fix drag")).split()
+    still_fix = next(ln for ln in still.splitlines() if ln.startswith("fix drag")).split()
+    assert fix[:5] == still_fix == ["fix", "drag", "active", "air/drag", still_fix[4]]
+    assert fix[5] == "updraft"
+    updraft, radius, axis_x, axis_z = (float(w) for w in fix[6:10])
+    assert updraft == pytest.approx(0.2 * omega * 0.25, rel=1e-6)
+    geometry = plan_run(parse_spec(BASE)).geometry
+    assert radius == pytest.approx(geometry.blade_tip_radius_m)
+    assert axis_x == 0.0
+    assert axis_z == pytest.approx(geometry.tip_ground_gap_m + geometry.blade_tip_radius_m)
 
 
 def test_non_steady_feed_changes_only_the_release_loop(tmp_path: Path) -> None:

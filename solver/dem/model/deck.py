@@ -183,32 +183,22 @@ def _groups(plan: RunPlan) -> list[str]:
 def _air_drag(plan: RunPlan) -> list[str]:
     """switch air_drag: F = c |u - v| (u - v) per sphere, c = 1/2 rho Cd Do L; u = 0, or with
     a rotor inflow u = (0, 0, U) under the rotor (|x| < R, below the tip circle about the
-    axis at x = 0, z = z_a), U = ratio x omega R."""
+    axis at x = 0, z = z_a), U = ratio x omega R. Our own fix (solver/dem/native/
+    fix_air_drag.cpp): as atom-style variables the same force doubled a run's wall time."""
     drag = plan.spec.physics.air_drag
     if not drag.enabled:
         return ["# switch: air_drag off"]
     c = 0.5 * drag.air_density_kg_m3 * drag.drag_coefficient * plan.params.outer_diameter_m \
         * plan.chain.spacing
     if drag.rotor_inflow_ratio == 0.0:
-        air = [f"# switch: air_drag on (c = 1/2 rho Cd Do L = {g(c)} kg/m)",
-               "variable wz atom -vz"]
-    else:
-        r = plan.geometry.blade_tip_radius_m
-        za = Layout(plan.geometry).axis_z
-        u = drag.rotor_inflow_ratio * plan.omega_rad_s * r
-        air = [f"# switch: air_drag on (c = 1/2 rho Cd Do L = {g(c)} kg/m), air rising at "
-               f"{g(u)} m/s under the rotor",
-               # abs() inside the root: outside |x| < R the first factor is 0 anyway
-               f"variable uz atom {g(u)}*(abs(x)<{g(r)})*(z<{g(za)}-sqrt(abs({g(r * r)}-x*x)))",
-               "variable wz atom v_uz-vz"]
-    return [
-        *air,
-        "variable wmag atom sqrt(vx*vx+vy*vy+v_wz*v_wz)",
-        f"variable dragx atom -{g(c)}*vx*v_wmag",
-        f"variable dragy atom -{g(c)}*vy*v_wmag",
-        f"variable dragz atom {g(c)}*v_wz*v_wmag",
-        "fix drag active addforce v_dragx v_dragy v_dragz",
-    ]
+        return [f"# switch: air_drag on (c = 1/2 rho Cd Do L = {g(c)} kg/m)",
+                f"fix drag active air/drag {g(c)}"]
+    r = plan.geometry.blade_tip_radius_m
+    za = Layout(plan.geometry).axis_z
+    u = drag.rotor_inflow_ratio * plan.omega_rad_s * r
+    return [f"# switch: air_drag on (c = 1/2 rho Cd Do L = {g(c)} kg/m), air rising at "
+            f"{g(u)} m/s under the rotor",
+            f"fix drag active air/drag {g(c)} updraft {g(u)} {g(r)} 0 {g(za)}"]
 
 
 def _ground(plan: RunPlan) -> list[str]:
