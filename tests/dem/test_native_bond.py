@@ -12,9 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from solver.dem.binary import liggghts_binary
 from solver.dem.runner import run_liggghts
-from solver.errors import SimulationError
 
 pytestmark = pytest.mark.liggghts
 
@@ -34,14 +32,6 @@ boundary f f f
 newton on
 communicate single vel yes
 """
-
-
-@pytest.fixture(scope="module")
-def binary() -> Path:
-    try:
-        return liggghts_binary()
-    except SimulationError as err:
-        pytest.fail(err.one_line())
 
 
 def write_data(

@@ -11,9 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from solver.dem.binary import liggghts_binary
 from solver.dem.runner import LiggghtsFailed, run_liggghts
-from solver.errors import SimulationError
 
 pytestmark = pytest.mark.liggghts
 
@@ -24,14 +22,6 @@ C = 3.2e-5  # kg/m: 1/2 rho Cd Do L of a coarse segment
 GRAVITY = 9.81
 TERMINAL = math.sqrt(MASS * GRAVITY / C)  # 2.27 m/s
 TIP_RADIUS, AXIS_Z = 0.25, 0.30  # the rotor's tip circle: its lowest point 50 mm up
-
-
-@pytest.fixture(scope="module")
-def binary() -> Path:
-    try:
-        return liggghts_binary()
-    except SimulationError as err:
-        pytest.fail(err.one_line())
 
 
 def _run(binary: Path, tmp_path: Path, start: tuple[float, float, float], drag: str,

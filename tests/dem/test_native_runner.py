@@ -8,7 +8,6 @@ from pathlib import Path
 
 import pytest
 
-from solver.dem.binary import liggghts_binary
 from solver.dem.runner import (
     LiggghtsFailed,
     RunCancelled,
@@ -30,14 +29,6 @@ fix integr all nve/sphere
 timestep 1e-6
 thermo 10
 """
-
-
-@pytest.fixture(scope="module")
-def binary() -> Path:
-    try:
-        return liggghts_binary()
-    except SimulationError as err:
-        pytest.fail(err.one_line())
 
 
 def _pid_alive(pid: int) -> bool:

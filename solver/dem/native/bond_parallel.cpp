@@ -797,14 +797,24 @@ static inline __attribute__((always_inline)) void store_rows3(double *p, const v
   store4(p+8,__builtin_shuffle(__builtin_shuffle(Z,X,(v4l) {2,7,3,3}),Y,(v4l) {0,1,7,2}));
 }
 
-// a chain's atoms a..a+4: lanes of atoms a..a+3 (i1) and a+1..a+4 (i2)
+// the 3-vector rows (per-atom array base) of the block's atoms i1 and i2 as
+// lanes: a chain's atoms i1[0]..i1[0]+4 as whole rows, else one by one
 static inline __attribute__((always_inline))
-void load_chain(const double *p, v4d *li, v4d *lj)
+void load_pairs(const double *base, const int chain, const int *i1, const int *i2,
+                v4d *li, v4d *lj)
 {
-  load_rows3(p,li);
+  if (chain) {
+    const double *p = base + 3*i1[0];
+    load_rows3(p,li);
+    for (int c = 0; c < 3; c++) {
+      const double last = p[12+c];
+      lj[c] = __builtin_shuffle(li[c],(v4d) {last,last,last,last},(v4l) {1,2,3,4});
+    }
+    return;
+  }
   for (int c = 0; c < 3; c++) {
-    const double last = p[12+c];
-    lj[c] = __builtin_shuffle(li[c],(v4d) {last,last,last,last},(v4l) {1,2,3,4});
+    li[c] = (v4d) {base[3*i1[0]+c], base[3*i1[1]+c], base[3*i1[2]+c], base[3*i1[3]+c]};
+    lj[c] = (v4d) {base[3*i2[0]+c], base[3*i2[1]+c], base[3*i2[2]+c], base[3*i2[3]+c]};
   }
 }
 
@@ -835,8 +845,6 @@ int BondParallel::block4_of(const PassArrays &pa, int n0, double dt, const int c
     i1[k] = chain ? a + k : bondlist[n0+k][0];
     i2[k] = chain ? a + k + 1 : bondlist[n0+k][1];
   }
-#define LANES(a,c) ((v4d) {a[3*i1[0]+c], a[3*i1[1]+c], a[3*i1[2]+c], a[3*i1[3]+c]})
-#define LANESJ(a,c) ((v4d) {a[3*i2[0]+c], a[3*i2[1]+c], a[3*i2[2]+c], a[3*i2[3]+c]})
 #define SCALARS(a) ((v4d) {a[i1[0]], a[i1[1]], a[i1[2]], a[i1[3]]})
 #define SCALARSJ(a) ((v4d) {a[i2[0]], a[i2[1]], a[i2[2]], a[i2[3]]})
   const v4d ri = chain ? load4(radius + a) : SCALARS(radius);
@@ -859,12 +867,7 @@ int BondParallel::block4_of(const PassArrays &pa, int n0, double dt, const int c
   v4d nrm[3], r, ci, cj;
   {
     v4d xi[3], xj[3];
-    if (chain) load_chain(x + 3*a,xi,xj);
-    else
-      for (int c = 0; c < 3; c++) {
-        xi[c] = LANES(x,c);
-        xj[c] = LANESJ(x,c);
-      }
+    load_pairs(x,chain,i1,i2,xi,xj);
     const v4d del[3] = {xj[0]-xi[0], xj[1]-xi[1], xj[2]-xi[2]};
     const v4d rsq = vdot(del,del);
     // a sqrt per lane is one vsqrtpd with -fno-math-errno
@@ -880,12 +883,7 @@ int BondParallel::block4_of(const PassArrays &pa, int n0, double dt, const int c
   v4d vn, wn, vt[3], wt[3], spin_dt;
   {
     v4d wi[3], wj[3];
-    if (chain) load_chain(omega + 3*a,wi,wj);
-    else
-      for (int c = 0; c < 3; c++) {
-        wi[c] = LANES(omega,c);
-        wj[c] = LANESJ(omega,c);
-      }
+    load_pairs(omega,chain,i1,i2,wi,wj);
     const v4d sw[3] = {ci*wi[0] + cj*wj[0], ci*wi[1] + cj*wj[1], ci*wi[2] + cj*wj[2]};
     const v4d wrel[3] = {wj[0] - wi[0], wj[1] - wi[1], wj[2] - wi[2]};
     wn = vdot(wrel,nrm);
@@ -893,20 +891,13 @@ int BondParallel::block4_of(const PassArrays &pa, int n0, double dt, const int c
     spin_dt = 0.5*((wi[0]*nrm[0] + wi[1]*nrm[1] + wi[2]*nrm[2]) +
                    (wj[0]*nrm[0] + wj[1]*nrm[1] + wj[2]*nrm[2]))*dt;
     v4d vi[3], vj[3];
-    if (chain) load_chain(v + 3*a,vi,vj);
-    else
-      for (int c = 0; c < 3; c++) {
-        vi[c] = LANES(v,c);
-        vj[c] = LANESJ(v,c);
-      }
+    load_pairs(v,chain,i1,i2,vi,vj);
     const v4d dv[3] = {vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]};
     vn = vdot(dv,nrm);
     vt[0] = dv[0] - vn*nrm[0] - (sw[1]*nrm[2] - sw[2]*nrm[1]);
     vt[1] = dv[1] - vn*nrm[1] - (sw[2]*nrm[0] - sw[0]*nrm[2]);
     vt[2] = dv[2] - vn*nrm[2] - (sw[0]*nrm[1] - sw[1]*nrm[0]);
   }
-#undef LANES
-#undef LANESJ
 #undef SCALARS
 #undef SCALARSJ
 
