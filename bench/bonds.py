@@ -66,10 +66,13 @@ _LOOP = re.compile(r"^Loop time of ([0-9.eE+-]+) on \d+ procs.* for (\d+) steps 
                    "atoms", re.MULTILINE)
 
 
-def _chain(radius: float) -> StrawChain:
-    params = DemParameters()
-    chain = build_chain(study_target(params), radius, radius)
-    return replace(chain, spacing=max(chain.spacing, 2.0 * radius * 1.001))
+def heap_straw(size: str) -> tuple[StrawChain, float]:
+    """The size's straw chain (neighbours just apart: no overlap at rest) and the heap's time
+    step, half the recommended one; every deck of the bench, and tests of its heap, use it."""
+    radius = SIZES[size][0]
+    chain = build_chain(study_target(DemParameters()), radius, radius)
+    chain = replace(chain, spacing=max(chain.spacing, 2.0 * radius * 1.001))
+    return chain, 0.5 * chain_time_steps(chain, DemParameters(), 1.0).recommended
 
 
 def _stack(chain: StrawChain, straws: int) -> list[np.ndarray]:
@@ -180,9 +183,8 @@ def deck(kind: str, chain: StrawChain, straws: int, steps: int, dt: float,
 
 
 def measure(kind: str, size: str, steps: int, work: Path, repeat: int = 0) -> dict[str, Any]:
-    radius, straws = SIZES[size]
-    chain = _chain(radius)
-    dt = 0.5 * chain_time_steps(chain, DemParameters(), 1.0).recommended
+    straws = SIZES[size][1]
+    chain, dt = heap_straw(size)
     run_dir = work / f"{size}_{kind}_{repeat}"
     run_dir.mkdir(parents=True)
     path = deck(kind, chain, straws, steps, dt, run_dir)

@@ -524,8 +524,7 @@ def test_four_bond_blocks_equal_the_scalar_loop_in_a_straw_heap(
     state after 400 steps with four bonds at a time as with one."""
     from bench import bonds
 
-    chain = bonds._chain(bonds.SIZES["coarse"][0])
-    dt = 0.5 * bonds.chain_time_steps(chain, bonds.DemParameters(), 1.0).recommended
+    chain, dt = bonds.heap_straw("coarse")
     states = {}
     for kernel in ("blocks", "scalar"):
         work = tmp_path / kernel
