@@ -211,9 +211,10 @@ _V3 = {"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "abm", "movbe", "xsave"}
 
 
 def machine() -> dict[str, Any]:
-    """The CPU the ratios were measured on, and which clone of the bond loop it runs (GCC's
-    target_clones pick the x86-64-v3 or the baseline build by these flags; there is no
-    AVX-512 clone, so a v4 CPU runs the v3 one). Why: the ratio is the bonds' cost against
+    """The CPU the ratios were measured on, and which copy of the bond loop it runs (the
+    one with four-bond blocks where ``__builtin_cpu_supports("x86-64-v3")``, which these
+    flags decide, else one bond at a time; there is no AVX-512 copy, so a v4 CPU runs the
+    v3 one). Why: the ratio is the bonds' cost against
     the engine's, and both move differently from one CPU to another (coarse 1.37-1.41 on
     AMD EPYCs, 1.55-1.74 on an Intel Xeon)."""
     model, flags = platform.processor() or platform.machine(), set[str]()
@@ -225,7 +226,7 @@ def machine() -> dict[str, Any]:
                 model = value.strip()
             elif key.strip() == "flags" and not flags:
                 flags = set(value.split())
-    clone = "x86-64-v3" if flags >= _V3 else "default"
+    clone = "x86-64-v3" if flags >= _V3 else "baseline (no blocks)"
     return {"cpu": model, "bond_kernel_clone": clone if flags else "unknown",
             "platform": platform.platform()}
 

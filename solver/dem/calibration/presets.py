@@ -27,7 +27,8 @@ class CalibrationFidelity:
     sphere_radius_m: float  # nominal geometric radius (the device preset's)
     loading_periods: float  # loading time >= this many periods of the first mode
     use_study_rate: bool  # drive at 10 mm/min however slow that is
-    heap_pieces: int  # straw pieces poured in the repose test
+    heap_pieces: int  # straw pieces poured per heap in the repose test
+    repose_heaps: int  # heaps poured side by side in one repose run (the angle is their mean)
     curve_points: int  # rows written to the load-displacement curve (approximately)
 
 
@@ -37,11 +38,14 @@ def _device_radius(name: str) -> float:
 
 PRESETS: dict[str, CalibrationFidelity] = {
     "smoke": CalibrationFidelity("smoke", _device_radius("smoke"), loading_periods=25.0,
-                          use_study_rate=False, heap_pieces=90, curve_points=400),
+                          use_study_rate=False, heap_pieces=90, repose_heaps=8,
+                          curve_points=400),
     "bench": CalibrationFidelity("bench", _device_radius("bench"), loading_periods=60.0,
-                          use_study_rate=False, heap_pieces=300, curve_points=1000),
+                          use_study_rate=False, heap_pieces=300, repose_heaps=8,
+                          curve_points=1000),
     "study": CalibrationFidelity("study", _device_radius("study"), loading_periods=60.0,
-                          use_study_rate=True, heap_pieces=2000, curve_points=2000),
+                          use_study_rate=True, heap_pieces=2000, repose_heaps=4,
+                          curve_points=2000),
 }
 
 

@@ -51,6 +51,9 @@
 #include "update.h"
 #include "memory.h"
 #include "error.h"
+#if BP_DISPATCH
+#include <immintrin.h>
+#endif
 
 using namespace LAMMPS_NS;
 
@@ -61,7 +64,8 @@ typedef double v4d __attribute__((vector_size(32)));
 typedef long v4l __attribute__((vector_size(32)));
 
 struct BondParallel::BlockConst {
-  v4d knA,ktA,ktJ,knJ2,invA,kRJ,kRJ2;   // TypeConst's, kRJ2 = kRJ*kRJ
+  v4d knA,ktA,ktJ,knJ2,invA,kRJ,kRJ2,invA2;   // TypeConst's, kRJ2 = kRJ*kRJ,
+                                              // invA2 = invA*invA
   v4d smax,tmax;                        // strengths
   v4d mi,mj,ri,rj,cn,ct,ctw,cb;         // the damping cache
 };
@@ -79,16 +83,31 @@ static const char *mode_name[] = {"intact","normal","shear","partner_missing",
 
 /* ---------------------------------------------------------------------- */
 
+/* ----------------------------------------------------------------------
+   fused multiply-adds, written out: a*b + c (mad), c - a*b (nmad) and
+   a*b - p (msub), each rounded once. Why explicit: fewer instructions
+   and shorter dependency chains in the bond loop, while the file is
+   still compiled without contraction, so the scalar loop and the
+   four-bond blocks (the same calls on doubles and on four lanes, vmad
+   and so on) give the same bits, and so does any CPU: an FMA is
+   exactly rounded by IEEE 754, in hardware (compute_list_v3) or in
+   libm's fma (the loop for a CPU without FMA).
+------------------------------------------------------------------------- */
+
+static inline double mad(double a, double b, double c) { return __builtin_fma(a,b,c); }
+static inline double nmad(double a, double b, double c) { return __builtin_fma(-a,b,c); }
+static inline double msub(double a, double b, double p) { return __builtin_fma(a,b,-p); }
+
 static inline double dot3(const double *a, const double *b)
 {
-  return a[0]*b[0] + a[1]*b[1] + a[2]*b[2];
+  return mad(a[2],b[2],mad(a[1],b[1],a[0]*b[0]));
 }
 
 static inline void cross3(const double *a, const double *b, double *c)
 {
-  c[0] = a[1]*b[2] - a[2]*b[1];
-  c[1] = a[2]*b[0] - a[0]*b[2];
-  c[2] = a[0]*b[1] - a[1]*b[0];
+  c[0] = msub(a[1],b[2],a[2]*b[1]);
+  c[1] = msub(a[2],b[0],a[0]*b[2]);
+  c[2] = msub(a[0],b[1],a[1]*b[0]);
 }
 
 static inline double len3(const double *a)
@@ -109,37 +128,32 @@ static inline double len3(const double *a)
 ------------------------------------------------------------------------- */
 
 static inline void rotate_perpendicular(double *v, const double *n,
-                                        double inv2, int turn,
-                                        double c, double s)
+                                        double inv2, double c, double s)
 {
-  if (inv2 == 0.0) return;
-  double vn = dot3(v,n);
-  double p0 = v[0] - vn*n[0], p1 = v[1] - vn*n[1], p2 = v[2] - vn*n[2];
-  double pr = vn*vn*inv2;
+  const double vn = dot3(v,n);
+  const double p[3] = {nmad(vn,n[0],v[0]), nmad(vn,n[1],v[1]), nmad(vn,n[2],v[2])};
+  const double pr = vn*vn*inv2;
   double scale;
-  if (pr < 1e-6) scale = 1.0 + pr*(0.5 + 0.375*pr);
+  if (pr < 1e-6) scale = mad(pr,mad(0.375,pr,0.5),1.0);
   else {
-    double newmag2 = p0*p0 + p1*p1 + p2*p2;
+    const double newmag2 = dot3(p,p);
     if (newmag2*inv2 < 1e-24) {
       v[0] = v[1] = v[2] = 0.0;
       return;
     }
     scale = 1.0/sqrt(newmag2*inv2);
   }
-  p0 *= scale; p1 *= scale; p2 *= scale;
-  if (turn) {
-    // v c + (n x v) s
-    v[0] = p0*c + (n[1]*p2 - n[2]*p1)*s;
-    v[1] = p1*c + (n[2]*p0 - n[0]*p2)*s;
-    v[2] = p2*c + (n[0]*p1 - n[1]*p0)*s;
-  } else {
-    v[0] = p0; v[1] = p1; v[2] = p2;
-  }
+  // (p c + (n x p) s) scale, the scale taken into c and s; with no spin
+  // (c, s = 1, 0) that is p scale, and v = 0 stays 0 (inv2 = 0)
+  const double cs = c*scale, ss = s*scale;
+  double nxp[3];
+  cross3(n,p,nxp);
+  for (int k = 0; k < 3; k++) v[k] = mad(p[k],cs,nxp[k]*ss);
 }
 
 /* ----------------------------------------------------------------------
    the bond's normal and shear stress, sigma = Fn/A + 2 |Mb| R/J and
-   tau = |Ft|/A + 2 |Mtw| R/J, from the magnitudes (one formula for the
+   tau = |Ft|/A + 2 |twist| R/J, from the magnitudes (one formula for the
    strength check of both loops and for a kink's tear)
 ------------------------------------------------------------------------- */
 
@@ -173,8 +187,8 @@ static inline void small_sincos(double a, double *c, double *s)
 {
   if (fabs(a) < 1e-3) {
     double a2 = a*a;
-    *c = 1.0 - a2*(0.5 - a2*(1.0/24.0));
-    *s = a*(1.0 - a2*((1.0/6.0) - a2*(1.0/120.0)));
+    *c = nmad(a2,nmad(a2,1.0/24.0,0.5),1.0);
+    *s = a*nmad(a2,nmad(a2,1.0/120.0,1.0/6.0),1.0);
   } else {
     *c = cos(a);
     *s = sin(a);
@@ -191,6 +205,9 @@ BondParallel::BondParallel(LAMMPS *lmp) : Bond(lmp)
   events = NULL;
   events_pending = 0;
   kernel_blocks = 1;
+#if BP_DISPATCH
+  cpu_v3 = __builtin_cpu_supports("x86-64-v3") != 0;
+#endif
   kn = kt = sigma_max = tau_max = rb = rb_factor = damp = NULL;
   kink_moment = kink_rotation = kink_soften = NULL;
   tconst = NULL;
@@ -331,6 +348,7 @@ void BondParallel::refresh_block_const(int type)
   b.knA = splat(tc.knA); b.ktA = splat(tc.ktA); b.ktJ = splat(tc.ktJ);
   b.knJ2 = splat(tc.knJ2); b.invA = splat(tc.invA); b.kRJ = splat(tc.kRJ);
   b.kRJ2 = splat(tc.kRJ*tc.kRJ);
+  b.invA2 = splat(tc.invA*tc.invA);
   b.smax = splat(sigma_max[type]); b.tmax = splat(tau_max[type]);
   b.mi = splat(dc.mi); b.mj = splat(dc.mj); b.ri = splat(dc.ri); b.rj = splat(dc.rj);
   b.cn = splat(dc.cn); b.ct = splat(dc.ct); b.ctw = splat(dc.ctw); b.cb = splat(dc.cb);
@@ -701,11 +719,13 @@ inline void BondParallel::entry_broke(int n)
 
 /* ----------------------------------------------------------------------
    four bonds at once (GCC vector extensions: one AVX2 register per
-   quantity in the x86-64-v3 clone, two SSE2 halves in the baseline one).
+   quantity in compute_list_v3, the only copy of the loop with blocks on
+   x86-64; generic vectors elsewhere).
    Why: a bond's ~250 operations are one long dependency chain; four
    independent chains side by side take about the time of one. The
    arithmetic is the scalar loop's, operation for operation and in its
-   order (no contraction in this file), so each lane's result is the one
+   order (the same written-out FMAs, no implicit contraction in this
+   file), so each lane's result is the one
    the scalar loop gives, bit for bit; `kernel scalar` is the reference.
    Only the common path is vectorised: if a bond of the four needs
    anything else (a stored vector's axis turned by more than ~1e-3 rad, a
@@ -725,30 +745,62 @@ static inline __attribute__((always_inline)) v4d vabs(v4d a)
                                  0x7fffffffffffffffL,0x7fffffffffffffffL});
 }
 
+// mad, nmad and msub on four lanes: one vfmadd where the blocks run on
+// x86-64 (compute_list_v3 inlines it), a lane-by-lane fma elsewhere. Not
+// always_inline: the blocks are first compiled for the baseline, where
+// the intrinsic may not be inlined, and the v3 copy's flatten inlines it
+#if BP_DISPATCH
+static inline __attribute__((target("arch=x86-64-v3"))) v4d vmad(v4d a, v4d b, v4d c)
+{
+  return (v4d) _mm256_fmadd_pd((__m256d) a,(__m256d) b,(__m256d) c);
+}
+#else
+static inline __attribute__((always_inline)) v4d vmad(v4d a, v4d b, v4d c)
+{
+  v4d r;
+  for (int l = 0; l < 4; l++) r[l] = __builtin_fma(a[l],b[l],c[l]);
+  return r;
+}
+#endif
+
+static inline __attribute__((always_inline)) v4d vnmad(v4d a, v4d b, v4d c)
+{
+  return vmad(-a,b,c);
+}
+
+static inline __attribute__((always_inline)) v4d vmsub(v4d a, v4d b, v4d p)
+{
+  return vmad(a,b,-p);
+}
+
 static inline __attribute__((always_inline)) v4d vdot(const v4d *a,
                                                         const v4d *b)
 {
-  return a[0]*b[0] + a[1]*b[1] + a[2]*b[2];
+  return vmad(a[2],b[2],vmad(a[1],b[1],a[0]*b[0]));
+}
+
+static inline __attribute__((always_inline)) void vcross(const v4d *a, const v4d *b,
+                                                          v4d *c)
+{
+  c[0] = vmsub(a[1],b[2],a[2]*b[1]);
+  c[1] = vmsub(a[2],b[0],a[0]*b[2]);
+  c[2] = vmsub(a[0],b[1],a[1]*b[0]);
 }
 
 // rotate_perpendicular on four lanes: series scale only; lanes where the
 // scalar code would take its exact branch are flagged in `odd`
 static inline __attribute__((always_inline))
-void vrotate(v4d *v, const v4d *n, v4d inv2, v4l turn, v4d c, v4d s, v4l &odd)
+void vrotate(v4d *v, const v4d *n, v4d inv2, v4d c, v4d s, v4l &odd)
 {
   const v4d vn = vdot(v,n);
-  v4d p0 = v[0] - vn*n[0], p1 = v[1] - vn*n[1], p2 = v[2] - vn*n[2];
+  const v4d p[3] = {vnmad(vn,n[0],v[0]), vnmad(vn,n[1],v[1]), vnmad(vn,n[2],v[2])};
   const v4d pr = vn*vn*inv2;
-  const v4l keep = inv2 == 0.0;
-  odd |= ~keep & ~(pr < 1e-6);
-  const v4d scale = 1.0 + pr*(0.5 + 0.375*pr);
-  p0 *= scale; p1 *= scale; p2 *= scale;
-  const v4d r0 = p0*c + (n[1]*p2 - n[2]*p1)*s;
-  const v4d r1 = p1*c + (n[2]*p0 - n[0]*p2)*s;
-  const v4d r2 = p2*c + (n[0]*p1 - n[1]*p0)*s;
-  v[0] = keep ? v[0] : (turn ? r0 : p0);
-  v[1] = keep ? v[1] : (turn ? r1 : p1);
-  v[2] = keep ? v[2] : (turn ? r2 : p2);
+  odd |= ~(pr < 1e-6);
+  const v4d scale = vmad(pr,vmad(splat(0.375),pr,splat(0.5)),splat(1.0));
+  const v4d cs = c*scale, ss = s*scale;
+  v4d nxp[3];
+  vcross(n,p,nxp);
+  for (int k = 0; k < 3; k++) v[k] = vmad(p[k],cs,nxp[k]*ss);
 }
 
 // unaligned loads and stores of four doubles
@@ -796,6 +848,39 @@ static inline __attribute__((always_inline)) void store_rows3(double *p, const v
   store4(p+4,__builtin_shuffle(__builtin_shuffle(Y,Z,(v4l) {1,5,2,2}),X,(v4l) {0,1,6,2}));
   store4(p+8,__builtin_shuffle(__builtin_shuffle(Z,X,(v4l) {2,7,3,3}),Y,(v4l) {0,1,7,2}));
 }
+
+// lane 3 of three vectors: (x[3], y[3], z[3], z[3])
+static inline __attribute__((always_inline)) v4d lane3(const v4d *in)
+{
+  return __builtin_shuffle(__builtin_shuffle(in[0],in[1],(v4l) {3,7,3,7}),in[2],
+                           (v4l) {0,1,7,7});
+}
+
+// one atom's row (3 doubles at p) += or -= the first three lanes of t; the
+// fourth double at p, another atom's or past the array, is not touched
+#if BP_DISPATCH
+static inline __attribute__((target("arch=x86-64-v3"))) void add_row3(double *p, v4d t)
+{
+  const __m256i m = _mm256_setr_epi64x(-1,-1,-1,0);
+  _mm256_maskstore_pd(p,m,_mm256_add_pd(_mm256_maskload_pd(p,m),(__m256d) t));
+}
+
+static inline __attribute__((target("arch=x86-64-v3"))) void sub_row3(double *p, v4d t)
+{
+  const __m256i m = _mm256_setr_epi64x(-1,-1,-1,0);
+  _mm256_maskstore_pd(p,m,_mm256_sub_pd(_mm256_maskload_pd(p,m),(__m256d) t));
+}
+#else
+static inline __attribute__((always_inline)) void add_row3(double *p, v4d t)
+{
+  for (int k = 0; k < 3; k++) p[k] += t[k];
+}
+
+static inline __attribute__((always_inline)) void sub_row3(double *p, v4d t)
+{
+  for (int k = 0; k < 3; k++) p[k] -= t[k];
+}
+#endif
 
 // the 3-vector rows (per-atom array base) of the block's atoms i1 and i2 as
 // lanes: a chain's atoms i1[0]..i1[0]+4 as whole rows, else one by one
@@ -874,7 +959,7 @@ int BondParallel::block4_of(const PassArrays &pa, int n0, double dt, const int c
     for (int l = 0; l < 4; l++) r[l] = sqrt(rsq[l]);
     const v4d rinv = 1.0/r;
     for (int c = 0; c < 3; c++) nrm[c] = del[c]*rinv;
-    ci = ri + 0.5*(r - ri - rj);
+    ci = vmad(splat(0.5),r - ri - rj,ri);
     cj = r - ci;
   }
   v4l odd = r == 0.0;       // the scalar loop skips a bond of length 0
@@ -884,59 +969,54 @@ int BondParallel::block4_of(const PassArrays &pa, int n0, double dt, const int c
   {
     v4d wi[3], wj[3];
     load_pairs(omega,chain,i1,i2,wi,wj);
-    const v4d sw[3] = {ci*wi[0] + cj*wj[0], ci*wi[1] + cj*wj[1], ci*wi[2] + cj*wj[2]};
+    const v4d sw[3] = {vmad(ci,wi[0],cj*wj[0]), vmad(ci,wi[1],cj*wj[1]),
+                       vmad(ci,wi[2],cj*wj[2])};
     const v4d wrel[3] = {wj[0] - wi[0], wj[1] - wi[1], wj[2] - wi[2]};
     wn = vdot(wrel,nrm);
-    for (int c = 0; c < 3; c++) wt[c] = wrel[c] - wn*nrm[c];
-    spin_dt = 0.5*((wi[0]*nrm[0] + wi[1]*nrm[1] + wi[2]*nrm[2]) +
-                   (wj[0]*nrm[0] + wj[1]*nrm[1] + wj[2]*nrm[2]))*dt;
+    for (int c = 0; c < 3; c++) wt[c] = vnmad(wn,nrm[c],wrel[c]);
+    spin_dt = 0.5*(vdot(wi,nrm) + vdot(wj,nrm))*dt;
     v4d vi[3], vj[3];
     load_pairs(v,chain,i1,i2,vi,vj);
     const v4d dv[3] = {vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]};
     vn = vdot(dv,nrm);
-    vt[0] = dv[0] - vn*nrm[0] - (sw[1]*nrm[2] - sw[2]*nrm[1]);
-    vt[1] = dv[1] - vn*nrm[1] - (sw[2]*nrm[0] - sw[0]*nrm[2]);
-    vt[2] = dv[2] - vn*nrm[2] - (sw[0]*nrm[1] - sw[1]*nrm[0]);
+    v4d swxn[3];
+    vcross(sw,nrm,swxn);
+    for (int c = 0; c < 3; c++) vt[c] = vnmad(vn,nrm[c],dv[c]) - swxn[c];
   }
 #undef SCALARS
 #undef SCALARSJ
 
-  // the history rows (BPH_*: r0 Ft | Mtw Mb0 | Mb1 Mb2 state kink) as lanes
-  v4d H[12];
-  for (int q = 0; q < 3; q++) {
+  // the history rows' first 8 values (BPH_*: r0 Ft | Mb twist) as lanes;
+  // state and kink are not needed on this path
+  v4d H[8];
+  for (int q = 0; q < 2; q++) {
     for (int k = 0; k < 4; k++) H[4*q+k] = load4(h[k] + 4*q);
     transpose4(H[4*q],H[4*q+1],H[4*q+2],H[4*q+3]);
   }
   v4d Ft[3] = {H[BPH_FT], H[BPH_FT+1], H[BPH_FT+2]};
-  v4d Mtw[3] = {H[BPH_MTW], H[BPH_MTW+1], H[BPH_MTW+2]};
   v4d Mb[3] = {H[BPH_MB], H[BPH_MB+1], H[BPH_MB+2]};
+  v4d twist_mag = H[BPH_TWIST];
   v4d r0 = H[BPH_R0];
   r0 = r0 <= 0.0 ? r : r0;
 
   // carry the stored loads along with the bond's rotation
-  const v4d tw2 = vdot(Mtw,Mtw);
-  v4d twist_len;
-  for (int l = 0; l < 4; l++) twist_len[l] = sqrt(tw2[l]);
   const v4d ft2 = vdot(Ft,Ft), mb2 = vdot(Mb,Mb);
   const v4d zero = {0.0,0.0,0.0,0.0};
   const v4d ft_inv2 = ft2 > 0.0 ? 1.0/ft2 : zero;
   const v4d mb_inv2 = mb2 > 0.0 ? 1.0/mb2 : zero;
-  const v4l turn = spin_dt != 0.0;
-  odd |= turn & ~(vabs(spin_dt) < 1e-3);
+  // small_sincos' series (exactly 1, 0 for no spin)
+  odd |= ~(vabs(spin_dt) < 1e-3);
   const v4d a2 = spin_dt*spin_dt;
-  const v4d cs = turn ? 1.0 - a2*(0.5 - a2*(1.0/24.0)) : (v4d) {1.0,1.0,1.0,1.0};
-  const v4d sn = turn ? spin_dt*(1.0 - a2*((1.0/6.0) - a2*(1.0/120.0)))
-                      : (v4d) {0.0,0.0,0.0,0.0};
-  vrotate(Ft,nrm,ft_inv2,turn,cs,sn,odd);
-  vrotate(Mb,nrm,mb_inv2,turn,cs,sn,odd);
-  const v4d twist = vdot(Mtw,nrm);
-  v4d twist_mag = twist < 0.0 ? -twist_len : twist_len;
+  const v4d cs = vnmad(a2,vnmad(a2,splat(1.0/24.0),splat(0.5)),splat(1.0));
+  const v4d sn = spin_dt*vnmad(a2,vnmad(a2,splat(1.0/120.0),splat(1.0/6.0)),splat(1.0));
+  vrotate(Ft,nrm,ft_inv2,cs,sn,odd);
+  vrotate(Mb,nrm,mb_inv2,cs,sn,odd);
 
-  twist_mag += bc.ktJ*wn*dt;
+  twist_mag = vmad(bc.ktJ*dt,wn,twist_mag);
+  const v4d ktA_dt = bc.ktA*dt, knJ2_dt = bc.knJ2*dt;
   for (int k = 0; k < 3; k++) {
-    Ft[k] += bc.ktA*vt[k]*dt;
-    Mtw[k] = twist_mag*nrm[k];
-    Mb[k] += bc.knJ2*wt[k]*dt;
+    Ft[k] = vmad(ktA_dt,vt[k],Ft[k]);
+    Mb[k] = vmad(knJ2_dt,wt[k],Mb[k]);
   }
   const v4d Fn = bc.knA*(r - r0);
   const v4d Mb2 = vdot(Mb,Mb);
@@ -950,14 +1030,14 @@ int BondParallel::block4_of(const PassArrays &pa, int n0, double dt, const int c
   } else if (mk > 0.0) odd |= Mb2 > mk*mk;
 
   const v4d Ft2 = vdot(Ft,Ft);
-  const v4d s_left = bc.smax - Fn*bc.invA;
-  const v4d t_left = bc.tmax - bc.kRJ*vabs(twist_mag);
+  const v4d s_left = vnmad(Fn,bc.invA,bc.smax);
+  const v4d t_left = vnmad(bc.kRJ,vabs(twist_mag),bc.tmax);
   const double tol = 1e-9;
   const v4l intact =
     (s_left > tol*(bc.smax + vabs(Fn*bc.invA))) &
     (bc.kRJ2*Mb2 < (1.0 - tol)*s_left*s_left) &
     (t_left > tol*(bc.tmax + bc.kRJ*vabs(twist_mag))) &
-    (Ft2*bc.invA*bc.invA < (1.0 - tol)*t_left*t_left);
+    (Ft2*bc.invA2 < (1.0 - tol)*t_left*t_left);
 
   v4d fdn = {0.0,0.0,0.0,0.0};
   v4d fdt[3] = {fdn,fdn,fdn}, mdw[3] = {fdn,fdn,fdn};
@@ -965,20 +1045,20 @@ int BondParallel::block4_of(const PassArrays &pa, int n0, double dt, const int c
     fdn = bc.cn*vn;
     for (int k = 0; k < 3; k++) {
       fdt[k] = bc.ct*vt[k];
-      mdw[k] = bc.ctw*wn*nrm[k] + bc.cb*wt[k];
+      mdw[k] = vmad(bc.ctw*wn,nrm[k],bc.cb*wt[k]);
     }
   }
   v4d F1[3], M1[3];
   for (int k = 0; k < 3; k++) {
-    F1[k] = (Fn + fdn)*nrm[k] + Ft[k] + fdt[k];
-    M1[k] = Mtw[k] + Mb[k] + mdw[k];
+    F1[k] = vmad(Fn + fdn,nrm[k],Ft[k]) + fdt[k];
+    M1[k] = vmad(twist_mag,nrm[k],Mb[k]) + mdw[k];
   }
-  const v4d nxF[3] = {nrm[1]*F1[2] - nrm[2]*F1[1], nrm[2]*F1[0] - nrm[0]*F1[2],
-                      nrm[0]*F1[1] - nrm[1]*F1[0]};
+  v4d nxF[3];
+  vcross(nrm,F1,nxF);
   v4d Ti[3], Tj[3];
   for (int k = 0; k < 3; k++) {
-    Ti[k] = ci*nxF[k] + M1[k];
-    Tj[k] = cj*nxF[k] - M1[k];
+    Ti[k] = vmad(ci,nxF[k],M1[k]);
+    Tj[k] = vmsub(cj,nxF[k],M1[k]);
   }
 
   double *f = pa.f, *torque = pa.torque;
@@ -990,12 +1070,12 @@ int BondParallel::block4_of(const PassArrays &pa, int n0, double dt, const int c
     // getting (f - F1 of bond k-1) + F1 of bond k (x - (+0) and
     // x + (-0) are exact, for atom a)
     H[BPH_R0] = r0;
+    H[BPH_TWIST] = twist_mag;
     for (int k = 0; k < 3; k++) {
       H[BPH_FT+k] = Ft[k];
-      H[BPH_MTW+k] = Mtw[k];
       H[BPH_MB+k] = Mb[k];
     }
-    for (int q = 0; q < 3; q++) {
+    for (int q = 0; q < 2; q++) {
       transpose4(H[4*q],H[4*q+1],H[4*q+2],H[4*q+3]);
       for (int k = 0; k < 4; k++) store4(h[k] + 4*q,H[4*q+k]);
     }
@@ -1012,10 +1092,9 @@ int BondParallel::block4_of(const PassArrays &pa, int n0, double dt, const int c
       }
       store_rows3(pf,fa);
       store_rows3(pt,ta);
-      for (int k = 0; k < 3; k++) {
-        pf[12+k] -= F1[k][3];
-        pt[12+k] += Tj[k][3];
-      }
+      // atom a+4: the last bond's lane 3
+      sub_row3(pf + 12,lane3(F1));
+      add_row3(pt + 12,lane3(Tj));
       return 4;
     }
     for (int l = 0; l < 4; l++) {
@@ -1038,22 +1117,40 @@ int BondParallel::block4_of(const PassArrays &pa, int n0, double dt, const int c
 }
 
 /* ----------------------------------------------------------------------
-   the bonds of the list. Compiled twice, for x86-64-v3 (AVX2) and the
-   baseline, the one the CPU runs chosen at load time (GCC target_clones;
-   a virtual function cannot be cloned, hence this one). An x86-64-v4
-   (AVX-512) clone was dropped: its 32 registers spill less, yet on an
-   Intel Xeon it took 35 ns per bond-step against the AVX2 clone's 27
-   (bench.bonds; docs/liggghts-build.md, "Compiler flags"). The build
-   turns floating-point contraction off for this file: without fused
-   multiply-adds all clones do the same IEEE operations in the same
-   order (a chaotic heap would otherwise take another path on another
-   CPU).
+   the bonds of the list. On x86-64 built by GCC the loop exists twice:
+   with the four-bond blocks for a CPU of x86-64-v3 (AVX2 and FMA; chosen
+   once, at the bond style's creation), and without them (one bond at a
+   time, libm's fma) for any other. The v3 copy is flattened, so that
+   the blocks' FMA intrinsics are inlined into a function that may use
+   them. An x86-64-v4 (AVX-512) copy was dropped: its 32 registers spill
+   less, yet on an Intel Xeon it took 35 ns per bond-step against AVX2's
+   27 (bench.bonds; docs/liggghts-build.md, "Compiler flags"). The build
+   turns implicit contraction off for this file: every fused
+   multiply-add is written out, so both copies do the same IEEE
+   operations in the same order (a chaotic heap would otherwise take
+   another path on another CPU).
 ------------------------------------------------------------------------- */
 
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("arch=x86-64-v3","default")))
-#endif
 void BondParallel::compute_list(int eflag)
+{
+#if BP_DISPATCH
+  if (cpu_v3) compute_list_v3(eflag);
+  else compute_bonds<0>(eflag);
+#else
+  compute_bonds<1>(eflag);
+#endif
+}
+
+#if BP_DISPATCH
+__attribute__((flatten, target("arch=x86-64-v3")))
+void BondParallel::compute_list_v3(int eflag)
+{
+  compute_bonds<1>(eflag);
+}
+#endif
+
+template <int BLOCKS>
+inline void BondParallel::compute_bonds(int eflag)
 {
   double **x = atom->x;
   double **v = atom->v;
@@ -1076,19 +1173,21 @@ void BondParallel::compute_list(int eflag)
   // four bonds at a time where they allow it, else one
 
   if (nbondlist == 0) return;      // (and the arrays below may not exist)
-  const int blocks = kernel_blocks && !evflag;
+  const int blocks = BLOCKS && kernel_blocks && !evflag;
   // per-atom arrays are one block of 3 doubles per atom (Memory::grow), so
   // atom i's row is base + 3 i: no row pointer to load per atom
   const PassArrays pa = {bondlist, x[0], v[0], omega[0], radius, rmass, f[0], torque[0],
                          fix_hist->rows()};
   for (int n = 0; n < nbondlist; n++) {
-    if (blocks && n + 4 <= nbondlist) {
-      const int done = block4(pa,n,dt);
-      if (done == 4) {
-        n += 3;
-        continue;
+    if constexpr (BLOCKS) {
+      if (blocks && n + 4 <= nbondlist) {
+        const int done = block4(pa,n,dt);
+        if (done == 4) {
+          n += 3;
+          continue;
+        }
+        n += done;      // the bond the block could not take
       }
-      n += done;      // the bond the block could not take
     }
     const int i1 = bondlist[n][0];     // owner of the bond, always local
     const int i2 = bondlist[n][1];
@@ -1112,24 +1211,22 @@ void BondParallel::compute_list(int eflag)
     const double *oi = omega[i1], *oj = omega[i2];
     const double *vi = v[i1], *vj = v[i2];
     const double ri = radius[i1], rj = radius[i2];
-    const double wi0 = oi[0], wi1 = oi[1], wi2 = oi[2];
-    const double wj0 = oj[0], wj1 = oj[1], wj2 = oj[2];
+    const double wi[3] = {oi[0], oi[1], oi[2]}, wj[3] = {oj[0], oj[1], oj[2]};
 
     // geometry: unit axis from i1 to i2, contact point midway in the gap
 
     const double del[3] = {xj[0]-xi[0], xj[1]-xi[1], xj[2]-xi[2]};
-    const double r = sqrt(del[0]*del[0] + del[1]*del[1] + del[2]*del[2]);
+    const double r = sqrt(dot3(del,del));
     if (r == 0.0) continue;
     const double rinv = 1.0/r;
     const double ft2 = dot3(&h[BPH_FT],&h[BPH_FT]);
     const double mb2 = dot3(&h[BPH_MB],&h[BPH_MB]);
     const double ft_inv2 = ft2 > 0.0 ? 1.0/ft2 : 0.0;
     const double mb_inv2 = mb2 > 0.0 ? 1.0/mb2 : 0.0;
-    const double twist_len = sqrt(dot3(&h[BPH_MTW],&h[BPH_MTW]));
     const double nrm[3] = {del[0]*rinv, del[1]*rinv, del[2]*rinv};
     if (h[BPH_R0] <= 0.0) h[BPH_R0] = r;
 
-    const double ci = ri + 0.5*(r - ri - rj);
+    const double ci = mad(0.5,r - ri - rj,ri);
     const double cj = r - ci;
     TypeConst tcv;
     const TypeConst *tc = &tconst[type];
@@ -1143,38 +1240,38 @@ void BondParallel::compute_list(int eflag)
     // v_j + w_j x (-cj n) - v_i - w_i x (ci n) = dv - (ci w_i + cj w_j) x n;
     // the cross product is perpendicular to n, so vn = dv.n
     const double dv[3] = {vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]};
-    const double sw[3] = {ci*wi0 + cj*wj0, ci*wi1 + cj*wj1, ci*wi2 + cj*wj2};
+    const double sw[3] = {mad(ci,wi[0],cj*wj[0]), mad(ci,wi[1],cj*wj[1]),
+                          mad(ci,wi[2],cj*wj[2])};
     const double vn = dot3(dv,nrm);
-    const double wrel[3] = {wj0 - wi0, wj1 - wi1, wj2 - wi2};
+    const double wrel[3] = {wj[0] - wi[0], wj[1] - wi[1], wj[2] - wi[2]};
     const double wn = dot3(wrel,nrm);
-    const double vt[3] = {dv[0] - vn*nrm[0] - (sw[1]*nrm[2] - sw[2]*nrm[1]),
-                          dv[1] - vn*nrm[1] - (sw[2]*nrm[0] - sw[0]*nrm[2]),
-                          dv[2] - vn*nrm[2] - (sw[0]*nrm[1] - sw[1]*nrm[0])};
-    const double wt[3] = {wrel[0] - wn*nrm[0], wrel[1] - wn*nrm[1],
-                          wrel[2] - wn*nrm[2]};
+    double swxn[3];
+    cross3(sw,nrm,swxn);
+    const double vt[3] = {nmad(vn,nrm[0],dv[0]) - swxn[0], nmad(vn,nrm[1],dv[1]) - swxn[1],
+                          nmad(vn,nrm[2],dv[2]) - swxn[2]};
+    const double wt[3] = {nmad(wn,nrm[0],wrel[0]), nmad(wn,nrm[1],wrel[1]),
+                          nmad(wn,nrm[2],wrel[2])};
 
     // carry the stored loads along with the bond's rotation, then add
     // this step's increments
 
     double *Ft = &h[BPH_FT];
-    double *Mtw = &h[BPH_MTW];
     double *Mb = &h[BPH_MB];
-    const double spin_dt = 0.5*((wi0*nrm[0] + wi1*nrm[1] + wi2*nrm[2]) +
-                                (wj0*nrm[0] + wj1*nrm[1] + wj2*nrm[2]))*dt;
-    double cs = 1.0, sn = 0.0;
-    const int turn = spin_dt != 0.0;
-    if (turn) small_sincos(spin_dt,&cs,&sn);
-    rotate_perpendicular(Ft,nrm,ft_inv2,turn,cs,sn);
-    rotate_perpendicular(Mb,nrm,mb_inv2,turn,cs,sn);
-    double twist = dot3(Mtw,nrm);
-    double twist_mag = twist_len;
-    if (twist < 0.0) twist_mag = -twist_mag;
+    const double spin_dt = 0.5*(dot3(wi,nrm) + dot3(wj,nrm))*dt;
+    double cs, sn;
+    small_sincos(spin_dt,&cs,&sn);
+    rotate_perpendicular(Ft,nrm,ft_inv2,cs,sn);
+    rotate_perpendicular(Mb,nrm,mb_inv2,cs,sn);
 
-    twist_mag += tc->ktJ*wn*dt;
+    // the twisting moment is about the axis, whichever way it turned: a
+    // signed magnitude. (Each stiffness times dt first: the blocks form
+    // it once for four bonds)
+    const double twist_mag = mad(tc->ktJ*dt,wn,h[BPH_TWIST]);
+    h[BPH_TWIST] = twist_mag;
+    const double ktA_dt = tc->ktA*dt, knJ2_dt = tc->knJ2*dt;
     for (int k = 0; k < 3; k++) {
-      Ft[k] += tc->ktA*vt[k]*dt;
-      Mtw[k] = twist_mag*nrm[k];
-      Mb[k] += tc->knJ2*wt[k]*dt;
+      Ft[k] = mad(ktA_dt,vt[k],Ft[k]);
+      Mb[k] = mad(knJ2_dt,wt[k],Mb[k]);
     }
     const double Fn = tc->knA*(r - h[BPH_R0]);
 
@@ -1214,14 +1311,14 @@ void BondParallel::compute_list(int eflag)
     const double Ft2 = dot3(Ft,Ft);
     const double Mb2 = dot3(Mb,Mb);
     const double smax = sigma_max[type], tmax = tau_max[type];
-    const double s_left = smax - Fn*tc->invA;          // room for bending
-    const double t_left = tmax - tc->kRJ*fabs(twist_mag);   // room for shear
+    const double s_left = nmad(Fn,tc->invA,smax);            // room for bending
+    const double t_left = nmad(tc->kRJ,fabs(twist_mag),tmax);  // room for shear
     const double tol = 1e-9;
     const int intact =
       s_left > tol*(smax + fabs(Fn*tc->invA)) &&
       tc->kRJ*tc->kRJ*Mb2 < (1.0 - tol)*s_left*s_left &&
       t_left > tol*(tmax + tc->kRJ*fabs(twist_mag)) &&
-      Ft2*tc->invA*tc->invA < (1.0 - tol)*t_left*t_left;
+      Ft2*(tc->invA*tc->invA) < (1.0 - tol)*t_left*t_left;
     if (!intact) {
       double sigma,tau;
       bond_stresses(tc->A,tc->J,tc->R,Fn,sqrt(Mb2),sqrt(Ft2),twist_mag,sigma,tau);
@@ -1258,7 +1355,7 @@ void BondParallel::compute_list(int eflag)
       fdn = dc.cn*vn;
       for (int k = 0; k < 3; k++) {
         fdt[k] = dc.ct*vt[k];
-        mdw[k] = dc.ctw*wn*nrm[k] + dc.cb*wt[k];
+        mdw[k] = mad(dc.ctw*wn,nrm[k],dc.cb*wt[k]);
       }
     }
 
@@ -1267,8 +1364,8 @@ void BondParallel::compute_list(int eflag)
 
     double F1[3],M1[3];
     for (int k = 0; k < 3; k++) {
-      F1[k] = (Fn + fdn)*nrm[k] + Ft[k] + fdt[k];
-      M1[k] = Mtw[k] + Mb[k] + mdw[k];
+      F1[k] = mad(Fn + fdn,nrm[k],Ft[k]) + fdt[k];
+      M1[k] = mad(twist_mag,nrm[k],Mb[k]) + mdw[k];
     }
     // torques of F1 at ci n about i1 and of -F1 at -cj n about i2
     double nxF[3];
@@ -1278,9 +1375,9 @@ void BondParallel::compute_list(int eflag)
     double *ti = torque[i1], *tj = torque[i2];
     for (int k = 0; k < 3; k++) {
       fi[k] += F1[k];
-      ti[k] += ci*nxF[k] + M1[k];
+      ti[k] += mad(ci,nxF[k],M1[k]);
       fj[k] -= F1[k];
-      tj[k] += cj*nxF[k] - M1[k];
+      tj[k] += msub(cj,nxF[k],M1[k]);
     }
 
     if (evflag) {
@@ -1411,7 +1508,7 @@ double BondParallel::single(int type, double rsq, int i, int j, double &fforce)
   double Fn = h[BPH_R0] > 0.0 ? kn[type]*A*(r - h[BPH_R0]) : 0.0;
   if (r > 0.0) fforce = -Fn/r;
   return 0.5*Fn*Fn/(kn[type]*A) + 0.5*dot3(&h[BPH_FT],&h[BPH_FT])/(kt[type]*A) +
-    0.5*dot3(&h[BPH_MTW],&h[BPH_MTW])/(kt[type]*J) +
+    0.5*h[BPH_TWIST]*h[BPH_TWIST]/(kt[type]*J) +
     0.5*dot3(&h[BPH_MB],&h[BPH_MB])/(0.5*kn[type]*J);
 }
 

@@ -25,6 +25,14 @@ BondStyle(parallel,BondParallel)
 #include <stdio.h>
 #include "bond.h"
 
+// x86-64 built by GCC: the bond loop with four-bond blocks is compiled for
+// x86-64-v3 (AVX2, FMA) and chosen at run time (bond_parallel.cpp)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define BP_DISPATCH 1
+#else
+#define BP_DISPATCH 0
+#endif
+
 namespace LAMMPS_NS {
 
 // why a bond broke; stored in the bond's history and in the events file
@@ -71,6 +79,10 @@ class BondParallel : public Bond {
   FILE *events;
   int events_pending;      // lines written since the last fflush
   int kernel_blocks;       // 1: bonds four at a time where they allow it (default)
+#if BP_DISPATCH
+  int cpu_v3;              // the CPU runs x86-64-v3 code: the loop with blocks
+  void compute_list_v3(int);
+#endif
 
   // per bond type, derived in init_style() from the coefficients: the
   // products compute() needs for every bond (fixed bond radius only)
@@ -115,6 +127,7 @@ class BondParallel : public Bond {
   void find_slots();
   inline void entry_broke(int);
   void compute_list(int);
+  template <int BLOCKS> inline void compute_bonds(int);
   // the arrays one pass over the bond list reads, loaded once for all blocks
   struct PassArrays {
     int **bondlist;

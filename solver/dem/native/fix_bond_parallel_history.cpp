@@ -111,14 +111,17 @@ int FixBondParallelHistory::unpack_exchange(int nlocal, double *buf)
 }
 
 /* ----------------------------------------------------------------------
-   restart record: its own length first, as Modify expects
+   restart record: its own length first, as Modify expects, then the
+   layout's tag (-BPH_NHIST: a record of a build with another layout,
+   whose first value is a bond length >= 0, is refused, not misread)
 ------------------------------------------------------------------------- */
 
 int FixBondParallelHistory::pack_restart(int i, double *buf)
 {
-  buf[0] = static_cast<double>(nvalues+1);
-  memcpy(&buf[1],hist[i],nvalues*sizeof(double));
-  return nvalues+1;
+  buf[0] = static_cast<double>(nvalues+2);
+  buf[1] = -static_cast<double>(BPH_NHIST);
+  memcpy(&buf[2],hist[i],nvalues*sizeof(double));
+  return nvalues+2;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -129,8 +132,11 @@ void FixBondParallelHistory::unpack_restart(int nlocal, int nth)
 
   int m = 0;
   for (int i = 0; i < nth; i++) m += static_cast<int> (extra[nlocal][m]);
-  int nstored = static_cast<int> (extra[nlocal][m]) - 1;
-  m++;
+  int nstored = static_cast<int> (extra[nlocal][m]) - 2;
+  if (nstored < 0 || extra[nlocal][m+1] != -static_cast<double>(BPH_NHIST))
+    error->one(FLERR,"Fix bond/parallel/history: the restart file's bond history has "
+               "another layout (written by another build); start from the data file");
+  m += 2;
 
   // a restart written with fewer bond slots per atom fills the first ones
   set_arrays(nlocal);
@@ -142,14 +148,14 @@ void FixBondParallelHistory::unpack_restart(int nlocal, int nth)
 
 int FixBondParallelHistory::size_restart(int /*nlocal*/)
 {
-  return nvalues+1;
+  return nvalues+2;
 }
 
 /* ---------------------------------------------------------------------- */
 
 int FixBondParallelHistory::maxsize_restart()
 {
-  return nvalues+1;
+  return nvalues+2;
 }
 
 /* ---------------------------------------------------------------------- */

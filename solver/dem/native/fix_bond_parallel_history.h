@@ -26,13 +26,15 @@ FixStyle(bond/parallel/history,FixBondParallelHistory)
 namespace LAMMPS_NS {
 
 // layout of one bond's history: NHIST doubles per bond slot
+// (the first 8 values are what a step reads and writes: the four-bond
+// blocks move them as two 4 x 4 transposes)
 enum {BPH_R0 = 0,        // bond length at formation, 0 = not yet formed
       BPH_FT = 1,        // accumulated shear force vector (3)
-      BPH_MTW = 4,       // accumulated twisting moment vector (3)
-      BPH_MB = 7,        // accumulated bending moment vector (3)
-      BPH_STATE = 10,    // 0 intact, else BondParallel break mode
-      BPH_KINK = 11,     // rotation accumulated past the kink moment, rad
-      BPH_NHIST = 12};
+      BPH_MB = 4,        // accumulated bending moment vector (3)
+      BPH_TWIST = 7,     // accumulated twisting moment about the axis, signed
+      BPH_STATE = 8,     // 0 intact, else BondParallel break mode
+      BPH_KINK = 9,      // rotation accumulated past the kink moment, rad
+      BPH_NHIST = 10};
 
 // The history lives with the atom that stores the bond (newton_bond on:
 // exactly one atom per bond), slot m of atom i for bond m of atom i.
@@ -82,5 +84,10 @@ class FixBondParallelHistory : public Fix {
 E: Fix bond/parallel/history requires an atom style with bonds
 
 The bond history is kept per bond slot; use atom_style hybrid granular bond.
+
+E: Fix bond/parallel/history: the restart file's bond history has another layout (written by another build); start from the data file
+
+Each restart record carries the layout of its bond history; a build that
+stores it otherwise cannot read it.
 
 */
