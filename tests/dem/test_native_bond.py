@@ -480,13 +480,15 @@ def _tumbling_chains(tmp_path: Path, chains: int = 8, n: int = 12, *,
 def test_four_bond_blocks_equal_the_scalar_loop_bit_for_bit(
     binary: Path, tmp_path: Path, kink: str, order: str
 ) -> None:
-    """The default kernel computes bonds four at a time; `kernel scalar` one at a time. With
-    bonds that bend, twist, break (and kink) during the run, both give the same positions,
-    velocities and spins to the last bit, and the same break events: with the atoms of each
-    block's bonds in chain order (loaded as whole rows) and not (gathered one by one)."""
+    """The default kernel computes bonds four at a time; `kernel scalar` one at a time, and
+    `kernel baseline` one at a time in the loop built for a CPU without x86-64-v3 (libm's
+    fma in place of the FMA instruction). With bonds that bend, twist, break (and kink)
+    during the run, all give the same positions, velocities and spins to the last bit, and
+    the same break events: with the atoms of each block's bonds in chain order (loaded as
+    whole rows) and not (gathered one by one)."""
     _tumbling_chains(tmp_path, reversed_bonds=order == "gathered")
     dumps = {}
-    for kernel in ("blocks", "scalar"):
+    for kernel in ("blocks", "scalar", "baseline"):
         deck = tmp_path / f"in.{kernel}"
         deck.write_text(
             HEADER
@@ -507,12 +509,12 @@ write_dump all custom {kernel}.dump id x y z vx vy vz omegax omegay omegaz modif
         run_liggghts(deck, tmp_path, timeout_s=60, binary=binary, log_name=f"log.{kernel}")
         dumps[kernel] = (tmp_path / f"{kernel}.dump").read_text().splitlines()[9:]
     broken = events(tmp_path / "blocks.events")
-    assert broken == events(tmp_path / "scalar.events")
+    assert broken == events(tmp_path / "scalar.events") == events(tmp_path / "baseline.events")
     assert 0 < len(broken) < 88 * 0.8  # some bonds broke, most did not
     if kink:
         assert any(e["mode"] == "kink" for e in broken)
     assert len(dumps["blocks"]) == 96
-    assert dumps["blocks"] == dumps["scalar"]
+    assert dumps["blocks"] == dumps["scalar"] == dumps["baseline"]
 
 
 def test_four_bond_blocks_equal_the_scalar_loop_in_a_straw_heap(

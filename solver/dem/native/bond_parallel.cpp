@@ -205,6 +205,7 @@ BondParallel::BondParallel(LAMMPS *lmp) : Bond(lmp)
   events = NULL;
   events_pending = 0;
   kernel_blocks = 1;
+  kernel_baseline = 0;
 #if BP_DISPATCH
   cpu_v3 = __builtin_cpu_supports("x86-64-v3") != 0;
 #endif
@@ -270,8 +271,10 @@ void BondParallel::settings(int narg, char **arg)
       iarg += 2;
     } else if (strcmp(arg[iarg],"kernel") == 0) {
       if (iarg+2 > narg) error->all(FLERR,"Illegal bond_style parallel command");
+      kernel_baseline = 0;
       if (strcmp(arg[iarg+1],"blocks") == 0) kernel_blocks = 1;
       else if (strcmp(arg[iarg+1],"scalar") == 0) kernel_blocks = 0;
+      else if (strcmp(arg[iarg+1],"baseline") == 0) kernel_blocks = 0, kernel_baseline = 1;
       else error->all(FLERR,"Illegal bond_style parallel command");
       iarg += 2;
     } else error->all(FLERR,"Illegal bond_style parallel command");
@@ -1134,7 +1137,7 @@ int BondParallel::block4_of(const PassArrays &pa, int n0, double dt, const int c
 void BondParallel::compute_list(int eflag)
 {
 #if BP_DISPATCH
-  if (cpu_v3) compute_list_v3(eflag);
+  if (cpu_v3 && !kernel_baseline) compute_list_v3(eflag);
   else compute_bonds<0>(eflag);
 #else
   compute_bonds<1>(eflag);

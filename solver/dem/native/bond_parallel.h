@@ -79,6 +79,7 @@ class BondParallel : public Bond {
   FILE *events;
   int events_pending;      // lines written since the last fflush
   int kernel_blocks;       // 1: bonds four at a time where they allow it (default)
+  int kernel_baseline;     // 1: the loop for any CPU (libm's fma), even on x86-64-v3
 #if BP_DISPATCH
   int cpu_v3;              // the CPU runs x86-64-v3 code: the loop with blocks
   void compute_list_v3(int);
@@ -176,7 +177,7 @@ single cutoff C) to more than the longest bond plus a margin.
 
 E: Illegal bond_style parallel command
 
-bond_style parallel [events FILE] [kernel blocks|scalar]
+bond_style parallel [events FILE] [kernel blocks|scalar|baseline]
 
 E: Incorrect args for bond coefficients
 
