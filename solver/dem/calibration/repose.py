@@ -45,8 +45,9 @@ CYLINDER_RADIUS_PIECES = 2.2
 """Cylinder radius in piece lengths: a few pieces across, several layers high."""
 IMPACT_VELOCITY = 1.0  # m/s, fall speed of a piece in the heap, for the contact limit
 HEAP_SPACING_RADII = 6.0
-"""Distance between neighbouring heaps' centres, in cylinder radii: a dry heap spreads to
-about 2.5 radii (measured at smoke), so neighbours stay apart."""
+"""Distance between neighbouring heaps' centres, in cylinder radii. Measured at smoke (12
+heaps): a dry heap's farthest sphere lies 2.7 radii from its axis on average, 3.3 at most
+(2.3 / 3.1 at 0.05 J/m^2), so only a stray piece of one heap could reach another's."""
 SETTLE_S = 0.15
 COLLAPSE_S = 0.45
 FINAL_DUMP = "heap.dump"
