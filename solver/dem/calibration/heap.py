@@ -58,6 +58,20 @@ def heap_profile(xyz: NDArray[np.float64], radii: NDArray[np.float64], floor_z: 
     return HeapProfile(radius=mids, height=height, angle_deg=angle, flank=(r_hi, r_lo))
 
 
+def mean_profile(profiles: list[HeapProfile]) -> tuple[NDArray[np.float64],
+                                                        NDArray[np.float64]]:
+    """Ring radii and the heaps' mean top surface, ring by ring (rings of one width from each
+    heap's own centre, so ring k is the same radius in all; NaN where no heap has a sphere)."""
+    longest = max(profiles, key=lambda p: len(p.radius))
+    heights = np.full((len(profiles), len(longest.radius)), np.nan)
+    for k, p in enumerate(profiles):
+        heights[k, :len(p.height)] = p.height
+    seen = np.isfinite(heights)
+    counts = seen.sum(axis=0)
+    total = np.where(seen, heights, 0.0).sum(axis=0)
+    return longest.radius, np.where(counts > 0, total / np.maximum(counts, 1), np.nan)
+
+
 def _crossing(r: NDArray[np.float64], h: NDArray[np.float64], level: float) -> float | None:
     """Radius where the non-increasing h first falls below ``level`` (linear between rings)."""
     below = np.nonzero(h < level)[0]

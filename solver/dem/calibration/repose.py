@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from solver.dem.calibration import deckparts as dp
-from solver.dem.calibration.heap import heap_profile
+from solver.dem.calibration.heap import heap_profile, mean_profile
 from solver.dem.calibration.plots import plot_curve
 from solver.dem.calibration.presets import CalibrationFidelity
 from solver.dem.calibration.results import VirtualTestResult, write_csv
@@ -60,12 +60,15 @@ class ReposePlan:
     surface_energy: float
     cohesion: float  # sjkr2 k, J/m^3
     pieces: list[np.ndarray]  # heap after heap, ``pieces_per_heap`` each
-    pieces_per_heap: int
     centres: list[tuple[float, float]]  # each heap's cylinder axis (x, y), m
     cylinder_radius: float
     dt: float
     settle_steps: int
     collapse_steps: int
+
+    @property
+    def pieces_per_heap(self) -> int:
+        return len(self.pieces) // len(self.centres)
 
 
 def _piece_chain(params: DemParameters, fid: CalibrationFidelity) -> StrawChain:
@@ -131,7 +134,7 @@ def plan_repose(params: DemParameters, fid: CalibrationFidelity, *,
         heap = _lattice(chain, fid.heap_pieces, radius, rng)
         pieces += [p + np.array([cx, cy, 0.0]) for p in heap]
     return ReposePlan(chain=chain, params=params, surface_energy=gamma, cohesion=cohesion,
-                      pieces=pieces, pieces_per_heap=fid.heap_pieces, centres=centres,
+                      pieces=pieces, centres=centres,
                       cylinder_radius=radius, dt=dt,
                       settle_steps=math.ceil(SETTLE_S / dt), collapse_steps=math.ceil(
                           COLLAPSE_S / dt))
@@ -191,17 +194,7 @@ def run_repose(params: DemParameters, fid: CalibrationFidelity, workdir: Path, *
     angles = np.array([p.angle_deg for p in profiles])
     angle = float(angles.mean())
     se = float(angles.std(ddof=1) / math.sqrt(len(angles))) if len(angles) > 1 else math.nan
-    # the mean profile: ring by ring over the heaps (rings are the same widths from each
-    # heap's own centre)
-    rings = max(len(p.radius) for p in profiles)
-    heights = np.full((len(profiles), rings), np.nan)
-    for k, p in enumerate(profiles):
-        heights[k, :len(p.height)] = p.height
-    seen = np.isfinite(heights)
-    counts = seen.sum(axis=0)
-    mean_height = np.where(counts > 0, np.where(seen, heights, 0.0).sum(axis=0)
-                           / np.maximum(counts, 1), np.nan)
-    mids = (np.arange(rings) + 0.5) * plan.chain.contact_radius
+    mids, mean_height = mean_profile(profiles)
     rows = [[float(r) * 1e3, float(h) * 1e3] for r, h in zip(mids, mean_height, strict=True)
             if math.isfinite(h)]
     flank = (float(np.mean([p.flank[0] for p in profiles])),
