@@ -48,6 +48,9 @@ HEAP_SPACING_RADII = 6.0
 """Distance between neighbouring heaps' centres, in cylinder radii. Measured at smoke (12
 heaps): a dry heap's farthest sphere lies 2.7 radii from its axis on average, 3.3 at most
 (2.3 / 3.1 at 0.05 J/m^2), so only a stray piece of one heap could reach another's."""
+PACKING_SEED = 0
+"""Seed of the heaps' packings (each lattice turned and shifted at random): fixed, so a
+repose run, and a calibration made of them, repeats."""
 SETTLE_S = 0.15
 COLLAPSE_S = 0.45
 FINAL_DUMP = "heap.dump"
@@ -120,14 +123,14 @@ def _heap_centres(heaps: int, spacing: float) -> list[tuple[float, float]]:
 
 def plan_repose(params: DemParameters, fid: CalibrationFidelity, *,
                 surface_energy: float | None = None,
-                time_step: float | None = None, seed: int = 0) -> ReposePlan:
+                time_step: float | None = None) -> ReposePlan:
     chain = _piece_chain(params, fid)
     gamma = params.jkr_surface_energy_straw_straw if surface_energy is None else surface_energy
     cohesion = dp.cohesion_density(params, chain, gamma)
     report = chain_time_steps(chain, params, IMPACT_VELOCITY)
     dt = choose_time_step(report, time_step)
     radius = CYLINDER_RADIUS_PIECES * chain.length
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(PACKING_SEED)
     centres = _heap_centres(fid.repose_heaps, HEAP_SPACING_RADII * radius)
     pieces = []
     for cx, cy in centres:

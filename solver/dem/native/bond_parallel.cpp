@@ -110,11 +110,6 @@ static inline void cross3(const double *a, const double *b, double *c)
   c[2] = msub(a[0],b[1],a[1]*b[0]);
 }
 
-static inline double len3(const double *a)
-{
-  return sqrt(dot3(a,a));
-}
-
 /* ----------------------------------------------------------------------
    keep a stored vector perpendicular to the new bond axis n: project out
    the axial part, restore the magnitude (the bond turned, it did not
@@ -204,8 +199,7 @@ BondParallel::BondParallel(LAMMPS *lmp) : Bond(lmp)
   events_file = NULL;
   events = NULL;
   events_pending = 0;
-  kernel_blocks = 1;
-  kernel_baseline = 0;
+  kernel = KERNEL_BLOCKS;
 #if BP_DISPATCH
   cpu_v3 = __builtin_cpu_supports("x86-64-v3") != 0;
 #endif
@@ -254,9 +248,10 @@ BondParallel::~BondParallel()
 }
 
 /* ----------------------------------------------------------------------
-   bond_style parallel [events FILE] [kernel blocks|scalar]
+   bond_style parallel [events FILE] [kernel blocks|scalar|baseline]
    (kernel scalar: one bond at a time, the reference the four-bond blocks
-   are tested against; both give the same result, bit for bit)
+   are tested against; baseline: the loop for any CPU, even on x86-64-v3;
+   all three give the same result, bit for bit)
 ------------------------------------------------------------------------- */
 
 void BondParallel::settings(int narg, char **arg)
@@ -271,10 +266,9 @@ void BondParallel::settings(int narg, char **arg)
       iarg += 2;
     } else if (strcmp(arg[iarg],"kernel") == 0) {
       if (iarg+2 > narg) error->all(FLERR,"Illegal bond_style parallel command");
-      kernel_baseline = 0;
-      if (strcmp(arg[iarg+1],"blocks") == 0) kernel_blocks = 1;
-      else if (strcmp(arg[iarg+1],"scalar") == 0) kernel_blocks = 0;
-      else if (strcmp(arg[iarg+1],"baseline") == 0) kernel_blocks = 0, kernel_baseline = 1;
+      if (strcmp(arg[iarg+1],"blocks") == 0) kernel = KERNEL_BLOCKS;
+      else if (strcmp(arg[iarg+1],"scalar") == 0) kernel = KERNEL_SCALAR;
+      else if (strcmp(arg[iarg+1],"baseline") == 0) kernel = KERNEL_BASELINE;
       else error->all(FLERR,"Illegal bond_style parallel command");
       iarg += 2;
     } else error->all(FLERR,"Illegal bond_style parallel command");
@@ -1137,7 +1131,7 @@ int BondParallel::block4_of(const PassArrays &pa, int n0, double dt, const int c
 void BondParallel::compute_list(int eflag)
 {
 #if BP_DISPATCH
-  if (cpu_v3 && !kernel_baseline) compute_list_v3(eflag);
+  if (cpu_v3 && kernel != KERNEL_BASELINE) compute_list_v3(eflag);
   else compute_bonds<0>(eflag);
 #else
   compute_bonds<1>(eflag);
@@ -1176,7 +1170,7 @@ inline void BondParallel::compute_bonds(int eflag)
   // four bonds at a time where they allow it, else one
 
   if (nbondlist == 0) return;      // (and the arrays below may not exist)
-  const int blocks = BLOCKS && kernel_blocks && !evflag;
+  const int blocks = BLOCKS && kernel == KERNEL_BLOCKS && !evflag;
   // per-atom arrays are one block of 3 doubles per atom (Memory::grow), so
   // atom i's row is base + 3 i: no row pointer to load per atom
   const PassArrays pa = {bondlist, x[0], v[0], omega[0], radius, rmass, f[0], torque[0],

@@ -78,8 +78,10 @@ class BondParallel : public Bond {
   char *events_file;       // where break events go, NULL = nowhere
   FILE *events;
   int events_pending;      // lines written since the last fflush
-  int kernel_blocks;       // 1: bonds four at a time where they allow it (default)
-  int kernel_baseline;     // 1: the loop for any CPU (libm's fma), even on x86-64-v3
+  // blocks: bonds four at a time where they allow it (default); scalar: one
+  // at a time (the reference); baseline: the loop for any CPU (libm's fma),
+  // even on x86-64-v3
+  enum Kernel { KERNEL_BLOCKS, KERNEL_SCALAR, KERNEL_BASELINE } kernel;
 #if BP_DISPATCH
   int cpu_v3;              // the CPU runs x86-64-v3 code: the loop with blocks
   void compute_list_v3(int);
