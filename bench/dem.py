@@ -2,8 +2,9 @@
 
 1. Sweep (``--sweep``): rotor speed 1800/2000/2200 rpm at 1.0 m/s, 10 cm, and forward speed
    0.8/1.2 m/s at 2000 rpm (``--factor C``: clearance 8/10/12 cm at 2000 rpm, 1.0 m/s
-   instead), for the default straw (the study's, as EDEM ran it:
-   docs/straw-model.md section 3) and, with ``--weak F``, also for a straw whose table
+   instead; ``--factor A-wide``: rotor speed 1600/2400 rpm, the study's single-factor
+   range), for the default straw (the study's, as EDEM ran it: docs/straw-model.md
+   section 3) and, with ``--weak F``, also for a straw whose table
    strengths are scaled by F, at ``--fidelity`` (default bench). Prints chopping rate,
    throwing CV (and the CV counting noise alone would give), torque and power mean/peak,
    bonds broken, retained mass, status; then, per response, its least-squares trend with
@@ -17,8 +18,8 @@
    particle-step of our deck against the bare bonded-straw deck (the same straws, bonds and
    contacts, released together on a plane: no meshes, no feed loop, no output).
 
-Usage: python -m bench.dem [--sweep [--factor A|B|C] [--seeds N] [--first-seed F] [--also FILE]]
-       [--collect WORK_DIR] [--cost] [--jobs 2] [--out bench/results/dem.json]
+Usage: python -m bench.dem [--sweep [--factor A|B|C|A-wide] [--seeds N] [--first-seed F]
+       [--also FILE]] [--collect WORK_DIR] [--cost] [--jobs 2] [--out bench/results/dem.json]
 """
 
 from __future__ import annotations
@@ -49,6 +50,10 @@ POINTS = [(1800, 1.0, 10.0), (2000, 1.0, 10.0), (2200, 1.0, 10.0), (2000, 0.8, 1
           (2000, 1.2, 10.0)]
 CLEARANCE_POINTS = [(2000, 1.0, 8.0), (2000, 1.0, 10.0), (2000, 1.0, 12.0)]
 """The study's clearance levels at the centre of A and B (its BBD runs them at 8 / 10 / 12 cm)."""
+WIDE_ROTOR_POINTS = [(1600, 1.0, 10.0), (2400, 1.0, 10.0)]
+"""The ends of the study's single-factor range of A (1600-2400 rpm, tried before its BBD),
+at the centre of B and C. Why: twice the BBD's lever arm halves the error of R1's slope for
+the same runs, and R1's scatter between seeds is as large as its rise over 1800-2200."""
 CENTRE = {"rotor_speed_rpm": 2000, "forward_speed_m_s": 1.0, "clearance_cm": 10.0}
 """Where the factors not swept in a trend are held."""
 KEYS = ("chopping_rate_pct", "chopping_rate_basis", "straws_sampled",
@@ -103,7 +108,7 @@ def collect(work: Path) -> list[dict[str, Any]]:
 
 FACTOR_POINTS = {"A": [p for p in POINTS if p[1] == 1.0],
                  "B": [p for p in POINTS if p[0] == 2000], "C": CLEARANCE_POINTS,
-                 "both": POINTS}
+                 "A-wide": WIDE_ROTOR_POINTS, "both": POINTS}
 
 
 def sweep(fidelity: str, weak: float | None, jobs: int, work: Path, *, seeds: int = 1,
@@ -338,8 +343,8 @@ def main() -> int:
     ap.add_argument("--first-seed", type=int, default=1, help="F: the first seed")
     ap.add_argument("--factor", choices=tuple(FACTOR_POINTS), default="both",
                     help="sweep only the rotor-speed (A), the forward-speed (B) or the "
-                         "clearance (C: 8 / 10 / 12 cm at 2000 rpm, 1.0 m/s) points; both: "
-                         "A and B")
+                         "clearance (C: 8 / 10 / 12 cm at 2000 rpm, 1.0 m/s) points; A-wide: "
+                         "1600 / 2400 rpm at 1.0 m/s, 10 cm; both: A and B")
     ap.add_argument("--also", type=Path, action="append", default=[],
                     help="a JSON this command wrote earlier: its sweep rows join the table "
                          "and the trends (replicates run at another time)")
