@@ -12,6 +12,7 @@ from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
 from api import errors
+from api.finite import FiniteNumbers
 from api.limits import BodySizeLimit
 from api.routes import events, health, results, runs, schedules, studies
 from solver import __version__
@@ -39,6 +40,7 @@ def create_app(settings: Settings | None = None, *, migrate: bool = True) -> Fas
     errors.install(app)
     for module in (studies, runs, results, events, schedules, health):
         app.include_router(module.router)
+    app.add_middleware(FiniteNumbers)  # inside the size limit: it buffers the body
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
 
     def openapi() -> dict[str, Any]:

@@ -29,7 +29,10 @@ def get_session(
 ) -> Iterator[Session]:
     """One session per request; committed when the handler returns without error.
 
-    Reads (GET) get a reader session that never waits for writers on SQLite.
+    The dependency is function-scoped (``SessionDep``): its commit runs when the handler
+    returns and before the response is sent, so a commit that fails is the client's 500,
+    never a 201 for something that does not exist, and a client that reads right after a
+    write sees it. Reads (GET) get a reader session that never waits for writers on SQLite.
     """
     readonly = request.method in ("GET", "HEAD")
     with session_scope(settings.database_url, readonly=readonly) as session:
@@ -37,7 +40,7 @@ def get_session(
 
 
 def get_principal(
-    session: Annotated[Session, Depends(get_session)],
+    session: Annotated[Session, Depends(get_session, scope="function")],
     x_api_key: Annotated[str | None, Header()] = None,
     authorization: Annotated[str | None, Header()] = None,
 ) -> Principal:
@@ -56,6 +59,6 @@ def get_principal(
 
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
-SessionDep = Annotated[Session, Depends(get_session)]
+SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 PrincipalDep = Annotated[Principal, Depends(get_principal)]
 TasksDep = Annotated[Celery, Depends(get_tasks)]

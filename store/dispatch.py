@@ -122,7 +122,11 @@ def submit_study(
     queued in the database without a message; beat's sweeper (``worker/sweeper.py``) sends
     them after ``sweep_grace_s``.
     """
-    get_backend(study)  # an unusable simulation block is the user's error, before storing
+    # Everything that can refuse the study runs before the first write, on the document as
+    # it will be stored (the stored JSON is what workers and the sweeper read back): an
+    # error here is the user's 4xx with nothing stored.
+    get_backend(study)
+    time_limits(settings, study.model_dump(mode="json", exclude_defaults=False))
     with contextlib.ExitStack() as stack:
         if session is None:
             session = stack.enter_context(session_scope(settings.database_url))

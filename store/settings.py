@@ -56,6 +56,20 @@ class Settings(BaseSettings):
         description="how long a queued run or an analysing study may go without a live "
         "message before beat's sweeper sends it again (must cover sending a whole study)",
     )
+    lease_s: float = Field(
+        default=120.0,
+        gt=0,
+        description="how long a running run's claim lasts without a heartbeat; the sweeper "
+        "re-queues (or abandons) a run whose lease expired",
+    )
+    heartbeat_s: float | None = Field(
+        default=None, gt=0, description="lease renewal interval; default lease_s / 4"
+    )
+    result_write_retries: int = Field(
+        default=6, ge=0, le=20, description="tries of a run's final result write on a "
+        "database error, with doubling backoff (the simulation is not re-run)"
+    )
+    result_write_backoff_s: float = Field(default=1.0, ge=0)
     data_root: Path | None = Field(
         default=None,
         description="the only directory REST study documents may name files in (surrogate "
@@ -73,6 +87,10 @@ class Settings(BaseSettings):
                 "re-delivers runs that are still running"
             )
         return self
+
+    @property
+    def heartbeat_interval_s(self) -> float:
+        return self.heartbeat_s or self.lease_s / 4
 
     @property
     def broker_visibility_timeout_s(self) -> float:

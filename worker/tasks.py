@@ -8,6 +8,8 @@ runs the point again under a new claim and writes the result once.
 from __future__ import annotations
 
 import logging
+import math
+import time
 import uuid
 from pathlib import Path
 from typing import Any
@@ -15,7 +17,8 @@ from typing import Any
 from celery import Celery, Task
 from celery.exceptions import SoftTimeLimitExceeded
 from sqlalchemy import select
-from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import DBAPIError, OperationalError, SQLAlchemyError
+from sqlalchemy.orm import Session
 
 from solver import pipeline
 from solver.backends import get_backend
@@ -99,24 +102,8 @@ def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int
         outcome = procgroup.Outcome(
             "timeout", run_limit, message="Celery soft time limit reached; the run was stopped"
         )
-    with session_scope(url) as session:
-        if outcome.kind == "ok":
-            assert outcome.result is not None
-            settled = run_store.complete(session, claim, outcome.result, outcome.duration_s)
-        elif outcome.kind == "cancelled":
-            settled = run_store.cancelled(session, claim, outcome.duration_s)
-        else:
-            final = not outcome.retryable or claim.attempt > settings.max_retries
-            settled = run_store.fail(
-                session,
-                claim,
-                reason=outcome.message,
-                log_tail=outcome.log_tail,
-                final=final,
-                duration_s=outcome.duration_s,
-                max_failure_rate=settings.max_failure_rate,
-                min_failures_to_stop=settings.min_failures_to_stop,
-            )
+    outcome = _refuse_non_finite(outcome)
+    settled = _record(settings, claim, outcome)
     if settled is run_store.Settled.analyse:
         enqueue_analysis(app, settings, claim.study_id)
     if outcome.kind in ("error", "crashed", "timeout") and settled is run_store.Settled.open:
@@ -126,6 +113,75 @@ def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int
             raise task.retry(countdown=countdown, max_retries=None)
     log.info("run %s of study %s: %s (%s)", claim.run_no, claim.study_id, outcome.kind, settled)
     return f"{outcome.kind}:{settled.value}"
+
+
+def _refuse_non_finite(outcome: procgroup.Outcome) -> procgroup.Outcome:
+    """A result with NaN or infinity is the simulation's failure, not a result to store."""
+    if outcome.kind != "ok" or outcome.result is None:
+        return outcome
+    bad = sorted(k for k, v in outcome.result.items() if not math.isfinite(v))
+    if not bad:
+        return outcome
+    return procgroup.Outcome(
+        "error",
+        outcome.duration_s,
+        message=f"the simulation returned a non-finite value for {', '.join(bad)}",
+        retryable=False,
+    )
+
+
+def _write_outcome(
+    session: Session, settings: Settings, claim: run_store.Claim, outcome: procgroup.Outcome
+) -> run_store.Settled:
+    if outcome.kind == "ok":
+        assert outcome.result is not None
+        return run_store.complete(session, claim, outcome.result, outcome.duration_s)
+    if outcome.kind == "cancelled":
+        return run_store.cancelled(session, claim, outcome.duration_s)
+    final = not outcome.retryable or claim.attempt > settings.max_retries
+    return run_store.fail(
+        session,
+        claim,
+        reason=outcome.message,
+        log_tail=outcome.log_tail,
+        final=final,
+        duration_s=outcome.duration_s,
+        max_failure_rate=settings.max_failure_rate,
+        min_failures_to_stop=settings.min_failures_to_stop,
+    )
+
+
+def _record(
+    settings: Settings, claim: run_store.Claim, outcome: procgroup.Outcome
+) -> run_store.Settled:
+    """Store the run's outcome, whatever the database does.
+
+    A lost connection (``OperationalError``: the database restarting, a blip) is retried
+    with doubling backoff, ``result_write_retries`` times: the simulation is not run again
+    for it. Any other refusal (the store rejecting a value) marks the run abandoned with
+    the reason, so it is never left ``running``. When every try failed the error goes up;
+    the run's lease then expires and the sweeper re-queues it.
+    """
+    delay = settings.result_write_backoff_s
+    for tries_left in range(settings.result_write_retries, -1, -1):
+        try:
+            with session_scope(settings.database_url) as session:
+                return _write_outcome(session, settings, claim, outcome)
+        except OperationalError:
+            if tries_left == 0:
+                raise
+            log.warning("run %s: storing its outcome failed; again in %g s", claim.run_no, delay)
+            time.sleep(delay)
+            delay = min(2 * delay, 30.0)
+        except SQLAlchemyError as err:
+            reason = f"the run's result could not be stored: {type(err).__name__}: " + (
+                str(err.orig) if isinstance(err, DBAPIError) else str(err)
+            ).splitlines()[0]
+            log.error("run %s of study %s: %s", claim.run_no, claim.study_id, reason)
+            refused = procgroup.Outcome("error", outcome.duration_s, message=reason)
+            with session_scope(settings.database_url) as session:
+                return _write_outcome(session, settings, claim, refused)
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
 def _analyse_and_report(study: Study, table: ResultsTable, report: Path) -> dict[str, Any]:

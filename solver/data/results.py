@@ -129,8 +129,8 @@ def parse_number(text: str | None, line: int, column: str, *, allow_missing: boo
         v = float(s)
     except ValueError:
         raise InputError(f"line {line}: {s!r} is not a number", field=f"results.{column}") from None
-    if not math.isfinite(v):
-        if allow_missing:
+    if not math.isfinite(v):  # "inf", "1e999": a value, but not one to fit (NaN is missing)
+        if allow_missing and math.isnan(v):
             return math.nan
         raise InputError(f"line {line}: {s!r} is not a finite number", field=f"results.{column}")
     return v
