@@ -8,6 +8,7 @@ documents and results stay in the database and run directories (nothing large in
 from __future__ import annotations
 
 import contextlib
+import secrets
 from collections.abc import Iterable
 
 from celery import Celery
@@ -25,14 +26,23 @@ SIMULATE_TASK = "demdoe.simulate_run"
 ANALYSE_TASK = "demdoe.analyse_study"
 
 
-def run_task_id(prefix: str, study_id: int, run_no: int) -> str:
+def run_task_id(prefix: str, study_id: int, run_no: int, nonce: str | None) -> str:
     """One id per (deployment, study, run): revoking and tracing a run need no lookup table.
 
     The queue prefix is part of it because revokes are broadcast to every worker on the
     broker: without it, cancelling study 12 of one deployment would drop study 12's runs
-    of another deployment sharing the Redis.
+    of another deployment sharing the Redis. The study's random ``task_nonce`` is part of
+    it because workers remember revoked ids: a study that got the id of a deleted one (a
+    database made anew, or SQLite before AUTOINCREMENT) must not meet its revokes. Studies
+    stored before the nonce existed have none and keep the old form.
     """
+    if nonce:
+        return f"{prefix}-study-{study_id}-{nonce}-run-{run_no}"
     return f"{prefix}-study-{study_id}-run-{run_no}"
+
+
+def new_task_nonce() -> str:
+    return secrets.token_hex(4)
 
 
 def analysis_task_id(prefix: str, study_id: int) -> str:
@@ -70,6 +80,8 @@ def enqueue_runs(
     study_id: int,
     runs: Iterable[tuple[int, int]],
     document: dict[str, object],
+    *,
+    nonce: str | None,
 ) -> int:
     """Send one simulation task per (run id, run no); returns how many were sent."""
     _, soft, hard = time_limits(settings, document)
@@ -78,7 +90,7 @@ def enqueue_runs(
         app.send_task(
             SIMULATE_TASK,
             args=[run_id],
-            task_id=run_task_id(settings.queue_prefix, study_id, run_no),
+            task_id=run_task_id(settings.queue_prefix, study_id, run_no, nonce),
             queue=settings.simulation_queue,
             soft_time_limit=soft,
             time_limit=hard,
@@ -97,10 +109,10 @@ def enqueue_analysis(app: Celery, settings: Settings, study_id: int) -> None:
 
 
 def revoke_runs(
-    app: Celery, settings: Settings, study_id: int, run_nos: Iterable[int]
+    app: Celery, settings: Settings, study_id: int, run_nos: Iterable[int], *, nonce: str | None
 ) -> None:
     """Drop queued messages of these runs (workers also refuse them via the DB claim)."""
-    ids = [run_task_id(settings.queue_prefix, study_id, n) for n in run_nos]
+    ids = [run_task_id(settings.queue_prefix, study_id, n, nonce) for n in run_nos]
     if ids:
         app.control.revoke(ids)
 
@@ -138,6 +150,7 @@ def submit_study(
             schedule_id=schedule_id,
             name=name,
         )
+        row.task_nonce = nonce = new_task_nonce()
         study_id = row.id
         document = row.document
         runs = [
@@ -147,5 +160,5 @@ def submit_study(
             )
         ]
         session.commit()
-    enqueue_runs(app, settings, study_id, runs, document)
+    enqueue_runs(app, settings, study_id, runs, document, nonce=nonce)
     return study_id

@@ -380,6 +380,7 @@ class Requeued:
     run_id: int
     run_no: int
     document: dict[str, Any]
+    nonce: str | None
 
 
 def retry_run(session: Session, study_id: int, run_no: int) -> Requeued | None:
@@ -422,4 +423,6 @@ def retry_run(session: Session, study_id: int, run_no: int) -> Requeued | None:
     run.reason = None
     events.record(session, study_id, "run", RunState.queued.value, run_no)
     session.flush()
-    return Requeued(run_id=run.id, run_no=run.run_no, document=study.document)
+    return Requeued(
+        run_id=run.id, run_no=run.run_no, document=study.document, nonce=study.task_nonce
+    )

@@ -27,6 +27,7 @@ class WaitingRun:
     run_id: int
     run_no: int
     document: dict[str, Any]
+    nonce: str | None
 
 
 def queued_runs_before(session: Session, cutoff: datetime) -> list[WaitingRun]:
@@ -35,7 +36,7 @@ def queued_runs_before(session: Session, cutoff: datetime) -> list[WaitingRun]:
     A cancelled or finished study's queued runs are not work (the claim would refuse them).
     """
     rows = session.execute(
-        select(Run.study_id, Run.id, Run.run_no, Study.document)
+        select(Run.study_id, Run.id, Run.run_no, Study.document, Study.task_nonce)
         .join(Study, Study.id == Run.study_id)
         .where(
             Run.state == RunState.queued.value,
@@ -46,7 +47,7 @@ def queued_runs_before(session: Session, cutoff: datetime) -> list[WaitingRun]:
         )
         .order_by(Run.study_id, Run.run_no)
     ).all()
-    return [WaitingRun(int(s), int(r), int(n), dict(d)) for s, r, n, d in rows]
+    return [WaitingRun(int(s), int(r), int(n), dict(d), c) for s, r, n, d, c in rows]
 
 
 def analysing_before(session: Session, cutoff: datetime) -> list[int]:

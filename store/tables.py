@@ -57,8 +57,13 @@ class Base(DeclarativeBase):
     }
 
 
+# SQLite AUTOINCREMENT: a deleted newest row's id is never handed out again (migration 0002).
+NO_REUSE: dict[str, Any] = {"sqlite_autoincrement": True}
+
+
 class ApiKey(Base):
     __tablename__ = "api_keys"
+    __table_args__ = (NO_REUSE,)
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     prefix: Mapped[str] = mapped_column(String(16), unique=True)
     secret_hash: Mapped[str] = mapped_column(String(64))
@@ -80,8 +85,9 @@ class Schedule(Base):
     next_fire_at: Mapped[datetime | None] = mapped_column(default=None)
     last_fired_at: Mapped[datetime | None] = mapped_column(default=None)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    last_error: Mapped[str | None] = mapped_column(Text, default=None)
 
-    __table_args__ = (Index("ix_schedules_due", "enabled", "next_fire_at"),)
+    __table_args__ = (Index("ix_schedules_due", "enabled", "next_fire_at"), NO_REUSE)
 
 
 class Study(Base):
@@ -99,6 +105,9 @@ class Study(Base):
     )
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     finished_at: Mapped[datetime | None] = mapped_column(default=None)
+    task_nonce: Mapped[str | None] = mapped_column(String(16), default=None)
+
+    __table_args__ = (NO_REUSE,)
 
 
 class Run(Base):
@@ -123,10 +132,12 @@ class Run(Base):
     result: Mapped[dict[str, Any] | None] = mapped_column(JSON, default=None)
     reason: Mapped[str | None] = mapped_column(Text, default=None)
     log_tail: Mapped[str | None] = mapped_column(Text, default=None)
+    lease_expires_at: Mapped[datetime | None] = mapped_column(default=None)
 
     __table_args__ = (
         UniqueConstraint("study_id", "run_no", name="uq_runs_study_run"),
         Index("ix_runs_study_state", "study_id", "state"),
+        NO_REUSE,
     )
 
 
@@ -141,7 +152,7 @@ class Event(Base):
     state: Mapped[str] = mapped_column(String(16))
     at: Mapped[datetime] = mapped_column(default=utcnow)
 
-    __table_args__ = (Index("ix_events_study_id", "study_id", "id"),)
+    __table_args__ = (Index("ix_events_study_id", "study_id", "id"), NO_REUSE)
 
 
 class Analysis(Base):
@@ -155,6 +166,8 @@ class Analysis(Base):
     result: Mapped[dict[str, Any] | None] = mapped_column(JSON, default=None)
     error: Mapped[dict[str, Any] | None] = mapped_column(JSON, default=None)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+    __table_args__ = (NO_REUSE,)
 
 
 class Measurement(Base):
@@ -170,3 +183,5 @@ class Measurement(Base):
     n_rows: Mapped[int] = mapped_column(Integer)
     summary: Mapped[dict[str, Any]] = mapped_column(JSON)
     uploaded_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+    __table_args__ = (NO_REUSE,)

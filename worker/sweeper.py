@@ -106,12 +106,13 @@ def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept
         client.close()
     by_study: dict[int, list[waiting.WaitingRun]] = {}
     for r in runs:
-        if run_task_id(settings.queue_prefix, r.study_id, r.run_no) not in live:
+        if run_task_id(settings.queue_prefix, r.study_id, r.run_no, r.nonce) not in live:
             by_study.setdefault(r.study_id, []).append(r)
     for study_id, lost in by_study.items():
         try:
             enqueue_runs(
-                app, settings, study_id, [(r.run_id, r.run_no) for r in lost], lost[0].document
+                app, settings, study_id, [(r.run_id, r.run_no) for r in lost], lost[0].document,
+                nonce=lost[0].nonce,
             )
         except DemdoeError as err:  # the stored document no longer builds a backend
             log.error("study %s: cannot re-send its runs: %s", study_id, err.one_line())

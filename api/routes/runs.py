@@ -46,7 +46,7 @@ def cancel_run(
     settings: SettingsDep,
     tasks: TasksDep,
 ) -> RunOut:
-    owned_study(session, who, study_id)
+    nonce = owned_study(session, who, study_id).task_nonce
     _run(session, study_id, run_no)
     settled = run_store.cancel_run(session, study_id, run_no)
     if settled is None:
@@ -55,7 +55,7 @@ def cancel_run(
             detail={"field": "state", "message": "the run has already finished", "hint": None},
         )
     session.commit()
-    revoke_runs(tasks, settings, study_id, [run_no])
+    revoke_runs(tasks, settings, study_id, [run_no], nonce=nonce)
     if settled is run_store.Settled.analyse:
         enqueue_analysis(tasks, settings, study_id)
     session.expire_all()
@@ -98,7 +98,8 @@ def retry_run(
         raise not_found("run")
     session.commit()
     enqueue_runs(
-        tasks, settings, study_id, [(requeued.run_id, requeued.run_no)], requeued.document
+        tasks, settings, study_id, [(requeued.run_id, requeued.run_no)], requeued.document,
+        nonce=requeued.nonce,
     )
     session.expire_all()
     return RunOut.of(_run(session, study_id, run_no))

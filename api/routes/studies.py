@@ -105,7 +105,7 @@ def cancel_study(
     ).all()
     run_store.cancel_study(session, study_id)
     session.commit()
-    revoke_runs(tasks, settings, study_id, queued)
+    revoke_runs(tasks, settings, study_id, queued, nonce=row.task_nonce)
     session.refresh(row)
     return study_out(session, row)
 
@@ -118,9 +118,10 @@ def delete_study(
 ) -> Response:
     row = owned_study(session, who, study_id)
     all_runs = session.scalars(select(Run.run_no).where(Run.study_id == study_id)).all()
+    nonce = row.task_nonce
     run_store.cancel_study(session, study_id)
     session.commit()
-    revoke_runs(tasks, settings, study_id, all_runs)
+    revoke_runs(tasks, settings, study_id, all_runs, nonce=nonce)
     session.delete(row)
     session.commit()
     shutil.rmtree(study_dir(settings.runs_root, study_id), ignore_errors=True)

@@ -150,8 +150,8 @@ def test_sweeper_runs_a_study_whose_messages_were_never_sent_once(own: Service) 
         pairs = [(r.id, r.run_no) for r in s.scalars(select(Run).where(Run.study_id == sid))]
         row = s.get(StudyRow, sid)
         assert row is not None
-        document = row.document
-    enqueue_runs(app, own.settings, sid, pairs, document)
+        document, nonce = row.document, row.task_nonce
+    enqueue_runs(app, own.settings, sid, pairs, document, nonce=nonce)
     wait_for(lambda: _state(own, sid) == "done", 120, "the swept study to finish")
     assert _count(own, sid, "run", "completed") == {n: 1 for n in range(1, 18)}
     assert _count(own, sid, "study", "done") == {None: 1}
