@@ -164,6 +164,10 @@ class ScheduleOut(BaseModel):
     last_fired_at: datetime | None
     created_at: datetime
     template: dict[str, Any]
+    last_error: str | None = Field(
+        default=None,
+        description="why the last window failed to start a study; null after a success",
+    )
 
     @classmethod
     def of(cls, s: Schedule) -> ScheduleOut:
@@ -178,4 +182,5 @@ class ScheduleOut(BaseModel):
             last_fired_at=s.last_fired_at,
             created_at=s.created_at,
             template=s.template,
+            last_error=s.last_error,
         )
