@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from datetime import datetime, timedelta
 from enum import StrEnum
 from typing import Any
 
@@ -54,14 +55,19 @@ def _rowcount(result: Any) -> int:
     return int(result.rowcount) if isinstance(result, CursorResult) else 0
 
 
-def claim(session: Session, run_id: int, *, token: str, worker: str) -> Claim | None:
+def claim(
+    session: Session, run_id: int, *, token: str, worker: str, lease_s: float | None = None
+) -> Claim | None:
     """Take the run for this delivery, or ``None`` when it must not run (again).
 
     The study row is locked (FOR KEY SHARE) before the run's row is touched. Why: every
     other writer takes the study first and then its runs (``cancel_study`` holds the study
     and closes its open runs), while the claim's event row references the study and so
     waits for its lock; taking the run first made a claim and a cancel deadlock on
-    PostgreSQL (seen in CI). Key share does not hold back other claims of the study."""
+    PostgreSQL (seen in CI). Key share does not hold back other claims of the study.
+
+    ``lease_s`` starts the claim's lease (see :func:`heartbeat`); without it the run has
+    none and only the broker's redelivery can take it from a dead holder."""
     owner = select(Run.study_id).where(Run.id == run_id).scalar_subquery()
     locked = select(Study.id).where(Study.id == owner).with_for_update(read=True, key_share=True)
     if session.scalar(locked) is None:
@@ -84,6 +90,7 @@ def claim(session: Session, run_id: int, *, token: str, worker: str) -> Claim | 
             worker=worker[:200],
             started_at=utcnow(),
             reason=None,
+            lease_expires_at=_lease_end(lease_s),
         )
         .execution_options(synchronize_session=False)
     )
@@ -105,6 +112,145 @@ def claim(session: Session, run_id: int, *, token: str, worker: str) -> Claim | 
     )
 
 
+def _lease_end(lease_s: float | None) -> datetime | None:
+    return utcnow() + timedelta(seconds=lease_s) if lease_s else None
+
+
+def heartbeat(session: Session, claim: Claim, lease_s: float) -> bool:
+    """Renew the claim's lease; ``False`` when the claim is no longer held (the run was
+    claimed again, or it is no longer running): the holder must stop, writing nothing."""
+    res = session.execute(
+        update(Run)
+        .where(
+            Run.id == claim.run_id,
+            Run.state == RunState.running.value,
+            Run.claim_token == claim.token,
+        )
+        .values(lease_expires_at=_lease_end(lease_s))
+        .execution_options(synchronize_session=False)
+    )
+    return _rowcount(res) == 1
+
+
+class Poll(StrEnum):
+    """What the holder of a run learns from the store while the run executes."""
+
+    go = "go"
+    cancel = "cancel"  # the run or its study was asked to stop
+    lost = "lost"  # another delivery holds the claim now (or the run is gone)
+
+
+def poll(session: Session, claim: Claim) -> Poll:
+    """The holder's check, every poll: still ours, and still wanted?"""
+    row = session.execute(
+        select(Run.state, Run.claim_token, Run.cancel_requested, Study.cancel_requested,
+               Study.state)
+        .join(Study, Study.id == Run.study_id)
+        .where(Run.id == claim.run_id)
+    ).one_or_none()
+    if row is None:
+        return Poll.lost
+    state, token, run_flag, study_flag, study_state = row
+    if state != RunState.running.value or token != claim.token:
+        return Poll.lost
+    if run_flag or study_flag or study_state != StudyState.running.value:
+        return Poll.cancel
+    return Poll.go
+
+
+def expire_lease(
+    session: Session,
+    run_id: int,
+    token: str,
+    *,
+    final: bool,
+    reason: str,
+    max_failure_rate: float,
+    min_failures_to_stop: int,
+    now: datetime | None = None,
+) -> Settled:
+    """Take a run whose lease expired from its silent holder: back to ``queued`` (the
+    caller sends its task) or, with its attempts spent, ``abandoned``.
+
+    Conditional on the claim seen and on the lease still being expired, so a heartbeat
+    that came in meanwhile keeps the run, and two sweepers expire it once. The old holder,
+    should it return, finds its claim gone and writes nothing."""
+    now = now or utcnow()
+    owner = select(Run.study_id).where(Run.id == run_id).scalar_subquery()
+    study = session.scalar(
+        select(Study).where(Study.id == owner).with_for_update()
+        .execution_options(populate_existing=True)
+    )
+    if study is None:
+        return Settled.ignored
+    final = final or study.state != StudyState.running.value
+    values: dict[str, Any] = {"reason": reason[:2000], "lease_expires_at": None}
+    if final:
+        values.update(state=RunState.abandoned.value, finished_at=now)
+    else:
+        values.update(state=RunState.queued.value, claim_token=None, queued_at=now)
+    res = session.execute(
+        update(Run)
+        .where(
+            Run.id == run_id,
+            Run.state == RunState.running.value,
+            Run.claim_token == token,
+            Run.lease_expires_at < now,
+        )
+        .values(**values)
+        .execution_options(synchronize_session=False)
+    )
+    if _rowcount(res) != 1:
+        return Settled.ignored
+    run_no = session.scalar(select(Run.run_no).where(Run.id == run_id))
+    state = RunState.abandoned if final else RunState.queued
+    events.record(session, study.id, "run", state.value, run_no)
+    if not final:
+        return Settled.open
+    if _hopeless(session, study, max_failure_rate, min_failures_to_stop):
+        stop_study(session, study, "failure-rate limit: too many runs failed")
+        return Settled.stopped
+    return _settle(session, study)
+
+
+def abandon_running(
+    session: Session,
+    run_id: int,
+    *,
+    reason: str,
+    max_failure_rate: float,
+    min_failures_to_stop: int,
+) -> Settled:
+    """Abandon a run whose holder was killed from outside (Celery's hard time limit): the
+    worker's main process knows the run, not the claim, so any running claim is ended."""
+    owner = select(Run.study_id).where(Run.id == run_id).scalar_subquery()
+    study = session.scalar(
+        select(Study).where(Study.id == owner).with_for_update()
+        .execution_options(populate_existing=True)
+    )
+    if study is None:
+        return Settled.ignored
+    res = session.execute(
+        update(Run)
+        .where(Run.id == run_id, Run.state == RunState.running.value)
+        .values(
+            state=RunState.abandoned.value,
+            finished_at=utcnow(),
+            reason=reason[:2000],
+            lease_expires_at=None,
+        )
+        .execution_options(synchronize_session=False)
+    )
+    if _rowcount(res) != 1:
+        return Settled.ignored
+    run_no = session.scalar(select(Run.run_no).where(Run.id == run_id))
+    events.record(session, study.id, "run", RunState.abandoned.value, run_no)
+    if _hopeless(session, study, max_failure_rate, min_failures_to_stop):
+        stop_study(session, study, "failure-rate limit: too many runs failed")
+        return Settled.stopped
+    return _settle(session, study)
+
+
 def _lock_study(session: Session, study_id: int) -> Study | None:
     return session.scalar(
         select(Study).where(Study.id == study_id).with_for_update().execution_options(
@@ -124,7 +270,7 @@ def _finish(
             Run.state == RunState.running.value,
             Run.claim_token == claim.token,
         )
-        .values(state=state.value, finished_at=now, **values)
+        .values(state=state.value, finished_at=now, lease_expires_at=None, **values)
         .execution_options(synchronize_session=False)
     )
     if _rowcount(res) != 1:
@@ -415,6 +561,7 @@ def retry_run(session: Session, study_id: int, run_no: int) -> Requeued | None:
     run.state = RunState.queued.value
     run.attempts = 0
     run.claim_token = None
+    run.lease_expires_at = None
     run.cancel_requested = False
     run.queued_at = utcnow()
     run.started_at = run.finished_at = None

@@ -1,9 +1,10 @@
 """What the sweeper must look at: work the database says is waiting, for longer than a grace.
 
-Two crashes leave work that no message will ever start: the API (or beat) dying between
+Crashes leave work that no message will ever start: the API (or beat) dying between
 committing a study and sending its runs' tasks, and a worker dying between the commit that
 moves a study to ``analysing`` and sending the analysis task. Both leave the database
-consistent but waiting. These queries find the candidates; whether a message is still
+consistent but waiting; and a worker that dies with its run leaves it ``running`` under a
+lease nobody renews. These queries find the candidates; whether a message is still
 alive for them is the broker's business (``worker/sweeper.py``). The grace period keeps
 the sweeper off studies whose messages are being sent right now.
 """
@@ -70,3 +71,37 @@ def analysing_before(session: Session, cutoff: datetime) -> list[int]:
         .order_by(Study.id)
     ).all()
     return [int(i) for i in ids]
+
+
+@dataclass(frozen=True)
+class ExpiredRun:
+    study_id: int
+    run_id: int
+    run_no: int
+    token: str
+    attempts: int
+    document: dict[str, Any]
+    nonce: str | None
+
+
+def expired_leases(session: Session, now: datetime) -> list[ExpiredRun]:
+    """Running runs whose holder stopped renewing the lease before ``now``.
+
+    A holder renews every ``heartbeat_s``; a lease left to run out means the process
+    holding it is gone (killed with its worker, its machine down, its message lost with a
+    restarted Redis while the worker was cancelled) or cut off from the database."""
+    rows = session.execute(
+        select(Run.study_id, Run.id, Run.run_no, Run.claim_token, Run.attempts,
+               Study.document, Study.task_nonce)
+        .join(Study, Study.id == Run.study_id)
+        .where(
+            Run.state == RunState.running.value,
+            Run.lease_expires_at.is_not(None),
+            Run.lease_expires_at < now,
+        )
+        .order_by(Run.study_id, Run.run_no)
+    ).all()
+    return [
+        ExpiredRun(int(s), int(r), int(n), str(t), int(a), dict(d), c)
+        for s, r, n, t, a, d, c in rows
+    ]

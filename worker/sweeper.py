@@ -1,5 +1,8 @@
 """Re-sending work that lost its message: the beat process's second periodic job.
 
+First, runs whose lease expired (their holder died or went silent, see ``store/runs.py``)
+are taken back: re-queued and sent again, or abandoned when that was their last attempt.
+
 ``store/sweep.py`` finds runs queued, and studies analysing, for longer than
 ``sweep_grace_s``. Such work is normal while its message waits in a long queue, so before
 re-sending, the sweeper looks for a live message with the task's (deterministic) id: in the
@@ -27,6 +30,7 @@ import redis
 from celery import Celery
 
 from solver.errors import DemdoeError
+from store import runs as run_store
 from store import sweep as waiting
 from store.db import session_scope
 from store.dispatch import analysis_task_id, enqueue_analysis, enqueue_runs, run_task_id
@@ -48,6 +52,48 @@ class Swept:
 
     runs: list[tuple[int, int]] = field(default_factory=list)
     analyses: list[int] = field(default_factory=list)
+    requeued: list[tuple[int, int]] = field(default_factory=list)  # lease expired, sent again
+    abandoned: list[tuple[int, int]] = field(default_factory=list)  # lease expired, attempts spent
+
+
+def expire_leases(app: Celery, settings: Settings, now: datetime) -> Swept:
+    """Runs whose lease expired: re-queued and sent at once, or abandoned when the attempt
+    that went silent was their last (``attempts > max_retries``); each in its own
+    transaction, so one that fails does not hold back the others."""
+    swept = Swept()
+    with session_scope(settings.database_url, readonly=True) as session:
+        expired = waiting.expired_leases(session, now)
+    for run in expired:
+        final = run.attempts > settings.max_retries
+        reason = (
+            f"lease expired: the worker holding attempt {run.attempts} stopped renewing it"
+            + ("; no attempts left" if final else "; queued again")
+        )
+        with session_scope(settings.database_url) as session:
+            settled = run_store.expire_lease(
+                session,
+                run.run_id,
+                run.token,
+                final=final,
+                reason=reason,
+                max_failure_rate=settings.max_failure_rate,
+                min_failures_to_stop=settings.min_failures_to_stop,
+                now=now,
+            )
+        if settled is run_store.Settled.ignored:  # a heartbeat came in, or another sweeper
+            continue
+        key = (run.study_id, run.run_no)
+        if final:
+            swept.abandoned.append(key)
+            log.warning("study %s run %s: %s", run.study_id, run.run_no, reason)
+            if settled is run_store.Settled.analyse:
+                enqueue_analysis(app, settings, run.study_id)
+            continue
+        enqueue_runs(app, settings, run.study_id, [(run.run_id, run.run_no)], run.document,
+                     nonce=run.nonce)
+        swept.requeued.append(key)
+        log.warning("study %s run %s: %s", run.study_id, run.run_no, reason)
+    return swept
 
 
 def _task_id(raw: bytes | str) -> str | None:
@@ -90,11 +136,11 @@ def live_task_ids(client: redis.Redis, queues: Iterable[str], prefix: str) -> se
 def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept:
     """Send again the runs and analyses that waited past the grace with no live message."""
     now = now or utcnow()
+    swept = expire_leases(app, settings, now)
     cutoff = now - timedelta(seconds=settings.sweep_grace_s)
     with session_scope(settings.database_url, readonly=True) as session:
         runs = waiting.queued_runs_before(session, cutoff)
         analyses = waiting.analysing_before(session, cutoff)
-    swept = Swept()
     if not runs and not analyses:
         return swept
     client = redis.Redis.from_url(settings.redis_url)

@@ -15,7 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from celery import Celery, Task
-from celery.exceptions import SoftTimeLimitExceeded
+from celery.exceptions import SoftTimeLimitExceeded, TimeLimitExceeded
+from celery.signals import task_failure
 from sqlalchemy import select
 from sqlalchemy.exc import DBAPIError, OperationalError, SQLAlchemyError
 from sqlalchemy.orm import Session
@@ -36,8 +37,11 @@ from store.tables import Analysis, Run
 from store.tables import Study as StudyRow
 from worker import procgroup
 from worker.analysis import json_safe, results_table
+from worker.holder import Holder
 
 log = logging.getLogger("demdoe.worker")
+
+CLAIM_RETRIES = 10  # deliveries retried when the claim meets a database outage
 
 
 def register(app: Celery, settings: Settings) -> None:
@@ -48,13 +52,22 @@ def register(app: Celery, settings: Settings) -> None:
         name=SIMULATE_TASK,
         acks_late=True,
         reject_on_worker_lost=True,
-        max_retries=None,
+        max_retries=CLAIM_RETRIES,  # a claim that meets a database outage; not the run
         autoretry_for=(OperationalError,),
         retry_backoff=True,
         retry_backoff_max=300,
     )
     def simulate_run(self: Task, run_id: int) -> str:
         return _simulate(self, app, settings, url, run_id)
+
+    def on_hard_limit(sender: Any = None, exception: Any = None, args: Any = None,
+                      **_: Any) -> None:
+        if isinstance(exception, TimeLimitExceeded) and args:
+            _abandon_after_hard_limit(app, settings, int(args[0]), exception)
+
+    # Celery's hard time limit kills the pool process and acknowledges the message; the
+    # main process gets this signal, and ends the run (nothing else would).
+    task_failure.connect(on_hard_limit, sender=simulate_run, weak=False)
 
     @app.task(
         bind=True,
@@ -72,14 +85,14 @@ def register(app: Celery, settings: Settings) -> None:
 def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int) -> str:
     token = uuid.uuid4().hex
     with session_scope(url) as session:
-        claim = run_store.claim(session, run_id, token=token, worker=str(task.request.hostname))
+        claim = run_store.claim(
+            session, run_id, token=token, worker=str(task.request.hostname),
+            lease_s=settings.lease_s,
+        )
     if claim is None:
         return "skipped"
     directory = run_dir(settings.runs_root, claim.study_id, claim.run_no)
-
-    def should_stop() -> bool:
-        with session_scope(url, readonly=True) as s:
-            return run_store.cancel_wanted(s, claim.run_id)
+    should_stop = Holder(settings, claim)
 
     run_limit = settings.max_time_limit_s
     try:
@@ -102,8 +115,16 @@ def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int
         outcome = procgroup.Outcome(
             "timeout", run_limit, message="Celery soft time limit reached; the run was stopped"
         )
+    if should_stop.lost:  # another delivery holds the run now; it writes the result
+        log.warning("run %s of study %s: claim lost to another delivery; stopped",
+                    claim.run_no, claim.study_id)
+        return "superseded"
     outcome = _refuse_non_finite(outcome)
-    settled = _record(settings, claim, outcome)
+    try:
+        settled = _record(settings, claim, outcome)
+    except OperationalError:  # every try failed: the lease runs out, the sweeper re-queues
+        log.exception("run %s of study %s: outcome not stored", claim.run_no, claim.study_id)
+        return "unrecorded"
     if settled is run_store.Settled.analyse:
         enqueue_analysis(app, settings, claim.study_id)
     if outcome.kind in ("error", "crashed", "timeout") and settled is run_store.Settled.open:
@@ -113,6 +134,31 @@ def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int
             raise task.retry(countdown=countdown, max_retries=None)
     log.info("run %s of study %s: %s (%s)", claim.run_no, claim.study_id, outcome.kind, settled)
     return f"{outcome.kind}:{settled.value}"
+
+
+def _abandon_after_hard_limit(
+    app: Celery, settings: Settings, run_id: int, exc: TimeLimitExceeded
+) -> None:
+    reason = (
+        f"Celery hard time limit ({exc.args[0] if exc.args else '?'} s) reached: the worker "
+        "process was killed and the run abandoned"
+    )
+    try:
+        with session_scope(settings.database_url) as session:
+            settled = run_store.abandon_running(
+                session,
+                run_id,
+                reason=reason,
+                max_failure_rate=settings.max_failure_rate,
+                min_failures_to_stop=settings.min_failures_to_stop,
+            )
+            study_id = session.scalar(select(Run.study_id).where(Run.id == run_id))
+    except Exception:  # the lease still ends the run
+        log.exception("run id %s: could not abandon it after the hard time limit", run_id)
+        return
+    log.error("run id %s: %s (%s)", run_id, reason, settled)
+    if settled is run_store.Settled.analyse and study_id is not None:
+        enqueue_analysis(app, settings, int(study_id))
 
 
 def _refuse_non_finite(outcome: procgroup.Outcome) -> procgroup.Outcome:

@@ -89,6 +89,9 @@ def _env(settings: Settings) -> dict[str, str]:
             "DEMDOE_RETRY_BACKOFF_S": str(settings.retry_backoff_s),
             "DEMDOE_MAX_RETRIES": str(settings.max_retries),
             "DEMDOE_REQUIRE_SOLVER": "0",
+            "DEMDOE_LEASE_S": str(settings.lease_s),
+            "DEMDOE_SWEEP_GRACE_S": str(settings.sweep_grace_s),
+            "DEMDOE_BEAT_INTERVAL_S": str(settings.beat_interval_s),
             "PYTHONPATH": str(ROOT),
         }
     )

@@ -1,0 +1,263 @@
+"""Leases on running runs: no run stranded in ``running``, one live holder.
+
+Real worker processes, a real beat process (its sweeper takes back runs whose lease
+expired), real Redis, SQLite and PostgreSQL, with a 2 s lease so the suite stays short.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from datetime import timedelta
+from typing import Any
+
+import psycopg
+import pytest
+import redis
+from fastapi.testclient import TestClient
+from sqlalchemy import func, select
+from sqlalchemy.exc import OperationalError
+
+from api.app import create_app
+from solver.study import study_from_mapping
+from store import runs as run_store
+from store.db import session_scope
+from store.dispatch import client
+from store.keys import create_key
+from store.migrate import upgrade
+from store.rundirs import run_dir
+from store.studies import create_study
+from store.tables import Event, Run, utcnow
+from tests.service.conftest import BACKENDS, PG_ADMIN, Service, make_settings
+from tests.service.helpers import ROOT, surrogate_document, wait_for
+from worker.holder import Holder
+from worker.procgroup import PROCESS, Outcome, group_alive
+from worker.sweeper import expire_leases
+from worker.tasks import _record
+
+pytestmark = pytest.mark.timeout(240)
+
+LEASE_S = 2.0
+BEAT_S = 0.5
+
+
+def _start_workers(svc: Service, which: list[tuple[str, str]]) -> None:
+    """Start the workers side by side (one at a time doubles the suite's setup)."""
+    procs = []
+    for queue, name in which:
+        log = (svc.log_dir / f"{name}.log").open("ab")
+        procs.append((name, subprocess.Popen(
+            [sys.executable, "-m", "worker.cli", "worker", "--queues", queue,
+             "--concurrency", "1", "--name", f"{name}@{svc.name}", "--loglevel", "INFO"],
+            env=svc.env, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT,
+            start_new_session=True,
+        )))
+    for name, proc in procs:
+        svc.workers.append(proc)
+        logfile = svc.log_dir / f"{name}.log"
+        wait_for(lambda: "ready." in logfile.read_text(errors="replace")  # noqa: B023
+                 or proc.poll() is not None, 90, f"worker {name} to start")  # noqa: B023
+        assert proc.poll() is None, logfile.read_text(errors="replace")[-3000:]
+
+
+@pytest.fixture(scope="module", params=BACKENDS)
+def leased(
+    request: pytest.FixtureRequest,
+    tmp_path_factory: pytest.TempPathFactory,
+    session_tag: str,
+    redis_client: redis.Redis,
+) -> Iterator[Service]:
+    """A database of its own (the sweeper looks at every run in it), two simulation
+    workers, an analysis worker and a beat process, all with a short lease."""
+    tag = f"{session_tag}_{request.param}_leases"
+    base = tmp_path_factory.mktemp(f"leases-{request.param}")
+    if request.param == "sqlite":
+        url = f"sqlite:///{base / 'demdoe.db'}"
+    else:
+        with psycopg.connect(PG_ADMIN, autocommit=True, connect_timeout=5) as conn:
+            conn.execute(f'CREATE DATABASE "demdoe_test_{tag}"')
+        url = f"postgresql+psycopg://postgres@127.0.0.1:5432/demdoe_test_{tag}"
+    settings = make_settings(
+        url, base / "runs", f"demdoe-test-{tag}", lease_s=LEASE_S, beat_interval_s=BEAT_S,
+        sweep_grace_s=30.0, max_retries=2,
+    )
+    upgrade(url)
+    with session_scope(url) as s:
+        keys = {"alice": create_key(s, f"alice-{tag}")}
+    svc = Service(request.param, settings, TestClient(create_app(settings, migrate=False)),
+                  keys, base)
+    _start_workers(svc, [("simulation", "simA"), ("simulation", "simB"), ("analysis", "ana")])
+    beat_log = (base / "beat.log").open("ab")
+    beat = subprocess.Popen(
+        [sys.executable, "-m", "worker.cli", "beat"], env=svc.env, stdout=beat_log,
+        stderr=subprocess.STDOUT, cwd=ROOT, start_new_session=True,
+    )
+    yield svc
+    os.killpg(beat.pid, signal.SIGTERM)
+    beat.wait(timeout=20)
+    svc.stop_workers()
+    svc.client.close()
+    redis_client.delete(settings.simulation_queue, settings.analysis_queue)
+    if request.param == "postgresql":
+        from store.db import dispose_all
+
+        dispose_all()
+        with psycopg.connect(PG_ADMIN, autocommit=True) as conn:
+            conn.execute(f'DROP DATABASE IF EXISTS "demdoe_test_{tag}" WITH (FORCE)')
+
+
+def _submit(svc: Service, **sim: Any) -> int:
+    r = svc.client.post("/studies", json=surrogate_document(**sim), headers=svc.headers("alice"))
+    assert r.status_code == 201, r.text
+    sid: int = r.json()["id"]
+    return sid
+
+
+def _runs(svc: Service, sid: int) -> list[Run]:
+    with session_scope(svc.settings.database_url) as s:
+        rows = list(s.scalars(select(Run).where(Run.study_id == sid).order_by(Run.run_no)))
+        s.expunge_all()
+    return rows
+
+
+def _done(svc: Service, sid: int, timeout: float = 120) -> dict[str, Any]:
+    h = svc.headers("alice")
+    study: dict[str, Any] = wait_for(
+        lambda: (b := svc.client.get(f"/studies/{sid}", headers=h).json())["state"]
+        in ("done", "stopped", "cancelled") and b,
+        timeout,
+        f"study {sid} to finish",
+    )
+    return study
+
+
+def _completed_once(svc: Service, sid: int) -> dict[int, int]:
+    with session_scope(svc.settings.database_url) as s:
+        rows = s.execute(
+            select(Event.run_no, func.count())
+            .where(Event.study_id == sid, Event.kind == "run", Event.state == "completed")
+            .group_by(Event.run_no)
+        ).all()
+    return {int(n): int(c) for n, c in rows}
+
+
+def test_a_superseded_holder_stops_and_its_late_return_writes_nothing(leased: Service) -> None:
+    svc = leased
+    sid = _submit(svc, cost_s=20.0)
+    directory = run_dir(svc.settings.runs_root, sid, 1)
+    first = wait_for(
+        lambda: (directory / PROCESS).is_file()
+        and (i := json.loads((directory / PROCESS).read_text()))
+        and group_alive(i["pgid"]) and i,
+        60,
+        "run 1 to be running",
+    )
+    (run1,) = [r for r in _runs(svc, sid) if r.run_no == 1]
+    with session_scope(svc.settings.database_url) as s:  # what a second delivery does first
+        stolen = run_store.claim(s, run1.id, token="second-delivery", worker="test",
+                                 lease_s=LEASE_S)
+    assert stolen is not None and stolen.attempt == run1.attempts + 1
+    took = time.monotonic()
+    wait_for(lambda: not group_alive(first["pgid"]), 5, "the superseded holder to stop")
+    assert time.monotonic() - took < 3
+    # The second "delivery" (this test) goes silent: its lease runs out, the sweeper queues
+    # the run again and a worker completes it; the first holder wrote nothing meanwhile.
+    (after,) = [r for r in _runs(svc, sid) if r.run_no == 1]
+    assert after.claim_token == "second-delivery" and after.result is None
+    wait_for(
+        lambda: next(r for r in _runs(svc, sid) if r.run_no == 1).claim_token
+        != "second-delivery",
+        LEASE_S + 10 * BEAT_S + 10,
+        "the run to be taken back from the silent holder",
+    )
+    with session_scope(svc.settings.database_url) as s:  # the silent holder's late return
+        assert run_store.complete(s, stolen, {"chopping_rate": 1.0}, 1.0) is (
+            run_store.Settled.ignored
+        )
+    h = svc.headers("alice")
+    assert svc.client.post(f"/studies/{sid}/cancel", headers=h).status_code == 200
+    _done(svc, sid, 60)
+    (final,) = [r for r in _runs(svc, sid) if r.run_no == 1]
+    assert final.result is None or final.result.get("chopping_rate") != 1.0
+
+
+def test_a_lease_that_expires_on_the_last_attempt_abandons_the_run(leased: Service) -> None:
+    svc = leased
+    url = svc.settings.database_url
+    study = study_from_mapping(surrogate_document())
+    with session_scope(url) as s:
+        row = create_study(s, "alice-leases", study, max_runs=100)
+        sid = row.id
+        run_id = s.scalar(select(Run.id).where(Run.study_id == sid, Run.run_no == 1))
+    assert run_id is not None
+    last = None
+    for k in range(svc.settings.max_retries + 1):  # every attempt's holder went silent
+        with session_scope(url) as s:
+            last = run_store.claim(s, run_id, token=f"t{k}", worker="gone", lease_s=0.01)
+    assert last is not None and last.attempt == svc.settings.max_retries + 1
+    swept = expire_leases(client(svc.settings), svc.settings, utcnow() + timedelta(seconds=1))
+    assert swept.abandoned == [(sid, 1)] and swept.requeued == []
+    (run,) = [r for r in _runs(svc, sid) if r.run_no == 1]
+    assert run.state == "abandoned" and "lease expired" in (run.reason or "")
+    with session_scope(url) as s:
+        assert run_store.cancel_study(s, sid)
+
+
+def test_a_killed_workers_run_is_queued_again_when_its_lease_expires(leased: Service) -> None:
+    svc = leased
+    sid = _submit(svc, cost_s=0.6)
+    victim_worker = svc.workers[0]  # simA
+    held = wait_for(
+        lambda: next(
+            (r for r in _runs(svc, sid) if r.state == "running" and (r.worker or "")
+             .startswith("simA@")), None,
+        ),
+        60,
+        "a run held by simA",
+    )
+    path = run_dir(svc.settings.runs_root, sid, held.run_no) / PROCESS
+    info = wait_for(lambda: path.is_file() and json.loads(path.read_text()), 30, "process.json")
+    os.killpg(victim_worker.pid, signal.SIGKILL)  # the worker, its pool and its run: gone
+    victim_worker.wait()
+    killed_at = time.monotonic()
+    svc.workers.remove(victim_worker)
+    # Taken back once the lease ran out (the new message then queues behind the others).
+    wait_for(
+        lambda: next(r for r in _runs(svc, sid) if r.id == held.id).claim_token
+        != held.claim_token,
+        LEASE_S + 10 * BEAT_S + 10,
+        "the lost run to be taken back",
+    )
+    recovered_s = time.monotonic() - killed_at
+    study = _done(svc, sid)
+    assert study["state"] == "done" and study["progress"]["counts"]["completed"] == 17
+    assert _completed_once(svc, sid) == {n: 1 for n in range(1, 18)}
+    (run,) = [r for r in _runs(svc, sid) if r.id == held.id]
+    assert run.state == "completed" and run.attempts == 2
+    assert not group_alive(info["pgid"])
+    assert recovered_s < LEASE_S + 10 * BEAT_S + 10
+
+
+def test_the_poll_survives_a_database_that_does_not_answer(tmp_path: Any) -> None:
+    # A PostgreSQL port nobody listens on: every connection fails (OperationalError).
+    settings = make_settings(
+        "postgresql+psycopg://postgres@127.0.0.1:1/none?connect_timeout=1", tmp_path, "x",
+        lease_s=4.0, result_write_retries=2, result_write_backoff_s=0.01,
+    )
+    claim = run_store.Claim(1, 1, 1, "t", 1, {}, {})
+    now = [0.0]
+    holder = Holder(settings, claim, clock=lambda: now[0])
+    assert holder() is False and holder.db_errors == 1  # the run goes on
+    assert holder() is False and holder.db_errors == 1  # backing off: no second try yet
+    now[0] += 0.2
+    assert holder() is False and holder.db_errors == 2
+    assert not holder.lost
+    started = time.monotonic()
+    with pytest.raises(OperationalError):
+        _record(settings, claim, Outcome("ok", 1.0, result={"chopping_rate": 1.0}))
+    assert time.monotonic() - started < 10  # three tries, then up to the lease

@@ -1,0 +1,75 @@
+"""The holder's side of a run's claim: renew its lease, learn of a cancel or a lost claim.
+
+``procgroup.execute`` calls :class:`Holder` every poll. It renews the lease every
+``heartbeat_s`` (a conditional write that also proves the claim is still ours) and reads
+the run's state every poll: a cancel stops the run, and so does a claim taken by another
+delivery (this process was presumed dead): the superseded holder stops at once instead of
+computing to the end beside the new one. A database that does not answer
+(``OperationalError``) is not a reason to kill a simulation that may have run for hours:
+the holder keeps the run going and backs off, doubling up to a quarter of the lease; if
+the outage outlasts the lease, the sweeper takes the run back and the next poll that gets
+through finds the claim lost.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+
+from sqlalchemy.exc import OperationalError
+
+from store import runs as run_store
+from store.db import session_scope
+from store.settings import Settings
+
+log = logging.getLogger("demdoe.worker")
+
+
+class Holder:
+    def __init__(
+        self,
+        settings: Settings,
+        claim: run_store.Claim,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.settings = settings
+        self.claim = claim
+        self.clock = clock
+        self.lost = False  # the claim went to another delivery: write nothing
+        self.db_errors = 0
+        start = clock()
+        self._next_beat = start + settings.heartbeat_interval_s
+        self._next_check = start
+        self._backoff = settings.cancel_poll_s
+
+    def __call__(self) -> bool:
+        """``True`` when the run must stop now (cancelled, or the claim was lost)."""
+        now = self.clock()
+        if now < self._next_check:
+            return False
+        url = self.settings.database_url
+        try:
+            if now >= self._next_beat:
+                with session_scope(url) as session:
+                    renewed = run_store.heartbeat(session, self.claim, self.settings.lease_s)
+                self._next_beat = now + self.settings.heartbeat_interval_s
+                if not renewed:
+                    self.lost = True
+                    return True
+            with session_scope(url, readonly=True) as session:
+                state = run_store.poll(session, self.claim)
+        except OperationalError as err:
+            self.db_errors += 1
+            log.warning(
+                "run %s: the database did not answer the poll (%s); the run goes on, "
+                "next try in %g s", self.claim.run_no, type(err).__name__, self._backoff
+            )
+            self._next_check = now + self._backoff
+            self._backoff = min(2 * self._backoff, self.settings.lease_s / 4)
+            return False
+        self._backoff = self.settings.cancel_poll_s
+        if state is run_store.Poll.lost:
+            self.lost = True
+            return True
+        return state is run_store.Poll.cancel
