@@ -1,8 +1,11 @@
 """Study documents arriving over REST: the CLI's validation, plus what a server must refuse.
 
 The document is validated exactly as the CLI validates a file. On top, a document from the
-network may not make the server read its files: a surrogate fitted to ``results_csv`` is
-accepted only for a path inside ``DEMDOE_DATA_ROOT``.
+network may not make the server read its files. One rule covers every field typed as a path
+(:data:`solver.study.paths.ServerPath`, found by walking the document against the whole
+document schema): without ``DEMDOE_DATA_ROOT`` every path is refused before anything is
+read, with the same answer whether the file exists or not; with it, a path must lie inside
+that directory and is made absolute there.
 """
 
 from __future__ import annotations
@@ -12,39 +15,66 @@ from pathlib import Path
 from typing import Any
 
 from solver.backends import get_backend
+from solver.backends.document import document_schema
 from solver.errors import InputError
 from solver.study import Study, study_from_mapping
+from solver.study.paths import path_fields
 from store.settings import Settings
 
 
 def parse(document: Any, settings: Settings) -> Study:
-    """The validated study; a surrogate's ``results_csv`` is made absolute in it."""
+    """The validated study; every path in it confined to the data root and made absolute."""
+    if isinstance(document, dict):
+        document = confine_paths(document, settings)
     study = study_from_mapping(document)
-    sim = study.simulation or {}
-    csv = sim.get("results_csv")
-    if csv is not None:
-        path = _check_data_path(str(csv), settings)
-        doc = study.model_dump(mode="json")
-        doc["simulation"] = {**sim, "results_csv": str(path)}
-        study = study_from_mapping(doc)
     get_backend(study)
     return study
 
 
-def _check_data_path(raw: str, settings: Settings) -> Path:
+def confine_paths(document: dict[str, Any], settings: Settings) -> dict[str, Any]:
+    """``document`` with each path-typed value checked (and made absolute) under the root."""
+    found = path_fields(document_schema(), document)
+    if not found:
+        return document
+    out = copy.deepcopy(document)
+    for field, raw in found:
+        _set(out, field, str(_check_data_path(raw, field, settings)))
+    return out
+
+
+def _set(doc: dict[str, Any], field: str, value: str) -> None:
+    parts = field.split(".")
+    node: Any = doc
+    for part in parts[:-1]:
+        node = node[int(part)] if isinstance(node, list) else node[part]
+    if isinstance(node, list):
+        node[int(parts[-1])] = value
+    else:
+        node[parts[-1]] = value
+
+
+def _check_data_path(raw: Any, field: str, settings: Settings) -> Path:
     if settings.data_root is None:
         raise InputError(
             "file paths are not accepted over REST",
-            field="simulation.results_csv",
-            hint="give the surrogate as coefficients (models:), or ask the operator to set "
-            "DEMDOE_DATA_ROOT",
+            field=field,
+            hint="give the data in the document itself (e.g. a surrogate's models:), or ask "
+            "the operator to set DEMDOE_DATA_ROOT",
         )
     root = settings.data_root.resolve()
+    if not isinstance(raw, str) or not raw or "\x00" in raw:
+        raise InputError("a path must be a non-empty string", field=field)
     path = (root / raw).resolve()
-    if not path.is_relative_to(root) or not path.is_file():
+    if not path.is_relative_to(root):
+        raise InputError(
+            "the path leaves the service's data directory",
+            field=field,
+            hint="a path relative to DEMDOE_DATA_ROOT",
+        )
+    if not path.is_file():
         raise InputError(
             "no such file in the service's data directory",
-            field="simulation.results_csv",
+            field=field,
             hint="a path relative to DEMDOE_DATA_ROOT",
         )
     return path

@@ -12,12 +12,13 @@ import json
 from collections.abc import AsyncIterator
 from typing import Annotated
 
-from fastapi import APIRouter, Header, Query
+from fastapi import APIRouter, Header
 from fastapi.responses import StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
 from api.access import owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep
+from api.params import EventId, StudyId
 from store import events
 from store.db import session_scope
 from store.states import FINAL_STUDY
@@ -54,11 +55,11 @@ def _batch(url: str, study_id: int, after: int) -> tuple[list[str], int, bool]:
     summary="Server-sent events: study, run and analysis state changes",
 )
 async def stream_events(
-    study_id: int,
+    study_id: StudyId,
     who: PrincipalDep,
     session: SessionDep,
     settings: SettingsDep,
-    after: Annotated[int, Query(ge=0, description="start after this event id")] = 0,
+    after: EventId = 0,
     follow: bool = True,
     last_event_id: Annotated[str | None, Header()] = None,
 ) -> StreamingResponse:

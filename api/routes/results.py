@@ -2,21 +2,24 @@
 
 from __future__ import annotations
 
-import csv
-import io
 from typing import Annotated, Any
 
 import numpy as np
 from fastapi import APIRouter, File, Request, UploadFile, status
 from fastapi.responses import HTMLResponse
 from sqlalchemy import select
+from sqlalchemy.orm import Session
+from starlette.concurrency import run_in_threadpool
 
 from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep
+from api.params import StudyId
 from api.schemas import AnalysisOut, MeasurementOut
 from solver.data.results import ResultsTable, results_from_rows
 from solver.errors import InputError
 from solver.study import study_from_mapping
+from solver.textfiles import csv_table, decode_text
+from store.keys import Principal
 from store.rundirs import REPORT_FILE, study_dir
 from store.tables import Analysis, Measurement
 
@@ -24,7 +27,7 @@ router = APIRouter(prefix="/studies/{study_id}", tags=["results"])
 
 
 @router.get("/analysis", response_model=AnalysisOut, summary="The latest analysis and optimum")
-def get_analysis(study_id: int, who: PrincipalDep, session: SessionDep) -> AnalysisOut:
+def get_analysis(study_id: StudyId, who: PrincipalDep, session: SessionDep) -> AnalysisOut:
     owned_study(session, who, study_id)
     row = session.scalar(
         select(Analysis)
@@ -46,20 +49,13 @@ def get_analysis(study_id: int, who: PrincipalDep, session: SessionDep) -> Analy
 
 @router.get("/report.html", response_class=HTMLResponse, summary="The HTML report")
 def get_report(
-    study_id: int, who: PrincipalDep, session: SessionDep, settings: SettingsDep
+    study_id: StudyId, who: PrincipalDep, session: SessionDep, settings: SettingsDep
 ) -> HTMLResponse:
     owned_study(session, who, study_id)
     path = study_dir(settings.runs_root, study_id) / REPORT_FILE
     if not path.is_file():
         raise not_found("report")
     return HTMLResponse(path.read_text(encoding="utf-8"))
-
-
-def _decode(data: bytes) -> str:
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        raise InputError("the file is not UTF-8 text", field="measurements") from None
 
 
 @router.post(
@@ -69,25 +65,34 @@ def _decode(data: bytes) -> str:
     summary="Upload field measurements (CSV: factor and response columns, as results)",
 )
 async def upload_measurements(
-    study_id: int,
+    study_id: StudyId,
     request: Request,
     who: PrincipalDep,
     session: SessionDep,
     file: Annotated[UploadFile | None, File(description="the CSV")] = None,
 ) -> MeasurementOut:
-    row = owned_study(session, who, study_id)
+    """The body is read here; checking and storing it (database and CSV parsing) run in the
+    thread pool, so one upload never stalls the event loop that serves every other request."""
     if file is not None:
-        text, filename = _decode(await file.read()), file.filename or "measurements.csv"
+        data, filename = await file.read(), file.filename or "measurements.csv"
     elif request.headers.get("content-type", "").startswith("text/csv"):
-        text, filename = _decode(await request.body()), "measurements.csv"
+        data, filename = await request.body(), "measurements.csv"
     else:
+        data, filename = None, ""
+    return await run_in_threadpool(_store_measurement, session, who, study_id, data, filename)
+
+
+def _store_measurement(
+    session: Session, who: Principal, study_id: int, data: bytes | None, filename: str
+) -> MeasurementOut:
+    row = owned_study(session, who, study_id)
+    if data is None:
         raise InputError(
             "send the CSV as multipart form field 'file' or as a text/csv body",
             field="measurements",
         )
-    reader = csv.DictReader(io.StringIO(text))
-    header = list(reader.fieldnames or [])
-    rows = list(reader)
+    text = decode_text(data, "measurements")
+    header, rows = csv_table(text, "measurements")
     study = study_from_mapping(row.document)
     try:
         table = results_from_rows(header, rows, study, source=filename)
@@ -110,7 +115,7 @@ async def upload_measurements(
 
 @router.get("/measurements", response_model=list[MeasurementOut], summary="Measured data sets")
 def list_measurements(
-    study_id: int, who: PrincipalDep, session: SessionDep
+    study_id: StudyId, who: PrincipalDep, session: SessionDep
 ) -> list[MeasurementOut]:
     owned_study(session, who, study_id)
     rows = session.scalars(

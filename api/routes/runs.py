@@ -8,6 +8,7 @@ from sqlalchemy import select
 
 from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
+from api.params import RunNo, StudyId
 from api.schemas import RunOut
 from store import runs as run_store
 from store.dispatch import enqueue_analysis, enqueue_runs, revoke_runs
@@ -25,22 +26,22 @@ def _run(session: SessionDep, study_id: int, run_no: int) -> Run:
 
 
 @router.get("", response_model=list[RunOut], summary="All runs of a study, in run order")
-def list_runs(study_id: int, who: PrincipalDep, session: SessionDep) -> list[RunOut]:
+def list_runs(study_id: StudyId, who: PrincipalDep, session: SessionDep) -> list[RunOut]:
     owned_study(session, who, study_id)
     rows = session.scalars(select(Run).where(Run.study_id == study_id).order_by(Run.run_no))
     return [RunOut.of(r) for r in rows]
 
 
 @router.get("/{run_no}", response_model=RunOut, summary="One run")
-def get_run(study_id: int, run_no: int, who: PrincipalDep, session: SessionDep) -> RunOut:
+def get_run(study_id: StudyId, run_no: RunNo, who: PrincipalDep, session: SessionDep) -> RunOut:
     owned_study(session, who, study_id)
     return RunOut.of(_run(session, study_id, run_no))
 
 
 @router.post("/{run_no}/cancel", response_model=RunOut, summary="Cancel one run")
 def cancel_run(
-    study_id: int,
-    run_no: int,
+    study_id: StudyId,
+    run_no: RunNo,
     who: PrincipalDep,
     session: SessionDep,
     settings: SettingsDep,
@@ -69,8 +70,8 @@ def cancel_run(
     summary="Queue a failed or abandoned run again (its cause was fixed by hand)",
 )
 def retry_run(
-    study_id: int,
-    run_no: int,
+    study_id: StudyId,
+    run_no: RunNo,
     who: PrincipalDep,
     session: SessionDep,
     settings: SettingsDep,
@@ -110,7 +111,7 @@ def retry_run(
     summary="The run's directory (deck, logs, result) as a zip",
 )
 def run_files(
-    study_id: int, run_no: int, who: PrincipalDep, session: SessionDep, settings: SettingsDep
+    study_id: StudyId, run_no: RunNo, who: PrincipalDep, session: SessionDep, settings: SettingsDep
 ) -> StreamingResponse:
     owned_study(session, who, study_id)
     _run(session, study_id, run_no)

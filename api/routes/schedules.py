@@ -8,6 +8,7 @@ from sqlalchemy import select
 from api import documents
 from api.access import owned_schedule
 from api.deps import PrincipalDep, SessionDep, SettingsDep
+from api.params import ScheduleId
 from api.routes.studies import study_out
 from api.schemas import ScheduleIn, ScheduleOut, SchedulePatch, StudyOut
 from store import schedules
@@ -46,13 +47,13 @@ def list_schedules(who: PrincipalDep, session: SessionDep) -> list[ScheduleOut]:
 
 
 @router.get("/{schedule_id}", response_model=ScheduleOut)
-def get_schedule(schedule_id: int, who: PrincipalDep, session: SessionDep) -> ScheduleOut:
+def get_schedule(schedule_id: ScheduleId, who: PrincipalDep, session: SessionDep) -> ScheduleOut:
     return ScheduleOut.of(owned_schedule(session, who, schedule_id))
 
 
 @router.patch("/{schedule_id}", response_model=ScheduleOut, summary="Enable, disable, re-time")
 def patch_schedule(
-    schedule_id: int, body: SchedulePatch, who: PrincipalDep, session: SessionDep
+    schedule_id: ScheduleId, body: SchedulePatch, who: PrincipalDep, session: SessionDep
 ) -> ScheduleOut:
     row = owned_schedule(session, who, schedule_id)
     cron = body.cron if body.cron is not None else row.cron
@@ -74,7 +75,7 @@ def patch_schedule(
 
 
 @router.delete("/{schedule_id}", status_code=status.HTTP_204_NO_CONTENT)
-def delete_schedule(schedule_id: int, who: PrincipalDep, session: SessionDep) -> Response:
+def delete_schedule(schedule_id: ScheduleId, who: PrincipalDep, session: SessionDep) -> Response:
     session.delete(owned_schedule(session, who, schedule_id))
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
@@ -82,7 +83,9 @@ def delete_schedule(schedule_id: int, who: PrincipalDep, session: SessionDep) ->
 @router.get(
     "/{schedule_id}/studies", response_model=list[StudyOut], summary="Studies it started"
 )
-def schedule_history(schedule_id: int, who: PrincipalDep, session: SessionDep) -> list[StudyOut]:
+def schedule_history(
+    schedule_id: ScheduleId, who: PrincipalDep, session: SessionDep
+) -> list[StudyOut]:
     owned_schedule(session, who, schedule_id)
     rows = session.scalars(
         select(StudyRow).where(StudyRow.schedule_id == schedule_id).order_by(StudyRow.id.desc())

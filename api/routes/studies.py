@@ -11,6 +11,7 @@ from sqlalchemy import func, select
 from api import documents
 from api.access import owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
+from api.params import Offset, StudyId
 from api.schemas import CloneIn, PreviewOut, StudyOut, StudyPage
 from solver.backends import SurrogateBackend, get_backend
 from solver.design import build_design, runsheet_columns, runsheet_rows
@@ -76,7 +77,7 @@ def list_studies(
     session: SessionDep,
     state: StudyState | None = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Offset = 0,
 ) -> StudyPage:
     stmt = select(StudyRow)
     if not who.is_admin:
@@ -91,13 +92,17 @@ def list_studies(
 
 
 @router.get("/{study_id}", response_model=StudyOut, summary="A study, its state and progress")
-def get_study(study_id: int, who: PrincipalDep, session: SessionDep) -> StudyOut:
+def get_study(study_id: StudyId, who: PrincipalDep, session: SessionDep) -> StudyOut:
     return study_out(session, owned_study(session, who, study_id))
 
 
 @router.post("/{study_id}/cancel", response_model=StudyOut, summary="Cancel a running study")
 def cancel_study(
-    study_id: int, who: PrincipalDep, session: SessionDep, settings: SettingsDep, tasks: TasksDep
+    study_id: StudyId,
+    who: PrincipalDep,
+    session: SessionDep,
+    settings: SettingsDep,
+    tasks: TasksDep,
 ) -> StudyOut:
     row = owned_study(session, who, study_id)
     queued = session.scalars(
@@ -114,7 +119,11 @@ def cancel_study(
     "/{study_id}", status_code=status.HTTP_204_NO_CONTENT, summary="Cancel and delete a study"
 )
 def delete_study(
-    study_id: int, who: PrincipalDep, session: SessionDep, settings: SettingsDep, tasks: TasksDep
+    study_id: StudyId,
+    who: PrincipalDep,
+    session: SessionDep,
+    settings: SettingsDep,
+    tasks: TasksDep,
 ) -> Response:
     row = owned_study(session, who, study_id)
     all_runs = session.scalars(select(Run.run_no).where(Run.study_id == study_id)).all()
@@ -134,7 +143,7 @@ def delete_study(
     summary="A new study from this one's document with changes merged in",
 )
 def clone_study(
-    study_id: int,
+    study_id: StudyId,
     body: CloneIn,
     who: PrincipalDep,
     session: SessionDep,
@@ -159,7 +168,11 @@ def clone_study(
     summary="Analyse again (e.g. after measured data arrived); the study must be finished",
 )
 def reanalyse(
-    study_id: int, who: PrincipalDep, session: SessionDep, settings: SettingsDep, tasks: TasksDep
+    study_id: StudyId,
+    who: PrincipalDep,
+    session: SessionDep,
+    settings: SettingsDep,
+    tasks: TasksDep,
 ) -> StudyOut:
     row = owned_study(session, who, study_id)
     if not run_store.reopen_analysis(session, study_id):

@@ -26,6 +26,7 @@ from solver.design.coding import to_coded
 from solver.errors import InputError, SimulationError
 from solver.rsm.terms import Term, model_matrix, model_terms, parse_term
 from solver.study.load import validation_error_to_input_error
+from solver.study.paths import ServerPath
 from solver.study.schema import Study
 
 DEFAULT_TIME_LIMIT_S = 600.0
@@ -40,7 +41,7 @@ class SurrogateSpec(BaseModel):
     models: dict[str, dict[str, float]] | None = Field(
         default=None, description="response -> {coded term label: coefficient}"
     )
-    results_csv: str | None = Field(
+    results_csv: ServerPath | None = Field(
         default=None, description="results table to fit each response to, by least squares"
     )
     order: Literal["linear", "2fi", "quadratic"] = "quadratic"

@@ -188,11 +188,9 @@ def _parse_point(items: list[str], study: Any) -> dict[str, float]:
 
 def _read_measured(path: Path, study: Any) -> dict[str, list[float]]:
     from solver.data.results import parse_number
+    from solver.textfiles import csv_table, read_text
 
-    with path.open(newline="", encoding="utf-8-sig") as fh:
-        reader = csv.DictReader(fh)
-        rows = list(reader)
-        header = reader.fieldnames or []
+    header, rows = csv_table(read_text(path, "--measured"), "--measured")
     out: dict[str, list[float]] = {}
     for r in study.responses:
         if r.results_column not in header:

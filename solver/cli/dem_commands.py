@@ -41,9 +41,9 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
 def _load_mapping(path: Path) -> dict[str, Any]:
     import yaml
 
-    if not path.is_file():
-        raise InputError(f"no such file: {path}", field="--spec")
-    text = path.read_text(encoding="utf-8")
+    from solver.textfiles import read_text
+
+    text = read_text(path, "--spec")
     data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
     if not isinstance(data, dict):
         raise InputError("must be a mapping of run-specification fields", field="--spec")

@@ -9,7 +9,6 @@ outside the range the study allows) is an :class:`InputError` naming row and col
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -21,6 +20,7 @@ from numpy.typing import NDArray
 from solver.design.coding import to_coded
 from solver.errors import InputError
 from solver.study.schema import Study
+from solver.textfiles import csv_table, read_text
 
 _MISSING = {"", "na", "nan", "n/a", "missing", "failed"}
 
@@ -57,12 +57,7 @@ def _allowed_coded_extent(study: Study) -> float:
 def read_results(path: str | Path, study: Study) -> ResultsTable:
     """Read ``path`` (CSV with a header row) for ``study``."""
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"no such file: {p}", field="results")
-    with p.open(newline="", encoding="utf-8-sig") as fh:
-        reader = csv.DictReader(fh)
-        header = list(reader.fieldnames or [])
-        rows = list(reader)
+    header, rows = csv_table(read_text(p, "results"), "results")
     return results_from_rows(header, rows, study, source=str(p))
 
 

@@ -13,7 +13,6 @@ naming the parameter) because a silently accepted typo costs a night of simulati
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 from collections.abc import Mapping
@@ -25,6 +24,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from solver.errors import InputError
 from solver.study.load import validation_error_to_input_error
+from solver.textfiles import csv_table, read_text
 
 MM = 1e-3
 """Metres per millimetre."""
@@ -282,25 +282,24 @@ def load_parameters_csv(path: str | Path) -> DemParameters:
     """Read the study's ``parameter,value,unit`` table; a row in another unit is refused."""
     p = _existing(path)
     values: dict[str, float] = {}
-    with p.open(newline="", encoding="utf-8") as fh:
-        reader = csv.DictReader(fh)
-        if reader.fieldnames is None or not {"parameter", "value"} <= set(reader.fieldnames):
-            raise InputError(f"{p.name} needs the columns parameter,value[,unit]",
-                             field="params")
-        for row in reader:
-            name = (row["parameter"] or "").strip()
-            if name not in DemParameters.model_fields:
-                raise InputError(f"unknown parameter in {p.name}", field=name or "params")
-            if name in values:
-                raise InputError(f"{name} appears twice in {p.name}", field=name)
-            unit = (row.get("unit") or "").strip()
-            if unit and unit != field_unit(name):
-                raise InputError(f"written in {unit!r}, expected {field_unit(name)!r}",
-                                 field=name, hint="convert the value to the table's unit")
-            try:
-                values[name] = float(row["value"])
-            except (TypeError, ValueError):
-                raise InputError(f"not a number: {row['value']!r}", field=name) from None
+    header, rows = csv_table(read_text(p, "params"), "params")
+    if not {"parameter", "value"} <= set(header):
+        raise InputError(f"{p.name} needs the columns parameter,value[,unit]",
+                         field="params")
+    for row in rows:
+        name = (row["parameter"] or "").strip()
+        if name not in DemParameters.model_fields:
+            raise InputError(f"unknown parameter in {p.name}", field=name or "params")
+        if name in values:
+            raise InputError(f"{name} appears twice in {p.name}", field=name)
+        unit = (row.get("unit") or "").strip()
+        if unit and unit != field_unit(name):
+            raise InputError(f"written in {unit!r}, expected {field_unit(name)!r}",
+                             field=name, hint="convert the value to the table's unit")
+        try:
+            values[name] = float(row["value"])
+        except (TypeError, ValueError):
+            raise InputError(f"not a number: {row['value']!r}", field=name) from None
     return parameters_from_mapping(values)
 
 
@@ -309,7 +308,7 @@ def load_parameters(path: str | Path) -> DemParameters:
     p = _existing(path)
     if p.suffix.lower() == ".csv":
         return load_parameters_csv(p)
-    text = p.read_text(encoding="utf-8")
+    text = read_text(p, "params")
     try:
         data = json.loads(text) if p.suffix.lower() == ".json" else yaml.safe_load(text)
     except (json.JSONDecodeError, yaml.YAMLError) as err:

@@ -16,6 +16,7 @@ from pydantic import ValidationError
 
 from solver.errors import InputError
 from solver.study.schema import Study
+from solver.textfiles import read_text
 
 
 def _field_path(loc: tuple[int | str, ...]) -> str:
@@ -44,9 +45,7 @@ def study_from_mapping(data: Mapping[str, Any]) -> Study:
 def load_study(path: str | Path) -> Study:
     """Read and validate a study file (``.yaml``, ``.yml`` or ``.json``)."""
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"no such file: {p}", field="study")
-    text = p.read_text(encoding="utf-8")
+    text = read_text(p, "study")
     try:
         data = json.loads(text) if p.suffix.lower() == ".json" else yaml.safe_load(text)
     except (json.JSONDecodeError, yaml.YAMLError) as err:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
@@ -22,6 +21,7 @@ from solver.dem.model.fidelity import PRESETS
 from solver.dem.model.switches import PhysicsSwitches
 from solver.errors import InputError
 from solver.study.load import validation_error_to_input_error
+from solver.study.paths import ServerPath
 
 FeedMode = Literal["standing", "lying"]
 DumpPolicy = Literal["keep", "final", "none"]
@@ -65,7 +65,7 @@ class RunSpec(BaseModel):
         default_factory=dict,
         description="overrides of solver.dem.geometry.ChopperGeometry (metres, degrees); "
         "the clearance is the factor clearance_cm, not an override")
-    params_file: Path | None = Field(
+    params_file: ServerPath | None = Field(
         default=None, description="material parameter file (CSV table, YAML or JSON)")
     params: dict[str, float] = Field(
         default_factory=dict, description="material parameter overrides (table names/units)")

@@ -1,0 +1,21 @@
+"""Path and query parameters with the bounds the database can hold.
+
+Ids and offsets are 64-bit signed integers in both databases; a larger number from the
+network would reach the driver and fail there (500). Bounded here, it is a 422 naming the
+parameter, and the OpenAPI document publishes the range.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import Path, Query
+
+MAX_ID = 2**63 - 1
+"""The largest value of a BIGINT (PostgreSQL) or INTEGER (SQLite) column."""
+
+StudyId = Annotated[int, Path(ge=1, le=MAX_ID, description="the study's id")]
+RunNo = Annotated[int, Path(ge=1, le=MAX_ID, description="the run's number in its study")]
+ScheduleId = Annotated[int, Path(ge=1, le=MAX_ID, description="the schedule's id")]
+Offset = Annotated[int, Query(ge=0, le=MAX_ID, description="items to skip")]
+EventId = Annotated[int, Query(ge=0, le=MAX_ID, description="start after this event id")]
