@@ -16,18 +16,27 @@ from typing import Any
 
 from solver.backends import get_backend
 from solver.backends.document import document_schema
+from solver.design import build_design
+from solver.design.capacity import check_runs_cover_model
 from solver.errors import InputError
 from solver.study import Study, study_from_mapping
 from solver.study.paths import path_fields
+from solver.study.text import check_document_text
 from store.settings import Settings
 
 
 def parse(document: Any, settings: Settings) -> Study:
-    """The validated study; every path in it confined to the data root and made absolute."""
+    """The validated study; every path in it confined to the data root and made absolute.
+
+    Text is checked first (NUL, lone surrogates, lengths), so no later error echoes it; a
+    model order the design cannot fit is refused here, before anything is stored.
+    """
+    check_document_text(document)
     if isinstance(document, dict):
         document = confine_paths(document, settings)
     study = study_from_mapping(document)
     get_backend(study)
+    check_runs_cover_model(study, build_design(study))
     return study
 
 

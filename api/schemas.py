@@ -11,6 +11,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from solver.study.text import Cron, Label, Name
 from store.tables import Run, Schedule
 from store.tables import Study as StudyRow
 
@@ -116,7 +117,7 @@ class CloneIn(BaseModel):
         default_factory=dict,
         description="merged into the document: mappings recursively, anything else replaced",
     )
-    name: str | None = None
+    name: Name | None = Field(default=None, min_length=1)
 
 
 class AnalysisOut(BaseModel):
@@ -138,9 +139,9 @@ class MeasurementOut(BaseModel):
 
 class ScheduleIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    name: str = Field(min_length=1, max_length=200)
-    cron: str = Field(description="five-field cron expression, e.g. '0 1 * * *'")
-    timezone: str = Field(default="UTC", description="IANA time zone the cron is read in")
+    name: Name = Field(min_length=1)
+    cron: Cron = Field(description="five-field cron expression, e.g. '0 1 * * *'")
+    timezone: Label = Field(default="UTC", description="IANA time zone the cron is read in")
     template: dict[str, Any] = Field(description="the study document to start each time")
     enabled: bool = True
 
@@ -148,9 +149,9 @@ class ScheduleIn(BaseModel):
 class SchedulePatch(BaseModel):
     model_config = ConfigDict(extra="forbid")
     enabled: bool | None = None
-    cron: str | None = None
-    timezone: str | None = None
-    name: str | None = Field(default=None, min_length=1, max_length=200)
+    cron: Cron | None = None
+    timezone: Label | None = None
+    name: Name | None = Field(default=None, min_length=1)
 
 
 class ScheduleOut(BaseModel):

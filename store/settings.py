@@ -62,6 +62,24 @@ class Settings(BaseSettings):
         "fits); unset: no file paths accepted over REST",
     )
 
+    # Per-owner quotas of the API (429 with Retry-After past them) and its other limits.
+    max_running_studies: int = Field(
+        default=20, ge=1, description="studies one owner may have running at once"
+    )
+    max_queued_runs: int = Field(
+        default=5000, ge=1, description="runs one owner may have queued at once"
+    )
+    max_event_streams: int = Field(
+        default=8, ge=1, description="event streams one owner may hold open (per API process)"
+    )
+    min_schedule_interval_s: float = Field(
+        default=300.0, ge=0, description="a schedule may fire at most once in this time"
+    )
+    max_zip_bytes: int = Field(
+        default=1 << 30, gt=0, description="largest run directory files.zip sends"
+    )
+    api_docs: bool = Field(default=True, description="serve /docs and /redoc")
+
     @model_validator(mode="after")
     def _visibility_above_hard_limit(self) -> Self:
         vt = self.broker_visibility_timeout_s

@@ -14,13 +14,16 @@ from typing import Annotated
 
 from fastapi import APIRouter, Header
 from fastapi.responses import StreamingResponse
+from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
 from api.access import owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep
-from api.params import EventId, StudyId
+from api.params import MAX_ID, EventId, StudyId
+from solver.errors import InputError
 from store import events
 from store.db import session_scope
+from store.keys import Principal
 from store.states import FINAL_STUDY
 from store.tables import Study as StudyRow
 
@@ -49,6 +52,24 @@ def _batch(url: str, study_id: int, after: int) -> tuple[list[str], int, bool]:
         return out, after, final and len(rows) < 500
 
 
+def _check_owner(session: Session, who: Principal, study_id: int) -> None:
+    try:
+        owned_study(session, who, study_id)
+    finally:
+        session.close()
+
+
+def _event_id(raw: str) -> int:
+    value = int(raw) if raw.strip().isdigit() else -1
+    if not 0 <= value <= MAX_ID:
+        raise InputError(
+            f"not an event id: {raw[:20]!r}",
+            field="Last-Event-ID",
+            hint=f"a whole number from 0 to {MAX_ID}, as the stream sent it",
+        )
+    return value
+
+
 @router.get(
     "/events",
     response_class=StreamingResponse,
@@ -61,11 +82,13 @@ async def stream_events(
     settings: SettingsDep,
     after: EventId = 0,
     follow: bool = True,
-    last_event_id: Annotated[str | None, Header()] = None,
+    last_event_id: Annotated[
+        str | None,
+        Header(max_length=20, description="resume after this event id (as sent by the stream)"),
+    ] = None,
 ) -> StreamingResponse:
-    owned_study(session, who, study_id)
-    session.close()
-    start = int(last_event_id) if last_event_id and last_event_id.isdigit() else after
+    await run_in_threadpool(_check_owner, session, who, study_id)
+    start = after if last_event_id is None else _event_id(last_event_id)
     url = settings.database_url
 
     async def gen() -> AsyncIterator[str]:

@@ -7,6 +7,7 @@ from sqlalchemy import select
 
 from api import documents
 from api.access import owned_schedule
+from api.cron import check_schedule_cron
 from api.deps import PrincipalDep, SessionDep, SettingsDep
 from api.params import ScheduleId
 from api.routes.studies import study_out
@@ -22,7 +23,7 @@ router = APIRouter(prefix="/schedules", tags=["schedules"])
 def create_schedule(
     body: ScheduleIn, who: PrincipalDep, session: SessionDep, settings: SettingsDep
 ) -> ScheduleOut:
-    schedules.check_cron(body.cron, body.timezone)
+    check_schedule_cron(body.cron, body.timezone, settings.min_schedule_interval_s)
     study = documents.parse(body.template, settings)
     row = Schedule(
         owner=who.owner,
@@ -53,12 +54,16 @@ def get_schedule(schedule_id: ScheduleId, who: PrincipalDep, session: SessionDep
 
 @router.patch("/{schedule_id}", response_model=ScheduleOut, summary="Enable, disable, re-time")
 def patch_schedule(
-    schedule_id: ScheduleId, body: SchedulePatch, who: PrincipalDep, session: SessionDep
+    schedule_id: ScheduleId,
+    body: SchedulePatch,
+    who: PrincipalDep,
+    session: SessionDep,
+    settings: SettingsDep,
 ) -> ScheduleOut:
     row = owned_schedule(session, who, schedule_id)
     cron = body.cron if body.cron is not None else row.cron
     tz = body.timezone if body.timezone is not None else row.timezone
-    schedules.check_cron(cron, tz)
+    check_schedule_cron(cron, tz, settings.min_schedule_interval_s)
     retimed = (cron, tz) != (row.cron, row.timezone)
     row.cron, row.timezone = cron, tz
     if body.name is not None:

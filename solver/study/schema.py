@@ -15,6 +15,8 @@ from typing import Annotated, Literal, Self
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from solver.study.text import Description, Label, Name
+
 _IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,63}$")
 
 
@@ -39,15 +41,16 @@ class Factor(_Strict):
     name: Identifier = Field(description="identifier used in run sheets and results")
     low: float
     high: float
-    unit: str = ""
-    symbol: str | None = Field(
+    unit: Label = ""
+    symbol: Label | None = Field(
         default=None, description="letter used in ANOVA tables; A, B, C ... by position"
     )
-    column: str | None = Field(
+    column: Label | None = Field(
         default=None, description="column holding this factor in a results table (default: name)"
     )
     levels: tuple[float, ...] | None = Field(
         default=None,
+        max_length=100,
         description="fixed actual levels the design may use instead of the coded ones "
         "(e.g. the only speeds a gearbox offers); design points snap to the nearest",
     )
@@ -140,8 +143,8 @@ class Goal(StrEnum):
 
 class Response(_Strict):
     name: Identifier
-    unit: str = ""
-    column: str | None = Field(default=None, description="results-table column (default: name)")
+    unit: Label = ""
+    column: Label | None = Field(default=None, description="results-table column (default: name)")
     goal: Goal = Goal.none
     lower: float | None = Field(default=None, description="lower limit of the desirability ramp")
     upper: float | None = Field(default=None, description="upper limit of the desirability ramp")
@@ -207,7 +210,7 @@ class ModelSpec(_Strict):
 class LinearConstraint(_Strict):
     """``sum(coefficients[f] * f) <= upper`` and/or ``>= lower``, factors in actual units."""
 
-    coefficients: dict[str, float]
+    coefficients: dict[Label, float] = Field(max_length=10)
     lower: float | None = None
     upper: float | None = None
 
@@ -233,18 +236,19 @@ class Optimizer(_Strict):
     )
     top: int = Field(default=5, ge=1, le=100, description="solutions reported")
     seed: int = Field(default=1, ge=0)
-    constraints: tuple[LinearConstraint, ...] = ()
+    constraints: tuple[LinearConstraint, ...] = Field(default=(), max_length=50)
     population: int = Field(default=60, ge=8, le=2000)
     generations: int = Field(default=120, ge=1, le=10000)
     compromise: Compromise = Compromise.pseudo_weights
     compromise_weights: tuple[float, ...] | None = Field(
-        default=None, description="per response, for pseudo_weights and asf; default importance"
+        default=None,
+        max_length=20, description="per response, for pseudo_weights and asf; default importance"
     )
 
 
 class Study(_Strict):
-    name: str
-    description: str = ""
+    name: Name
+    description: Description = ""
     factors: tuple[Factor, ...] = Field(min_length=1, max_length=10)
     design: Design
     responses: tuple[Response, ...] = Field(min_length=1, max_length=20)
