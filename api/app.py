@@ -12,6 +12,7 @@ from fastapi import FastAPI
 
 from api import errors, openapi
 from api.limits import BodySizeLimit
+from api.options import AllowOptions
 from api.routes import events, health, results, runs, schedules, studies
 from solver import __version__
 from store.dispatch import client
@@ -27,6 +28,8 @@ def create_app(settings: Settings | None = None, *, migrate: bool = True) -> Fas
         title="demdoe",
         version=__version__,
         description="Design-of-experiments optimisation service for DEM machine studies.",
+        docs_url="/docs" if settings.api_docs else None,
+        redoc_url="/redoc" if settings.api_docs else None,
     )
     app.state.settings = settings
     app.state.tasks = client(settings)
@@ -34,6 +37,7 @@ def create_app(settings: Settings | None = None, *, migrate: bool = True) -> Fas
     for module in (studies, runs, results, events, schedules, health):
         app.include_router(module.router)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
+    app.add_middleware(AllowOptions, router=app.router)
 
     def openapi_document() -> dict[str, Any]:
         return openapi.build(app)

@@ -6,7 +6,7 @@ from collections.abc import Iterator
 from typing import Annotated
 
 from celery import Celery
-from fastapi import Depends, Header, HTTPException, Request, status
+from fastapi import Depends, HTTPException, Request, status
 from sqlalchemy.orm import Session
 
 from store.db import session_scope
@@ -36,23 +36,39 @@ def get_session(
         yield session
 
 
-def get_principal(
-    session: Annotated[Session, Depends(get_session)],
-    x_api_key: Annotated[str | None, Header()] = None,
-    authorization: Annotated[str | None, Header()] = None,
-) -> Principal:
-    """The key's owner; a missing or wrong key is 401 (never a hint which part was wrong)."""
-    key = x_api_key
+def principal_of(request: Request) -> Principal:
+    """The key's owner, looked up once per request (kept on ``request.state``); a missing or
+    wrong key is 401 (never a hint which part was wrong)."""
+    cached: Principal | None = getattr(request.state, "principal", None)
+    if cached is not None:
+        return cached
+    key = request.headers.get("x-api-key")
+    authorization = request.headers.get("authorization")
     if key is None and authorization and authorization.lower().startswith("bearer "):
         key = authorization[7:].strip()
-    principal = authenticate(session, key) if key else None
+    principal = None
+    if key and len(key) <= MAX_KEY_CHARS:
+        settings: Settings = request.app.state.settings
+        with session_scope(settings.database_url, readonly=True) as session:
+            principal = authenticate(session, key)
     if principal is None:
         raise HTTPException(
             status.HTTP_401_UNAUTHORIZED,
             detail={"field": "X-API-Key", "message": "a valid API key is required", "hint": None},
             headers={"WWW-Authenticate": "Bearer"},
         )
+    request.state.principal = principal
     return principal
+
+
+def get_principal(request: Request) -> Principal:
+    """The caller (see :func:`principal_of`); the OpenAPI declares the key as a security
+    scheme (``X-API-Key`` or ``Authorization: Bearer``)."""
+    return principal_of(request)
+
+
+MAX_KEY_CHARS = 200
+"""Longer than any key we issue; a longer header is refused without a database query."""
 
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]

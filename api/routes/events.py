@@ -20,6 +20,7 @@ from starlette.concurrency import run_in_threadpool
 from api.access import owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep
 from api.params import MAX_ID, EventId, StudyId
+from api.routing import AuthFirstRoute
 from solver.errors import InputError
 from store import events
 from store.db import session_scope
@@ -27,7 +28,7 @@ from store.keys import Principal
 from store.states import FINAL_STUDY
 from store.tables import Study as StudyRow
 
-router = APIRouter(prefix="/studies/{study_id}", tags=["events"])
+router = APIRouter(prefix="/studies/{study_id}", tags=["events"], route_class=AuthFirstRoute)
 
 POLL_S = 0.25
 KEEPALIVE_S = 15.0

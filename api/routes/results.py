@@ -14,6 +14,7 @@ from starlette.concurrency import run_in_threadpool
 from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep
 from api.params import StudyId
+from api.routing import AuthFirstRoute
 from api.schemas import AnalysisOut, MeasurementOut
 from solver.data.results import ResultsTable, results_from_rows
 from solver.errors import InputError
@@ -23,7 +24,7 @@ from store.keys import Principal
 from store.rundirs import REPORT_FILE, study_dir
 from store.tables import Analysis, Measurement
 
-router = APIRouter(prefix="/studies/{study_id}", tags=["results"])
+router = APIRouter(prefix="/studies/{study_id}", tags=["results"], route_class=AuthFirstRoute)
 
 
 @router.get("/analysis", response_model=AnalysisOut, summary="The latest analysis and optimum")

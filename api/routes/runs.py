@@ -9,13 +9,14 @@ from sqlalchemy import select
 from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
 from api.params import RunNo, StudyId
+from api.routing import AuthFirstRoute
 from api.schemas import RunOut
 from store import runs as run_store
 from store.dispatch import enqueue_analysis, enqueue_runs, revoke_runs
 from store.rundirs import run_dir, zip_directory
 from store.tables import Run
 
-router = APIRouter(prefix="/studies/{study_id}/runs", tags=["runs"])
+router = APIRouter(prefix="/studies/{study_id}/runs", tags=["runs"], route_class=AuthFirstRoute)
 
 
 def _run(session: SessionDep, study_id: int, run_no: int) -> Run:

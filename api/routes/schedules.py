@@ -11,12 +11,13 @@ from api.cron import check_schedule_cron
 from api.deps import PrincipalDep, SessionDep, SettingsDep
 from api.params import ScheduleId
 from api.routes.studies import study_out
+from api.routing import AuthFirstRoute
 from api.schemas import ScheduleIn, ScheduleOut, SchedulePatch, StudyOut
 from store import schedules
 from store.tables import Schedule, utcnow
 from store.tables import Study as StudyRow
 
-router = APIRouter(prefix="/schedules", tags=["schedules"])
+router = APIRouter(prefix="/schedules", tags=["schedules"], route_class=AuthFirstRoute)
 
 
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=ScheduleOut)

@@ -12,6 +12,7 @@ from api import documents
 from api.access import owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
 from api.params import Offset, StudyId
+from api.routing import AuthFirstRoute
 from api.schemas import CloneIn, PreviewOut, StudyOut, StudyPage
 from solver.backends import SurrogateBackend, get_backend
 from solver.design import build_design, runsheet_columns, runsheet_rows
@@ -23,7 +24,7 @@ from store.studies import progress
 from store.tables import Run
 from store.tables import Study as StudyRow
 
-router = APIRouter(prefix="/studies", tags=["studies"])
+router = APIRouter(prefix="/studies", tags=["studies"], route_class=AuthFirstRoute)
 
 DocumentBody = Annotated[dict[str, Any], Body(description="the study document, as for the CLI")]
 
