@@ -1,6 +1,6 @@
 """Hostile but fair input: every answer is a 4xx naming the field, never a 5xx.
 
-Each case below answered 500 (or was accepted and wrong) before: ids of 2^63, long or
+Each case below answered 500 (or was accepted and wrong) before: ids of 2^31 and 2^63, long or
 unstorable strings (NUL, lone surrogates), a CSV field past the csv module's limit, cron
 expressions that never fire or run backwards, a huge Last-Event-ID, a chunked body over the
 limit, a design with fewer runs than the model's coefficients.
@@ -43,7 +43,10 @@ def _study(svc: Service) -> int:
     return sid
 
 
-def test_ids_and_offsets_past_64_bits_are_422_naming_the_parameter(svc: Service) -> None:
+@pytest.mark.parametrize("big", [2**31, 2**63])
+def test_ids_and_offsets_past_the_columns_are_422_naming_the_parameter(
+    svc: Service, big: int
+) -> None:
     h = svc.headers("alice")
     spec = svc.client.get("/openapi.json").json()
     tried = 0
@@ -53,14 +56,14 @@ def test_ids_and_offsets_past_64_bits_are_422_naming_the_parameter(svc: Service)
             for name in params:
                 url = path
                 for other in params:
-                    url = url.replace("{" + other + "}", str(BIG if other == name else 1))
+                    url = url.replace("{" + other + "}", str(big if other == name else 1))
                 r = svc.client.request(method.upper(), url, headers=h, json={})
                 _refused(r, 422, name)
                 tried += 1
     assert tried >= 18
-    _refused(svc.client.get(f"/studies?offset={BIG}", headers=h), 422, "offset")
+    _refused(svc.client.get(f"/studies?offset={big}", headers=h), 422, "offset")
     sid = _study(svc)
-    r = svc.client.get(f"/studies/{sid}/events?after={BIG}&follow=false", headers=h)
+    r = svc.client.get(f"/studies/{sid}/events?after={big}&follow=false", headers=h)
     _refused(r, 422, "after")
 
 
