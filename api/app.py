@@ -13,6 +13,7 @@ from fastapi import FastAPI
 from api import errors, openapi
 from api.limits import BodySizeLimit
 from api.options import AllowOptions
+from api.quotas import StreamSlots
 from api.routes import events, health, results, runs, schedules, studies
 from solver import __version__
 from store.dispatch import client
@@ -33,6 +34,7 @@ def create_app(settings: Settings | None = None, *, migrate: bool = True) -> Fas
     )
     app.state.settings = settings
     app.state.tasks = client(settings)
+    app.state.streams = StreamSlots(settings.max_event_streams)
     errors.install(app)
     for module in (studies, runs, results, events, schedules, health):
         app.include_router(module.router)

@@ -38,7 +38,7 @@ STATUS_TEXT = {
     "401": "No valid API key",
     "404": "No such resource (or another owner's)",
     "409": "The resource is in a state that does not allow this",
-    "413": "The request body is larger than the limit",
+    "413": "The request body (or the zip asked for) is larger than the limit",
     "422": "A field is invalid (named in detail.field)",
     "429": "A quota of the caller is used up (see Retry-After)",
     "503": "The database is busy or the service not ready (see Retry-After)",
@@ -124,6 +124,8 @@ def _operation(path: str, method: str, op: dict[str, Any]) -> None:
         codes.add("409")
     if (method, path) in QUOTAS:
         codes.add("429")
+    if (method, path) in MEDIA and MEDIA[(method, path)] == "application/zip":
+        codes.add("413")
     if path == "/ready":
         codes.add("503")
     ref = {"$ref": f"#/components/schemas/{ERROR}"}

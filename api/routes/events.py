@@ -12,7 +12,7 @@ import json
 from collections.abc import AsyncIterator
 from typing import Annotated
 
-from fastapi import APIRouter, Header
+from fastapi import APIRouter, Header, Request
 from fastapi.responses import StreamingResponse
 from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
@@ -20,6 +20,7 @@ from starlette.concurrency import run_in_threadpool
 from api.access import owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep
 from api.params import MAX_ID, EventId, StudyId
+from api.quotas import StreamSlots
 from api.routing import AuthFirstRoute
 from solver.errors import InputError
 from store import events
@@ -77,6 +78,7 @@ def _event_id(raw: str) -> int:
     summary="Server-sent events: study, run and analysis state changes",
 )
 async def stream_events(
+    request: Request,
     study_id: StudyId,
     who: PrincipalDep,
     session: SessionDep,
@@ -95,22 +97,28 @@ async def stream_events(
     async def gen() -> AsyncIterator[str]:
         cursor = start
         idle = 0.0
-        while True:
-            chunks, cursor, final = await run_in_threadpool(_batch, url, study_id, cursor)
-            for c in chunks:
-                yield c
-            if final or not follow:
-                return
-            if chunks:
-                idle = 0.0
-            elif idle >= KEEPALIVE_S:
-                idle = 0.0
-                yield ": keepalive\n\n"
-            await asyncio.sleep(POLL_S)
-            idle += POLL_S
+        try:
+            while True:
+                chunks, cursor, final = await run_in_threadpool(_batch, url, study_id, cursor)
+                for c in chunks:
+                    yield c
+                if final or not follow:
+                    return
+                if chunks:
+                    idle = 0.0
+                elif idle >= KEEPALIVE_S:
+                    idle = 0.0
+                    yield ": keepalive\n\n"
+                await asyncio.sleep(POLL_S)
+                idle += POLL_S
+        finally:
+            slots.release(who.owner, stream)
 
+    slots: StreamSlots = request.app.state.streams
+    stream = gen()
+    slots.take(who.owner, stream)
     return StreamingResponse(
-        gen(),
+        stream,
         media_type="text/event-stream",
         headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
     )

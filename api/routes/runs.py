@@ -6,6 +6,7 @@ from fastapi import APIRouter, HTTPException, status
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 
+from api import quotas
 from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
 from api.params import RunNo, StudyId
@@ -13,7 +14,7 @@ from api.routing import AuthFirstRoute
 from api.schemas import RunOut
 from store import runs as run_store
 from store.dispatch import enqueue_analysis, enqueue_runs, revoke_runs
-from store.rundirs import run_dir, zip_directory
+from store.rundirs import run_dir, zip_members, zip_stream
 from store.tables import Run
 
 router = APIRouter(prefix="/studies/{study_id}/runs", tags=["runs"], route_class=AuthFirstRoute)
@@ -85,6 +86,7 @@ def retry_run(
     """
     owned_study(session, who, study_id)
     _run(session, study_id, run_no)
+    quotas.check_new_runs(session, settings, who.owner, 1, new_study=False)
     try:
         requeued = run_store.retry_run(session, study_id, run_no)
     except run_store.RetryRefused as err:
@@ -119,9 +121,20 @@ def run_files(
     directory = run_dir(settings.runs_root, study_id, run_no)
     if not directory.is_dir():
         raise not_found("run directory")
+    size = sum(p.stat().st_size for p in zip_members(directory))
+    if size > settings.max_zip_bytes:
+        raise HTTPException(
+            status.HTTP_413_CONTENT_TOO_LARGE,
+            detail={
+                "field": "files.zip",
+                "message": f"the run directory holds {size} bytes, more than the "
+                f"{settings.max_zip_bytes} a zip is sent for",
+                "hint": "DEMDOE_MAX_ZIP_BYTES sets the cap; or fetch the files on the server",
+            },
+        )
     name = f"study-{study_id}-run-{run_no}"
     return StreamingResponse(
-        zip_directory(directory, name),
+        zip_stream(directory, name),
         media_type="application/zip",
         headers={"Content-Disposition": f'attachment; filename="{name}.zip"'},
     )

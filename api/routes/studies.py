@@ -8,7 +8,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Body, HTTPException, Query, Response, status
 from sqlalchemy import func, select
 
-from api import documents
+from api import documents, quotas
 from api.access import owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
 from api.params import Offset, StudyId
@@ -47,6 +47,7 @@ def create_study(
     tasks: TasksDep,
 ) -> StudyOut:
     study = documents.parse(document, settings)
+    quotas.check_new_runs(session, settings, who.owner, build_design(study).n_runs, new_study=True)
     sid = submit_study(tasks, settings, who.owner, study, session=session)
     row = session.get(StudyRow, sid)
     assert row is not None
@@ -156,6 +157,7 @@ def clone_study(
     if body.name:
         doc["name"] = body.name
     study = documents.parse(doc, settings)
+    quotas.check_new_runs(session, settings, who.owner, build_design(study).n_runs, new_study=True)
     sid = submit_study(tasks, settings, who.owner, study, session=session)
     new = session.get(StudyRow, sid)
     assert new is not None

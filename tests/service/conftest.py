@@ -181,6 +181,9 @@ def make_settings(url: str, runs_root: Path, prefix: str, **extra: Any) -> Setti
         "retry_backoff_s": 0.2,
         "max_retries": 1,
         "require_solver": False,
+        # the session's tests leave many studies of one owner running (no workers)
+        "max_running_studies": 100_000,
+        "max_queued_runs": 10_000_000,
         **extra,
     }
     return Settings(**values)

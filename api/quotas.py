@@ -1,0 +1,90 @@
+"""Per-owner quotas: running studies, queued runs, open event streams (429, Retry-After).
+
+One owner's burst (a script creating studies in a loop, a dashboard opening a stream per
+tab) must not take the workers' queues or the API's database connections from everyone
+else. Counts of studies and runs come from the database, so they hold across API
+processes; the check and the insert are not one transaction, so two requests at the very
+same moment may pass one over the limit. Event streams are counted per API process.
+"""
+
+from __future__ import annotations
+
+import weakref
+from typing import Any
+
+from fastapi import HTTPException, status
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from store.settings import Settings
+from store.states import RunState, StudyState
+from store.tables import Run
+from store.tables import Study as StudyRow
+
+RETRY_AFTER_S = 30
+"""What a refused caller is told to wait: studies and runs free up at the pace runs end."""
+
+
+def too_many(field: str, message: str, hint: str, retry_after_s: int = RETRY_AFTER_S) -> Any:
+    return HTTPException(
+        status.HTTP_429_TOO_MANY_REQUESTS,
+        detail={"field": field, "message": message, "hint": hint},
+        headers={"Retry-After": str(retry_after_s)},
+    )
+
+
+def check_new_runs(session: Session, settings: Settings, owner: str, new_runs: int,
+                   *, new_study: bool) -> None:
+    """Refuse a new study (or a run queued again) past the owner's quotas."""
+    if new_study:
+        running = session.scalar(
+            select(func.count()).select_from(StudyRow).where(
+                StudyRow.owner == owner,
+                StudyRow.state.in_([StudyState.running.value, StudyState.analysing.value]),
+            )
+        ) or 0
+        if running >= settings.max_running_studies:
+            raise too_many(
+                "studies",
+                f"{running} studies of yours are running, the most allowed at once",
+                "wait for one to finish or cancel one (DEMDOE_MAX_RUNNING_STUDIES)",
+            )
+    queued = session.scalar(
+        select(func.count()).select_from(Run).join(StudyRow, StudyRow.id == Run.study_id).where(
+            StudyRow.owner == owner, Run.state == RunState.queued.value
+        )
+    ) or 0
+    if queued + new_runs > settings.max_queued_runs:
+        raise too_many(
+            "runs",
+            f"{queued} runs of yours are queued; {new_runs} more would pass the "
+            f"{settings.max_queued_runs} allowed",
+            "wait for queued runs to start (DEMDOE_MAX_QUEUED_RUNS)",
+        )
+
+
+class StreamSlots:
+    """Open event streams per owner in this process. A stream is counted while its body
+    iterator lives: released when it ends, or when a response that never started is
+    collected."""
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self._open: dict[str, weakref.WeakSet[Any]] = {}
+
+    def count(self, owner: str) -> int:
+        return len(self._open.get(owner, ()))
+
+    def take(self, owner: str, stream: Any) -> None:
+        """Count ``stream`` for ``owner``, or raise 429 when the owner holds the limit."""
+        if self.count(owner) >= self.limit:
+            raise too_many(
+                "events",
+                f"{self.limit} event streams of yours are open, the most allowed at once",
+                "close a stream (one per study is enough; DEMDOE_MAX_EVENT_STREAMS)",
+                retry_after_s=5,
+            )
+        self._open.setdefault(owner, weakref.WeakSet()).add(stream)
+
+    def release(self, owner: str, stream: Any) -> None:
+        self._open.get(owner, weakref.WeakSet()).discard(stream)
