@@ -14,9 +14,8 @@ from typing import Any
 from fastapi import Request, Response
 from fastapi.dependencies.models import Dependant
 from fastapi.routing import APIRoute
-from starlette.concurrency import run_in_threadpool
 
-from api.deps import get_principal, principal_of
+from api.deps import caller, get_principal
 
 
 def _needs_principal(dependant: Dependant) -> bool:
@@ -34,7 +33,7 @@ class AuthFirstRoute(APIRoute):
             return handler
 
         async def authenticated(request: Request) -> Response:
-            await run_in_threadpool(principal_of, request)
+            await caller(request)
             return await handler(request)
 
         return authenticated

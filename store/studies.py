@@ -7,6 +7,7 @@ code cannot change a study that is already running.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
@@ -94,12 +95,30 @@ def progress(session: Session, study: StudyRow, now: datetime | None = None) -> 
     The estimate divides the work left (runs not finished x mean duration of completed
     runs) by how many run at once now, which is what the workers are doing at the moment.
     """
+    return progress_many(session, [study], now)[study.id]
+
+
+def progress_many(
+    session: Session, studies: Sequence[StudyRow], now: datetime | None = None
+) -> dict[int, Progress]:
+    """:func:`progress` of several studies from one grouped query (a listing's page)."""
     now = now or utcnow()
+    if not studies:
+        return {}
     rows = session.execute(
-        select(Run.state, func.count(), func.avg(Run.duration_s))
-        .where(Run.study_id == study.id)
-        .group_by(Run.state)
+        select(Run.study_id, Run.state, func.count(), func.avg(Run.duration_s))
+        .where(Run.study_id.in_([s.id for s in studies]))
+        .group_by(Run.study_id, Run.state)
     ).all()
+    per_study: dict[int, list[tuple[str, int, float | None]]] = {s.id: [] for s in studies}
+    for study_id, state, count, mean in rows:
+        per_study[study_id].append((state, int(count), mean))
+    return {s.id: _progress(s, per_study[s.id], now) for s in studies}
+
+
+def _progress(
+    study: StudyRow, rows: Sequence[tuple[str, int, float | None]], now: datetime
+) -> Progress:
     counts = {s.value: 0 for s in RunState}
     mean_completed: float | None = None
     for state, count, mean in rows:

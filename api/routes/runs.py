@@ -5,8 +5,9 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException, status
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
+from sqlalchemy.orm import Session
 
-from api import quotas
+from api import quotas, reads
 from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
 from api.params import RunNo, StudyId
@@ -28,10 +29,13 @@ def _run(session: SessionDep, study_id: int, run_no: int) -> Run:
 
 
 @router.get("", response_model=list[RunOut], summary="All runs of a study, in run order")
-def list_runs(study_id: StudyId, who: PrincipalDep, session: SessionDep) -> list[RunOut]:
-    owned_study(session, who, study_id)
-    rows = session.scalars(select(Run).where(Run.study_id == study_id).order_by(Run.run_no))
-    return [RunOut.of(r) for r in rows]
+async def list_runs(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> list[RunOut]:
+    def runs(session: Session) -> list[RunOut]:
+        owned_study(session, who, study_id)
+        rows = session.scalars(select(Run).where(Run.study_id == study_id).order_by(Run.run_no))
+        return [RunOut.of(r) for r in rows]
+
+    return await reads.read(settings, runs)
 
 
 @router.get("/{run_no}", response_model=RunOut, summary="One run")

@@ -10,7 +10,7 @@ from api.access import owned_schedule
 from api.cron import check_schedule_cron
 from api.deps import PrincipalDep, SessionDep, SettingsDep
 from api.params import ScheduleId
-from api.routes.studies import study_out
+from api.routes.studies import studies_out
 from api.routing import AuthFirstRoute
 from api.schemas import ScheduleIn, ScheduleOut, SchedulePatch, StudyOut
 from store import schedules
@@ -96,4 +96,4 @@ def schedule_history(
     rows = session.scalars(
         select(StudyRow).where(StudyRow.schedule_id == schedule_id).order_by(StudyRow.id.desc())
     )
-    return [study_out(session, r) for r in rows]
+    return studies_out(session, list(rows))

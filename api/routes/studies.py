@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import shutil
+from collections.abc import Sequence
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Body, HTTPException, Query, Response, status
 from sqlalchemy import func, select
+from sqlalchemy.orm import Session
 
-from api import documents, quotas
+from api import documents, quotas, reads
 from api.access import owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
 from api.params import Offset, StudyId
@@ -20,7 +22,7 @@ from store import runs as run_store
 from store.dispatch import enqueue_analysis, revoke_runs, submit_study
 from store.rundirs import study_dir
 from store.states import RunState, StudyState
-from store.studies import progress
+from store.studies import progress, progress_many
 from store.tables import Run
 from store.tables import Study as StudyRow
 
@@ -31,6 +33,12 @@ DocumentBody = Annotated[dict[str, Any], Body(description="the study document, a
 
 def study_out(session: SessionDep, row: StudyRow) -> StudyOut:
     return StudyOut.of(row, progress(session, row).as_dict())
+
+
+def studies_out(session: Session, rows: Sequence[StudyRow]) -> list[StudyOut]:
+    """A page of studies with their progress, from one query for all of them."""
+    found = progress_many(session, rows)
+    return [StudyOut.of(r, found[r.id].as_dict()) for r in rows]
 
 
 @router.post(
@@ -74,28 +82,33 @@ def preview(document: DocumentBody, who: PrincipalDep, settings: SettingsDep) ->
 
 
 @router.get("", response_model=StudyPage, summary="List studies (paginated)")
-def list_studies(
+async def list_studies(
     who: PrincipalDep,
-    session: SessionDep,
+    settings: SettingsDep,
     state: StudyState | None = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
     offset: Offset = 0,
 ) -> StudyPage:
-    stmt = select(StudyRow)
-    if not who.is_admin:
-        stmt = stmt.where(StudyRow.owner == who.owner)
-    if state is not None:
-        stmt = stmt.where(StudyRow.state == state.value)
-    total = session.scalar(select(func.count()).select_from(stmt.subquery())) or 0
-    rows = session.scalars(stmt.order_by(StudyRow.id.desc()).limit(limit).offset(offset)).all()
-    return StudyPage(
-        items=[study_out(session, r) for r in rows], total=total, limit=limit, offset=offset
-    )
+    def page(session: Session) -> StudyPage:
+        stmt = select(StudyRow)
+        if not who.is_admin:
+            stmt = stmt.where(StudyRow.owner == who.owner)
+        if state is not None:
+            stmt = stmt.where(StudyRow.state == state.value)
+        total = session.scalar(select(func.count()).select_from(stmt.subquery())) or 0
+        rows = session.scalars(
+            stmt.order_by(StudyRow.id.desc()).limit(limit).offset(offset)
+        ).all()
+        return StudyPage(
+            items=studies_out(session, rows), total=total, limit=limit, offset=offset
+        )
+
+    return await reads.read(settings, page)
 
 
 @router.get("/{study_id}", response_model=StudyOut, summary="A study, its state and progress")
-def get_study(study_id: StudyId, who: PrincipalDep, session: SessionDep) -> StudyOut:
-    return study_out(session, owned_study(session, who, study_id))
+async def get_study(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> StudyOut:
+    return await reads.read(settings, lambda s: study_out(s, owned_study(s, who, study_id)))
 
 
 @router.post("/{study_id}/cancel", response_model=StudyOut, summary="Cancel a running study")

@@ -8,7 +8,6 @@ every field a backend will read, and the API can publish what a document may hol
 
 from __future__ import annotations
 
-import copy
 from functools import lru_cache
 from typing import Any
 
@@ -62,5 +61,6 @@ def _schema() -> dict[str, Any]:
 
 
 def document_schema() -> dict[str, Any]:
-    """The study document's JSON schema (``$defs`` inside), a fresh copy each call."""
-    return copy.deepcopy(_schema())
+    """The study document's JSON schema (``$defs`` inside), built once: read it, never change
+    it (copy it first)."""
+    return _schema()

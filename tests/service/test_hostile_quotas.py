@@ -48,7 +48,9 @@ def test_running_studies_per_owner(svc: Service, tmp_path: Path) -> None:
     sid = client.get("/studies", headers=h).json()["items"][0]["id"]
     _too_many(client.post(f"/studies/{sid}/clone", json={}, headers=h), "studies")
     # another owner is not held back by this one's studies
-    assert client.post("/studies", json=doc, headers=svc.headers("bob")).status_code == 201
+    with session_scope(svc.settings.database_url) as session:
+        other = {"X-API-Key": create_key(session, f"other-{tmp_path.name}", "user")}
+    assert client.post("/studies", json=doc, headers=other).status_code == 201
     # a cancelled study frees its place
     assert client.post(f"/studies/{sid}/cancel", headers=h).status_code == 200
     assert client.post("/studies", json=doc, headers=h).status_code == 201

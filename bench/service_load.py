@@ -1,0 +1,269 @@
+"""The API under load: 64 clients against a real uvicorn, with 20 studies running.
+
+For each database (a throwaway SQLite file and a throwaway PostgreSQL database on
+127.0.0.1:5432) it migrates, starts ``demdoe serve`` and one simulation worker (surrogate
+runs of ``--cost`` s, so the studies really run and write while the API is read), creates 20
+studies, then lets ``--clients`` asyncio clients (httpx, one connection each, 127.0.0.1 only)
+loop for ``--seconds`` over a mix of requests: GET a study, list studies, list a study's
+runs, preview a document, create a study. Each request has a 10 s timeout; a timeout or a
+5xx counts as an error, a 503 with Retry-After as a refusal (SQLite may shed load that way).
+Prints a table and writes JSON (``--out``). Usage: python -m bench.service_load
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import random
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from collections import defaultdict
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import httpx
+import psycopg
+
+from store.db import dispose_all, session_scope
+from store.keys import create_key
+from store.migrate import upgrade
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from tests.service.helpers import surrogate_document  # noqa: E402
+
+PG_ADMIN = "postgresql://postgres@127.0.0.1:5432/postgres"
+MIX = (("get_study", 50), ("list_studies", 15), ("list_runs", 15), ("preview", 10),
+       ("create", 10))
+GETS = ("get_study", "list_studies", "list_runs")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port: int = s.getsockname()[1]
+        return port
+
+
+@contextmanager
+def _database(kind: str, tmp: Path) -> Iterator[str]:
+    if kind == "sqlite":
+        yield f"sqlite:///{tmp / 'load.db'}"
+        return
+    name = f"demdoe_load_{uuid.uuid4().hex[:8]}"
+    with psycopg.connect(PG_ADMIN, autocommit=True) as conn:
+        conn.execute(f'CREATE DATABASE "{name}"')
+    try:
+        yield f"postgresql+psycopg://postgres@127.0.0.1:5432/{name}"
+    finally:
+        dispose_all()
+        with psycopg.connect(PG_ADMIN, autocommit=True) as conn:
+            conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+def _start(args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen[bytes]:
+    return subprocess.Popen(
+        [sys.executable, "-m", *args], env=env, cwd=ROOT, stdout=log.open("ab"),
+        stderr=subprocess.STDOUT, start_new_session=True,
+    )
+
+
+def _stop(procs: list[subprocess.Popen[bytes]]) -> None:
+    for p in procs:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGTERM)
+    for p in procs:
+        try:
+            p.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
+def _document(cost_s: float) -> dict[str, Any]:
+    return surrogate_document(cost_s=cost_s)
+
+
+async def _client(
+    base: str, key: str, studies: list[int], stop_at: float, cost_s: float, seed: int,
+    out: dict[str, list[float]], statuses: dict[str, dict[int, int]], errors: list[str],
+) -> None:
+    rng = random.Random(seed)
+    names = [m for m, _ in MIX]
+    weights = [w for _, w in MIX]
+    headers = {"X-API-Key": key}
+    limits = httpx.Limits(max_connections=1, max_keepalive_connections=1)
+    async with httpx.AsyncClient(base_url=base, headers=headers, limits=limits,
+                                 timeout=10.0) as client:
+        while time.monotonic() < stop_at:
+            kind = rng.choices(names, weights)[0]
+            sid = rng.choice(studies)
+            t0 = time.perf_counter()
+            try:
+                if kind == "get_study":
+                    r = await client.get(f"/studies/{sid}")
+                elif kind == "list_studies":
+                    r = await client.get("/studies", params={"limit": 20})
+                elif kind == "list_runs":
+                    r = await client.get(f"/studies/{sid}/runs")
+                elif kind == "preview":
+                    r = await client.post("/studies/preview", json=_document(cost_s))
+                else:
+                    r = await client.post("/studies", json=_document(cost_s))
+            except httpx.HTTPError as err:
+                errors.append(f"{kind}: {type(err).__name__}")
+                continue
+            out[kind].append(time.perf_counter() - t0)
+            statuses[kind][r.status_code] = statuses[kind].get(r.status_code, 0) + 1
+            if r.status_code >= 500 and r.status_code != 503:
+                errors.append(f"{kind}: {r.status_code}")
+
+
+def _pct(values: list[float], q: float) -> float | None:
+    if not values:
+        return None
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: int,
+            tmp: Path) -> dict[str, Any]:
+    with _database(kind, tmp) as url:
+        upgrade(url)
+        with session_scope(url) as s:
+            key = create_key(s, f"load-{kind}", "user")
+        prefix = f"load-{uuid.uuid4().hex[:6]}"
+        env = dict(os.environ, PYTHONPATH=str(ROOT), DEMDOE_DATABASE_URL=url,
+                   DEMDOE_RUNS_ROOT=str(tmp / f"runs-{kind}"), DEMDOE_QUEUE_PREFIX=prefix,
+                   DEMDOE_REQUIRE_SOLVER="0", DEMDOE_MAX_RUNNING_STUDIES="100000",
+                   DEMDOE_MAX_QUEUED_RUNS="10000000")
+        port = _free_port()
+        base = f"http://127.0.0.1:{port}"
+        procs = [
+            _start(["api.cli", "serve", "--port", str(port), "--log-level", "warning"], env,
+                   tmp / f"api-{kind}.log"),
+            _start(["worker.cli", "worker", "--queues", "simulation", "--concurrency", "2",
+                    "--name", f"{prefix}-sim", "--loglevel", "WARNING"], env,
+                   tmp / f"sim-{kind}.log"),
+        ]
+        try:
+            deadline = time.monotonic() + 60
+            while True:
+                try:
+                    if httpx.get(f"{base}/health", timeout=1).status_code == 200:
+                        break
+                except httpx.HTTPError:
+                    pass
+                if time.monotonic() > deadline:
+                    raise RuntimeError((tmp / f"api-{kind}.log").read_text()[-2000:])
+                time.sleep(0.2)
+            with httpx.Client(base_url=base, headers={"X-API-Key": key}, timeout=30) as c:
+                studies = []
+                for _ in range(n_studies):
+                    r = c.post("/studies", json=_document(cost_s))
+                    r.raise_for_status()
+                    studies.append(int(r.json()["id"]))
+            out: dict[str, list[float]] = defaultdict(list)
+            statuses: dict[str, dict[int, int]] = defaultdict(dict)
+            errors: list[str] = []
+            t0 = time.monotonic()
+
+            async def all_clients() -> None:
+                stop_at = time.monotonic() + seconds
+                await asyncio.gather(*(
+                    _client(base, key, studies, stop_at, cost_s, i, out, statuses, errors)
+                    for i in range(clients)
+                ))
+
+            asyncio.run(all_clients())
+            wall = time.monotonic() - t0
+            with httpx.Client(base_url=base, headers={"X-API-Key": key}, timeout=30) as c:
+                running = sum(
+                    1 for sid in studies
+                    if c.get(f"/studies/{sid}").json()["state"] == "running"
+                )
+        finally:
+            _stop(procs)
+    total = sum(len(v) for v in out.values())
+    gets = [x for k in GETS for x in out[k]]
+    refused = sum(st.get(503, 0) for st in statuses.values())
+    rows = {
+        k: {
+            "n": len(out[k]),
+            "p50_ms": _ms(_pct(out[k], 0.5)),
+            "p99_ms": _ms(_pct(out[k], 0.99)),
+            "mean_ms": _ms(statistics.fmean(out[k]) if out[k] else None),
+            "statuses": {str(c): n for c, n in sorted(statuses[k].items())},
+        }
+        for k, _ in MIX
+    }
+    return {
+        "database": kind,
+        "clients": clients,
+        "seconds": round(wall, 1),
+        "studies_running_at_end": running,
+        "requests": total,
+        "requests_per_s": round(total / wall, 1),
+        "get_p50_ms": _ms(_pct(gets, 0.5)),
+        "get_p99_ms": _ms(_pct(gets, 0.99)),
+        "errors": len(errors),
+        "error_kinds": sorted(set(errors))[:10],
+        "refused_503": refused,
+        "by_request": rows,
+    }
+
+
+def _ms(v: float | None) -> float | None:
+    return None if v is None else round(1000 * v, 1)
+
+
+def _table(results: list[dict[str, Any]]) -> str:
+    lines = [f"{'db':<11}{'request':<14}{'n':>7}{'p50 ms':>9}{'p99 ms':>9}  statuses"]
+    for res in results:
+        for k, row in res["by_request"].items():
+            lines.append(f"{res['database']:<11}{k:<14}{row['n']:>7}{row['p50_ms'] or 0:>9}"
+                         f"{row['p99_ms'] or 0:>9}  {row['statuses']}")
+        lines.append(
+            f"{res['database']:<11}{'ALL':<14}{res['requests']:>7}  {res['requests_per_s']} "
+            f"req/s, GET p50 {res['get_p50_ms']} ms p99 {res['get_p99_ms']} ms, "
+            f"errors {res['errors']}, 503 {res['refused_503']}, "
+            f"studies running at end {res['studies_running_at_end']}"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m bench.service_load", description=__doc__)
+    p.add_argument("--clients", type=int, default=64)
+    p.add_argument("--seconds", type=float, default=20.0)
+    p.add_argument("--studies", type=int, default=20)
+    p.add_argument("--cost", type=float, default=2.0, help="seconds per surrogate run")
+    p.add_argument("--databases", default="postgresql,sqlite")
+    p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "service_load.json")
+    args = p.parse_args(argv)
+    results = []
+    with tempfile.TemporaryDirectory(prefix="demdoe-load-") as tmp:
+        for kind in args.databases.split(","):
+            results.append(run_one(kind, args.clients, args.seconds, args.cost, args.studies,
+                                   Path(tmp)))
+    print(_table(results))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    doc = {"command": "python -m bench.service_load " + " ".join(argv or sys.argv[1:]),
+           "cpus": os.cpu_count(), "load_average_at_end": os.getloadavg(), "results": results}
+    args.out.write_text(json.dumps(doc, indent=2) + "\n")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
