@@ -5,16 +5,20 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException, status
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
+from sqlalchemy.orm import Session
 
+from api import quotas, reads
 from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
+from api.params import RunNo, StudyId
+from api.routing import AuthFirstRoute
 from api.schemas import RunOut
 from store import runs as run_store
 from store.dispatch import enqueue_analysis, enqueue_runs, revoke_runs
-from store.rundirs import run_dir, zip_directory
+from store.rundirs import run_dir, zip_members, zip_stream
 from store.tables import Run
 
-router = APIRouter(prefix="/studies/{study_id}/runs", tags=["runs"])
+router = APIRouter(prefix="/studies/{study_id}/runs", tags=["runs"], route_class=AuthFirstRoute)
 
 
 def _run(session: SessionDep, study_id: int, run_no: int) -> Run:
@@ -25,22 +29,25 @@ def _run(session: SessionDep, study_id: int, run_no: int) -> Run:
 
 
 @router.get("", response_model=list[RunOut], summary="All runs of a study, in run order")
-def list_runs(study_id: int, who: PrincipalDep, session: SessionDep) -> list[RunOut]:
-    owned_study(session, who, study_id)
-    rows = session.scalars(select(Run).where(Run.study_id == study_id).order_by(Run.run_no))
-    return [RunOut.of(r) for r in rows]
+async def list_runs(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> list[RunOut]:
+    def runs(session: Session) -> list[RunOut]:
+        owned_study(session, who, study_id)
+        rows = session.scalars(select(Run).where(Run.study_id == study_id).order_by(Run.run_no))
+        return [RunOut.of(r) for r in rows]
+
+    return await reads.read(settings, runs)
 
 
 @router.get("/{run_no}", response_model=RunOut, summary="One run")
-def get_run(study_id: int, run_no: int, who: PrincipalDep, session: SessionDep) -> RunOut:
+def get_run(study_id: StudyId, run_no: RunNo, who: PrincipalDep, session: SessionDep) -> RunOut:
     owned_study(session, who, study_id)
     return RunOut.of(_run(session, study_id, run_no))
 
 
 @router.post("/{run_no}/cancel", response_model=RunOut, summary="Cancel one run")
 def cancel_run(
-    study_id: int,
-    run_no: int,
+    study_id: StudyId,
+    run_no: RunNo,
     who: PrincipalDep,
     session: SessionDep,
     settings: SettingsDep,
@@ -69,8 +76,8 @@ def cancel_run(
     summary="Queue a failed or abandoned run again (its cause was fixed by hand)",
 )
 def retry_run(
-    study_id: int,
-    run_no: int,
+    study_id: StudyId,
+    run_no: RunNo,
     who: PrincipalDep,
     session: SessionDep,
     settings: SettingsDep,
@@ -83,6 +90,7 @@ def retry_run(
     """
     owned_study(session, who, study_id)
     _run(session, study_id, run_no)
+    quotas.check_new_runs(session, settings, who.owner, 1, new_study=False)
     try:
         requeued = run_store.retry_run(session, study_id, run_no)
     except run_store.RetryRefused as err:
@@ -111,16 +119,27 @@ def retry_run(
     summary="The run's directory (deck, logs, result) as a zip",
 )
 def run_files(
-    study_id: int, run_no: int, who: PrincipalDep, session: SessionDep, settings: SettingsDep
+    study_id: StudyId, run_no: RunNo, who: PrincipalDep, session: SessionDep, settings: SettingsDep
 ) -> StreamingResponse:
     owned_study(session, who, study_id)
     _run(session, study_id, run_no)
     directory = run_dir(settings.runs_root, study_id, run_no)
     if not directory.is_dir():
         raise not_found("run directory")
+    size = sum(p.stat().st_size for p in zip_members(directory))
+    if size > settings.max_zip_bytes:
+        raise HTTPException(
+            status.HTTP_413_CONTENT_TOO_LARGE,
+            detail={
+                "field": "files.zip",
+                "message": f"the run directory holds {size} bytes, more than the "
+                f"{settings.max_zip_bytes} a zip is sent for",
+                "hint": "DEMDOE_MAX_ZIP_BYTES sets the cap; or fetch the files on the server",
+            },
+        )
     name = f"study-{study_id}-run-{run_no}"
     return StreamingResponse(
-        zip_directory(directory, name),
+        zip_stream(directory, name),
         media_type="application/zip",
         headers={"Content-Disposition": f'attachment; filename="{name}.zip"'},
     )

@@ -7,21 +7,24 @@ from sqlalchemy import select
 
 from api import documents
 from api.access import owned_schedule
+from api.cron import check_schedule_cron
 from api.deps import PrincipalDep, SessionDep, SettingsDep
-from api.routes.studies import study_out
+from api.params import ScheduleId
+from api.routes.studies import studies_out
+from api.routing import AuthFirstRoute
 from api.schemas import ScheduleIn, ScheduleOut, SchedulePatch, StudyOut
 from store import schedules
 from store.tables import Schedule, utcnow
 from store.tables import Study as StudyRow
 
-router = APIRouter(prefix="/schedules", tags=["schedules"])
+router = APIRouter(prefix="/schedules", tags=["schedules"], route_class=AuthFirstRoute)
 
 
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=ScheduleOut)
 def create_schedule(
     body: ScheduleIn, who: PrincipalDep, session: SessionDep, settings: SettingsDep
 ) -> ScheduleOut:
-    schedules.check_cron(body.cron, body.timezone)
+    check_schedule_cron(body.cron, body.timezone, settings.min_schedule_interval_s)
     study = documents.parse(body.template, settings)
     row = Schedule(
         owner=who.owner,
@@ -46,18 +49,22 @@ def list_schedules(who: PrincipalDep, session: SessionDep) -> list[ScheduleOut]:
 
 
 @router.get("/{schedule_id}", response_model=ScheduleOut)
-def get_schedule(schedule_id: int, who: PrincipalDep, session: SessionDep) -> ScheduleOut:
+def get_schedule(schedule_id: ScheduleId, who: PrincipalDep, session: SessionDep) -> ScheduleOut:
     return ScheduleOut.of(owned_schedule(session, who, schedule_id))
 
 
 @router.patch("/{schedule_id}", response_model=ScheduleOut, summary="Enable, disable, re-time")
 def patch_schedule(
-    schedule_id: int, body: SchedulePatch, who: PrincipalDep, session: SessionDep
+    schedule_id: ScheduleId,
+    body: SchedulePatch,
+    who: PrincipalDep,
+    session: SessionDep,
+    settings: SettingsDep,
 ) -> ScheduleOut:
     row = owned_schedule(session, who, schedule_id)
     cron = body.cron if body.cron is not None else row.cron
     tz = body.timezone if body.timezone is not None else row.timezone
-    schedules.check_cron(cron, tz)
+    check_schedule_cron(cron, tz, settings.min_schedule_interval_s)
     retimed = (cron, tz) != (row.cron, row.timezone)
     row.cron, row.timezone = cron, tz
     if body.name is not None:
@@ -74,7 +81,7 @@ def patch_schedule(
 
 
 @router.delete("/{schedule_id}", status_code=status.HTTP_204_NO_CONTENT)
-def delete_schedule(schedule_id: int, who: PrincipalDep, session: SessionDep) -> Response:
+def delete_schedule(schedule_id: ScheduleId, who: PrincipalDep, session: SessionDep) -> Response:
     session.delete(owned_schedule(session, who, schedule_id))
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
@@ -82,9 +89,11 @@ def delete_schedule(schedule_id: int, who: PrincipalDep, session: SessionDep) ->
 @router.get(
     "/{schedule_id}/studies", response_model=list[StudyOut], summary="Studies it started"
 )
-def schedule_history(schedule_id: int, who: PrincipalDep, session: SessionDep) -> list[StudyOut]:
+def schedule_history(
+    schedule_id: ScheduleId, who: PrincipalDep, session: SessionDep
+) -> list[StudyOut]:
     owned_schedule(session, who, schedule_id)
     rows = session.scalars(
         select(StudyRow).where(StudyRow.schedule_id == schedule_id).order_by(StudyRow.id.desc())
     )
-    return [study_out(session, r) for r in rows]
+    return studies_out(session, list(rows))

@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import shutil
+from collections.abc import Sequence
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Body, HTTPException, Query, Response, status
 from sqlalchemy import func, select
+from sqlalchemy.orm import Session
 
-from api import documents
+from api import documents, quotas, reads
 from api.access import owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
+from api.params import Offset, StudyId
+from api.routing import AuthFirstRoute
 from api.schemas import CloneIn, PreviewOut, StudyOut, StudyPage
 from solver.backends import SurrogateBackend, get_backend
 from solver.design import build_design, runsheet_columns, runsheet_rows
@@ -18,17 +22,23 @@ from store import runs as run_store
 from store.dispatch import enqueue_analysis, revoke_runs, submit_study
 from store.rundirs import study_dir
 from store.states import RunState, StudyState
-from store.studies import progress
+from store.studies import progress, progress_many
 from store.tables import Run
 from store.tables import Study as StudyRow
 
-router = APIRouter(prefix="/studies", tags=["studies"])
+router = APIRouter(prefix="/studies", tags=["studies"], route_class=AuthFirstRoute)
 
 DocumentBody = Annotated[dict[str, Any], Body(description="the study document, as for the CLI")]
 
 
 def study_out(session: SessionDep, row: StudyRow) -> StudyOut:
     return StudyOut.of(row, progress(session, row).as_dict())
+
+
+def studies_out(session: Session, rows: Sequence[StudyRow]) -> list[StudyOut]:
+    """A page of studies with their progress, from one query for all of them."""
+    found = progress_many(session, rows)
+    return [StudyOut.of(r, found[r.id].as_dict()) for r in rows]
 
 
 @router.post(
@@ -45,6 +55,7 @@ def create_study(
     tasks: TasksDep,
 ) -> StudyOut:
     study = documents.parse(document, settings)
+    quotas.check_new_runs(session, settings, who.owner, build_design(study).n_runs, new_study=True)
     sid = submit_study(tasks, settings, who.owner, study, session=session)
     row = session.get(StudyRow, sid)
     assert row is not None
@@ -71,33 +82,42 @@ def preview(document: DocumentBody, who: PrincipalDep, settings: SettingsDep) ->
 
 
 @router.get("", response_model=StudyPage, summary="List studies (paginated)")
-def list_studies(
+async def list_studies(
     who: PrincipalDep,
-    session: SessionDep,
+    settings: SettingsDep,
     state: StudyState | None = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Offset = 0,
 ) -> StudyPage:
-    stmt = select(StudyRow)
-    if not who.is_admin:
-        stmt = stmt.where(StudyRow.owner == who.owner)
-    if state is not None:
-        stmt = stmt.where(StudyRow.state == state.value)
-    total = session.scalar(select(func.count()).select_from(stmt.subquery())) or 0
-    rows = session.scalars(stmt.order_by(StudyRow.id.desc()).limit(limit).offset(offset)).all()
-    return StudyPage(
-        items=[study_out(session, r) for r in rows], total=total, limit=limit, offset=offset
-    )
+    def page(session: Session) -> StudyPage:
+        stmt = select(StudyRow)
+        if not who.is_admin:
+            stmt = stmt.where(StudyRow.owner == who.owner)
+        if state is not None:
+            stmt = stmt.where(StudyRow.state == state.value)
+        total = session.scalar(select(func.count()).select_from(stmt.subquery())) or 0
+        rows = session.scalars(
+            stmt.order_by(StudyRow.id.desc()).limit(limit).offset(offset)
+        ).all()
+        return StudyPage(
+            items=studies_out(session, rows), total=total, limit=limit, offset=offset
+        )
+
+    return await reads.read(settings, page)
 
 
 @router.get("/{study_id}", response_model=StudyOut, summary="A study, its state and progress")
-def get_study(study_id: int, who: PrincipalDep, session: SessionDep) -> StudyOut:
-    return study_out(session, owned_study(session, who, study_id))
+async def get_study(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> StudyOut:
+    return await reads.read(settings, lambda s: study_out(s, owned_study(s, who, study_id)))
 
 
 @router.post("/{study_id}/cancel", response_model=StudyOut, summary="Cancel a running study")
 def cancel_study(
-    study_id: int, who: PrincipalDep, session: SessionDep, settings: SettingsDep, tasks: TasksDep
+    study_id: StudyId,
+    who: PrincipalDep,
+    session: SessionDep,
+    settings: SettingsDep,
+    tasks: TasksDep,
 ) -> StudyOut:
     row = owned_study(session, who, study_id)
     queued = session.scalars(
@@ -114,7 +134,11 @@ def cancel_study(
     "/{study_id}", status_code=status.HTTP_204_NO_CONTENT, summary="Cancel and delete a study"
 )
 def delete_study(
-    study_id: int, who: PrincipalDep, session: SessionDep, settings: SettingsDep, tasks: TasksDep
+    study_id: StudyId,
+    who: PrincipalDep,
+    session: SessionDep,
+    settings: SettingsDep,
+    tasks: TasksDep,
 ) -> Response:
     row = owned_study(session, who, study_id)
     all_runs = session.scalars(select(Run.run_no).where(Run.study_id == study_id)).all()
@@ -135,7 +159,7 @@ def delete_study(
     summary="A new study from this one's document with changes merged in",
 )
 def clone_study(
-    study_id: int,
+    study_id: StudyId,
     body: CloneIn,
     who: PrincipalDep,
     session: SessionDep,
@@ -147,6 +171,7 @@ def clone_study(
     if body.name:
         doc["name"] = body.name
     study = documents.parse(doc, settings)
+    quotas.check_new_runs(session, settings, who.owner, build_design(study).n_runs, new_study=True)
     sid = submit_study(tasks, settings, who.owner, study, session=session)
     new = session.get(StudyRow, sid)
     assert new is not None
@@ -160,7 +185,11 @@ def clone_study(
     summary="Analyse again (e.g. after measured data arrived); the study must be finished",
 )
 def reanalyse(
-    study_id: int, who: PrincipalDep, session: SessionDep, settings: SettingsDep, tasks: TasksDep
+    study_id: StudyId,
+    who: PrincipalDep,
+    session: SessionDep,
+    settings: SettingsDep,
+    tasks: TasksDep,
 ) -> StudyOut:
     row = owned_study(session, who, study_id)
     if not run_store.reopen_analysis(session, study_id):
