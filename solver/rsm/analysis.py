@@ -9,7 +9,7 @@ model is estimable, and fewer runs than coefficients is a :class:`ModelError`.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -39,6 +39,26 @@ from solver.study.schema import Reduction, Study, Transform
 
 
 @dataclass(frozen=True)
+class BlockEffect:
+    """A block's shift from the average block (effect coding: the shifts sum to zero)."""
+
+    block: str  # the results table's label
+    effect: float  # fitted scale
+    runs: int
+
+
+def block_effects(fit: TermFit, label: Callable[[int], str]) -> list[BlockEffect]:
+    """Every block's effect, the last one's being minus the sum of the others'."""
+    nb = fit.n_block_cols
+    if nb == 0 or fit.blocks is None:
+        return []
+    first = [float(v) for v in fit.ls.coef[1:1 + nb]]
+    effects = [*first, -sum(first)]
+    return [BlockEffect(label(lev), e, int(np.sum(fit.blocks == lev)))
+            for lev, e in zip(fit.block_levels, effects, strict=True)]
+
+
+@dataclass(frozen=True)
 class ResponseAnalysis:
     response: str
     unit: str
@@ -63,6 +83,7 @@ class ResponseAnalysis:
     canonical: Canonical | None
     canonical_actual: NDArray[np.float64] | None
     warnings: list[AnalysisWarning] = field(default_factory=list)
+    block_effects: list[BlockEffect] = field(default_factory=list)
 
     @property
     def n_runs(self) -> int:
@@ -118,6 +139,7 @@ class ResponseAnalysis:
             "boxcox": None if self.boxcox is None else self.boxcox.as_dict(),
             "canonical": self._canonical_dict(),
             "warnings": [{"code": w.code, "message": w.message} for w in self.warnings],
+            "block_effects": rows_as_dicts(self.block_effects) if self.block_effects else None,
         }
 
     def _canonical_dict(self) -> dict[str, Any] | None:
@@ -160,41 +182,59 @@ def analyze_study(study: Study, table: ResultsTable) -> StudyAnalysis:
     )
 
 
-def _reference_points(study: Study, table: ResultsTable) -> NDArray[np.float64]:
-    """The points that decide what the study *can* estimate: its design's points plus every
-    row of the table (observed or not, so augmented runs count too).
+@dataclass(frozen=True)
+class _Points:
+    """Runs (coded) and their block numbers, for asking which terms they can estimate."""
 
-    A term the design cannot estimate is aliasing (reported, left out); a term it can estimate
-    but the observed runs cannot is a shortage of runs (an error). A table cut short of its
-    design must therefore not be its own reference.
-    """
+    x: NDArray[np.float64]
+    blocks: NDArray[np.int64] | None
+
+    def estimable(self, terms: Sequence[Term]) -> list[Term]:
+        levels: tuple[int, ...] = ()
+        if self.blocks is not None and len(np.unique(self.blocks)) > 1:
+            levels = tuple(int(v) for v in np.unique(self.blocks))
+        blocks = self.blocks if levels else None
+        keep = independent_columns(design_matrix(self.x, terms, blocks, levels))
+        nb = max(len(levels) - 1, 0)
+        term_keep = np.concatenate([[True], keep[1 + nb:]])
+        return [t for t, k in zip(terms, term_keep, strict=True) if k]
+
+
+def _declared_points(study: Study) -> _Points | None:
+    """The declared design's runs, or None without a standard design (or a buildable one)."""
     from solver.design import build_design  # local: solver.design imports solver.rsm.terms
 
-    x = np.asarray(table.coded, dtype=float)
+    if not study.design.is_standard:
+        return None
     try:
-        return np.vstack([build_design(study).coded, x])
-    except DemdoeError:  # a study whose design cannot be rebuilt: the table is all we know
-        return x
+        d = build_design(study)
+    except DemdoeError:
+        return None
+    return _Points(np.asarray(d.coded, dtype=float), np.asarray(d.block, dtype=np.int64))
 
 
 @dataclass(frozen=True)
 class _Design:
-    """What the study's design can estimate, against what the observed runs can."""
+    """What the declared design can estimate, what the table's runs can (every row, with a
+    value or not) and what the observed runs can: a term lost between the first two is the
+    table not following the design, between the last two it is the missing runs."""
 
-    x: NDArray[np.float64]  # reference points (see _reference_points)
+    declared: _Points | None
+    table: _Points
     missing: list[str]
     name: str
-
-    def estimable(self, terms: Sequence[Term]) -> list[Term]:
-        keep = independent_columns(design_matrix(self.x, terms, None, ()))
-        return [t for t, k in zip(terms, keep, strict=True) if k]
+    design_name: str
+    notes: tuple[str, ...]  # the table's disagreements with the declared design
 
     def check(self, n: int, terms: Sequence[Term], blocks: NDArray[np.int64] | None,
               order: str) -> None:
-        """Fewer observed runs than the coefficients the design can estimate for ``terms``
+        """Fewer observed runs than the coefficients the runs can estimate for ``terms``
         is an error; terms the design itself cannot estimate are aliasing, reported later."""
         n_levels = len(np.unique(blocks)) if blocks is not None else 1
-        need = len(self.estimable(terms)) + max(n_levels - 1, 0)
+        est = len(self.table.estimable(terms))
+        if self.declared is not None:
+            est = max(est, len(self.declared.estimable(terms)))
+        need = est + max(n_levels - 1, 0)
         if n < need:
             gone = self._gone()
             raise ModelError(
@@ -205,21 +245,40 @@ class _Design:
             )
 
     def check_fit(self, fit: TermFit, symbols: Sequence[str], order: str) -> None:
-        """Missing runs must not make a term inestimable that the full design estimates."""
-        lost = [t for t in self.estimable(list(fit.terms) + list(fit.aliased))
-                if t in fit.aliased]
+        """A term the table's runs estimate must not be lost to missing runs; a term the
+        declared design estimates must not be lost to a table that does not follow it."""
+        asked = list(fit.terms) + list(fit.aliased)
+        by_table = set(self.table.estimable(asked))
+        lost = [t for t in fit.aliased if t in by_table]
         if lost:
-            labels = ", ".join(term_label(t, symbols) for t in lost)
             raise ModelError(
-                f"without the missing runs the {order} model cannot estimate {labels}"
-                f"{self._gone()}",
+                f"without the missing runs the {order} model cannot estimate "
+                f"{_labels(lost, symbols)}{self._gone()}",
                 field=f"responses.{self.name}",
                 hint="complete the missing runs or choose a lower model.order",
+            )
+        if self.declared is None:
+            return
+        by_design = set(self.declared.estimable(asked))
+        lost = [t for t in fit.aliased if t in by_design]
+        if lost:
+            why = "; ".join(self.notes) or "its runs are not the design's"
+            raise ModelError(
+                f"the table's {len(self.table.x)} runs cannot estimate {_labels(lost, symbols)} "
+                f"of the {order} model, which the declared {self.design_name} design can: "
+                f"{why}",
+                field=f"responses.{self.name}",
+                hint="run the design's points that are not in the table, correct "
+                "design in the study, or choose a lower model.order",
             )
 
     def _gone(self) -> str:
         m = self.missing
         return f" ({len(m)} run(s) missing: {', '.join(m)})" if m else ""
+
+
+def _labels(terms: Sequence[Term], symbols: Sequence[str]) -> str:
+    return ", ".join(term_label(t, symbols) for t in terms)
 
 
 def _explicit_transform(kind: Transform, y: NDArray[np.float64]) -> ResponseTransform:
@@ -271,7 +330,11 @@ def analyze_response(study: Study, table: ResultsTable, response_name: str) -> R
     transform = _explicit_transform(spec.transform, y_raw)
     y = transform.forward(y_raw)
     order = spec.order.value
-    design = _Design(_reference_points(study, table), missing, name)
+    all_blocks = None if table.blocks is None else np.asarray(table.blocks, dtype=np.int64)
+    design = _Design(_declared_points(study), _Points(np.asarray(table.coded, dtype=float),
+                                                      all_blocks),
+                     missing, name, study.design.type.value, tuple(table.notes))
+    notes.extend(AnalysisWarning("design_mismatch", f"{name}: {n}") for n in table.notes)
     if order != "auto":
         design.check(len(y), model_terms(k, order), blocks, order)
     pe = pure_error(x, y, blocks)
@@ -316,13 +379,15 @@ def analyze_response(study: Study, table: ResultsTable, response_name: str) -> R
     design.check_fit(fit, symbols, order)
     if fit.aliased:
         labels = ", ".join(term_label(t, symbols) for t in fit.aliased)
+        by = (f"the declared {study.design.type.value} design" if study.design.is_standard
+              else "the table's runs")
         notes.append(AnalysisWarning(
             "aliased_terms",
-            f"{name}: the design cannot estimate {labels} separately from the other terms "
+            f"{name}: {by} cannot estimate {labels} separately from the other terms "
             f"(aliased); they were left out of the {order} model"))
 
     return _report(study, resp.name, resp.unit, run_ids, missing, order, spec.reduction.value,
-                   removed, fit, transform, summary, pe, y_raw, blocks, notes)
+                   removed, fit, transform, summary, pe, y_raw, blocks, notes, table.block_label)
 
 
 def _report(
@@ -330,6 +395,7 @@ def _report(
     reduction: str, removed: tuple[Term, ...], fit: TermFit, transform: ResponseTransform,
     summary: FitSummary, pe: PureError, y_raw: NDArray[np.float64],
     blocks: NDArray[np.int64] | None, notes: list[AnalysisWarning],
+    block_label: Callable[[int], str],
 ) -> ResponseAnalysis:
     symbols = tuple(study.symbols())
     names = tuple(f.name for f in study.factors)
@@ -342,7 +408,7 @@ def _report(
     actual = to_actual_units(coded, [f.center for f in study.factors],
                              [f.half_range for f in study.factors])
     lhs = transform.label(name)
-    block_labels = [f"Block {lev}" for lev in fit.block_levels[:-1]]
+    block_labels = [f"Block {block_label(lev)}" for lev in fit.block_levels[:-1]]
     col_labels = ["Intercept", *block_labels, *[term_label(t, symbols) for t in fit.terms[1:]]]
     diag = diagnostics(fit, run_ids, col_labels)
     bc = _try_box_cox(fit.x_coded, y_raw, fit.terms, blocks, transform.lam, study.model.confidence)
@@ -382,6 +448,7 @@ def _report(
         canonical=canon,
         canonical_actual=canon_actual,
         warnings=notes,
+        block_effects=block_effects(fit, block_label),
     )
 
 

@@ -4,7 +4,8 @@ Sums of squares of terms are Type III (partial): each term adjusted for every ot
 the model, ``SS_j = b_j^2 / [(X'X)^-1]_jj``, which equals the drop in residual SS when the term
 alone is removed. Blocks are removed first (sequentially, after the mean) and get no F test,
 because blocks are a restriction on randomisation, not a factor. R^2 and its relatives are
-computed on the variation left after blocks (``SS_model + SS_residual``).
+computed on the variation left after blocks (``SS_model + SS_residual``), as Design-Expert
+does; ``r2_blocks_in_model`` is the other convention (blocks counted as explained variation).
 """
 
 from __future__ import annotations
@@ -47,6 +48,9 @@ class FitStatistics:
     neg2_log_likelihood: float
     aicc: float
     bic: float
+    # R^2 with the blocks counted as explained (R's lm, Minitab): (SS_block + SS_model) /
+    # SS_cor_total; equals r2 without blocks. r2 is Design-Expert's, after the blocks.
+    r2_blocks_in_model: float = NAN
 
 
 def f_test(ms: float, ms_error: float, df: int, df_error: int) -> tuple[float, float]:
@@ -169,6 +173,8 @@ def fit_statistics(fit: TermFit) -> FitStatistics:
     pr = press(fit)
     pred = 1.0 - pr / ss_adj_total if ss_adj_total > 0 and not math.isnan(pr) else NAN
     m2ll, aicc, bic = information_criteria(ls.n, ls.sse, ls.rank)
+    ss_cor_total = _sse_of_first(fit, 1)
+    r2_all = 1.0 - ls.sse / ss_cor_total if ss_cor_total > 0 else NAN
     return FitStatistics(
         std_dev=std,
         mean=mean,
@@ -181,4 +187,5 @@ def fit_statistics(fit: TermFit) -> FitStatistics:
         neg2_log_likelihood=m2ll,
         aicc=aicc,
         bic=bic,
+        r2_blocks_in_model=r2_all,
     )

@@ -82,6 +82,7 @@ class DesignType(StrEnum):
     central_composite = "central_composite"
     box_behnken = "box_behnken"
     full_factorial = "full_factorial"
+    none = "none"  # no standard design: the runs are whatever the results table holds
 
 
 class CcdPlacement(StrEnum):
@@ -119,8 +120,16 @@ class Design(_Strict):
     randomize: bool = True
     seed: int = Field(default=1, ge=0)
 
+    @property
+    def is_standard(self) -> bool:
+        """Whether the design's runs can be built from the study (not so for ``none``)."""
+        return self.type is not DesignType.none
+
     @model_validator(mode="after")
     def _options_fit_type(self) -> Self:
+        if self.type is DesignType.none and self.blocks > 1:
+            raise ValueError("blocks: without a standard design the results table's block "
+                             "column says which runs form blocks; leave blocks out")
         if self.type is DesignType.box_behnken and self.blocks > 1:
             raise ValueError("blocks: Box-Behnken designs are not blocked here; use blocks: 1")
         if self.type is DesignType.central_composite and self.blocks not in (1, 2):
@@ -246,7 +255,11 @@ class Study(_Strict):
     name: str
     description: str = ""
     factors: tuple[Factor, ...] = Field(min_length=1, max_length=10)
-    design: Design
+    design: Design = Field(
+        default=Design(type=DesignType.none),
+        description="how the runs were placed; leave out for data without a standard design "
+        "(historical or irregular runs): the analysis then needs only the factors' ranges",
+    )
     responses: tuple[Response, ...] = Field(min_length=1, max_length=20)
     model: ModelSpec = ModelSpec()
     optimizer: Optimizer = Optimizer()

@@ -32,6 +32,7 @@ RESPONSE_KEYS = {
     "boxcox",
     "canonical",
     "warnings",
+    "block_effects",
 }
 MODEL_KEYS = {
     "order",
@@ -55,6 +56,7 @@ FIT_KEYS = {
     "neg2_log_likelihood",
     "aicc",
     "bic",
+    "r2_blocks_in_model",
 }
 ROW_KEYS = {"source", "sum_sq", "df", "mean_sq", "f", "p"}
 COEF_KEYS = {"term", "estimate", "se", "ci_low", "ci_high", "vif"}
