@@ -50,20 +50,71 @@ def box_behnken_points(k: int) -> NDArray[np.float64]:
     return _yates_within_blocks(raw)
 
 
-def box_behnken(k: int, *, center_points: int | None) -> BasePoints:
+ORTHOGONAL_BLOCKS: dict[int, tuple[tuple[tuple[int, int], ...], ...]] = {
+    4: (((0, 1), (2, 3)), ((0, 3), (1, 2)), ((0, 2), (1, 3))),
+    5: (((0, 1), (1, 2), (2, 3), (3, 4), (0, 4)), ((0, 2), (2, 4), (1, 4), (1, 3), (0, 3))),
+}
+"""Box & Behnken's (1960) orthogonal blocking: the factor pairs whose 2^2 factorials form
+each block. k = 4 in three blocks of two disjoint pairs (AB + CD, AD + BC, AC + BD); k = 5
+in two blocks of five pairs in which every factor appears twice. Every factor has the same
+sum of squares in every block, so with equal centre points per block the blocks are
+orthogonal to the whole quadratic model."""
+
+
+def allowed_blocks(k: int) -> tuple[int, ...]:
+    """Block counts a k-factor Box-Behnken design can be run in here."""
+    return (1, len(ORTHOGONAL_BLOCKS[k])) if k in ORTHOGONAL_BLOCKS else (1,)
+
+
+def _pair_blocks(pts: NDArray[np.float64], k: int) -> NDArray[np.int64]:
+    groups = ORTHOGONAL_BLOCKS[k]
+    block = np.empty(len(pts), dtype=np.int64)
+    for i, row in enumerate(pts):
+        pair = tuple(int(j) for j in np.flatnonzero(row != 0))
+        block[i] = next(b + 1 for b, g in enumerate(groups) if pair in g)
+    return block
+
+
+def box_behnken(k: int, *, center_points: int | None, blocks: int = 1) -> BasePoints:
     pts = box_behnken_points(k)
     notes = [f"Box-Behnken (1960) design for {k} factors: {len(pts)} edge points"]
+    if blocks not in allowed_blocks(k):
+        raise InputError(
+            f"a {k}-factor Box-Behnken design is run in {' or '.join(map(str, allowed_blocks(k)))}"
+            f" block(s) here, not {blocks}",
+            field="design.blocks",
+            hint="Box & Behnken's orthogonal blocks: 3 for four factors, 2 for five",
+        )
     if center_points is None:
         center_points = CUSTOMARY_CENTER[k]
         notes.append(f"center points: {center_points} (Box & Behnken's number for k={k})")
-    coded = np.vstack([pts, center_rows(center_points, k)])
-    kinds: tuple[PointType, ...] = (
-        repeat_kind("edge", len(pts)) + repeat_kind("center", center_points)
-    )
+    if blocks == 1:
+        coded = np.vstack([pts, center_rows(center_points, k)])
+        kinds: tuple[PointType, ...] = (
+            repeat_kind("edge", len(pts)) + repeat_kind("center", center_points)
+        )
+        block = np.ones(len(coded), dtype=np.int64)
+    else:
+        if center_points % blocks:
+            raise InputError(
+                f"{center_points} centre points cannot be split evenly over {blocks} blocks",
+                field="design.center_points",
+                hint=f"a multiple of {blocks} keeps the blocks orthogonal to the model")
+        edge_block = _pair_blocks(pts, k)
+        per = center_points // blocks
+        rows, kinds, labels = [], (), []
+        for b in range(1, blocks + 1):
+            mine = pts[edge_block == b]
+            rows += [mine, center_rows(per, k)]
+            kinds += repeat_kind("edge", len(mine)) + repeat_kind("center", per)
+            labels += [b] * (len(mine) + per)
+        coded = np.vstack(rows)
+        block = np.array(labels, dtype=np.int64)
+        notes.append(f"{blocks} orthogonal blocks (Box & Behnken), {per} centre point(s) each")
     return BasePoints(
         coded=coded,
         point_type=kinds,
-        block=np.ones(len(coded), dtype=np.int64),
+        block=block,
         alpha=None,
         notes=tuple(notes),
     )

@@ -20,6 +20,13 @@ def base_points(study: Study) -> BasePoints:
     """One replicate of the study's design in coded units, standard order."""
     d = study.design
     k = len(study.factors)
+    if not d.is_standard:
+        raise InputError(
+            "the study declares no standard design: its runs are those of the results table",
+            field="design.type",
+            hint="give design.type (central_composite, box_behnken, full_factorial) to get "
+            "a run sheet",
+        )
     if d.type is DesignType.central_composite:
         return central_composite(
             k,
@@ -31,7 +38,7 @@ def base_points(study: Study) -> BasePoints:
             blocks=d.blocks,
         )
     if d.type is DesignType.box_behnken:
-        return box_behnken(k, center_points=d.center_points)
+        return box_behnken(k, center_points=d.center_points, blocks=d.blocks)
     if d.levels == 2:
         return two_level(k, center_points=d.center_points, blocks=d.blocks)
     return three_level(k, center_points=d.center_points, blocks=d.blocks)

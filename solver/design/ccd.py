@@ -14,7 +14,8 @@ Anderson-Cook; Design-Expert) when each run costs hours of simulation.
 Standard order (as Design-Expert lists it): cube points in Yates order (first factor
 changing fastest), then axial points (-alpha, +alpha for A, then B, ...), then centre
 points; with two blocks, block 1 is the cube plus its centre points and block 2 the axial
-points plus theirs.
+points plus theirs; with three, the cube is split in two halves by a confounded high-order
+interaction (blocks 1 and 2, each with half the cube's centre points) and block 3 is axial.
 """
 
 from __future__ import annotations
@@ -55,6 +56,28 @@ def cube_points(k: int) -> tuple[NDArray[np.float64], str]:
         f"cube: half fraction 2^({k}-1) ({2 ** (k - 1)} runs), generator {gen}, "
         f"resolution {k}",
     )
+
+
+CUBE_BLOCK_WORD: dict[int, str] = {3: "ABC", 4: "ABCD", 6: "ABC", 7: "ABCD", 8: "ABCD"}
+"""The interaction confounded with blocks when the cube is run in two blocks (three blocks
+with the axial one): the highest-order word that aliases no main effect or two-factor
+interaction of the (fractional) cube. Box & Hunter (1957) and Montgomery's blocked CCD for
+k = 3 (two cube blocks of 4 runs, ABC confounded); the half fraction of k = 5 (I = ABCDE)
+has no such word (ABC = DE), so k = 5 is run in two blocks at most."""
+
+
+def cube_blocks(cube: NDArray[np.float64], k: int) -> NDArray[np.int64]:
+    """Block 1 or 2 of each cube point: the sign of the confounded word (- first)."""
+    word = CUBE_BLOCK_WORD.get(k)
+    if word is None:
+        raise InputError(
+            f"the cube of a {k}-factor central composite cannot be split into blocks without "
+            "confounding a model term",
+            field="design.blocks",
+            hint="use blocks: 1 or 2 (cube and axial points)",
+        )
+    sign = np.prod(cube[:, [ord(c) - ord("A") for c in word]], axis=1)
+    return np.where(sign < 0, 1, 2).astype(np.int64)
 
 
 def axial_points(k: int, distance: float) -> NDArray[np.float64]:
@@ -107,7 +130,7 @@ def _alpha_value(
         return spherical_alpha(k), f"alpha {spherical_alpha(k):.6g} (spherical, sqrt k)"
     if rule is AlphaRule.practical:
         return practical_alpha(k), f"alpha {practical_alpha(k):.6g} (practical, k^(1/4))"
-    if blocks == 2:
+    if blocks >= 2:
         a = orthogonal_blocking_alpha(n_cube, k, n_center_cube, n_center_axial)
         return a, f"alpha {a:.6g} (orthogonal blocking of the factorial and axial blocks)"
     a = orthogonal_alpha(n_cube, k, n_center_cube + n_center_axial)
@@ -132,10 +155,21 @@ def central_composite(
     """
     if k not in CUSTOMARY_CENTER:
         raise InputError(f"a central composite needs 2 to 8 factors, not {k}", field="factors")
-    if blocks not in (1, 2):
-        raise InputError("a central composite has 1 block or 2", field="design.blocks")
+    if blocks not in (1, 2, 3):
+        raise InputError("a central composite has 1 block, 2 (cube and axial points) or 3 "
+                         "(the cube in two halves)", field="design.blocks")
     cube, cube_note = cube_points(k)
-    n_cc, n_ca, notes = _split_centers(center_points, axial_center_points, k, blocks)
+    cube_block = cube_blocks(cube, k) if blocks == 3 else np.ones(len(cube), dtype=np.int64)
+    n_cc, n_ca, notes = _split_centers(center_points, axial_center_points, k, min(blocks, 2))
+    if blocks == 3:
+        if n_cc % 2:
+            raise InputError(
+                f"{n_cc} centre points with the cube cannot be split evenly over its two "
+                "blocks", field="design.center_points",
+                hint="give an even number of centre points outside the axial block")
+        notes.append(f"cube in two blocks of {len(cube) // 2} runs, "
+                     f"{CUBE_BLOCK_WORD[k]} confounded with blocks; {n_cc // 2} centre "
+                     "point(s) in each")
     notes.insert(0, cube_note)
     if placement is CcdPlacement.face_centred:
         if alpha_given and not (isinstance(alpha, AlphaRule) or abs(float(alpha) - 1) < 1e-12):
@@ -158,7 +192,7 @@ def central_composite(
         )
     if placement is CcdPlacement.circumscribed and a < 1:
         notes.append("alpha < 1: the axial points lie inside the factorial cube")
-    if blocks == 2:
+    if blocks >= 2:
         ortho = orthogonal_blocking_alpha(len(cube), k, n_cc, n_ca)
         if abs(a - ortho) > 1e-9:
             notes.append(
@@ -169,15 +203,22 @@ def central_composite(
     ax_dist = 1.0 if placement is CcdPlacement.inscribed else a
     if placement is CcdPlacement.inscribed:
         notes.append(f"inscribed: axial points at +/-1, factorial points at +/-{scale:.6g}")
-    parts: list[tuple[NDArray[np.float64], PointType, int]] = [
-        (cube * scale, "factorial", 1),
-        (axial_points(k, ax_dist), "axial", blocks),
-    ]
-    if blocks == 1:
-        parts.append((center_rows(n_cc, k), "center", 1))
+    if blocks == 3:
+        parts: list[tuple[NDArray[np.float64], PointType, int]] = []
+        for b in (1, 2):
+            parts += [(cube[cube_block == b] * scale, "factorial", b),
+                      (center_rows(n_cc // 2, k), "center", b)]
+        parts += [(axial_points(k, ax_dist), "axial", 3), (center_rows(n_ca, k), "center", 3)]
     else:
-        parts.insert(1, (center_rows(n_cc, k), "center", 1))
-        parts.append((center_rows(n_ca, k), "center", 2))
+        parts = [
+            (cube * scale, "factorial", 1),
+            (axial_points(k, ax_dist), "axial", blocks),
+        ]
+        if blocks == 1:
+            parts.append((center_rows(n_cc, k), "center", 1))
+        else:
+            parts.insert(1, (center_rows(n_cc, k), "center", 1))
+            parts.append((center_rows(n_ca, k), "center", 2))
     coded = np.vstack([p for p, _, _ in parts])
     kinds: tuple[PointType, ...] = tuple(t for p, t, _ in parts for _ in range(len(p)))
     block = np.concatenate([np.full(len(p), b, dtype=np.int64) for p, _, b in parts])

@@ -130,11 +130,10 @@ class Design(_Strict):
         if self.type is DesignType.none and self.blocks > 1:
             raise ValueError("blocks: without a standard design the results table's block "
                              "column says which runs form blocks; leave blocks out")
-        if self.type is DesignType.box_behnken and self.blocks > 1:
-            raise ValueError("blocks: Box-Behnken designs are not blocked here; use blocks: 1")
-        if self.type is DesignType.central_composite and self.blocks not in (1, 2):
+        if self.type is DesignType.central_composite and self.blocks not in (1, 2, 3):
             raise ValueError(
-                "blocks: a central composite design has 1 block or 2 (factorial and axial)"
+                "blocks: a central composite design has 1 block, 2 (factorial and axial) or 3 "
+                "(the factorial in two halves)"
             )
         return self
 
@@ -284,6 +283,15 @@ class Study(_Strict):
         t = self.design.type
         if t is DesignType.box_behnken and not 3 <= k <= 7:
             raise ValueError(f"design: Box-Behnken needs 3 to 7 factors, the study has {k}")
+        if t is DesignType.box_behnken and self.design.blocks > 1:
+            from solver.design.bbd import allowed_blocks  # local: the design imports this
+
+            if self.design.blocks not in allowed_blocks(k):
+                raise ValueError(
+                    f"design.blocks: a {k}-factor Box-Behnken design is run in "
+                    f"{' or '.join(map(str, allowed_blocks(k)))} block(s) here, not "
+                    f"{self.design.blocks} (Box & Behnken's orthogonal blocks: 3 for four "
+                    "factors, 2 for five)")
         if t is DesignType.central_composite and not 2 <= k <= 8:
             raise ValueError(f"design: a central composite needs 2 to 8 factors, the study has {k}")
         symbols = [f.symbol for f in self.factors if f.symbol]
