@@ -10,7 +10,7 @@ model is estimable, and fewer runs than coefficients is a :class:`ModelError`.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -35,7 +35,7 @@ from solver.rsm.pure_error import LackOfFit, PureError, lack_of_fit, pure_error
 from solver.rsm.reduction import backward_reduce
 from solver.rsm.terms import Term, model_terms, term_label
 from solver.rsm.transform import ResponseTransform, positive_shift
-from solver.study.schema import Reduction, Study, Transform
+from solver.study.schema import DesignType, Reduction, Study, Transform
 
 
 @dataclass(frozen=True)
@@ -416,6 +416,7 @@ def _report(
     canon_actual = None
     if canon is not None and canon.stationary_coded is not None:
         canon_actual = np.asarray(to_actual(canon.stationary_coded, study.factors), dtype=float)
+        canon = replace(canon, inside_region=inside_design_region(study, canon.stationary_coded))
     notes = [*notes, *model_warnings(name, stats_, table, lof, diag, fit.ls.df_resid)]
     if bc is not None and bc.recommended.lam != transform.lam and not bc.contains(transform.lam):
         notes.append(AnalysisWarning(
@@ -450,6 +451,25 @@ def _report(
         warnings=notes,
         block_effects=block_effects(fit, block_label),
     )
+
+
+def inside_design_region(study: Study, x_coded: NDArray[np.float64]) -> bool:
+    """Whether a coded point lies in the region the design explores: the factors' box, and
+    for a circumscribed central composite also the reach of its axial points (the sphere or
+    cube :func:`solver.design.quality_region` judges the design on), so a stationary point at
+    1.5 coded units along an axis of an alpha = 1.68 design counts as inside."""
+    x = np.atleast_2d(np.asarray(x_coded, dtype=float))
+    if bool(np.all(np.abs(x) <= 1.0 + 1e-9)):
+        return True
+    if study.design.type is not DesignType.central_composite:
+        return False
+    from solver.design.quality import in_region, quality_region  # local: design imports rsm
+
+    try:
+        region = quality_region(study)
+    except DemdoeError:
+        return False
+    return bool(in_region(x, region)[0])
 
 
 def _fmt(v: float | None, unbounded: str) -> str:

@@ -7,6 +7,11 @@ curvature along its principal axes: all negative, a maximum; all positive, a min
 signs, a saddle. An eigenvalue that is small against the largest (below ``RIDGE_RATIO`` of it
 in size) means the surface is nearly flat along that axis: a ridge, where the stationary point
 is poorly determined and often far away, and many settings give nearly the same response.
+The nature is always one of the three (a ridge of a maximum is still a maximum); ``ridge``
+says apart whether such a flat axis exists.
+
+Only models with curvature terms have a canonical form: a 2FI model (degree 2 but no square)
+has none, by the contract, although its B matrix is not zero.
 """
 
 from __future__ import annotations
@@ -28,16 +33,16 @@ class Canonical:
     predicted: float  # fitted scale (transformed, if a transform was fitted)
     eigenvalues: NDArray[np.float64]  # ascending
     eigenvectors: NDArray[np.float64]  # columns, matching eigenvalues
-    nature: str  # maximum | minimum | saddle | ridge
-    ridge: bool
-    inside_region: bool  # stationary point inside the coded box [-1, 1]^k
+    nature: str  # maximum | minimum | saddle (by the signs of the eigenvalues)
+    ridge: bool  # an eigenvalue near zero against the largest: a flat axis
+    inside_region: bool  # stationary point inside the coded box [-1, 1]^k (see analysis)
 
 
 def quadratic_parts(
     terms: Sequence[Term], coef: ArrayLike, k: int
 ) -> tuple[float, NDArray[np.float64], NDArray[np.float64]] | None:
-    """(b0, b, B) of a model of degree 2 with at least one second-order term, else None."""
-    if not terms or max(term_degree(t) for t in terms) != 2:
+    """(b0, b, B) of a model of degree 2 with at least one square term, else None."""
+    if not terms or max(term_degree(t) for t in terms) != 2 or not any(max(t) == 2 for t in terms):
         return None
     b0 = 0.0
     b = np.zeros(k)
@@ -70,11 +75,12 @@ def canonical_analysis(terms: Sequence[Term], coef: ArrayLike, k: int) -> Canoni
     if not singular:
         xs = np.asarray(-0.5 * np.linalg.solve(big, b), dtype=float)
         yhat = float(b0 + 0.5 * xs @ b)
-    if ridge:
-        nature = "ridge"
-    elif (vals < 0).all():
+    if scale == 0.0:
+        return None  # no curvature at all: nothing to analyse
+    significant = np.abs(vals) >= 1e-12 * scale
+    if (vals[significant] < 0).all():
         nature = "maximum"
-    elif (vals > 0).all():
+    elif (vals[significant] > 0).all():
         nature = "minimum"
     else:
         nature = "saddle"

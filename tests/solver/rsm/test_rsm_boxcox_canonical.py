@@ -98,19 +98,22 @@ def _quadratic_model(
 
 
 @pytest.mark.parametrize(
-    ("big", "nature"),
+    ("big", "nature", "ridge"),
     [
-        (np.array([[-2.0, 0.5], [0.5, -1.0]]), "maximum"),
-        (np.array([[2.0, 0.5], [0.5, 1.0]]), "minimum"),
-        (np.array([[2.0, 0.3], [0.3, -1.0]]), "saddle"),
-        (np.array([[-2.0, 0.0], [0.0, -0.01]]), "ridge"),
+        (np.array([[-2.0, 0.5], [0.5, -1.0]]), "maximum", False),
+        (np.array([[2.0, 0.5], [0.5, 1.0]]), "minimum", False),
+        (np.array([[2.0, 0.3], [0.3, -1.0]]), "saddle", False),
+        # a ridge keeps its nature (the issue: "ridge" hid whether it is a maximum)
+        (np.array([[-2.0, 0.0], [0.0, -0.01]]), "maximum", True),
+        (np.array([[2.0, 0.0], [0.0, 0.01]]), "minimum", True),
+        (np.array([[-2.0, 0.0], [0.0, 0.01]]), "saddle", True),
     ],
 )
-def test_canonical_nature_and_stationary_point(big: np.ndarray, nature: str) -> None:
+def test_canonical_nature_and_stationary_point(big: np.ndarray, nature: str, ridge: bool) -> None:
     b = np.array([0.4, -0.3])
     fit, model = _quadratic_model(5.0, b, big)
     c = canonical_analysis(fit.terms, fit.term_coef, 2)
-    assert c is not None and c.nature == nature
+    assert c is not None and c.nature == nature and c.ridge is ridge
     np.testing.assert_allclose(sorted(c.eigenvalues), sorted(np.linalg.eigvalsh(big)), atol=1e-9)
     xs = c.stationary_coded
     assert xs is not None
@@ -127,3 +130,7 @@ def test_canonical_only_for_second_order_models() -> None:
     fit, _ = _quadratic_model(1.0, np.array([1.0, 1.0]), np.diag([-1.0, -1.0]))
     lin = fit_terms(fit.x_coded, fit.y, model_terms(2, "linear"))
     assert canonical_analysis(lin.terms, lin.term_coef, 2) is None
+    # a 2FI model has degree 2 but no curvature term: no canonical analysis (the contract)
+    two_fi = fit_terms(fit.x_coded, fit.y, model_terms(2, "2fi"))
+    assert two_fi.terms[-1] == (1, 1)
+    assert canonical_analysis(two_fi.terms, two_fi.term_coef, 2) is None
