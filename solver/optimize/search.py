@@ -8,7 +8,9 @@ acceptable region instead of stopping where it began (plain ``-D`` has no slope 
 
 Gradients are central differences evaluated as one batch of 2k + 1 points, so a fitted model
 is called once per gradient rather than 2k + 1 times. D has kinks (where a response crosses
-a limit or a target); the local optimisers cope, and the many starts cover what one misses.
+a limit or a target), where these searches stop just short of the maximum; the best distinct
+optima are therefore polished by :func:`solver.optimize.polish.polish` (a smooth
+reformulation solved by SLSQP), which lands on the kink.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from scipy.optimize import minimize
 
 from solver.optimize.constraints import CodedConstraints, chebyshev_centre
 from solver.optimize.models import ResponseModels
+from solver.optimize.polish import polish
 from solver.optimize.result import Solution
 from solver.optimize.starts import Sampler, start_points
 
@@ -116,6 +119,20 @@ def screened_starts(
     return pool[chosen]
 
 
+def _polished(
+    models: ResponseModels, found: NDArray[np.float64], constraints: CodedConstraints,
+    top: int, dedupe_tol: float,
+) -> NDArray[np.float64]:
+    """The distinct best local optima polished onto the kinks of D (:mod:`polish`)."""
+    y = models.predict(found)
+    order = np.lexsort((models.violation(y), -models.overall_d(y)))
+    best = deduplicate(found, order, dedupe_tol)[:top]
+    out = found.copy()
+    for i in best:
+        out[i] = polish(models, found[i], constraints)
+    return out
+
+
 def desirability_search(
     models: ResponseModels,
     constraints: CodedConstraints,
@@ -143,6 +160,7 @@ def desirability_search(
         found = extra
         warnings.append("the local searches did not converge to feasible points; the "
                         "reported point is the centre of the feasible region")
+    found = _polished(models, found, constraints, top, dedupe_tol)
     y = models.predict(found)
     big_d = models.overall_d(y)
     viol = models.violation(y)
