@@ -17,7 +17,6 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from solver.data.results import ResultsTable
-from solver.optimize import optimize_study
 from solver.rsm import StudyAnalysis, analyze_study
 from solver.study.schema import Study
 
@@ -55,6 +54,8 @@ def observed_ranges(study: Study, table: ResultsTable) -> dict[str, tuple[float,
 @_single_blas_thread
 def optimize(study: Study, table: ResultsTable, analysis: StudyAnalysis) -> dict[str, Any]:
     """Optimise the fitted models with the study's optimiser; the JSON of the result."""
+    from solver.optimize import optimize_study  # local: scipy.optimize, pymoo (start-up)
+
     result = optimize_study(
         study,
         analysis.models(),

@@ -6,11 +6,13 @@ import argparse
 import csv
 import json
 import sys
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from solver.errors import DemdoeError, InputError, SimulationError
+
+if TYPE_CHECKING:
+    from concurrent.futures import Future
 
 NAMES = ("simulate", "run")
 
@@ -127,6 +129,8 @@ def _run(args: argparse.Namespace) -> int:
     sys.stderr.write(f"{study.name}: {n} runs, {n - len(todo)} already done, "
                      f"{len(todo)} to simulate at fidelity {block.fidelity} "
                      f"with {args.jobs} job(s)\n")
+    from concurrent.futures import ProcessPoolExecutor, as_completed  # local: start-up
+
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         futures: dict[Future[dict[str, Any]], int] = {
             pool.submit(_point, (data, str(d))): i for i, data, d in todo}

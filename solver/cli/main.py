@@ -52,7 +52,10 @@ def build_parser(plugin_names: Sequence[str] = ()) -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
-    plugins = _plugins()
+    # scanning the installed distributions for plugins costs start-up time; a core
+    # command needs none of them
+    core = bool(args_list) and args_list[0] in _CORE_NAMES
+    plugins = {} if core else _plugins()
     if args_list and args_list[0] in plugins and args_list[0] not in _CORE_NAMES:
         command: Callable[[list[str]], int] = plugins[args_list[0]].load()
         return int(command(args_list[1:]))

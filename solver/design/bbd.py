@@ -1,8 +1,8 @@
 """Box-Behnken designs for 3 to 7 factors.
 
-The points come from pydoe's ``bbdesign`` (without its centre points), which for these
-factor counts gives Box & Behnken's (1960) published designs: a 2^2 factorial in every pair
-of factors for k = 3, 4, 5 (12, 24, 40 runs); for k = 6 the partially balanced incomplete
+The points are Box & Behnken's (1960) published designs: a 2^2 factorial in every pair of
+factors for k = 3, 4, 5 (12, 24, 40 runs; :mod:`solver.design.grids`); from pydoe's
+``bbdesign`` (without its centre points) for k = 6 the partially balanced incomplete
 block design with six blocks of three factors (48 runs); for k = 7 the balanced incomplete
 block design with seven blocks of three factors, each pair of factors together in exactly one
 block (56 runs). tests/solver/design/test_bbd.py checks them against the published tables.
@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from pydoe import bbdesign
 
+from solver.design.grids import pair_factorials
 from solver.design.points import BasePoints, PointType, center_rows, repeat_kind
 from solver.errors import InputError
 
@@ -46,7 +46,12 @@ def box_behnken_points(k: int) -> NDArray[np.float64]:
     if k not in CUSTOMARY_CENTER:
         raise InputError(f"Box-Behnken designs here cover 3 to 7 factors, not {k}",
                          field="factors")
-    raw = np.asarray(bbdesign(k, center=0), dtype=float)
+    if k <= 5:
+        raw = pair_factorials(k)
+    else:
+        from pydoe import bbdesign  # local: pydoe imports scipy.stats (start-up time)
+
+        raw = np.asarray(bbdesign(k, center=0), dtype=float)
     return _yates_within_blocks(raw)
 
 

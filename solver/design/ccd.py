@@ -3,7 +3,7 @@
 pydoe's ``ccdesign`` is not used for the assembly: it applies the orthogonal-*blocking*
 alpha whenever "orthogonal" is asked for (even unblocked), sizes inscribed designs with that
 same alpha, and its centre-point pair means "per block" only for the alpha formula. The
-cube comes from pydoe's ``ff2n``; axial and centre points are trivial and built here.
+cube is a two-level grid (:mod:`solver.design.grids`); axial and centre points are built here.
 
 Cube: the full 2^k factorial for k <= 4; for 5 <= k <= 8 the half fraction 2^(k-1) with
 defining relation I = AB...K (its last factor is the product of the others), which is of
@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from pydoe import ff2n
 
 from solver.design.alpha import (
     orthogonal_alpha,
@@ -31,6 +30,7 @@ from solver.design.alpha import (
     rotatable_alpha,
     spherical_alpha,
 )
+from solver.design.grids import full_grid
 from solver.design.points import BasePoints, PointType, center_rows
 from solver.errors import InputError
 from solver.study.schema import AlphaRule, CcdPlacement
@@ -46,8 +46,8 @@ HALF_FRACTION_FROM = 5
 def cube_points(k: int) -> tuple[NDArray[np.float64], str]:
     """The two-level cube in Yates order and a note saying which one it is."""
     if k < HALF_FRACTION_FROM:
-        return ff2n(k)[:, ::-1].astype(float), f"cube: full 2^{k} factorial ({2**k} runs)"
-    base = ff2n(k - 1)[:, ::-1].astype(float)
+        return full_grid(2, k), f"cube: full 2^{k} factorial ({2**k} runs)"
+    base = full_grid(2, k - 1)
     last = np.prod(base, axis=1, keepdims=True)
     letters = "ABCDEFGHJ"[:k]
     gen = f"{letters[-1]} = {letters[:-1]}"

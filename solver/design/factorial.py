@@ -1,6 +1,6 @@
 """Two- and three-level full factorial designs.
 
-The grids come from pydoe (``ff2n`` for two levels, ``fullfact`` for three), reordered or
+The grids come from :mod:`solver.design.grids` (two or three levels), reordered or
 recoded to Yates order with coded levels -1, 0, +1. Two-level designs can be split into two
 blocks by confounding the highest-order interaction AB...K, the one effect a factorial
 study can most afford to lose; block 1 holds the all-low run, as in Montgomery's tables.
@@ -9,8 +9,8 @@ study can most afford to lose; block 1 holds the all-low run, as in Montgomery's
 from __future__ import annotations
 
 import numpy as np
-from pydoe import ff2n, fullfact
 
+from solver.design.grids import full_grid
 from solver.design.points import (
     BasePoints,
     PointType,
@@ -33,7 +33,7 @@ def two_level(k: int, *, center_points: int | None, blocks: int) -> BasePoints:
             f"a two-level factorial is blocked here in 1 or 2 blocks, not {blocks}",
             field="design.blocks",
         )
-    cube = ff2n(k)[:, ::-1].astype(float)
+    cube = full_grid(2, k)
     notes = [f"two-level full factorial 2^{k} ({2**k} runs)"]
     if center_points is None:
         center_points = 0
@@ -75,7 +75,7 @@ def three_level(k: int, *, center_points: int | None, blocks: int) -> BasePoints
     if blocks != 1:
         raise InputError("three-level factorials are not blocked here", field="design.blocks",
                          hint="use blocks: 1")
-    grid = np.asarray(fullfact([3] * k), dtype=float) - 1.0  # first factor fastest
+    grid = full_grid(3, k)  # first factor fastest
     notes = [f"three-level full factorial 3^{k} ({3**k} runs)"]
     extra = 0
     if center_points is not None:

@@ -15,8 +15,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
+from solver.rsm.distributions import f_sf
 from solver.rsm.fit import TermFit
 from solver.rsm.linalg import least_squares
 from solver.rsm.pure_error import LackOfFit
@@ -57,7 +57,7 @@ def f_test(ms: float, ms_error: float, df: int, df_error: int) -> tuple[float, f
     if df <= 0 or df_error <= 0 or not ms_error > 0:
         return NAN, NAN
     f = ms / ms_error
-    return f, float(stats.f.sf(f, df, df_error))
+    return f, f_sf(f, df, df_error)
 
 
 def _sse_of_first(fit: TermFit, n_cols: int) -> float:

@@ -29,10 +29,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import optimize, stats
 
+from solver.rsm.distributions import chi2_ppf_one_df, t_ppf
 from solver.rsm.fit import design_matrix
 from solver.rsm.linalg import independent_columns
+from solver.rsm.scalar import bisect_root, golden_minimum
 from solver.rsm.terms import Term
 from solver.rsm.transform import NAMED_LAMBDAS, ResponseTransform, positive_shift
 
@@ -128,9 +129,8 @@ def box_cox(
     lo_b = _GRID[max(i - 1, 0)]
     hi_b = _GRID[min(i + 1, len(_GRID) - 1)]
     if hi_b > lo_b:
-        res = optimize.minimize_scalar(sse, bounds=(lo_b, hi_b), method="bounded",
-                                       options={"xatol": 1e-7})
-        best = float(res.x) if res.fun <= ss[i] else float(_GRID[i])
+        found = golden_minimum(sse, float(lo_b), float(hi_b), xtol=1e-8)
+        best = found if sse(found) <= ss[i] else float(_GRID[i])
     else:
         best = float(_GRID[i])
     ss_min = sse(best)
@@ -138,10 +138,10 @@ def box_cox(
         df = proj.df
         if df <= 0 or not ss_min > 0:
             raise ValueError("Box-Cox needs residual degrees of freedom and a non-exact fit")
-        t = float(stats.t.ppf(0.5 + confidence / 2.0, df))
+        t = t_ppf(0.5 + confidence / 2.0, df)
         limit = math.log(ss_min * (1.0 + t * t / df))
     elif ci_method == "chi2":
-        limit = math.log(ss_min) + float(stats.chi2.ppf(confidence, 1)) / n
+        limit = math.log(ss_min) + chi2_ppf_one_df(confidence) / n
     else:
         raise ValueError(f"unknown ci_method {ci_method!r}")
 
@@ -150,9 +150,9 @@ def box_cox(
 
     ci_low = ci_high = None
     if excess(LAMBDA_RANGE[0]) > 0:
-        ci_low = float(optimize.brentq(excess, LAMBDA_RANGE[0], best, xtol=1e-9))
+        ci_low = bisect_root(excess, LAMBDA_RANGE[0], best, xtol=1e-9)
     if excess(LAMBDA_RANGE[1]) > 0:
-        ci_high = float(optimize.brentq(excess, best, LAMBDA_RANGE[1], xtol=1e-9))
+        ci_high = bisect_root(excess, best, LAMBDA_RANGE[1], xtol=1e-9)
     with np.errstate(divide="ignore"):
         ln_ss = np.log(ss)
     result = BoxCox(

@@ -11,8 +11,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
+from solver.rsm.distributions import t_ppf
 from solver.rsm.fit import TermFit
 from solver.rsm.terms import term_label
 
@@ -45,7 +45,7 @@ def coefficient_table(
     ls = fit.ls
     cols = fit.term_columns()
     se = np.sqrt(ls.mse * np.diag(ls.cov_unscaled)[cols])
-    t = float(stats.t.ppf(0.5 + confidence / 2.0, ls.df_resid)) if ls.df_resid > 0 else NAN
+    t = t_ppf(0.5 + confidence / 2.0, ls.df_resid) if ls.df_resid > 0 else NAN
     rows = []
     for term, col, s, vif in zip(fit.terms, cols, se, variance_inflation(fit), strict=True):
         b, s = float(ls.coef[col]), float(s)

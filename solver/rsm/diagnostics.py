@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import stats
 
+from solver.rsm.distributions import t_ppf
 from solver.rsm.fit import TermFit
 
 NAN = float("nan")
@@ -56,7 +56,7 @@ class Diagnostics:
 
 def outlier_limit(n: int, p: int, alpha: float = OUTLIER_ALPHA) -> float:
     df = n - p - 1
-    return float(stats.t.ppf(1.0 - alpha / (2.0 * n), df)) if df > 0 else NAN
+    return t_ppf(1.0 - alpha / (2.0 * n), df) if df > 0 else NAN
 
 
 def influence_arrays(fit: TermFit) -> dict[str, NDArray[np.float64]]:

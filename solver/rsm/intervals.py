@@ -19,20 +19,23 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import optimize, stats
+
+from solver.rsm.distributions import t_ppf
 
 _NODES, _WEIGHTS = np.polynomial.hermite_e.hermegauss(64)  # for E[f(Z)], Z ~ N(0, 1)
 _WEIGHTS = _WEIGHTS / _WEIGHTS.sum()
 
 
 def t_quantile(confidence: float, df: int) -> float:
-    return float(stats.t.ppf(0.5 + confidence / 2.0, df)) if df > 0 else math.nan
+    return t_ppf(0.5 + confidence / 2.0, df) if df > 0 else math.nan
 
 
 def tolerance_factor(d2: float, df: int, proportion: float, confidence: float) -> float:
     """Exact two-sided tolerance factor k (see the module docstring)."""
     if df <= 0 or not 0 < proportion < 1 or not 0 < confidence < 1 or d2 < 0:
         return math.nan
+    from scipy import optimize, stats  # local: only tolerance intervals need them (start-up)
+
     z = math.sqrt(d2) * _NODES
     nc = z * z
     r2 = np.where(nc < 1e-14, stats.chi2.ppf(proportion, 1),
@@ -51,6 +54,8 @@ def tolerance_factor(d2: float, df: int, proportion: float, confidence: float) -
 
 def howe_tolerance_factor(d2: float, df: int, proportion: float, confidence: float) -> float:
     """Howe's (1969) closed-form approximation, for comparison with the exact factor."""
+    from scipy import stats  # local: start-up time
+
     z = float(stats.norm.ppf(0.5 + proportion / 2.0))
     chi = float(stats.chi2.ppf(1.0 - confidence, df))
     return math.sqrt(df * (1.0 + d2) * z * z / chi)

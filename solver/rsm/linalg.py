@@ -13,7 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 # A column whose part orthogonal to the earlier columns is below this fraction of its own
@@ -77,6 +76,17 @@ class LeastSquares:
         return self.sse / self.df_resid if self.df_resid > 0 else float("nan")
 
 
+def back_substitute(r: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Solve ``R z = b`` for upper-triangular R (b a vector or columns), row by row from the
+    bottom: what scipy.linalg.solve_triangular does, without its start-up cost (numpy has no
+    triangular solver, and R here is p x p with p of order ten)."""
+    p = r.shape[0]
+    z = np.array(b, dtype=float, copy=True)
+    for i in range(p - 1, -1, -1):
+        z[i] = (z[i] - r[i, i + 1:] @ z[i + 1:]) / r[i, i]
+    return z
+
+
 def least_squares(x: NDArray[np.float64], y: NDArray[np.float64]) -> LeastSquares:
     """Fit by economic QR (no normal equations: they square the condition number)."""
     x = np.asarray(x, dtype=float)
@@ -86,9 +96,9 @@ def least_squares(x: NDArray[np.float64], y: NDArray[np.float64]) -> LeastSquare
         zero = np.zeros(n)
         return LeastSquares(x, y, np.zeros(0), np.zeros((0, 0)), zero, y.copy(), zero,
                             np.empty((n, 0)))
-    q, r = scipy.linalg.qr(x, mode="economic")
-    coef = scipy.linalg.solve_triangular(r, q.T @ y)
-    r_inv = scipy.linalg.solve_triangular(r, np.eye(p))
+    q, r = np.linalg.qr(x, mode="reduced")
+    coef = back_substitute(r, q.T @ y)
+    r_inv = back_substitute(r, np.eye(p))
     cov = r_inv @ r_inv.T
     fitted = x @ coef
     leverage = np.minimum(np.einsum("ij,ij->i", q, q), 1.0)

@@ -9,15 +9,18 @@ stated coverage exactly because the transform is monotone.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from solver.optimize.surrogate import IntervalKind
 from solver.rsm.fit import TermFit
 from solver.rsm.intervals import t_quantile, tolerance_factor
 from solver.rsm.terms import Term, term_label
 from solver.rsm.transform import ResponseTransform
+
+if TYPE_CHECKING:
+    from solver.optimize.surrogate import IntervalKind
 
 DEFAULT_TOLERANCE_PROPORTION = 0.99  # Design-Expert's default population proportion
 IDENTITY = ResponseTransform()

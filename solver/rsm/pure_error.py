@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import stats
 
+from solver.rsm.distributions import f_sf
 from solver.rsm.fit import TermFit, block_columns
 from solver.rsm.linalg import residual_sum_of_squares
 
@@ -76,5 +76,5 @@ def lack_of_fit(fit: TermFit, pe: PureError) -> LackOfFit | None:
         return LackOfFit(ss, df, float("nan"), float("nan"), float("nan"), pe)
     ms = ss / df
     f = ms / pe.mean_sq if pe.mean_sq > 0 else float("inf")
-    p = float(stats.f.sf(f, df, pe.df)) if np.isfinite(f) else 0.0
+    p = f_sf(f, df, pe.df) if np.isfinite(f) else 0.0
     return LackOfFit(ss, df, ms, f, p, pe)

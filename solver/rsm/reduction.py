@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import stats
 
 from solver.rsm.anova import fit_statistics, type3_sum_of_squares
+from solver.rsm.distributions import f_sf
 from solver.rsm.fit import TermFit, fit_terms
 from solver.rsm.terms import Term, term_degree
 
@@ -48,7 +48,7 @@ def type3_p_values(fit: TermFit) -> dict[Term, float]:
     out: dict[Term, float] = {}
     for term, ss in zip(fit.terms[1:], type3_sum_of_squares(fit), strict=True):
         if ls.df_resid > 0 and ls.mse > 0:
-            out[term] = float(stats.f.sf(ss / ls.mse, 1, ls.df_resid))
+            out[term] = f_sf(ss / ls.mse, 1, ls.df_resid)
         else:
             out[term] = math.nan
     return out
