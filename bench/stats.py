@@ -1,9 +1,13 @@
 """Benchmark of the statistics core.
 
 Times, on the reference study's 17 published runs, each stage a user waits for (fit with
-fit summary, ANOVA and diagnostics; desirability search; NSGA-II), and how fit + ANOVA scale
-with the number of factors on Box-Behnken designs (k = 3..7) with a synthetic quadratic
-response. Prints a table and writes JSON (default bench/results/stats.json).
+fit summary, ANOVA and diagnostics; desirability search; NSGA-II), the whole ``demdoe
+analyze`` / ``demdoe optimize`` command as a user runs it (a new process: start-up and
+imports included, wall and CPU time, beside the in-process time of the same work), and how
+fit + ANOVA scale with the number of factors on Box-Behnken designs (k = 3..7) with a
+synthetic quadratic response. Prints a table and writes JSON (default
+bench/results/stats.json). The load average is recorded because on a shared machine wall
+time follows it; CPU time much less.
 
     .venv/bin/python -m bench.stats [--repeat N] [--out FILE]
 """
@@ -13,8 +17,12 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import os
 import platform
+import resource
 import statistics
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -68,6 +76,29 @@ def reference_stages(repeat: int) -> dict[str, dict[str, float]]:
     }
 
 
+def command_times(repeat: int) -> dict[str, dict[str, float]]:
+    """``demdoe analyze|optimize`` on the reference study in a fresh interpreter each time."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out: dict[str, dict[str, float]] = {}
+    for command in ("analyze", "optimize"):
+        argv = [sys.executable, "-m", "solver.cli.main", command,
+                str(ROOT / "examples" / "reference_study.yaml"), "--results",
+                str(ROOT / "examples" / "reference_bbd_results.csv"), "--json"]
+        walls, cpus = [], []
+        for _ in range(repeat):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            subprocess.run(argv, env=env, check=True, stdout=subprocess.DEVNULL)
+            walls.append(time.perf_counter() - t0)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+        out[f"demdoe {command} (whole command)"] = {
+            "median_s": statistics.median(walls), "min_s": min(walls),
+            "cpu_median_s": statistics.median(cpus), "n": repeat,
+        }
+    return out
+
+
 def _synthetic_bbd(k: int) -> tuple[Study, ResultsTable]:
     doc: dict[str, Any] = {
         "name": f"bbd-k{k}",
@@ -105,11 +136,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "stats.json")
     args = ap.parse_args(argv)
+    load_before = os.getloadavg()[0]
+    commands = command_times(max(3, args.repeat // 2))
     stages = reference_stages(args.repeat)
     scale = scaling(args.repeat)
     print(f"{'reference study (17 runs)':45s} {'median s':>10s} {'min s':>10s}")
     for name, t in stages.items():
         print(f"{name:45s} {t['median_s']:10.4f} {t['min_s']:10.4f}")
+    print(f"\n{'whole command, new process':45s} {'wall med s':>10s} {'wall min s':>10s} "
+          f"{'CPU med s':>10s}")
+    for name, t in commands.items():
+        print(f"{name:45s} {t['median_s']:10.4f} {t['min_s']:10.4f} {t['cpu_median_s']:10.4f}")
+    print(f"(in-process: analyze {stages['fit+anova+diagnostics (2 responses)']['median_s']:.4f}"
+          f" s; load average {load_before:.2f} on {os.cpu_count()} CPUs)")
     target = stages["whole analysis (analyze+optimize)"]["median_s"]
     print(f"target: whole analysis < 1 s -> {'met' if target < 1 else 'NOT met'} ({target:.3f} s)")
     print(f"\n{'BBD k':>6s} {'runs':>6s} {'terms':>6s} {'fit+ANOVA median s':>20s}")
@@ -120,6 +159,8 @@ def main(argv: list[str] | None = None) -> int:
         "machine": platform.platform(),
         "python": platform.python_version(),
         "reference": stages,
+        "commands": commands,
+        "load_average_1min": load_before,
         "bbd_scaling": scale,
     }
     args.out.write_text(json.dumps(doc, indent=2))
