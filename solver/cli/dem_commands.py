@@ -119,7 +119,8 @@ def _run(args: argparse.Namespace) -> int:
         actual = {f.name: float(design.actual[i, j]) for j, f in enumerate(study.factors)}
         spec = point_spec(study, block, actual)
         run_dir = out / "runs" / f"run{int(design.run_order[i]):03d}-{spec.key()}"
-        rows.append({"run": int(design.run_order[i]), "actual": actual, "dir": run_dir})
+        rows.append({"run": int(design.run_order[i]), "block": int(design.block[i]),
+                     "actual": actual, "dir": run_dir})
         done = load_result(run_dir)
         if done and done.get("status") == "completed" and done.get("key") == spec.key():
             rows[-1]["result"] = {"status": "completed", "responses": done["responses"]}
@@ -166,14 +167,15 @@ def _num(v: Any) -> str:
 
 def _write_results(path: Path, study: Any, block: Any, rows: list[dict[str, Any]]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    cols = ["run", *(f.results_column for f in study.factors),
+    cols = ["run", "block", *(f.results_column for f in study.factors),
             *(r.results_column for r in study.responses), "status", "run_dir"]
     with path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=cols)
         w.writeheader()
         for row in sorted(rows, key=lambda r: r["run"]):
             res = row.get("result", {"status": "failed"})
-            line: dict[str, Any] = {"run": row["run"], "status": res["status"],
+            line: dict[str, Any] = {"run": row["run"], "block": row["block"],
+                                    "status": res["status"],
                                     "run_dir": str(row["dir"])}
             for f in study.factors:
                 line[f.results_column] = row["actual"][f.name]

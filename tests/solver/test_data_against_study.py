@@ -8,6 +8,7 @@ numbers and the R commands that give them).
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -157,3 +158,26 @@ def test_an_empty_unit_leaves_no_double_space(tmp_path: Path) -> None:
     with pytest.raises(InputError) as e:
         read_results(p, study_from_mapping(doc))
     assert e.value.message == "line 12: 92.07 is outside the study's range 80..90"
+
+
+def test_demdoe_run_writes_each_run_s_block(tmp_path: Path) -> None:
+    """``demdoe run`` writes the results table it analyses: a blocked study's blocks must be
+    in it, or the analysis would refuse it (it used to fit it unblocked, silently)."""
+    from solver.cli.dem_commands import _write_results
+    from solver.design import build_design
+
+    study = study_from_mapping(study_doc())
+    design = build_design(study).in_run_order()
+    rows = [{"run": int(design.run_order[i]), "block": int(design.block[i]),
+             "actual": {f.name: float(design.actual[i, j]) for j, f in enumerate(study.factors)},
+             "dir": tmp_path / f"run{i}",
+             "result": {"status": "completed", "responses": {"y": 80.0 + i % 5}}}
+            for i in range(design.n_runs)]
+
+    sim = SimpleNamespace(responses={"yield_pct": "y"})  # study name -> simulated name
+    _write_results(tmp_path / "results.csv", study, sim, rows)
+    table = read_results(tmp_path / "results.csv", study)
+    assert table.block_labels == ("1", "2")
+    assert table.blocks is not None
+    by_run = dict(zip(table.run_ids, table.blocks.tolist(), strict=True))
+    assert by_run == {str(r["run"]): r["block"] for r in rows}
