@@ -23,6 +23,7 @@ DESIGN_NAMES = {
     DesignType.central_composite: "Central composite",
     DesignType.box_behnken: "Box-Behnken",
     DesignType.full_factorial: "Full factorial",
+    DesignType.none: "none declared (the runs as the results table gives them)",
 }
 
 
@@ -76,7 +77,9 @@ def design_line(study: Study, analysis: Mapping[str, Any]) -> str:
         bits.append(f"{d.blocks} blocks")
     if d.replicates > 1:
         bits.append(f"{d.replicates} replicates")
-    bits.append(f"randomised run order (seed {d.seed})" if d.randomize else "standard run order")
+    if d.is_standard:
+        bits.append(f"randomised run order (seed {d.seed})" if d.randomize
+                    else "standard run order")
     return ", ".join(bits) + "."
 
 

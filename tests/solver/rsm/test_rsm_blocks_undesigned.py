@@ -157,3 +157,15 @@ def test_the_same_runs_declared_as_a_blocked_box_behnken() -> None:
     assert not [w for w in a.warnings if w.code == "design_mismatch"]
     coef = {r.term: r.estimate for r in a.coefficients}
     assert coef == pytest.approx(BBD_COEF, abs=1e-11)
+
+
+def test_the_report_names_no_design_and_no_run_order(tmp_path: Path) -> None:
+    from solver import pipeline
+    from solver.report.header import design_line
+
+    study = study_from_mapping(_four_factors(None))
+    table = read_results(HERE / "bbd4_three_blocks.csv", study)
+    doc = pipeline.analysis_document(study, pipeline.analyze(study, table))
+    line = design_line(study, doc)
+    assert line.startswith("Design: none declared")
+    assert "run order" not in line
