@@ -187,6 +187,7 @@ def _parse_point(items: list[str], study: Any) -> dict[str, float]:
 
 
 def _read_measured(path: Path, study: Any) -> dict[str, list[float]]:
+    from solver.data.columns import find_column
     from solver.data.results import parse_number
 
     with path.open(newline="", encoding="utf-8-sig") as fh:
@@ -195,10 +196,11 @@ def _read_measured(path: Path, study: Any) -> dict[str, list[float]]:
         header = reader.fieldnames or []
     out: dict[str, list[float]] = {}
     for r in study.responses:
-        if r.results_column not in header:
+        col = find_column(header, r.results_column, field="--measured")
+        if col is None:
             continue
         vals = [
-            parse_number(row[r.results_column], i + 2, r.results_column, allow_missing=True)
+            parse_number(row[col], i + 2, col, allow_missing=True)
             for i, row in enumerate(rows)
         ]
         out[r.name] = [v for v in vals if not math.isnan(v)]

@@ -129,6 +129,11 @@ def response_text(name: str, r: dict[str, Any]) -> str:
         ),
     ]
     out += ["", f"coded:  {r.get('equation_coded', '')}", f"actual: {r.get('equation_actual', '')}"]
+    blocks = r.get("block_effects") or []
+    if blocks:
+        shifts = ", ".join(f"{b['block']} {_fmt(b['effect'])}" for b in blocks)
+        out.append(f"block effects (shift from the average block): {shifts}")
+        out.append(f"r2 with blocks counted as explained: {_fmt(fit.get('r2_blocks_in_model'))}")
     for w in r.get("warnings") or []:
         out.append(f"warning [{w.get('code')}]: {w.get('message')}")
     return "\n".join(out)

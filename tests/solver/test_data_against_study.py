@@ -181,3 +181,25 @@ def test_demdoe_run_writes_each_run_s_block(tmp_path: Path) -> None:
     assert table.blocks is not None
     by_run = dict(zip(table.run_ids, table.blocks.tolist(), strict=True))
     assert by_run == {str(r["run"]): r["block"] for r in rows}
+
+
+def test_confirmation_measurements_follow_the_same_column_rule(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], reference_study_path: Path,
+    reference_results_path: Path,
+) -> None:
+    """``demdoe confirm --measured``: a column ``R1 Chopping Rate Pct`` is the study's
+    ``R1_chopping_rate_pct`` (an exact-name lookup skipped it, and the response went
+    unconfirmed without a word)."""
+    import json
+
+    from solver.cli.main import main
+
+    src = Path(reference_study_path).parent / "reference_field_validation.csv"
+    measured = tmp_path / "field.csv"
+    measured.write_text(src.read_text().replace("R1_chopping_rate_pct", "R1 Chopping Rate Pct"))
+    code = main(["confirm", str(reference_study_path), "--results", str(reference_results_path),
+                 "--at", "rotor_speed=2000", "--at", "forward_speed=0.87", "--at",
+                 "clearance=10.5", "--runs", "5", "--measured", str(measured), "--json"])
+    assert code == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["responses"]["chopping_rate"]["measured_n"] == 5
