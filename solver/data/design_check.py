@@ -93,4 +93,27 @@ def check_against_design(
         notes.append(
             f"{absent} of the declared {name} design's {len(d)} points have no run in the "
             "table")
+    notes.extend(_block_membership(table, design.block, near & non_centre[None, :], name))
+    return notes
+
+
+def _block_membership(
+    table: ResultsTable, design_block: NDArray[np.int64], near: NDArray[np.bool_], name: str
+) -> list[str]:
+    """The table's blocks must group the runs as the design's do (the axial points of a CCD
+    in their own block): a table block holding points of two design blocks, or two table
+    blocks sharing one, says the blocks were labelled differently from the design."""
+    if table.blocks is None or len(table.block_labels) < 2:
+        return []
+    owners: dict[int, set[int]] = {}
+    for run, hits in enumerate(near):
+        if hits.any():
+            owners.setdefault(int(table.blocks[run]), set()).update(
+                int(b) for b in design_block[hits])
+    notes = [f"the table's block {table.block_label(b)!r} holds points of the declared {name} "
+             f"design's blocks {sorted(ds)}" for b, ds in sorted(owners.items()) if len(ds) > 1]
+    firsts = [min(ds) for ds in owners.values() if len(ds) == 1]
+    if len(firsts) != len(set(firsts)):
+        notes.append(f"two of the table's blocks hold points of one block of the declared {name} "
+                     "design")
     return notes

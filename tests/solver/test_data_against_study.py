@@ -203,3 +203,14 @@ def test_confirmation_measurements_follow_the_same_column_rule(
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["responses"]["chopping_rate"]["measured_n"] == 5
+
+
+def test_blocks_labelled_differently_from_the_design_are_reported(tmp_path: Path) -> None:
+    """Axial runs 11 and 12 put in the factorial block: the block count agrees, the grouping
+    does not."""
+    labels = list(BLOCK)
+    labels[10] = labels[11] = "B1"
+    _, a = _analyse(tmp_path, blocks=labels)
+    msgs = [w.message for w in a.warnings if w.code == "design_mismatch"]
+    assert msgs == ["yield_pct: the table's block 'B1' holds points of the declared "
+                    "central_composite design's blocks [1, 2]"]
