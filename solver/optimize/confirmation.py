@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq
 
 from solver.design.coding import to_actual, to_coded
 from solver.errors import InputError
@@ -81,6 +80,8 @@ def t_test_p_value(s: Surrogate, z: NDArray[np.float64], difference: float, n: i
         return 0.0
     if _half_width(s, z, _C_MIN, n) >= gap:
         return 1.0
+    from scipy.optimize import brentq  # local: start-up time of the other commands
+
     c = brentq(lambda c: _half_width(s, z, c, n) - gap, _C_MIN, _C_MAX, xtol=1e-14, rtol=1e-12)
     return float(1.0 - c)
 

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import linprog
 
 from solver.errors import InputError
 from solver.study.schema import Factor, LinearConstraint
@@ -128,6 +127,8 @@ def chebyshev_centre(c: CodedConstraints) -> NDArray[np.float64] | None:
     # variables (z, r): maximise r subject to g z + |g| r <= h, r >= 0
     cost = np.zeros(k + 1)
     cost[-1] = -1.0
+    from scipy.optimize import linprog  # local: only studies with constraints need it
+
     res = linprog(
         cost,
         A_ub=np.column_stack([g_all, norms]),

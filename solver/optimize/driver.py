@@ -15,7 +15,6 @@ from numpy.typing import ArrayLike
 from solver.errors import InputError
 from solver.optimize.constraints import to_coded_constraints
 from solver.optimize.models import ResponseModels
-from solver.optimize.nsga2 import run_nsga2
 from solver.optimize.result import OptimizationResult
 from solver.optimize.search import desirability_search
 from solver.optimize.surrogate import Surrogate
@@ -40,6 +39,8 @@ def optimize_study(
     opt = study.optimizer
     constraints = to_coded_constraints(opt.constraints, study.factors)
     if opt.method == "nsga2":
+        from solver.optimize.nsga2 import run_nsga2  # local: pymoo costs start-up time
+
         out = run_nsga2(
             models, constraints, population=opt.population, generations=opt.generations,
             seed=opt.seed, rule=opt.compromise, weights=opt.compromise_weights, top=opt.top,

@@ -13,9 +13,15 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import qmc
 
 Sampler = Literal["lhs", "sobol"]
+
+
+def latin_hypercube(n: int, k: int, rng: np.random.Generator) -> NDArray[np.float64]:
+    """n points in [0, 1)^k, one in each of the n equal slices of every axis (McKay,
+    Beckman & Conover 1979): each axis a random permutation of the slices, a uniform
+    position inside each."""
+    return np.column_stack([(rng.permutation(n) + rng.random(n)) / n for _ in range(k)])
 
 
 def space_filling(n: int, k: int, *, seed: int, sampler: Sampler = "lhs") -> NDArray[np.float64]:
@@ -24,11 +30,13 @@ def space_filling(n: int, k: int, *, seed: int, sampler: Sampler = "lhs") -> NDA
         return np.empty((0, k))
     rng = np.random.default_rng(seed)
     if sampler == "sobol":
+        from scipy.stats import qmc  # local: scipy.stats costs start-up time
+
         # Sobol' balance holds for powers of two; a prefix of 2^m points is still well spread.
         unit = qmc.Sobol(k, scramble=True, seed=rng).random_base2(math.ceil(math.log2(n)))[:n]
     else:
-        unit = qmc.LatinHypercube(k, seed=rng).random(n)
-    return np.asarray(qmc.scale(unit, -np.ones(k), np.ones(k)), dtype=float)
+        unit = latin_hypercube(n, k, rng)
+    return np.asarray(2.0 * unit - 1.0, dtype=float)
 
 
 def start_points(

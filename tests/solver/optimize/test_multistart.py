@@ -269,3 +269,13 @@ def test_constraints_convert_to_coded_units_by_hand(make_study: MakeStudy) -> No
     # 2 (5 + 5 z1) - 0.1 (150 + 50 z2) = -5 + 10 z1 - 5 z2
     np.testing.assert_allclose(c.a, [[10.0, -5.0]])
     np.testing.assert_allclose([c.lower[0], c.upper[0]], [0.0, 9.0], atol=1e-12)
+
+
+def test_latin_hypercube_puts_one_point_in_every_slice_of_every_axis() -> None:
+    from solver.optimize.starts import latin_hypercube
+
+    n, k = 37, 4
+    u = latin_hypercube(n, k, np.random.default_rng(3))
+    assert u.shape == (n, k) and np.all((u >= 0) & (u < 1))
+    for j in range(k):
+        assert sorted(np.floor(u[:, j] * n).astype(int).tolist()) == list(range(n))
