@@ -214,3 +214,20 @@ def test_blocks_labelled_differently_from_the_design_are_reported(tmp_path: Path
     msgs = [w.message for w in a.warnings if w.code == "design_mismatch"]
     assert msgs == ["yield_pct: the table's block 'B1' holds points of the declared "
                     "central_composite design's blocks [1, 2]"]
+
+
+def test_the_cli_refuses_a_disagreement_on_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import yaml
+
+    from solver.cli.main import main
+
+    study = tmp_path / "study.yaml"
+    study.write_text(yaml.safe_dump(study_doc()))
+    table = write_table(tmp_path / "t.csv", block_header=None)
+    assert main(["analyze", str(study), "--results", str(table)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith("demdoe analyze: error: results: the study declares 2 blocks but the "
+                          "table has no block column")
