@@ -122,8 +122,10 @@ class Design(_Strict):
 
     @property
     def is_standard(self) -> bool:
-        """Whether the design's runs can be built from the study (not so for ``none``)."""
-        return self.type is not DesignType.none
+        """Whether the design's runs can be built from the study alone (a textbook design),
+        so that a results table can be checked against them; not so for ``none``."""
+        return self.type in (DesignType.central_composite, DesignType.box_behnken,
+                             DesignType.full_factorial)
 
     @model_validator(mode="after")
     def _options_fit_type(self) -> Self:
