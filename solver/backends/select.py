@@ -7,7 +7,7 @@ from solver.backends.surrogate import SurrogateBackend
 from solver.errors import InputError
 from solver.study.schema import Study
 
-BACKENDS = ("surrogate", "liggghts")
+BACKENDS = ("surrogate", "synthetic", "liggghts")
 
 
 def get_backend(study: Study) -> SimulationBackend:
@@ -23,6 +23,10 @@ def get_backend(study: Study) -> SimulationBackend:
     name = sim.get("backend")
     if name == "surrogate":
         return SurrogateBackend.from_study(study)
+    if name == "synthetic":
+        from solver.backends.synthetic import SyntheticBackend
+
+        return SyntheticBackend.from_study(study)
     if name in (None, "liggghts"):
         from solver.backends.liggghts import LiggghtsBackend  # the DEM model loads on demand
 

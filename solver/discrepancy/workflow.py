@@ -1,0 +1,183 @@
+"""The discrepancy workflow end to end: detect, name, add, re-run, show the gap shrink.
+
+Backend-agnostic: it asks an :class:`EffectSimulator` for responses at settings with
+effects set, and never knows whether a DEM run or the synthetic model answers. Held-out
+settings take part in detection (the question is whether the model agrees at all) and in
+the final gap, never in naming or calibration, so the gap after is an honest
+out-of-sample figure.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from solver.discrepancy.calibrate import calibrate_strength
+from solver.discrepancy.detect import detect, significant
+from solver.discrepancy.discriminate import discriminating_experiment
+from solver.discrepancy.gap import gap, rmse_ratio
+from solver.discrepancy.measured import Measured
+from solver.discrepancy.name import Naming, decide, score
+from solver.discrepancy.noise import Noise, measurement_noise, seed_scatter
+from solver.discrepancy.residuals import response_residuals, stack, stack_runs
+from solver.discrepancy.signature import Signature
+from solver.discrepancy.simulator import EffectSimulator, Runs, choose_candidates
+from solver.errors import InputError
+from solver.study.schema import Study
+
+SCHEMA = "demdoe.discrepancy/1"
+MIN_TRAINING_RESIDUALS = 2
+"""One strength is fitted, so naming needs one residual more than that."""
+
+
+@dataclass(frozen=True)
+class Options:
+    effects: Sequence[str] | None = None  # None: every candidate the simulator has
+    seeds: int = 2
+    holdout: int | None = None  # None: a third of the settings when there are six or more
+    noise: Mapping[str, float] | None = None  # stated measurement SD per response
+    holdout_seed: int = 0
+    calibration_runs: int = 8
+
+
+def holdout_groups(n_settings: int, k: int | None, seed: int) -> tuple[list[int], list[int]]:
+    """(training, held-out) setting indices; the held-out ones drawn with ``seed``."""
+    if k is None:
+        k = n_settings // 3 if n_settings >= 6 else 0
+    if k < 0:
+        raise InputError("must not be negative", field="holdout")
+    if n_settings - k < 1 or (k and n_settings - k < 2):
+        raise InputError(
+            f"{n_settings} distinct measured setting(s) cannot spare {k} for holding out: "
+            "naming and calibrating need at least 2 others", field="holdout",
+            hint="fewer held out, or more measured settings")
+    order = np.random.default_rng(seed).permutation(n_settings)
+    held = sorted(int(i) for i in order[:k])
+    return [i for i in range(n_settings) if i not in held], held
+
+
+def check_responses(measured: Measured, sim: EffectSimulator) -> None:
+    unknown = [r for r in measured.responses() if r not in sim.responses]
+    if unknown:
+        raise InputError(f"the simulation has no response {unknown[0]!r}",
+                         field=f"measured.{unknown[0]}")
+
+
+def investigate(study: Study, measured: Measured, sim: EffectSimulator,
+                options: Options = Options()) -> dict[str, Any]:
+    """Run the five steps; returns the ``demdoe.discrepancy/1`` document."""
+    if options.seeds < 1:
+        raise InputError("must be at least 1", field="seeds")
+    check_responses(measured, sim)
+    candidates = choose_candidates(sim.candidates(), options.effects)
+    noise = measurement_noise(measured, options.noise)
+    train, held = holdout_groups(measured.n_settings, options.holdout, options.holdout_seed)
+    train_data = measured.subset(train)
+    n_train = sum(int((train_data.counts(r) > 0).sum()) for r in measured.responses())
+    if n_train < MIN_TRAINING_RESIDUALS:
+        raise InputError(
+            f"{n_train} measured value(s) to compare after holding out: the comparison "
+            f"needs at least {MIN_TRAINING_RESIDUALS}", field="measured",
+            hint="more measured settings, or fewer held out")
+    seeds = list(range(1, options.seeds + 1))
+    counter = _Counter(sim)
+
+    base = counter.simulate(measured.settings, {}, seeds)
+    scatter = {r: seed_scatter(base[r]) for r in measured.responses()}
+    all_res = response_residuals(measured, base, noise, scatter)
+    detected = detect(study, measured, all_res)
+    is_significant = significant(detected)
+
+    base_train = _rows(base, train)
+    res_train = response_residuals(train_data, base_train, noise, scatter)
+    e, var, df = stack(res_train)
+    naming: Naming
+    if is_significant:
+        sigs = {}
+        b0 = stack_runs(res_train, base_train)
+        for c in candidates:
+            deltas = [stack_runs(res_train, counter.simulate(train_data.settings, {c.name: s},
+                                                              seeds)) - b0
+                      for s in c.trial_strengths]
+            sigs[c.name] = Signature.from_runs(list(c.trial_strengths), deltas)
+        naming = decide(True, score(candidates, sigs, e, var, df), e, var)
+    else:
+        naming = decide(False, [], e, var)
+
+    doc: dict[str, Any] = {
+        "schema": SCHEMA, "study": study.name, "detected": detected,
+        "significant": is_significant, "verdict": naming.verdict, "reason": naming.reason,
+        "effect": naming.effect, "candidates": naming.candidates_doc(),
+        "ambiguous_between": naming.tied if naming.verdict == "ambiguous" else [],
+        "calibrated": {}, "calibration": None,
+        "noise": {r: n.as_dict() for r, n in noise.items()},
+        "seed_scatter": {r: n.as_dict() for r, n in scatter.items()},
+        "seeds": len(seeds),
+        "training": [measured.setting(g) for g in train],
+        "heldout": [measured.setting(g) for g in held],
+        "gap_on": "heldout" if held else "training",
+        "discriminating_experiment": None, "unexplained": None,
+    }
+    gap_groups = held or train
+    gap_data = measured.subset(gap_groups)
+    doc["gap_before"] = gap(gap_data, response_residuals(gap_data, _rows(base, gap_groups),
+                                                         noise, scatter))
+    doc["gap_after"] = None
+    if naming.verdict == "ambiguous":
+        strengths = {s.candidate.name: s.strength for s in naming.scores
+                     if s.candidate.name in naming.tied}
+        doc["discriminating_experiment"] = discriminating_experiment(
+            study, counter, strengths, noise, seeds)
+    best = naming.best()
+    if naming.verdict == "none" and best is not None and naming.reason != "no_disagreement":
+        doc["unexplained"] = {"best_candidate": best.candidate.name,
+                              "chi2_after_best": best.chi2, "p_fit": best.p_fit,
+                              "rms_standardised": float(np.sqrt(best.chi2 / e.size))}
+    if naming.verdict == "named" and best is not None:
+        c = best.candidate
+
+        def misfit(s: float) -> float:
+            runs = counter.simulate(train_data.settings, {c.name: s}, seeds)
+            r = response_residuals(train_data, runs, noise, scatter)
+            ee, vv, _ = stack(r)
+            return float(np.sum(ee ** 2 / vv))
+
+        cal = calibrate_strength(c, best.strength, misfit, max_evals=options.calibration_runs)
+        doc["calibrated"] = {c.parameter: cal.strength}
+        doc["calibration"] = cal.as_dict()
+        after = counter.simulate(measured.settings, {c.name: cal.strength}, seeds)
+        doc["gap_after"] = gap(gap_data, response_residuals(
+            gap_data, _rows(after, gap_groups), noise, scatter))
+        doc["gap_ratio"] = rmse_ratio(doc["gap_before"], doc["gap_after"])
+    doc["simulations"] = counter.runs
+    return doc
+
+
+def _rows(runs: Runs, idx: Sequence[int]) -> Runs:
+    return {r: v[list(idx)] for r, v in runs.items()}
+
+
+class _Counter:
+    """The simulator, counting the runs the investigation asked of it (settings x seeds)."""
+
+    def __init__(self, sim: EffectSimulator):
+        self._sim = sim
+        self.runs = 0
+
+    @property
+    def responses(self) -> tuple[str, ...]:
+        return self._sim.responses
+
+    def candidates(self) -> list[Any]:
+        return self._sim.candidates()
+
+    def simulate(self, settings: Any, effects: Mapping[str, float], seeds: Sequence[int]
+                 ) -> Runs:
+        self.runs += int(np.atleast_2d(settings).shape[0]) * len(seeds)
+        return self._sim.simulate(settings, effects, seeds)
+
+
+__all__ = ["SCHEMA", "Noise", "Options", "holdout_groups", "investigate"]
