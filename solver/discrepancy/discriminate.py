@@ -32,14 +32,16 @@ def box_grid(study: Study) -> NDArray[np.float64]:
 
 
 def discriminating_experiment(study: Study, sim: EffectSimulator,
-                              strengths: Mapping[str, float], noise: Mapping[str, Noise],
-                              seeds: Sequence[int]) -> dict[str, Any]:
+                              explanations: Mapping[str, Mapping[str, float]],
+                              noise: Mapping[str, Noise], seeds: Sequence[int]
+                              ) -> dict[str, Any]:
     """The grid setting with the largest standardised difference between any two tied
-    candidates' predictions, with each candidate's predicted change there."""
+    explanations' predictions (name -> effects with their fitted strengths), with each
+    one's predicted change there."""
     grid = box_grid(study)
     base = sim.simulate(grid, {}, seeds)
-    pred = {name: sim.simulate(grid, {name: s}, seeds) for name, s in strengths.items()}
-    names = list(strengths)
+    pred = {name: sim.simulate(grid, effects, seeds) for name, effects in explanations.items()}
+    names = list(explanations)
     best: tuple[float, int, str, str] = (-1.0, 0, names[0], names[-1])
     for a, b in itertools.combinations(names, 2):
         z2 = np.zeros(grid.shape[0])

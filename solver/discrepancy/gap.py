@@ -41,3 +41,15 @@ def rmse_ratio(before: Mapping[str, Any], after: Mapping[str, Any]) -> dict[str,
     """RMSE after / before per response (the shrink)."""
     return {n: after[n]["rmse"] / before[n]["rmse"] for n in after
             if before.get(n) and before[n]["rmse"] > 0}
+
+
+def standardised(g: Mapping[str, Any]) -> dict[str, float]:
+    """The whole gap in units of noise, all responses together: ``rms`` of every point's
+    residual over its standard error (about 1 when only noise is left) and ``excess``, the
+    systematic part, sqrt(max(0, mean z^2 - 1)): mean z^2 estimates 1 + (bias/se)^2, so
+    this is what a model can remove, the noise being beyond any model."""
+    z = [p["residual"] / p["se"] for r in g.values() for p in r["points"] if p["se"] > 0]
+    if not z:
+        return {"rms": math.nan, "excess": math.nan}
+    mz2 = float(np.mean(np.square(z)))
+    return {"rms": math.sqrt(mz2), "excess": math.sqrt(max(0.0, mz2 - 1.0))}

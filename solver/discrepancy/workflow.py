@@ -18,9 +18,9 @@ import numpy as np
 from solver.discrepancy.calibrate import calibrate_strength
 from solver.discrepancy.detect import detect, significant
 from solver.discrepancy.discriminate import discriminating_experiment
-from solver.discrepancy.gap import gap, rmse_ratio
+from solver.discrepancy.gap import gap, rmse_ratio, standardised
 from solver.discrepancy.measured import Measured
-from solver.discrepancy.name import Naming, decide, score
+from solver.discrepancy.name import Naming, Score, decide, score
 from solver.discrepancy.noise import Noise, measurement_noise, seed_scatter
 from solver.discrepancy.residuals import response_residuals, stack, stack_runs
 from solver.discrepancy.signature import Signature
@@ -103,9 +103,9 @@ def investigate(study: Study, measured: Measured, sim: EffectSimulator,
                                                               seeds)) - b0
                       for s in c.trial_strengths]
             sigs[c.name] = Signature.from_runs(list(c.trial_strengths), deltas)
-        naming = decide(True, score(candidates, sigs, e, var, df), e, var)
+        naming = decide(True, score(candidates, sigs, e, var, df), sigs, e, var, df)
     else:
-        naming = decide(False, [], e, var)
+        naming = decide(False, [], {}, e, var, df)
 
     doc: dict[str, Any] = {
         "schema": SCHEMA, "study": study.name, "detected": detected,
@@ -127,33 +127,47 @@ def investigate(study: Study, measured: Measured, sim: EffectSimulator,
                                                          noise, scatter))
     doc["gap_after"] = None
     if naming.verdict == "ambiguous":
-        strengths = {s.candidate.name: s.strength for s in naming.scores
-                     if s.candidate.name in naming.tied}
+        tied = {s.name: _effects(s) for s in naming.scores if s.name in naming.tied}
         doc["discriminating_experiment"] = discriminating_experiment(
-            study, counter, strengths, noise, seeds)
+            study, counter, tied, noise, seeds)
     best = naming.best()
     if naming.verdict == "none" and best is not None and naming.reason != "no_disagreement":
-        doc["unexplained"] = {"best_candidate": best.candidate.name,
+        doc["unexplained"] = {"best_candidate": best.name,
                               "chi2_after_best": best.chi2, "p_fit": best.p_fit,
                               "rms_standardised": float(np.sqrt(best.chi2 / e.size))}
     if naming.verdict == "named" and best is not None:
-        c = best.candidate
+        effects = _effects(best)
 
-        def misfit(s: float) -> float:
-            runs = counter.simulate(train_data.settings, {c.name: s}, seeds)
-            r = response_residuals(train_data, runs, noise, scatter)
-            ee, vv, _ = stack(r)
+        def misfit(trial: dict[str, float]) -> float:
+            runs = counter.simulate(train_data.settings, trial, seeds)
+            ee, vv, _ = stack(response_residuals(train_data, runs, noise, scatter))
             return float(np.sum(ee ** 2 / vv))
 
-        cal = calibrate_strength(c, best.strength, misfit, max_evals=options.calibration_runs)
-        doc["calibrated"] = {c.parameter: cal.strength}
-        doc["calibration"] = cal.as_dict()
-        after = counter.simulate(measured.settings, {c.name: cal.strength}, seeds)
+        cals = []
+        for c in best.members:  # one pass per member, the others held at their values
+            def member_misfit(s: float, name: str = c.name) -> float:
+                return misfit({**effects, name: s})
+
+            cal = calibrate_strength(c, effects[c.name], member_misfit,
+                                     max_evals=options.calibration_runs)
+            effects[c.name] = cal.strength
+            cals.append(cal)
+        doc["calibrated"] = {c.parameter: effects[c.name] for c in best.members}
+        doc["calibration"] = [cal.as_dict() for cal in cals]
+        after = counter.simulate(measured.settings, effects, seeds)
         doc["gap_after"] = gap(gap_data, response_residuals(
             gap_data, _rows(after, gap_groups), noise, scatter))
         doc["gap_ratio"] = rmse_ratio(doc["gap_before"], doc["gap_after"])
+        before, after_z = standardised(doc["gap_before"]), standardised(doc["gap_after"])
+        doc["gap_standardised"] = {
+            "before": before, "after": after_z,
+            "shrink": after_z["excess"] / before["excess"] if before["excess"] > 0 else None}
     doc["simulations"] = counter.runs
     return doc
+
+
+def _effects(s: Score) -> dict[str, float]:
+    return {c.name: v for c, v in zip(s.members, s.strengths, strict=True)}
 
 
 def _rows(runs: Runs, idx: Sequence[int]) -> Runs:
