@@ -24,11 +24,14 @@ from solver.discrepancy.name import Naming, Score, decide, score
 from solver.discrepancy.noise import Noise, measurement_noise, seed_scatter
 from solver.discrepancy.residuals import response_residuals, stack, stack_runs
 from solver.discrepancy.signature import Signature
+from solver.discrepancy.significance import misfit_p
 from solver.discrepancy.simulator import EffectSimulator, Runs, choose_candidates
 from solver.errors import InputError
 from solver.study.schema import Study
 
 SCHEMA = "demdoe.discrepancy/1"
+HELDOUT_ALPHA = 0.01
+"""A named effect whose held-out residual is significant at this level is withdrawn."""
 MIN_TRAINING_RESIDUALS = 2
 """One strength is fitted, so naming needs one residual more than that."""
 
@@ -155,8 +158,16 @@ def investigate(study: Study, measured: Measured, sim: EffectSimulator,
         doc["calibrated"] = {c.parameter: effects[c.name] for c in best.members}
         doc["calibration"] = [cal.as_dict() for cal in cals]
         after = counter.simulate(measured.settings, effects, seeds)
-        doc["gap_after"] = gap(gap_data, response_residuals(
-            gap_data, _rows(after, gap_groups), noise, scatter))
+        res_after = response_residuals(gap_data, _rows(after, gap_groups), noise, scatter)
+        doc["gap_after"] = gap(gap_data, res_after)
+        if held:
+            # the held-out check: the named effect, calibrated without these settings, must
+            # leave only noise there too; else it fitted the training data by accident
+            ee, vv, dfh = stack(res_after)
+            p_held = misfit_p(float(np.sum(ee ** 2 / vv)), ee.size, dfh)
+            doc["heldout_p"] = p_held
+            if p_held < HELDOUT_ALPHA:
+                doc.update(verdict="none", reason="fails_heldout", effect=None)
         doc["gap_ratio"] = rmse_ratio(doc["gap_before"], doc["gap_after"])
         before, after_z = standardised(doc["gap_before"]), standardised(doc["gap_after"])
         doc["gap_standardised"] = {
