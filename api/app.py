@@ -13,7 +13,7 @@ from fastapi.openapi.utils import get_openapi
 
 from api import errors
 from api.limits import BodySizeLimit
-from api.routes import events, health, results, runs, schedules, studies
+from api.routes import discrepancy, events, health, results, runs, schedules, studies
 from solver import __version__
 from solver.study import Study
 from store.dispatch import client
@@ -37,7 +37,7 @@ def create_app(settings: Settings | None = None, *, migrate: bool = True) -> Fas
     app.state.settings = settings
     app.state.tasks = client(settings)
     errors.install(app)
-    for module in (studies, runs, results, events, schedules, health):
+    for module in (studies, runs, results, events, schedules, health, discrepancy):
         app.include_router(module.router)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
 

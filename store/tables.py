@@ -170,3 +170,22 @@ class Measurement(Base):
     n_rows: Mapped[int] = mapped_column(Integer)
     summary: Mapped[dict[str, Any]] = mapped_column(JSON)
     uploaded_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class Discrepancy(Base):
+    """A discrepancy investigation of a study (``POST /studies/{id}/discrepancy``): the
+    request as sent (measured CSV text and options), its state, and the
+    ``demdoe.discrepancy/1`` document or the error."""
+
+    __tablename__ = "discrepancies"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    study_id: Mapped[int] = mapped_column(
+        ForeignKey("studies.id", ondelete="CASCADE"), index=True
+    )
+    state: Mapped[str] = mapped_column(String(16))  # queued | running | done | failed
+    request: Mapped[dict[str, Any]] = mapped_column(JSON)
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSON, default=None)
+    error: Mapped[dict[str, Any] | None] = mapped_column(JSON, default=None)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    started_at: Mapped[datetime | None] = mapped_column(default=None)
+    finished_at: Mapped[datetime | None] = mapped_column(default=None)

@@ -65,6 +65,10 @@ def register(app: Celery, settings: Settings) -> None:
     def analyse_study(self: Task, study_id: int) -> str:
         return analyse(url, settings.runs_root, study_id)
 
+    from worker import discrepancy
+
+    discrepancy.register(app, settings)
+
 
 def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int) -> str:
     token = uuid.uuid4().hex

@@ -36,12 +36,15 @@ def random_settings(study: Study, n: int, rng: np.random.Generator) -> NDArray[n
 
 def trials_csv(study: Study, truth: SyntheticBackend, settings: NDArray[np.float64],
                effects: Mapping[str, float], noise_sd: Mapping[str, float], replicates: int,
-               rng: np.random.Generator) -> str:
-    """CSV text: ``replicates`` noisy trials of the truth at each setting."""
+               rng: np.random.Generator, *, by_column: bool = False) -> str:
+    """CSV text: ``replicates`` noisy trials of the truth at each setting, headed by the
+    study's names (or, ``by_column``, by the results columns the study maps them to)."""
     mean = truth.mean(settings, effects)
     buf = io.StringIO()
     w = csv.writer(buf)
-    w.writerow(["trial", *[f.name for f in study.factors], *mean])
+    responses = {r.name: r for r in study.responses}
+    w.writerow(["trial", *[f.results_column if by_column else f.name for f in study.factors],
+                *[responses[r].results_column if by_column else r for r in mean]])
     t = 0
     for i, row in enumerate(settings):
         for _ in range(replicates):

@@ -25,7 +25,7 @@ from solver.discrepancy.noise import Noise, measurement_noise, seed_scatter
 from solver.discrepancy.residuals import response_residuals, stack, stack_runs
 from solver.discrepancy.signature import Signature
 from solver.discrepancy.significance import misfit_p
-from solver.discrepancy.simulator import EffectSimulator, Runs, choose_candidates
+from solver.discrepancy.simulator import Candidate, EffectSimulator, Runs, choose_candidates
 from solver.errors import InputError
 from solver.study.schema import Study
 
@@ -69,11 +69,25 @@ def check_responses(measured: Measured, sim: EffectSimulator) -> None:
                          field=f"measured.{unknown[0]}")
 
 
-def investigate(study: Study, measured: Measured, sim: EffectSimulator,
-                options: Options = Options()) -> dict[str, Any]:
-    """Run the five steps; returns the ``demdoe.discrepancy/1`` document."""
-    if options.seeds < 1:
-        raise InputError("must be at least 1", field="seeds")
+@dataclass(frozen=True)
+class Plan:
+    """The inputs checked and split: everything that can be refused before any run."""
+
+    candidates: list[Candidate]
+    noise: dict[str, Noise]
+    train: list[int]
+    held: list[int]
+    seeds: list[int]
+
+
+MAX_SEEDS = 50
+
+
+def plan(measured: Measured, sim: EffectSimulator, options: Options = Options()) -> Plan:
+    """Check the request against the measured data and the simulator (InputError naming
+    the field), so a service can refuse it before queueing anything."""
+    if not 1 <= options.seeds <= MAX_SEEDS:
+        raise InputError(f"must be 1..{MAX_SEEDS}", field="seeds")
     check_responses(measured, sim)
     candidates = choose_candidates(sim.candidates(), options.effects)
     noise = measurement_noise(measured, options.noise)
@@ -85,7 +99,15 @@ def investigate(study: Study, measured: Measured, sim: EffectSimulator,
             f"{n_train} measured value(s) to compare after holding out: the comparison "
             f"needs at least {MIN_TRAINING_RESIDUALS}", field="measured",
             hint="more measured settings, or fewer held out")
-    seeds = list(range(1, options.seeds + 1))
+    return Plan(candidates, noise, train, held, list(range(1, options.seeds + 1)))
+
+
+def investigate(study: Study, measured: Measured, sim: EffectSimulator,
+                options: Options = Options()) -> dict[str, Any]:
+    """Run the five steps; returns the ``demdoe.discrepancy/1`` document."""
+    p = plan(measured, sim, options)
+    candidates, noise, train, held, seeds = p.candidates, p.noise, p.train, p.held, p.seeds
+    train_data = measured.subset(train)
     counter = _Counter(sim)
 
     base = counter.simulate(measured.settings, {}, seeds)
@@ -205,4 +227,4 @@ class _Counter:
         return self._sim.simulate(settings, effects, seeds)
 
 
-__all__ = ["SCHEMA", "Noise", "Options", "holdout_groups", "investigate"]
+__all__ = ["SCHEMA", "Options", "Plan", "holdout_groups", "investigate", "plan"]

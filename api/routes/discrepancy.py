@@ -1,0 +1,117 @@
+"""The discrepancy investigation of a study: queue it, read it (``demdoe.discrepancy/1``).
+
+The request is checked as the CLI checks its options (measured data against the study,
+stated noise, effect names, held-out settings, a backend with effects) before anything is
+stored: a bad request is 422 naming the field and leaves no row. The measured data are
+the body's CSV text, or else the study's uploaded measurements (the latest, or the one
+named by ``measurement_id``).
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Body, status
+from fastapi.responses import HTMLResponse
+from pydantic import BaseModel, ConfigDict, Field
+from sqlalchemy import select
+
+from api.access import not_found, owned_study
+from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
+from solver.discrepancy import Options, measured_from_text
+from solver.discrepancy.simulators import effect_simulator
+from solver.discrepancy.workflow import plan
+from solver.errors import InputError
+from solver.study import study_from_mapping
+from store import discrepancies
+from store.rundirs import study_dir
+from store.tables import Discrepancy, Measurement
+
+router = APIRouter(prefix="/studies/{study_id}", tags=["discrepancy"])
+REPORT = "discrepancy.html"  # as worker/discrepancy.py writes it
+
+
+class DiscrepancyIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    measured: str | None = Field(default=None, description="measured CSV text; default: "
+                                 "the study's uploaded measurements")
+    measurement_id: int | None = Field(default=None, description="which upload to use")
+    effects: list[str] | None = Field(default=None, description="candidates (default all)")
+    seeds: int = Field(default=2, description="seeds per simulated setting")
+    holdout: int | None = Field(default=None, description="settings held out")
+    noise: dict[str, float] | None = Field(default=None,
+                                           description="stated measurement SD per response")
+
+
+class DiscrepancyOut(BaseModel):
+    id: int
+    state: str
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    result: dict[str, Any] | None = Field(description="the demdoe.discrepancy/1 document")
+    error: dict[str, Any] | None
+
+    @classmethod
+    def of(cls, row: Discrepancy) -> DiscrepancyOut:
+        return cls(id=row.id, state=row.state, created_at=row.created_at,
+                   started_at=row.started_at, finished_at=row.finished_at, result=row.result,
+                   error=row.error)
+
+
+def _measured_text(session: SessionDep, study_id: int, body: DiscrepancyIn) -> str:
+    if body.measured is not None:
+        return body.measured
+    query = select(Measurement).where(Measurement.study_id == study_id)
+    if body.measurement_id is not None:
+        query = query.where(Measurement.id == body.measurement_id)
+    m = session.scalar(query.order_by(Measurement.id.desc()).limit(1))
+    if m is None:
+        field = "measurement_id" if body.measurement_id is not None else "measured"
+        raise InputError("the study has no such measured data", field=field,
+                         hint="send measured (CSV text) or POST /studies/{id}/measurements")
+    return m.csv_text
+
+
+@router.post("/discrepancy", status_code=status.HTTP_202_ACCEPTED,
+             response_model=DiscrepancyOut,
+             summary="Queue a discrepancy investigation (simulation against measurement)")
+def post_discrepancy(study_id: int, who: PrincipalDep, session: SessionDep,
+                     settings: SettingsDep, tasks: TasksDep,
+                     body: Annotated[DiscrepancyIn | None, Body()] = None) -> DiscrepancyOut:
+    row = owned_study(session, who, study_id)
+    body = body or DiscrepancyIn()
+    study = study_from_mapping(row.document)
+    text = _measured_text(session, study_id, body)
+    measured = measured_from_text(text, study)
+    options = Options(effects=body.effects, seeds=body.seeds, holdout=body.holdout,
+                      noise=body.noise)
+    plan(measured, effect_simulator(study), options)
+    request = {"measured": text, **body.model_dump(exclude={"measured", "measurement_id"})}
+    item = discrepancies.create(session, study_id, request)
+    session.commit()  # a worker must find the row its message names
+    discrepancies.enqueue(tasks, settings, item.id)
+    return DiscrepancyOut.of(item)
+
+
+@router.get("/discrepancy", response_model=DiscrepancyOut,
+            summary="The latest discrepancy investigation")
+def get_discrepancy(study_id: int, who: PrincipalDep, session: SessionDep) -> DiscrepancyOut:
+    owned_study(session, who, study_id)
+    item = discrepancies.latest(session, study_id)
+    if item is None:
+        raise not_found("discrepancy")
+    return DiscrepancyOut.of(item)
+
+
+@router.get("/discrepancy/report.html", response_class=HTMLResponse,
+            summary="The latest investigation's report section")
+def get_discrepancy_report(study_id: int, who: PrincipalDep, session: SessionDep,
+                           settings: SettingsDep) -> HTMLResponse:
+    owned_study(session, who, study_id)
+    path = study_dir(settings.runs_root, study_id) / REPORT
+    if not path.is_file():
+        raise not_found("discrepancy report")
+    return HTMLResponse(path.read_text(encoding="utf-8"))

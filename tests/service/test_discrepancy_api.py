@@ -1,0 +1,111 @@
+"""POST/GET /studies/{id}/discrepancy on the real service (API, Redis, worker processes,
+SQLite and PostgreSQL), on the synthetic backend."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+
+from solver.backends.synthetic import SyntheticBackend
+from solver.discrepancy import Options, investigate, measured_from_text
+from solver.discrepancy.hidden import random_settings, trials_csv
+from solver.study import study_from_mapping
+from tests.service.conftest import Service
+from tests.service.helpers import EXAMPLES, surrogate_document, wait_for
+
+NOISE = {"chopping_rate": 0.5, "throwing_cv": 0.1}
+
+
+def _document() -> dict[str, Any]:
+    doc: dict[str, Any] = yaml.safe_load(
+        (EXAMPLES / "synthetic_chopper_study.yaml").read_text())
+    return doc
+
+
+def _measured(doc: dict[str, Any], *, by_column: bool = False, seed: int = 4) -> str:
+    study = study_from_mapping(doc)
+    sim = SyntheticBackend.from_study(study)
+    rng = np.random.default_rng(seed)
+    return trials_csv(study, sim, random_settings(study, 12, rng), {"straw_ground": 0.8},
+                      NOISE, 3, rng, by_column=by_column)
+
+
+def _create(svc: Service, doc: dict[str, Any]) -> int:
+    r = svc.client.post("/studies", json=doc, headers=svc.headers("alice"))
+    assert r.status_code == 201, r.text
+    return int(r.json()["id"])
+
+
+def test_bad_requests_are_422_naming_the_field_and_store_nothing(svc: Service) -> None:
+    h = svc.headers("alice")
+    doc = _document()
+    sid = _create(svc, doc)
+    good = _measured(doc)
+    cases: list[tuple[dict[str, Any] | None, str]] = [
+        (None, "measured"),  # no body and nothing uploaded
+        ({"measured": good.replace("throwing_cv", "torque", 1)}, "measured.torque"),
+        ({"measured": "trial,rotor_speed,forward_speed,clearance,chopping_rate\n"
+                      "1,2600,1,10,90\n2,2000,1,10,91\n"}, "measured.rotor_speed"),
+        ({"measured": good, "effects": ["air_drag", "warp_drive"]}, "effects"),
+        ({"measured": good, "holdout": 11}, "holdout"),
+        ({"measured": good, "seeds": 0}, "seeds"),
+        ({"measured": "rotor_speed,forward_speed,clearance,chopping_rate\n2000,1,10,90\n"
+                      "1900,1,10,91\n1800,1,9,90\n"}, "noise.chopping_rate"),
+        ({"measured": good, "noise": {"chopping_rate": -1.0}}, "noise.chopping_rate"),
+        ({"measured": good, "surprise": 1}, "surprise"),
+        ({"measurement_id": 999999}, "measurement_id"),
+    ]
+    for body, field in cases:
+        r = svc.client.post(f"/studies/{sid}/discrepancy", json=body, headers=h)
+        assert r.status_code == 422, (body, r.text)
+        assert r.json()["detail"]["field"] == field, (field, r.json())
+        assert r.json()["detail"]["message"]
+    r = svc.client.get(f"/studies/{sid}/discrepancy", headers=h)
+    assert r.status_code == 404  # nothing was stored
+    # a backend with no effects to switch on
+    sur = _create(svc, surrogate_document())
+    r = svc.client.post(f"/studies/{sur}/discrepancy", json={"measured": good}, headers=h)
+    assert r.status_code == 422 and r.json()["detail"]["field"] == "simulation.backend"
+    # another owner's study is not found
+    r = svc.client.post(f"/studies/{sid}/discrepancy", json={"measured": good},
+                        headers=svc.headers("bob"))
+    assert r.status_code == 404
+
+
+@pytest.mark.timeout(180)
+def test_the_investigation_runs_on_the_workers(live: Service) -> None:
+    h = live.headers("alice")
+    doc = _document()
+    sid = _create(live, doc)
+    text = _measured(doc, by_column=True)
+    r = live.client.post(f"/studies/{sid}/measurements", content=text.encode(),
+                         headers={**h, "Content-Type": "text/csv"})
+    assert r.status_code == 201, r.text
+    r = live.client.post(f"/studies/{sid}/discrepancy", json={"seeds": 3, "holdout": 4},
+                         headers=h)
+    assert r.status_code == 202, r.text
+    assert r.json()["state"] == "queued"
+
+    def done() -> dict[str, Any] | None:
+        got = live.client.get(f"/studies/{sid}/discrepancy", headers=h).json()
+        return got if got["state"] in ("done", "failed") else None
+
+    got = wait_for(done, 120, "the discrepancy investigation", step=0.2)
+    assert got["state"] == "done", got["error"]
+    result = got["result"]
+    assert result["schema"] == "demdoe.discrepancy/1"
+    assert (result["verdict"], result["effect"]) == ("named", "straw_ground")
+    # the same document the CLI's workflow makes from the same input
+    study = study_from_mapping(doc)
+    local = investigate(study, measured_from_text(text, study),
+                        SyntheticBackend.from_study(study), Options(seeds=3, holdout=4))
+    assert [c["name"] for c in result["candidates"]] == [c["name"] for c in local["candidates"]]
+    assert [c["score"] for c in result["candidates"]] == pytest.approx(
+        [c["score"] for c in local["candidates"]])
+    assert result["calibrated"] == pytest.approx(local["calibrated"])
+    assert result["heldout"] == local["heldout"]
+    page = live.client.get(f"/studies/{sid}/discrepancy/report.html", headers=h)
+    assert page.status_code == 200 and 'data-plot="gap"' in page.text
