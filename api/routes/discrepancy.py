@@ -84,6 +84,10 @@ def post_discrepancy(study_id: int, who: PrincipalDep, session: SessionDep,
     row = owned_study(session, who, study_id)
     body = body or DiscrepancyIn()
     study = study_from_mapping(row.document)
+    if (study.simulation or {}).get("backend") != "synthetic":
+        raise InputError("the service investigates studies on the synthetic backend only",
+                         field="simulation.backend",
+                         hint="the DEM model: demdoe discrepancy on the command line")
     text = _measured_text(session, study_id, body)
     measured = measured_from_text(text, study)
     options = Options(effects=body.effects, seeds=body.seeds, holdout=body.holdout,

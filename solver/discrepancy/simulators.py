@@ -22,7 +22,12 @@ def effect_simulator(study: Study, *, fidelity: str | None = None, jobs: int = 1
         from solver.backends.synthetic import SyntheticBackend
 
         return SyntheticBackend.from_study(study)
+    if backend in (None, "liggghts") and sim:
+        from solver.discrepancy.dem import DemEffects
+
+        return DemEffects(study, work or Path("discrepancy-runs"), fidelity=fidelity,
+                          jobs=jobs)
     raise InputError(
-        f"the {backend or 'liggghts'} backend has no effects to switch on for the "
+        f"the {backend or 'study'} backend has no effects to switch on for the "
         "discrepancy workflow", field="simulation.backend",
-        hint="synthetic (the DEM model's switches are planned, docs/discrepancy.md)")
+        hint="synthetic, or liggghts (the DEM model)")

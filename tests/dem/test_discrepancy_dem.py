@@ -1,0 +1,71 @@
+"""The discrepancy workflow's DEM effect simulator: each candidate's strength lands in the
+run specification where the switch reads it, and a switch's signature is a real LIGGGHTS
+run (smoke fidelity; blade wear, whose effect a smoke run shows: docs/device-model.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from solver.dem.model.spec import parse_spec
+from solver.dem.simulate import load_result
+from solver.discrepancy.dem import CANDIDATES, DemEffects
+from solver.discrepancy.simulators import effect_simulator
+from solver.study import Study, study_from_mapping
+
+DOC = {
+    "name": "smoke-discrepancy",
+    "factors": [{"name": "rotor_speed", "low": 1800, "high": 2200, "unit": "rpm"},
+                {"name": "forward_speed", "low": 0.8, "high": 1.2, "unit": "m/s"},
+                {"name": "clearance", "low": 8, "high": 12, "unit": "cm"}],
+    "design": {"type": "full_factorial", "levels": 2},
+    "responses": [{"name": "chopping_rate", "unit": "%"}, {"name": "bonds_broken"}],
+    "simulation": {"fidelity": "smoke",
+                   "responses": {"chopping_rate": "chopping_rate_pct",
+                                 "bonds_broken": "bonds_broken"},
+                   "run": {"dumps": "none", "feed": {"stem_density_per_m2": 600},
+                           "params": {"bond_normal_strength": 8.0e6}}},
+}
+
+
+@pytest.fixture()
+def study() -> Study:
+    return study_from_mapping(DOC)
+
+
+def test_strengths_land_in_the_run_specification(study: Study, tmp_path: Path) -> None:
+    sim = effect_simulator(study, work=tmp_path)
+    assert isinstance(sim, DemEffects)
+    assert {c.name for c in sim.candidates()} == set(CANDIDATES)
+    point = {"rotor_speed": 2000.0, "forward_speed": 1.0, "clearance": 10.0}
+    base = parse_spec(sim.spec_data(point, {}, 3))
+    assert base.physics.enabled() == ["wet_adhesion"] and base.seed == 3
+    assert base.params["bond_normal_strength"] == 8.0e6
+    worn = parse_spec(sim.spec_data(point, {"blade_wear": 12.0}, 3))
+    assert worn.physics.blade_wear.enabled and worn.physics.blade_wear.worn_length_mm == 12.0
+    wet = parse_spec(sim.spec_data(point, {"moisture_bonds": -10.0}, 3))
+    assert wet.physics.moisture_bonds.moisture_pct == pytest.approx(52.45)
+    # an existing parameter: relative to the study's own value (its run.params here)
+    weak = parse_spec(sim.spec_data(point, {"bond_strength": -0.25}, 3))
+    assert weak.params["bond_normal_strength"] == pytest.approx(6.0e6)
+    assert parse_spec(sim.spec_data(point, {"blade_wear": 0.0}, 3)).key() == base.key()
+
+
+def test_a_signature_is_a_real_run(study: Study, tmp_path: Path, binary: Path) -> None:
+    sim = DemEffects(study, tmp_path, jobs=2)
+    x = np.array([[2000.0, 1.0, 10.0]])
+    both = sim.simulate(np.vstack([x, x]), {}, [1])  # the same run twice: one directory
+    assert len(list(tmp_path.iterdir())) == 1
+    worn = sim.simulate(x, {"blade_wear": 30.0}, [1])
+    assert len(list(tmp_path.iterdir())) == 2
+    assert both["chopping_rate"][0, 0] == both["chopping_rate"][1, 0]
+    # 30 mm worn off the tips: fewer bonds broken, less straw chopped (as the switch's test)
+    assert worn["bonds_broken"][0, 0] < both["bonds_broken"][0, 0]
+    assert worn["chopping_rate"][0, 0] < both["chopping_rate"][0, 0]
+    docs = [load_result(d) for d in tmp_path.iterdir()]
+    assert sorted(bool(d and d["physics"]["switches"]["blade_wear"]["enabled"])
+                  for d in docs) == [False, True]
+    again = sim.simulate(x, {"blade_wear": 30.0}, [1])  # reused, not re-run
+    assert again["chopping_rate"][0, 0] == worn["chopping_rate"][0, 0]
