@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from celery import Celery, Task
+from sqlalchemy import select
 from sqlalchemy.exc import OperationalError
 
 from solver.discrepancy import Options, investigate, measured_from_text
@@ -22,10 +23,12 @@ from solver.report.discrepancy_section import discrepancy_report_html
 from solver.study import study_from_mapping
 from store import discrepancies
 from store.db import session_scope
-from store.rundirs import study_dir
+from store.rundirs import REPORT_FILE, study_dir
 from store.settings import Settings
+from store.states import StudyState
+from store.tables import Run
 from store.tables import Study as StudyRow
-from worker.analysis import json_safe
+from worker.analysis import json_safe, results_table
 
 log = logging.getLogger("demdoe.worker")
 REPORT = "discrepancy.html"
@@ -74,4 +77,27 @@ def run(url: str, runs_root: Path, discrepancy_id: int) -> str:
     with session_scope(url) as session:
         if not discrepancies.finish(session, discrepancy_id, result=result, error=error):
             return "skipped"
+    if result is not None:
+        add_to_study_report(url, runs_root, study_id, result)
     return "ok" if error is None else "error"
+
+
+def add_to_study_report(url: str, runs_root: Path, study_id: int,
+                        result: dict[str, Any]) -> None:
+    """Render the study's report again with the discrepancy section, when the study has
+    been analysed (the analysis task adds the latest investigation from then on)."""
+    from worker.tasks import _analyse_and_report  # the analysis task's own report path
+
+    with session_scope(url, readonly=True) as session:
+        row = session.get(StudyRow, study_id)
+        if row is None or row.state != StudyState.done.value:
+            return
+        document = row.document
+        runs = list(session.scalars(select(Run).where(Run.study_id == study_id)))
+        session.expunge_all()
+    try:
+        study = study_from_mapping(document)
+        _analyse_and_report(study, results_table(study, runs),
+                            study_dir(runs_root, study_id) / REPORT_FILE, result)
+    except DemdoeError:  # an analysis that fails has no report to add to
+        log.info("study %s has no report to add the discrepancy to", study_id)

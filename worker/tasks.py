@@ -23,6 +23,7 @@ from solver.data.results import ResultsTable
 from solver.errors import DemdoeError
 from solver.report import render_report
 from solver.study import Study, study_from_mapping
+from store import discrepancies
 from store import runs as run_store
 from store.db import session_scope
 from store.dispatch import ANALYSE_TASK, SIMULATE_TASK, enqueue_analysis, time_limits
@@ -132,7 +133,8 @@ def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int
     return f"{outcome.kind}:{settled.value}"
 
 
-def _analyse_and_report(study: Study, table: ResultsTable, report: Path) -> dict[str, Any]:
+def _analyse_and_report(study: Study, table: ResultsTable, report: Path,
+                        discrepancy: dict[str, Any] | None = None) -> dict[str, Any]:
     """``analyze_and_optimize``'s JSON contract, plus the HTML report from the same fit.
 
     The steps are those of :func:`solver.pipeline.analyze_and_optimize`, taken one by one to
@@ -144,7 +146,7 @@ def _analyse_and_report(study: Study, table: ResultsTable, report: Path) -> dict
     doc = {**pipeline.analysis_document(study, analysis), **optimum}
     try:
         models = {m.name: m for m in analysis.models()}
-        render_report(study, doc, models, optimum, report)
+        render_report(study, doc, models, optimum, report, discrepancy=discrepancy)
     except Exception:
         log.exception("the HTML report of %s failed", report.parent.name)
     return doc
@@ -164,6 +166,8 @@ def analyse(url: str, runs_root: Path, study_id: int) -> str:
             return "skipped"
         document = row.document
         runs = list(session.scalars(select(Run).where(Run.study_id == study_id)))
+        found = discrepancies.latest(session, study_id)
+        investigation = found.result if found is not None else None
         session.expunge_all()
     study = study_from_mapping(document)
     report_path = study_dir(runs_root, study_id) / REPORT_FILE
@@ -172,7 +176,7 @@ def analyse(url: str, runs_root: Path, study_id: int) -> str:
     error: dict[str, Any] | None = None
     try:
         table = results_table(study, runs)
-        result = json_safe(_analyse_and_report(study, table, report_path))
+        result = json_safe(_analyse_and_report(study, table, report_path, investigation))
     except DemdoeError as err:
         error = {"type": type(err).__name__, **err.as_dict()}
     except Exception as err:  # a bug in the analysis must not leave the study hanging

@@ -39,11 +39,13 @@ def report_html(
     *,
     desirability: Desirability | None = None,
     generated: datetime | None = None,
+    discrepancy: Mapping[str, Any] | None = None,
 ) -> str:
     """The report as one HTML string (for the API to serve without touching disk).
 
     ``desirability`` maps coded points (n, k) to the overall D (n,); without it the
     desirability maps are left out. ``generated`` defaults to now (local time).
+    ``discrepancy`` (a ``demdoe.discrepancy/1`` document) adds its section at the end.
     """
     when = generated or datetime.now().astimezone()
     docs = get_mapping(analysis, "responses") or {}
@@ -61,6 +63,11 @@ def report_html(
     if opt is not None:
         toc.append(("optimization", "Optimization"))
         sections.append(optimization_section(study, opt, desirability))
+    if discrepancy is not None:
+        from solver.report.discrepancy_section import ANCHOR, discrepancy_section
+
+        toc.append((ANCHOR, "Simulation against measurement"))
+        sections.append(discrepancy_section(study, discrepancy))
     return page(
         f"{study.name}: demdoe report",
         header(study, when) + contents(toc),
@@ -79,6 +86,7 @@ def render_report(
     *,
     desirability: Desirability | None = None,
     generated: datetime | None = None,
+    discrepancy: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write the report to ``path`` and return it; see :func:`report_html`.
 
@@ -86,7 +94,7 @@ def render_report(
     truncated file where a previous good one was.
     """
     html = report_html(study, analysis, models, optimization, desirability=desirability,
-                       generated=generated)
+                       generated=generated, discrepancy=discrepancy)
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)

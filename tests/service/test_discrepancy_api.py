@@ -84,6 +84,8 @@ def test_the_investigation_runs_on_the_workers(live: Service) -> None:
     r = live.client.post(f"/studies/{sid}/measurements", content=text.encode(),
                          headers={**h, "Content-Type": "text/csv"})
     assert r.status_code == 201, r.text
+    wait_for(lambda: live.client.get(f"/studies/{sid}", headers=h).json()["state"] == "done",
+             120, "the study's runs and analysis")
     r = live.client.post(f"/studies/{sid}/discrepancy", json={"seeds": 3, "holdout": 4},
                          headers=h)
     assert r.status_code == 202, r.text
@@ -109,3 +111,12 @@ def test_the_investigation_runs_on_the_workers(live: Service) -> None:
     assert result["heldout"] == local["heldout"]
     page = live.client.get(f"/studies/{sid}/discrepancy/report.html", headers=h)
     assert page.status_code == 200 and 'data-plot="gap"' in page.text
+    # the study's own report gains the section (its analysis was done before; the task
+    # renders it again after storing the investigation)
+    def with_section() -> str | None:
+        text = live.client.get(f"/studies/{sid}/report.html", headers=h).text
+        return text if '<section id="discrepancy">' in text else None
+
+    report = wait_for(with_section, 60, "the study's report with the discrepancy section")
+    assert 'data-plot="gap"' in report and 'href="#discrepancy"' in report
+    assert 'id="response-1"' in report  # still the whole study's report
