@@ -15,7 +15,7 @@ from api.finite import FiniteNumbers
 from api.limits import BodySizeLimit
 from api.options import AllowOptions
 from api.quotas import StreamSlots
-from api.routes import events, health, results, runs, schedules, studies
+from api.routes import discrepancy, events, health, results, runs, schedules, studies
 from solver import __version__
 from store.dispatch import client
 from store.migrate import upgrade
@@ -37,7 +37,7 @@ def create_app(settings: Settings | None = None, *, migrate: bool = True) -> Fas
     app.state.tasks = client(settings)
     app.state.streams = StreamSlots(settings.max_event_streams)
     errors.install(app)
-    for module in (studies, runs, results, events, schedules, health):
+    for module in (studies, runs, results, events, schedules, health, discrepancy):
         app.include_router(module.router)
     app.add_middleware(FiniteNumbers)  # inside the size limit: it buffers the body
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
