@@ -20,7 +20,7 @@ def base_points(study: Study) -> BasePoints:
     """One replicate of the study's design in coded units, standard order."""
     d = study.design
     k = len(study.factors)
-    if not d.is_standard:
+    if d.type is DesignType.none:
         raise InputError(
             "the study declares no standard design: its runs are those of the results table",
             field="design.type",
