@@ -8,10 +8,12 @@ from solver.design.bbd import box_behnken
 from solver.design.ccd import central_composite
 from solver.design.coding import to_actual, to_coded
 from solver.design.factorial import MAX_GRID_RUNS, three_level, two_level
+from solver.design.fractional import fractional_factorial
 from solver.design.matrix import DesignMatrix
 from solver.design.points import BasePoints
 from solver.design.randomize import run_order
 from solver.design.snapping import snap_to_levels
+from solver.design.space_filling import initial_points
 from solver.errors import InputError
 from solver.study.schema import DesignType, Study
 
@@ -32,6 +34,10 @@ def base_points(study: Study) -> BasePoints:
         )
     if d.type is DesignType.box_behnken:
         return box_behnken(k, center_points=d.center_points)
+    if d.type is DesignType.fractional_factorial:
+        return fractional_factorial(study.symbols(), d.generators, center_points=d.center_points)
+    if d.type is DesignType.adaptive:
+        return initial_points(d.initial, k, seed=d.seed)
     if d.levels == 2:
         return two_level(k, center_points=d.center_points, blocks=d.blocks)
     return three_level(k, center_points=d.center_points, blocks=d.blocks)

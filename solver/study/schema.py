@@ -15,6 +15,8 @@ from typing import Annotated, Literal, Self
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from solver.study.adaptive_options import Acquisition, InitialDesign, Tolerance, check_adaptive
+
 _IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,63}$")
 
 
@@ -82,6 +84,8 @@ class DesignType(StrEnum):
     central_composite = "central_composite"
     box_behnken = "box_behnken"
     full_factorial = "full_factorial"
+    fractional_factorial = "fractional_factorial"
+    adaptive = "adaptive"
 
 
 class CcdPlacement(StrEnum):
@@ -118,6 +122,30 @@ class Design(_Strict):
     replicates: int = Field(default=1, ge=1, le=10)
     randomize: bool = True
     seed: int = Field(default=1, ge=0)
+    generators: tuple[str, ...] | None = Field(
+        default=None,
+        description="fractional_factorial: generators such as 'D = ABC' (default: the half "
+        "fraction whose last factor is the product of the others)",
+    )
+    budget: int | None = Field(default=None, ge=2, le=1000,
+                               description="adaptive: most simulations the study may spend")
+    initial: InitialDesign | None = Field(default=None, description="adaptive: first batch")
+    tolerance: Tolerance | None = Field(default=None, description="adaptive: stopping rule")
+    acquisition: Acquisition | None = None
+    max_batch: int | None = Field(default=None, ge=1, le=64)
+
+    @model_validator(mode="after")
+    def _adaptive_keys(self) -> Self:
+        keys = ("acquisition", "budget", "initial", "max_batch", "tolerance")
+        given = [key for key in keys if getattr(self, key) is not None]
+        if self.type is DesignType.adaptive:
+            if self.budget is None:
+                raise ValueError("budget: an adaptive design needs a budget (most simulations)")
+        elif given:
+            raise ValueError(f"{given[0]}: only an adaptive design takes {given}")
+        if self.generators is not None and self.type is not DesignType.fractional_factorial:
+            raise ValueError("generators: only a fractional_factorial design takes generators")
+        return self
 
     @model_validator(mode="after")
     def _options_fit_type(self) -> Self:
@@ -284,6 +312,8 @@ class Study(_Strict):
         w = self.optimizer.compromise_weights
         if w is not None and len(w) != len(self.responses):
             raise ValueError("optimizer.compromise_weights needs one weight per response")
+        if t is DesignType.adaptive:
+            check_adaptive(self)
         return self
 
     def symbols(self) -> list[str]:
