@@ -1,0 +1,115 @@
+"""A Gaussian process per response (scikit-learn), usable by the optimisers as a Surrogate.
+
+Kernel: a constant times an anisotropic Matern 5/2 (one length scale per factor, so a
+factor that barely matters gets a long scale) plus white noise, because DEM responses are
+noisy (replicates at the centre differ) and an interpolating GP would chase that noise. The
+targets are standardised (``normalize_y``), so the kernel's bounds mean the same for a
+chopping rate in % and a torque in N m. Hyperparameters by maximum marginal likelihood with
+seeded restarts: the same runs always give the same model.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import stats
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
+
+from solver.optimize.surrogate import IntervalKind
+from solver.rsm.terms import Term, model_matrix, model_terms
+
+LENGTH_BOUNDS = (0.05, 50.0)  # coded units: from a tenth of a half-range to nearly flat
+NOISE_BOUNDS = (1e-6, 1.0)  # fraction of the standardised variance
+
+
+def _kernel(k: int) -> object:
+    return (ConstantKernel(1.0, (1e-2, 1e2))
+            * Matern(length_scale=np.full(k, 0.8), length_scale_bounds=LENGTH_BOUNDS, nu=2.5)
+            + WhiteKernel(1e-2, NOISE_BOUNDS))
+
+
+def trend_terms(k: int, n: int) -> list[Term]:
+    """The polynomial trend the GP models the departures from: the quadratic once there
+    are three runs more than its terms, else the linear model on the same rule, else the
+    mean. Response surfaces of machines are mostly smooth and bowl- or ridge-shaped, and a
+    zero-mean GP reverts to the mean away from the runs, which hides an optimum on the
+    boundary of the box; the trend carries the shape there and the GP the rest."""
+    for order in ("quadratic", "linear"):
+        terms = model_terms(k, order)
+        if n >= len(terms) + 3:
+            return terms
+    return model_terms(k, "mean")
+
+
+@dataclass(frozen=True)
+class GaussianProcess:
+    """A fitted GP of one response; inputs in coded units, outputs in the response's."""
+
+    name: str
+    regressor: GaussianProcessRegressor
+    terms: tuple[Term, ...]
+    beta: NDArray[np.float64]
+
+    @classmethod
+    def fit(cls, name: str, x_coded: NDArray[np.float64], y: NDArray[np.float64], *,
+            seed: int = 0, restarts: int = 1) -> GaussianProcess:
+        x = np.atleast_2d(np.asarray(x_coded, dtype=float))
+        y = np.asarray(y, dtype=float)
+        terms = tuple(trend_terms(x.shape[1], len(y)))
+        f = model_matrix(x, terms)
+        beta = np.asarray(np.linalg.lstsq(f, y, rcond=None)[0], dtype=np.float64)
+        gp = GaussianProcessRegressor(kernel=_kernel(x.shape[1]), normalize_y=True,
+                                      n_restarts_optimizer=restarts, random_state=seed)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            gp.fit(x, y - f @ beta)
+        return cls(name, gp, terms, beta)
+
+    def _trend(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(model_matrix(x, self.terms) @ self.beta, dtype=float)
+
+    def conditioned(self, x_coded: NDArray[np.float64], y: NDArray[np.float64]
+                    ) -> GaussianProcess:
+        """The same trend and kernel (nothing re-estimated) conditioned on other data: the
+        "kriging believer" step of a batch, cheap because nothing is optimised."""
+        x = np.atleast_2d(np.asarray(x_coded, dtype=float))
+        gp = GaussianProcessRegressor(kernel=self.regressor.kernel_, normalize_y=True,
+                                      optimizer=None)
+        gp.fit(x, np.asarray(y, dtype=float) - self._trend(x))
+        return GaussianProcess(self.name, gp, self.terms, self.beta)
+
+    def mean_sd(self, x_coded: NDArray[np.float64]
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Posterior mean and standard deviation of the *mean* response (noise excluded)."""
+        x = np.atleast_2d(np.asarray(x_coded, dtype=float))
+        mean, sd = self.regressor.predict(x, return_std=True)
+        noise = self.noise_variance
+        var = np.maximum(np.asarray(sd, dtype=float) ** 2 - noise, 1e-18)
+        return np.asarray(mean, dtype=float) + self._trend(x), np.sqrt(var)
+
+    @property
+    def noise_variance(self) -> float:
+        """The white-noise variance in the response's units squared."""
+        kernel = self.regressor.kernel_
+        white = float(kernel.k2.noise_level)
+        scale = float(np.asarray(self.regressor._y_train_std).ravel()[0])
+        return white * scale**2
+
+    def predict(self, x_coded: NDArray[np.float64]) -> NDArray[np.float64]:
+        x = np.atleast_2d(np.asarray(x_coded, dtype=float))
+        return np.asarray(self.regressor.predict(x), dtype=float) + self._trend(x)
+
+    def interval(self, x_coded: NDArray[np.float64], *, kind: IntervalKind = "prediction",
+                 confidence: float = 0.95, m: int = 1
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Normal intervals from the posterior: of the mean (confidence) or of the mean of
+        ``m`` new runs (prediction, noise added); tolerance is treated as prediction."""
+        mean, sd = self.mean_sd(x_coded)
+        var = sd**2 if kind == "confidence" else sd**2 + self.noise_variance / max(m, 1)
+        half = float(stats.norm.ppf(0.5 + confidence / 2.0)) * np.sqrt(var)
+        return mean - half, mean + half

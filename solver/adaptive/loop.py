@@ -1,0 +1,309 @@
+"""The adaptive loop as one pure function of the runs made so far.
+
+``decide`` is given the completed runs (coded settings, responses, the batch each belonged
+to) and how many runs exist in all (``spent``, failed ones included: they cost a
+simulation), and answers either "run these points next" or "stop, because ...". Nothing is
+remembered between calls: every random choice is seeded from the study's seed and the number
+of runs, so a restarted service that asks again gets the same answer.
+
+Stopping rule: after each batch the optimum of the GP means' overall desirability is found
+again (its location in coded units and its D). The study is *stable* when, over the last
+``patience`` batches, the location moved less than ``tolerance.location`` (largest factor)
+and D less than ``tolerance.desirability`` each time. It stops when stable, or when the
+budget is spent, and says which.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, MutableMapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
+
+from solver.adaptive.acquisition import (
+    expected_hypervolume_improvement,
+    expected_improvement_d,
+    pareto_front,
+)
+from solver.adaptive.gp import GaussianProcess
+from solver.design.coding import to_actual
+from solver.errors import InputError
+from solver.optimize.constraints import to_coded_constraints
+from solver.optimize.models import ResponseModels
+from solver.optimize.search import desirability_search
+from solver.optimize.starts import space_filling
+from solver.study.adaptive_options import Acquisition, Tolerance
+from solver.study.schema import DesignType, Study
+
+LOCAL_FRACTION = 0.25  # candidates drawn near the current optimum, the rest space-filling
+LOCAL_SD = 0.15  # coded units
+
+
+@dataclass(frozen=True)
+class Observation:
+    """One completed run: coded settings, its responses (by name), its batch (0 = initial)."""
+
+    coded: tuple[float, ...]
+    values: Mapping[str, float]
+    batch: int
+
+
+@dataclass(frozen=True)
+class Optimum:
+    """The GP means' best overall desirability after ``n_runs`` runs."""
+
+    coded: NDArray[np.float64]
+    actual: dict[str, float]
+    desirability: float
+    predictions: dict[str, float]
+    n_runs: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"n_runs": self.n_runs, "factors": dict(self.actual),
+                "factors_coded": [float(v) for v in self.coded],
+                "desirability": self.desirability, "predictions": dict(self.predictions)}
+
+
+@dataclass(frozen=True)
+class Decision:
+    action: Literal["run", "stop"]
+    points: NDArray[np.float64]  # (m, k) coded; empty when stopping
+    reason: Literal["explore", "stable", "budget"]
+    message: str
+    optimum: Optimum | None
+    checkpoints: list[Optimum] = field(default_factory=list)
+    acquisition: str = "ei"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"action": self.action, "reason": self.reason, "message": self.message,
+                "points_coded": self.points.tolist(), "acquisition": self.acquisition,
+                "optimum": None if self.optimum is None else self.optimum.to_dict(),
+                "checkpoints": [c.to_dict() for c in self.checkpoints]}
+
+
+@dataclass(frozen=True)
+class Settings:
+    budget: int
+    tolerance: Tolerance
+    acquisition: Literal["ei", "ehvi"]
+    max_batch: int
+    candidates: int
+    samples: int
+    seed: int
+
+
+def settings_of(study: Study) -> Settings:
+    d = study.design
+    if d.type is not DesignType.adaptive or d.budget is None:
+        raise InputError("not an adaptive study", field="design.type", hint="type: adaptive")
+    acq = d.acquisition or Acquisition.auto
+    if acq is Acquisition.auto:
+        acq = Acquisition.ehvi if study.optimizer.method == "nsga2" else Acquisition.ei
+    active = [r for r in study.responses if r.goal.value != "none"]
+    if acq is Acquisition.ehvi and len(active) < 2:
+        raise InputError("expected hypervolume improvement needs two or more responses with "
+                         "goals", field="design.acquisition", hint="use ei")
+    return Settings(d.budget, d.tolerance or Tolerance(),
+                    "ehvi" if acq is Acquisition.ehvi else "ei",
+                    d.max_batch or 8, 2000, 256, d.seed)
+
+
+def _arrays(study: Study, obs: Sequence[Observation]
+            ) -> tuple[NDArray[np.float64], dict[str, NDArray[np.float64]]]:
+    x = np.array([o.coded for o in obs], dtype=float).reshape(len(obs), len(study.factors))
+    ys = {r.name: np.array([float(o.values[r.name]) for o in obs]) for r in study.responses}
+    return x, ys
+
+
+def _ranges(ys: Mapping[str, NDArray[np.float64]]) -> dict[str, tuple[float, float]]:
+    return {n: (float(np.min(v)), float(np.max(v))) for n, v in ys.items()}
+
+
+def fit_models(study: Study, obs: Sequence[Observation], ranges: Mapping[str, tuple[float, float]],
+               seed: int) -> tuple[list[GaussianProcess], ResponseModels]:
+    x, ys = _arrays(study, obs)
+    gps = [GaussianProcess.fit(r.name, x, ys[r.name], seed=seed) for r in study.responses]
+    return gps, ResponseModels.from_study(study, gps, ranges)
+
+
+def _optimum(study: Study, models: ResponseModels, x: NDArray[np.float64], seed: int
+             ) -> Optimum:
+    constraints = to_coded_constraints(study.optimizer.constraints, study.factors)
+    found = desirability_search(models, constraints, starts=4, seed=seed, top=1,
+                                design_points=x).solutions[0]
+    coded = np.array([found.factors_coded[f.name] for f in study.factors])
+    return Optimum(coded, dict(found.factors), float(found.desirability),
+                   {k: p.value for k, p in found.predictions.items()}, len(x))
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """The optimum after a prefix of the runs, and the GPs it was found on."""
+
+    optimum: Optimum
+    gps: tuple[GaussianProcess, ...]
+
+
+def _checkpoint(study: Study, obs: Sequence[Observation],
+                ranges: Mapping[str, tuple[float, float]], seed: int) -> Checkpoint:
+    gps, models = fit_models(study, obs, ranges, seed)
+    x, _ = _arrays(study, obs)
+    return Checkpoint(_optimum(study, models, x, seed), tuple(gps))
+
+
+def recommend(study: Study, obs: Sequence[Observation],
+              ranges: Mapping[str, tuple[float, float]] | None = None) -> Optimum:
+    """The optimum of the GP means fitted to ``obs``."""
+    s = settings_of(study)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _checkpoint(study, obs, ranges or _ranges(_arrays(study, obs)[1]),
+                           s.seed).optimum
+
+
+CacheKey = tuple[int, tuple[tuple[str, float, float], ...]]
+Cache = MutableMapping[CacheKey, Checkpoint]
+
+
+def checkpoints(study: Study, obs: Sequence[Observation], count: int,
+                cache: Cache | None = None) -> list[Checkpoint]:
+    """The optimum after each of the last ``count`` batches (oldest first); desirability
+    limits that default to the observed range use the range of *all* runs, so every
+    checkpoint is judged on the same scale."""
+    ranges = _ranges(_arrays(study, obs)[1])
+    seed = settings_of(study).seed
+    batches = sorted({o.batch for o in obs})[-count:]
+    out = []
+    for b in batches:
+        prefix = [o for o in obs if o.batch <= b]
+        key = (len(prefix), tuple((n, lo, hi) for n, (lo, hi) in sorted(ranges.items())))
+        cp = cache.get(key) if cache is not None else None
+        if cp is None:
+            cp = _checkpoint(study, prefix, ranges, seed)
+            if cache is not None:
+                cache[key] = cp
+        out.append(cp)
+    return out
+
+
+def is_stable(cps: Sequence[Optimum], tol: Tolerance) -> bool:
+    if len(cps) < tol.patience + 1:
+        return False
+    pairs = zip(cps[-tol.patience - 1:-1], cps[-tol.patience:], strict=True)
+    return all(
+        float(np.max(np.abs(b.coded - a.coded))) <= tol.location
+        and abs(b.desirability - a.desirability) <= tol.desirability
+        for a, b in pairs
+    )
+
+
+def _candidates(k: int, n: int, centre: NDArray[np.float64], rng: np.random.Generator,
+                seed: int) -> NDArray[np.float64]:
+    n_local = int(n * LOCAL_FRACTION)
+    far = space_filling(n - n_local, k, seed=seed, sampler="sobol")
+    near = np.clip(centre[None, :] + rng.normal(0.0, LOCAL_SD, (n_local, k)), -1.0, 1.0)
+    return np.vstack([far, near, centre[None, :]])
+
+
+def next_batch(study: Study, obs: Sequence[Observation], size: int, last: Checkpoint,
+               s: Settings) -> NDArray[np.float64]:
+    """``size`` points by greedy batch selection: each pick's responses are assumed to come
+    out at the GP means ("kriging believer") before the next pick."""
+    x, ys = _arrays(study, obs)
+    ranges = _ranges(ys)
+    seed = s.seed * 7919 + len(obs)
+    rng = np.random.default_rng(seed)
+    gps = list(last.gps)
+    optimum = last.optimum
+    models = ResponseModels.from_study(study, gps, ranges)
+    z = rng.standard_normal((s.samples, len(gps)))
+    constraints = to_coded_constraints(study.optimizer.constraints, study.factors)
+    picks: list[NDArray[np.float64]] = []
+    x_all = x.copy()
+    y_all = np.column_stack([ys[r.name] for r in study.responses])
+    for i in range(size):
+        cand = _candidates(len(study.factors), s.candidates, optimum.coded, rng, seed + i)
+        if constraints.count:
+            ok = constraints.satisfied(cand, tol=1e-9)
+            cand = cand[ok] if ok.any() else cand
+        means = np.column_stack([gp.predict(x_all) for gp in gps])
+        if s.acquisition == "ehvi":
+            act = models.active
+            front = pareto_front(models.individual_d(means)[:, act])
+            screen = _screen(models, gps, cand, s.samples // 4)
+            score = expected_hypervolume_improvement(models, gps, cand[screen], front,
+                                                     z[: max(16, s.samples // 4)])
+            cand = cand[screen]
+        else:
+            best = float(np.max(models.overall_d(means)))
+            score = expected_improvement_d(models, gps, cand, best, z)
+        if not np.max(score) > 0:  # nothing to gain anywhere: fill the emptiest space
+            dist = np.min(np.linalg.norm(cand[:, None, :] - x_all[None, :, :], axis=2), axis=1)
+            score = dist
+        pick = cand[int(np.argmax(score))]
+        picks.append(pick)
+        fake = np.array([gp.predict(pick[None, :])[0] for gp in gps])
+        x_all = np.vstack([x_all, pick])
+        y_all = np.vstack([y_all, fake])
+        gps = [gp.conditioned(x_all, y_all[:, j]) for j, gp in enumerate(gps)]
+        models = ResponseModels.from_study(study, gps, ranges)
+    return np.array(picks)
+
+
+def _screen(models: ResponseModels, gps: Sequence[GaussianProcess], cand: NDArray[np.float64],
+            n: int) -> NDArray[np.intp]:
+    """The ``n`` candidates with the highest optimistic D (mean + 2 sd per response, in
+    the direction of its goal): EHVI per candidate is costly, the screen keeps the ones
+    that could improve the front."""
+    up = np.column_stack([gp.mean_sd(cand)[0] + 2 * gp.mean_sd(cand)[1] for gp in gps])
+    dn = np.column_stack([gp.mean_sd(cand)[0] - 2 * gp.mean_sd(cand)[1] for gp in gps])
+    d_up = np.fmax(models.individual_d(up), models.individual_d(dn))
+    score = np.nansum(d_up, axis=1)
+    return np.argsort(-score, kind="stable")[: max(n, 1)]
+
+
+def decide(study: Study, observations: Sequence[Observation], *, spent: int, free: int,
+           cache: Cache | None = None) -> Decision:
+    """The next step of the adaptive study after ``observations`` (completed runs).
+
+    ``cache`` may keep the checkpoints' optima between calls (a pure speed-up: each is a
+    function of its runs). One BLAS thread, as in :mod:`solver.pipeline`: the matrices are
+    tiny and threads only contend.
+    """
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _decide(study, observations, spent=spent, free=free, cache=cache)
+
+
+def _decide(study: Study, observations: Sequence[Observation], *, spent: int, free: int,
+            cache: Cache | None) -> Decision:
+    s = settings_of(study)
+    if not observations:
+        raise InputError("no completed run to learn from: every run of the study failed",
+                         field="runs", hint="look at the runs' logs")
+    tol = s.tolerance
+    cps = checkpoints(study, observations, tol.patience + 1, cache)
+    optimum = cps[-1].optimum
+    if is_stable([c.optimum for c in cps], tol):
+        return Decision("stop", np.empty((0, len(study.factors))), "stable",
+                        f"the optimum is stable: over the last {tol.patience} batch(es) it "
+                        f"moved less than {tol.location:g} (coded) and its desirability less "
+                        f"than {tol.desirability:g}; {spent} of {s.budget} simulations used",
+                        optimum, [c.optimum for c in cps], s.acquisition)
+    size = min(free, s.max_batch, s.budget - spent)
+    if size <= 0:
+        return Decision("stop", np.empty((0, len(study.factors))), "budget",
+                        f"the budget of {s.budget} simulations is spent; the optimum was not "
+                        "yet stable within the tolerances", optimum,
+                        [c.optimum for c in cps], s.acquisition)
+    points = next_batch(study, observations, size, cps[-1], s)
+    return Decision("run", points, "explore",
+                    f"{len(points)} run(s) chosen by {s.acquisition.upper()}", optimum,
+                    [c.optimum for c in cps], s.acquisition)
+
+
+def actual_points(study: Study, coded: NDArray[np.float64]) -> list[dict[str, float]]:
+    """Coded points as the ``{factor: value}`` settings a run is queued with."""
+    act = to_actual(np.atleast_2d(coded), study.factors)
+    return [{f.name: float(v) for f, v in zip(study.factors, row, strict=True)} for row in act]

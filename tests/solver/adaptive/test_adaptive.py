@@ -1,0 +1,198 @@
+"""The surrogate-guided loop: its bad input, the GP, the acquisition functions against
+closed forms and pymoo, and the loop itself on a known response surface."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+from pymoo.indicators.hv import HV
+from scipy import stats
+
+from solver.adaptive import Observation, decide
+from solver.adaptive.acquisition import expected_improvement_d, hypervolume, pareto_front
+from solver.adaptive.gp import GaussianProcess
+from solver.adaptive.report import final_report
+from solver.data.results import ResultsTable
+from solver.design import build_design
+from solver.design.coding import to_actual
+from solver.errors import InputError
+from solver.optimize.models import ResponseModels
+from solver.study import Study, study_from_mapping
+
+
+def _doc(**design: Any) -> dict[str, Any]:
+    return {
+        "name": "t",
+        "factors": [{"name": "a", "low": 0, "high": 10}, {"name": "b", "low": 5, "high": 7}],
+        "design": {"type": "adaptive", "budget": 20, **design},
+        "responses": [{"name": "y", "goal": "maximize", "lower": 0, "upper": 10}],
+    }
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"budget": 4}, "smaller than the initial design"),
+    ({"initial": {"runs": 30}}, "smaller than the initial design"),
+    ({"tolerance": {"location": 1e-5}}, "cannot be met"),
+    ({"tolerance": {"desirability": 1e-6}}, "cannot be met"),
+    ({"budget": 7, "tolerance": {"patience": 3}}, "stopping rule cannot be met"),
+])
+def test_bad_adaptive_designs_are_refused(change: dict[str, Any], match: str) -> None:
+    doc = _doc()
+    doc["design"].update(change)
+    with pytest.raises(InputError, match=match):
+        study_from_mapping(doc)
+
+
+def test_adaptive_needs_goals_and_a_budget_and_its_keys_need_adaptive() -> None:
+    doc = _doc()
+    doc["responses"].append({"name": "z"})
+    with pytest.raises(InputError, match=r"responses.1.goal.*no goal"):
+        study_from_mapping(doc)
+    doc = _doc()
+    del doc["design"]["budget"]
+    with pytest.raises(InputError, match="needs a budget"):
+        study_from_mapping(doc)
+    doc = _doc()
+    doc["design"] = {"type": "full_factorial", "budget": 10}
+    with pytest.raises(InputError, match="only an adaptive design"):
+        study_from_mapping(doc)
+
+
+def test_initial_design_is_a_seeded_latin_hypercube() -> None:
+    study = study_from_mapping(_doc(seed=4))
+    d = build_design(study)
+    assert d.n_runs == 6  # 2k + 2
+    for j in range(2):  # one point in each of the n strata of every factor
+        strata = np.floor((d.coded[:, j] + 1) / 2 * d.n_runs).astype(int)
+        assert sorted(strata.tolist()) == list(range(d.n_runs))
+    np.testing.assert_array_equal(build_design(study).coded, d.coded)
+    other = build_design(study_from_mapping(_doc(seed=5)))
+    assert not np.allclose(np.sort(other.coded, axis=0), np.sort(d.coded, axis=0))
+
+
+def test_gp_interpolates_a_smooth_function_and_is_unsure_away_from_runs() -> None:
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-1, 1, (25, 2))
+    f = np.sin(2 * x[:, 0]) + x[:, 1] ** 2
+    gp = GaussianProcess.fit("y", x, f, seed=0)
+    probe = rng.uniform(-0.8, 0.8, (50, 2))
+    truth = np.sin(2 * probe[:, 0]) + probe[:, 1] ** 2
+    assert np.max(np.abs(gp.predict(probe) - truth)) < 0.1
+    _, sd_near = gp.mean_sd(x[:1])
+    _, sd_far = gp.mean_sd(np.array([[3.0, 3.0]]))
+    assert sd_far[0] > 5 * sd_near[0]
+
+
+class _Fixed:
+    """A 'GP' with a given posterior mean and sd everywhere (for closed forms)."""
+
+    name = "y"
+
+    def __init__(self, mean: float, sd: float):
+        self.m, self.s = mean, sd
+
+    def mean_sd(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = len(np.atleast_2d(x))
+        return np.full(n, self.m), np.full(n, self.s)
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        return self.mean_sd(x)[0]
+
+    def interval(self, x: np.ndarray, **_: Any) -> tuple[np.ndarray, np.ndarray]:
+        m = self.predict(x)
+        return m, m
+
+
+def test_expected_improvement_of_d_matches_the_closed_form() -> None:
+    """One maximised response with a linear ramp far from its clips: D = (y - lo) / span,
+    so EI = s (u Phi(u) + phi(u)) with u = (mu - best) / s, all in d units."""
+    study = study_from_mapping(_doc())
+    gp = _Fixed(5.0, 0.8)
+    models = ResponseModels.from_study(study, [gp], {})  # type: ignore[list-item]
+    z = np.random.default_rng(1).standard_normal((200_000, 1))
+    best = 0.55
+    ei = expected_improvement_d(models, [gp], np.zeros((1, 2)), best, z)  # type: ignore[list-item]
+    mu, s = 0.5, 0.08
+    u = (mu - best) / s
+    exact = s * (u * stats.norm.cdf(u) + stats.norm.pdf(u))
+    assert ei[0] == pytest.approx(exact, rel=0.02)
+
+
+def test_hypervolume_matches_pymoo() -> None:
+    rng = np.random.default_rng(2)
+    for m in (2, 3):
+        pts = rng.uniform(0.05, 1, (12, m))
+        front = pareto_front(pts)
+        assert all(not np.any(np.all(front >= p, axis=1) & np.any(front > p, axis=1))
+                   for p in front)
+        assert hypervolume(front) == pytest.approx(float(HV(ref_point=np.zeros(m))(-pts)))
+
+
+def _quadratic_study(**design: Any) -> Study:
+    doc = _doc(**design)
+    return study_from_mapping(doc)
+
+
+def _truth(study: Study, x: np.ndarray) -> np.ndarray:
+    # maximum 9 at coded (0.4, -0.3)
+    return 9.0 - 4 * (x[:, 0] - 0.4) ** 2 - 3 * (x[:, 1] + 0.3) ** 2 - x[:, 0] * x[:, 1] * 0
+
+
+def _run(study: Study, free: int = 1) -> tuple[list[Observation], Any]:
+    x0 = build_design(study).coded
+    obs = [Observation(tuple(x), {"y": float(y)}, 0)
+           for x, y in zip(x0, _truth(study, x0), strict=True)]
+    b = 0
+    cache: dict[Any, Any] = {}
+    while True:
+        dec = decide(study, obs, spent=len(obs), free=free, cache=cache)
+        if dec.action == "stop":
+            return obs, dec
+        b += 1
+        obs += [Observation(tuple(x), {"y": float(y)}, b)
+                for x, y in zip(dec.points, _truth(study, dec.points), strict=True)]
+
+
+def test_loop_finds_the_optimum_and_stops_when_stable() -> None:
+    study = _quadratic_study(budget=20, tolerance={"location": 0.05, "desirability": 0.005})
+    obs, dec = _run(study)
+    assert dec.reason == "stable" and len(obs) < 20
+    assert "stable" in dec.message
+    np.testing.assert_allclose(dec.optimum.coded, [0.4, -0.3], atol=0.05)
+    assert dec.optimum.desirability == pytest.approx(0.9, abs=0.005)
+    table = ResultsTable([str(i + 1) for i in range(len(obs))],
+                         to_actual(np.array([o.coded for o in obs]), study.factors),
+                         np.array([o.coded for o in obs]),
+                         {"y": np.array([o.values["y"] for o in obs])})
+    doc = final_report(study, table, dec)
+    assert doc["responses"]["y"]["model"]["order"] == "quadratic"
+    assert any(r["source"] == "A^2" for r in doc["responses"]["y"]["anova"])
+    assert doc["adaptive"]["stopped"] == "stable"
+
+
+def test_loop_says_when_the_budget_ran_out_and_is_a_pure_function() -> None:
+    study = _quadratic_study(budget=8, tolerance={"patience": 2})
+    obs, dec = _run(study)
+    assert dec.reason == "budget" and len(obs) == 8 and "budget" in dec.message
+    again = decide(study, obs[:7], spent=7, free=1)
+    once_more = decide(study, obs[:7], spent=7, free=1)
+    np.testing.assert_array_equal(again.points, once_more.points)
+    batch = decide(study, obs[:6], spent=6, free=2)
+    assert batch.points.shape == (2, 2)
+    assert np.max(np.abs(batch.points[0] - batch.points[1])) > 1e-6
+
+
+def test_ehvi_for_two_conflicting_responses() -> None:
+    doc = _doc(acquisition="ehvi", budget=12)
+    doc["responses"].append({"name": "z", "goal": "maximize", "lower": 0, "upper": 10})
+    study = study_from_mapping(doc)
+    x0 = build_design(study).coded
+    obs = [Observation(tuple(x), {"y": 5 + 4 * x[0], "z": 5 - 4 * x[0] + x[1]}, 0) for x in x0]
+    dec = decide(study, obs, spent=len(obs), free=2)
+    assert dec.acquisition == "ehvi" and dec.points.shape == (2, 2)
+    assert np.all(np.abs(dec.points) <= 1.0)
+    single = _doc(acquisition="ehvi")
+    with pytest.raises(InputError, match="two or more responses"):
+        decide(study_from_mapping(single), obs, spent=6, free=1)
