@@ -31,7 +31,7 @@ from store.settings import Settings
 from store.states import StudyState
 from store.tables import Analysis, Run
 from store.tables import Study as StudyRow
-from worker import procgroup
+from worker import adaptive, procgroup
 from worker.analysis import json_safe, results_table
 
 log = logging.getLogger("demdoe.worker")
@@ -63,7 +63,7 @@ def register(app: Celery, settings: Settings) -> None:
         max_retries=5,
     )
     def analyse_study(self: Task, study_id: int) -> str:
-        return analyse(url, settings.runs_root, study_id)
+        return analyse(url, settings.runs_root, study_id, app=app, settings=settings)
 
 
 def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int) -> str:
@@ -146,11 +146,14 @@ def _analyse_and_report(study: Study, table: ResultsTable, report: Path) -> dict
     return doc
 
 
-def analyse(url: str, runs_root: Path, study_id: int) -> str:
+def analyse(url: str, runs_root: Path, study_id: int, *, app: Celery | None = None,
+            settings: Settings | None = None) -> str:
     """Analyse and optimise with the completed runs; the result (or the error) is stored.
 
     Only a study in ``analysing`` is analysed, and only once per entry into that state, so
-    a re-sent analysis message (the sweeper's) cannot add a second result.
+    a re-sent analysis message (the sweeper's) cannot add a second result. An adaptive
+    study first asks its loop for the next batch (``worker.adaptive``); with ``app`` and
+    ``settings`` given, a batch is queued and the analysis waits for the loop to stop.
     """
     with session_scope(url) as session:
         row = session.get(StudyRow, study_id)
@@ -162,13 +165,28 @@ def analyse(url: str, runs_root: Path, study_id: int) -> str:
         runs = list(session.scalars(select(Run).where(Run.study_id == study_id)))
         session.expunge_all()
     study = study_from_mapping(document)
+    decision = None
+    if adaptive.is_adaptive(study) and app is not None and settings is not None:
+        try:
+            decision = adaptive.next_step(app, settings, study_id, study,
+                                          results_table(study, runs), len(runs), document)
+        except DemdoeError:  # e.g. every run failed: the analysis below reports it
+            decision = None
+        else:
+            if decision is None:
+                return "continued"
     report_path = study_dir(runs_root, study_id) / REPORT_FILE
     used = sum(1 for r in runs if r.state == "completed")
     result: dict[str, Any] | None = None
     error: dict[str, Any] | None = None
     try:
         table = results_table(study, runs)
-        result = json_safe(_analyse_and_report(study, table, report_path))
+        if adaptive.is_adaptive(study):
+            final, flat, section = adaptive.final_inputs(study, table, len(runs), decision)
+            result = json_safe({**_analyse_and_report(final, flat, report_path),
+                                "adaptive": section})
+        else:
+            result = json_safe(_analyse_and_report(study, table, report_path))
     except DemdoeError as err:
         error = {"type": type(err).__name__, **err.as_dict()}
     except Exception as err:  # a bug in the analysis must not leave the study hanging

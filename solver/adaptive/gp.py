@@ -35,13 +35,13 @@ def _kernel(k: int) -> object:
 
 def trend_terms(k: int, n: int) -> list[Term]:
     """The polynomial trend the GP models the departures from: the quadratic once there
-    are three runs more than its terms, else the linear model on the same rule, else the
+    are two runs more than its terms, else the linear model on the same rule, else the
     mean. Response surfaces of machines are mostly smooth and bowl- or ridge-shaped, and a
     zero-mean GP reverts to the mean away from the runs, which hides an optimum on the
     boundary of the box; the trend carries the shape there and the GP the rest."""
     for order in ("quadratic", "linear"):
         terms = model_terms(k, order)
-        if n >= len(terms) + 3:
+        if n >= len(terms) + 2:
             return terms
     return model_terms(k, "mean")
 

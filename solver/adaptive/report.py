@@ -25,15 +25,19 @@ def analysis_study(study: Study) -> Study:
         update={"order": ModelOrder.quadratic})})
 
 
-def final_report(study: Study, table: ResultsTable, decision: Decision | None
-                 ) -> dict[str, Any]:
-    """``demdoe optimize --json``'s document for all runs, with an ``adaptive`` section."""
-    s = analysis_study(study)
-    doc = pipeline.analyze_and_optimize(s, table)
-    doc["adaptive"] = None if decision is None else {
-        "stopped": decision.reason, "message": decision.message,
-        "runs": len(table.run_ids), "budget": study.design.budget,
+def adaptive_section(study: Study, decision: Decision, n_runs: int) -> dict[str, Any]:
+    """Why the loop stopped (or that it would go on), the GP's optimum and its history."""
+    return {
+        "stopped": decision.reason if decision.action == "stop" else None,
+        "message": decision.message,
+        "runs": n_runs, "budget": study.design.budget, "acquisition": decision.acquisition,
         "gp_optimum": None if decision.optimum is None else decision.optimum.to_dict(),
         "checkpoints": [c.to_dict() for c in decision.checkpoints],
     }
+
+
+def final_report(study: Study, table: ResultsTable, decision: Decision) -> dict[str, Any]:
+    """``demdoe optimize --json``'s document for all runs, with an ``adaptive`` section."""
+    doc = pipeline.analyze_and_optimize(analysis_study(study), table)
+    doc["adaptive"] = adaptive_section(study, decision, len(table.run_ids))
     return doc
