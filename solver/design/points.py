@@ -13,7 +13,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-PointType = Literal["factorial", "axial", "edge", "center"]
+PointType = Literal["factorial", "axial", "edge", "center", "space_filling"]
 
 
 @dataclass(frozen=True)

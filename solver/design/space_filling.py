@@ -11,7 +11,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from solver.design.factorial import two_level
-from solver.design.points import BasePoints, classify_by_geometry
+from solver.design.points import BasePoints, repeat_kind
 from solver.study.adaptive_options import InitialDesign, InitialKind, initial_runs
 
 
@@ -30,7 +30,7 @@ def initial_points(initial: InitialDesign | None, k: int, *, seed: int) -> BaseP
     coded = latin_hypercube(k, n, seed=seed)
     return BasePoints(
         coded=coded,
-        point_type=classify_by_geometry(coded),
+        point_type=repeat_kind("space_filling", n),
         block=np.ones(n, dtype=np.int64),
         notes=(f"adaptive study: initial Latin hypercube of {n} runs (seed {seed}); later "
                "runs are chosen by the surrogate-guided loop",),
