@@ -36,8 +36,9 @@ from store.adaptive import add_batch
 from store.db import session_scope
 from store.dispatch import enqueue_runs
 from store.settings import Settings
-from store.states import RunState
+from store.states import RunState, StudyState
 from store.tables import Run
+from store.tables import Study as StudyRow
 
 log = logging.getLogger("demdoe.adaptive")
 
@@ -62,21 +63,25 @@ def observations(study: Study, table: ResultsTable) -> list[Observation]:
 
 
 def free_slots(app: Celery, settings: Settings) -> int:
-    """Simulation slots not busy now, from the workers' own pool sizes."""
+    """Simulation slots not busy now: the pool sizes of the workers that consume the
+    simulation queue (asked of the workers), minus the runs running in the service."""
     try:
-        stats = app.control.inspect(timeout=INSPECT_TIMEOUT_S).stats() or {}
+        inspect = app.control.inspect(timeout=INSPECT_TIMEOUT_S)
+        queues = inspect.active_queues() or {}
+        stats = inspect.stats() or {}
     except Exception:  # no broker reply: one run at a time is always safe
-        stats = {}
+        queues, stats = {}, {}
     slots = 0
-    for info in stats.values():
-        pool = info.get("pool", {}) if isinstance(info, dict) else {}
-        queues = info.get("queues") if isinstance(info, dict) else None
-        if queues is not None and settings.simulation_queue not in str(queues):
+    for name, consumed in queues.items():
+        if not any(q.get("name") == settings.simulation_queue for q in consumed or []):
             continue
+        pool = stats.get(name, {}).get("pool", {})
         slots += int(pool.get("max-concurrency", 0) or 0)
     with session_scope(settings.database_url, readonly=True) as session:
-        busy = int(session.scalar(select(func.count()).select_from(Run).where(
-            Run.state == RunState.running.value)) or 0)
+        busy = int(session.scalar(
+            select(func.count()).select_from(Run).join(StudyRow, StudyRow.id == Run.study_id)
+            .where(Run.state == RunState.running.value,
+                   StudyRow.state == StudyState.running.value)) or 0)
     return max(1, slots - busy)
 
 

@@ -81,6 +81,8 @@ def test_adaptive_study_runs_batch_by_batch_to_its_analysis(live: Service) -> No
     assert [r.block for r in runs[:8]] == [1] * 8  # the initial design
     later = sorted({r.block for r in runs[8:]})
     assert later[0] == 2 and all(r.point_type == "adaptive" for r in runs[8:])
+    # the first batch fills the simulation worker's two free slots (not the analysis one)
+    assert sum(r.block == 2 for r in runs) == 2
     assert body["progress"]["counts"]["completed"] == len(runs)
     assert _completed_events(live, sid) == {r.run_no: 1 for r in runs}
     a = live.client.get(f"/studies/{sid}/analysis", headers=live.headers("alice")).json()
