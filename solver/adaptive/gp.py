@@ -33,17 +33,34 @@ def _kernel(k: int) -> object:
             + WhiteKernel(1e-2, NOISE_BOUNDS))
 
 
-def trend_terms(k: int, n: int) -> list[Term]:
-    """The polynomial trend the GP models the departures from: the quadratic once there
-    are two runs more than its terms, else the linear model on the same rule, else the
-    mean. Response surfaces of machines are mostly smooth and bowl- or ridge-shaped, and a
-    zero-mean GP reverts to the mean away from the runs, which hides an optimum on the
-    boundary of the box; the trend carries the shape there and the GP the rest."""
-    for order in ("quadratic", "linear"):
+def press(f: NDArray[np.float64], y: NDArray[np.float64]) -> float:
+    """Leave-one-out squared error of a least-squares fit, e_i / (1 - h_ii), closed form."""
+    q, _ = np.linalg.qr(f)
+    h = np.sum(q**2, axis=1)
+    e = y - q @ (q.T @ y)
+    if np.any(h > 1 - 1e-9):
+        return float("inf")
+    return float(np.sum((e / (1.0 - h)) ** 2))
+
+
+def trend_terms(x: NDArray[np.float64], y: NDArray[np.float64]) -> list[Term]:
+    """The polynomial trend the GP models the departures from: of the mean, the linear and
+    the quadratic model (each only with two runs more than its terms), the one that
+    predicts left-out runs best (smallest PRESS). Response surfaces of machines are mostly
+    smooth and bowl- or ridge-shaped, and a zero-mean GP reverts to the mean away from the
+    runs, which hides an optimum on the boundary of the box; the trend carries the shape
+    there and the GP the rest. A function that is no bowl (a multimodal test function)
+    shows it in PRESS and keeps a lower trend."""
+    k = x.shape[1]
+    best: tuple[float, list[Term]] | None = None
+    for order in ("mean", "linear", "quadratic"):
         terms = model_terms(k, order)
-        if n >= len(terms) + 2:
-            return terms
-    return model_terms(k, "mean")
+        if len(y) < len(terms) + 2:
+            break
+        score = press(model_matrix(x, terms), y)
+        if best is None or score < best[0]:
+            best = (score, terms)
+    return best[1] if best is not None else model_terms(k, "mean")
 
 
 @dataclass(frozen=True)
@@ -60,7 +77,7 @@ class GaussianProcess:
             seed: int = 0, restarts: int = 1) -> GaussianProcess:
         x = np.atleast_2d(np.asarray(x_coded, dtype=float))
         y = np.asarray(y, dtype=float)
-        terms = tuple(trend_terms(x.shape[1], len(y)))
+        terms = tuple(trend_terms(x, y))
         f = model_matrix(x, terms)
         beta = np.asarray(np.linalg.lstsq(f, y, rcond=None)[0], dtype=np.float64)
         gp = GaussianProcessRegressor(kernel=_kernel(x.shape[1]), normalize_y=True,

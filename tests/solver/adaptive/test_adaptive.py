@@ -196,3 +196,22 @@ def test_ehvi_for_two_conflicting_responses() -> None:
     single = _doc(acquisition="ehvi")
     with pytest.raises(InputError, match="two or more responses"):
         decide(study_from_mapping(single), obs, spent=6, free=1)
+
+
+def test_trend_is_the_polynomial_that_predicts_left_out_runs_best() -> None:
+    from solver.adaptive.gp import press, trend_terms
+    from solver.rsm.terms import model_matrix, model_terms
+
+    rng = np.random.default_rng(4)
+    x = rng.uniform(-1, 1, (16, 2))
+    f = model_matrix(x, model_terms(2, "quadratic"))
+    y = 3 - x[:, 0] ** 2 - 2 * x[:, 1] ** 2 + 0.5 * x[:, 0] + rng.normal(0, 0.01, 16)
+    brute = sum(
+        (y[i] - f[i] @ np.linalg.lstsq(np.delete(f, i, 0), np.delete(y, i), rcond=None)[0]) ** 2
+        for i in range(16)
+    )
+    assert press(f, y) == pytest.approx(brute, rel=1e-9)
+    assert trend_terms(x, y) == model_terms(2, "quadratic")
+    wavy = np.sin(9 * x[:, 0]) * np.cos(7 * x[:, 1])
+    assert len(trend_terms(x, wavy)) < len(model_terms(2, "quadratic"))
+    assert trend_terms(x[:4], y[:4]) == model_terms(2, "mean")  # too few runs for a slope
