@@ -31,7 +31,7 @@ from store.settings import Settings
 from store.states import StudyState
 from store.tables import Analysis, Run
 from store.tables import Study as StudyRow
-from worker import procgroup
+from worker import procgroup, slurm
 from worker.analysis import json_safe, results_table
 
 log = logging.getLogger("demdoe.worker")
@@ -68,6 +68,7 @@ def register(app: Celery, settings: Settings) -> None:
 
 def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int) -> str:
     token = uuid.uuid4().hex
+    slurm_cfg = slurm.SlurmSettings()
     with session_scope(url) as session:
         claim = run_store.claim(session, run_id, token=token, worker=str(task.request.hostname))
     if claim is None:
@@ -86,13 +87,25 @@ def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int
         def job(d: Any) -> dict[str, float]:
             return backend.run(dict(claim.factors), d, None)
 
-        outcome = procgroup.execute(
-            job,
-            directory,
-            time_limit_s=run_limit,
-            should_stop=should_stop,
-            poll_s=settings.cancel_poll_s,
-        )
+        if slurm_cfg.enabled:  # the run is an sbatch job; this task submits and watches
+            outcome = slurm.execute(
+                claim.document,
+                dict(claim.factors),
+                directory,
+                cores=slurm.backend_cores(backend, dict(claim.factors)),
+                time_limit_s=run_limit,
+                should_stop=should_stop,
+                name=f"demdoe-{claim.study_id}-{claim.run_no}",
+                cfg=slurm_cfg,
+            )
+        else:
+            outcome = procgroup.execute(
+                job,
+                directory,
+                time_limit_s=run_limit,
+                should_stop=should_stop,
+                poll_s=settings.cancel_poll_s,
+            )
     except DemdoeError as err:  # the stored document no longer builds a backend
         outcome = procgroup.Outcome("error", 0.0, message=err.one_line(), retryable=False)
     except SoftTimeLimitExceeded:

@@ -11,6 +11,7 @@ import threading
 from pathlib import Path
 
 from solver.dem.model.study_block import SimulationBlock, point_spec, simulation_block
+from solver.dem.parallel import requested_ranks
 from solver.dem.simulate import simulate, time_budget_s
 from solver.errors import SimulationError
 from solver.study.schema import Study
@@ -36,6 +37,10 @@ class LiggghtsBackend:
         """The largest run budget over the corners of the factor box: the most straw (fastest
         feed) and the longest run set it."""
         return self._time_limit_s
+
+    def cores(self, point: dict[str, float]) -> int:
+        """The MPI ranks of this point's run (its spec's cores, else the fidelity's)."""
+        return requested_ranks(point_spec(self._study, self._block, point))
 
     def run(
         self, point: dict[str, float], run_dir: Path, cancel: threading.Event | None = None

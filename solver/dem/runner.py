@@ -12,14 +12,17 @@ import contextlib
 import ctypes
 import os
 import re
+import shutil
 import signal
 import subprocess
+import sys
 import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from solver.dem import guard
 from solver.dem.binary import liggghts_binary
 from solver.errors import SimulationError
 
@@ -70,7 +73,8 @@ def run_liggghts(
 ) -> RunOutcome:
     """Run ``binary -in deck -log log_name`` in ``workdir`` and check its log.
 
-    ``launcher`` prefixes the command (``["mpirun", "-np", "2"]`` for the MPI build).
+    ``launcher`` prefixes the command (``["mpirun", "-np", "2"]`` for the MPI build); such a
+    run goes through :mod:`solver.dem.guard`, which ends every rank with the run.
     ``allow_lost_atoms`` is for decks that let particles leave through open walls on purpose.
     Screen output goes to ``<log_name>.screen`` next to the log: it is where a crash before
     the log opens, or an error on a rank other than 0, shows up.
@@ -90,7 +94,14 @@ def run_liggghts(
     for stale in (log_path, screen_path):
         stale.unlink(missing_ok=True)
 
-    cmd = [*launcher, str(exe), "-in", str(deck), "-log", log_name]
+    cmd = [str(exe), "-in", str(deck), "-log", log_name]
+    if launcher and shutil.which(launcher[0]) is None:
+        raise SimulationError(
+            f"the MPI launcher {launcher[0]!r} is not on PATH", field="DEMDOE_MPIRUN",
+            hint="install OpenMPI (scripts/setup.sh does with the MPI build) or set "
+            "DEMDOE_MPIRUN", retryable=False)
+    if launcher:  # mpirun's ranks would outlive a killed mpirun: run them under the guard
+        cmd = [sys.executable, str(Path(guard.__file__)), *launcher, *cmd]
     start = time.monotonic()
     with screen_path.open("wb") as screen:
         try:

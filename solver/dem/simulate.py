@@ -18,9 +18,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from solver.dem.binary import liggghts_binary
 from solver.dem.model.plan import RunPlan, plan_run
 from solver.dem.model.prepare import PreparedRun, prepare_run
 from solver.dem.model.spec import RunSpec
+from solver.dem.parallel import decompose
 from solver.dem.post.analyse import analyse, prune_dumps
 from solver.dem.runner import run_liggghts
 from solver.errors import SimulationError
@@ -104,6 +106,7 @@ def simulate(spec: RunSpec, run_dir: Path, *, cancel: threading.Event | None = N
              binary: Path | None = None, timeout_s: float | None = None) -> RunResult:
     """Run one design point in ``run_dir``; see the module docstring for what it raises."""
     plan = plan_run(spec)  # InputError here, before any file exists
+    ranks = decompose(plan)  # so is a rank count the chamber cannot be split into
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / RESULT_FILE).unlink(missing_ok=True)
@@ -116,10 +119,12 @@ def simulate(spec: RunSpec, run_dir: Path, *, cancel: threading.Event | None = N
                     "differs_from_study": spec.physics.differs_from_study(),
                     "switches": spec.physics.model_dump()},
         "plan": prep.summary(), "geometry": prep.geometry.summary,
+        "parallel": ranks.summary(),
     }
     try:
+        exe = binary if binary is not None else liggghts_binary(ranks.flavour)
         outcome = run_liggghts(prep.deck, run_dir, timeout_s=timeout_s or _timeout(prep),
-                               binary=binary, cancel=cancel)
+                               binary=exe, cancel=cancel, launcher=ranks.launcher())
         responses = analyse(prep)
         reason = _instability(prep, responses, outcome.log_path.read_text(errors="replace"))
         if reason:

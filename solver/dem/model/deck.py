@@ -18,6 +18,7 @@ from solver.dem.geometry.layout import Layout
 from solver.dem.model.datafile import SimulationBox, atom_id
 from solver.dem.model.feed import FeedPlan
 from solver.dem.model.plan import RunPlan
+from solver.dem.parallel import decompose
 
 GRAVITY = 9.81
 TORQUE_FILE = "torque.txt"
@@ -58,7 +59,7 @@ def _header(plan: RunPlan, box: SimulationBox) -> list[str]:
         "atom_modify     map array sort 0 0.0",
         f"boundary        f {y} f",
         "newton          off on",  # pair off (granular history), bond on (ours)
-        "communicate     single vel yes",
+        *decompose(plan).deck_lines(),  # ranks: processors grid and ghost cutoff
         f"read_data       {DATA_FILE}",
         f"neighbor        {g(plan.fidelity.neighbor_skin_m)} bin",
         # bonded neighbours overlap at rest and granular lists ignore special_bonds

@@ -56,6 +56,8 @@ class Fidelity(BaseModel):
         "straw sphere in, as a fraction of its contact radius; the straw's contact modulus "
         "is raised as far as that needs (solver/dem/contact_stiffening.py); None = the "
         "study's modulus whatever the overlap")
+    cores: int = Field(default=1, ge=1, description="MPI ranks of a run unless its spec "
+                       "says (cores)")
     inlet: dict[str, float] = Field(
         default_factory=dict, description="where straw is released (geometry inlet_start_m, "
         "inlet_length_m); the machine itself is never changed by a preset")
@@ -91,6 +93,8 @@ PRESETS: dict[str, Fidelity] = {
             sphere_radius_mm=0.55, width_m=2.4, simulated_time_s=2.0,
             release_interval_s=0.005, sample_interval_s=2e-4, dump_interval_s=5e-3,
             bond_damping=0.1, neighbor_skin_m=0.0015, neighbor_bin_m=0.005,
+            # ~50 core-hours a point: 32 ranks (75 mm slabs) make it an overnight job
+            cores=32,
         ),
     )
 }

@@ -76,6 +76,9 @@ class RunSpec(BaseModel):
     time_step_s: float | None = Field(
         default=None, gt=0.0, le=1e-3, description="override the chosen step (refused "
         "above the critical step)")
+    cores: int | None = Field(
+        default=None, ge=1, le=4096, description="MPI ranks of the run; None = the "
+        "preset's (solver/dem/parallel.py splits the chamber's width between them)")
     dumps: DumpPolicy = Field(
         default="final", description="keep: all dump files; final: the last frame only; "
         "none: delete dumps after post-processing")
@@ -108,7 +111,10 @@ class RunSpec(BaseModel):
 
     def key(self) -> str:
         """Hash of the specification: equal specs are the same run (resume, run dirs)."""
-        text = json.dumps(self.canonical(), sort_keys=True, separators=(",", ":"))
+        # the ranks change how the run is computed, not what is simulated: runs on 1 and
+        # on 2 ranks agree within seed scatter (tests/dem/test_device_mpi.py)
+        data = {k: v for k, v in self.canonical().items() if k != "cores"}
+        text = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -1,0 +1,239 @@
+"""The ``slurm`` execution backend: each run is one ``sbatch`` job; the worker only submits,
+watches and cancels.
+
+Why: a Celery worker that runs LIGGGHTS itself holds its node's cores for the whole run; on
+a cluster the scheduler already owns the cores. With ``DEMDOE_SLURM_ENABLED=1`` the task
+writes the run's inputs (study document and point) into the run directory, submits a batch
+job that runs :mod:`worker.slurm_job` there on the run's MPI ranks, polls ``squeue`` (and
+``sacct`` once the job has left squeue), and ``scancel``\\s it when the run is cancelled or
+its time is up. One small worker thus drives a whole cluster.
+
+States map onto the run's outcome (:class:`worker.procgroup.Outcome`, the same one the local
+executor returns):
+
+- PENDING, CONFIGURING -> the run waits (recorded in ``process.json``); RUNNING -> running;
+- COMPLETED -> the job's own result or error files (a run that failed in LIGGGHTS failed);
+- FAILED, NODE_FAIL, BOOT_FAIL, OUT_OF_MEMORY, PREEMPTED -> crashed, so it is retried;
+- TIMEOUT, DEADLINE, and CANCELLED by someone else -> failed for good, with the reason.
+
+Settings (environment, ``DEMDOE_SLURM_*``): partition, account, poll interval, the Python
+that runs the job on the compute nodes, extra sbatch options. The Slurm commands read
+``SLURM_CONF`` as usual. The shared run directory must be visible to worker and nodes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from solver.errors import InputError
+from worker import procgroup
+
+JOB_INPUT = "slurm-job.json"
+JOB_SCRIPT = "slurm-job.sh"
+JOB_OUTPUT = "slurm-job.out"
+
+WAITING = {"PENDING", "CONFIGURING", "REQUEUED", "RESIZING", "SUSPENDED"}
+ACTIVE = {"RUNNING", "COMPLETING", "STAGE_OUT", "SIGNALING"}
+RETRY = {"FAILED", "NODE_FAIL", "BOOT_FAIL", "OUT_OF_MEMORY", "PREEMPTED"}
+ABANDON = {"TIMEOUT", "DEADLINE", "CANCELLED", "REVOKED"}
+
+
+class SlurmSettings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="DEMDOE_SLURM_", env_file=None,
+                                      extra="ignore")
+
+    enabled: bool = Field(default=False, description="run each point as an sbatch job")
+    partition: str | None = Field(default=None, description="sbatch --partition")
+    account: str | None = Field(default=None, description="sbatch --account")
+    poll_s: float = Field(default=2.0, gt=0, description="squeue/sacct polling interval")
+    python: str = Field(default=sys.executable, description="the Python on the nodes")
+    extra_args: str = Field(default="", description="more sbatch options (shell words)")
+
+
+class SlurmError(RuntimeError):
+    """A Slurm command failed (not the run): named command and its message."""
+
+
+def _cmd(*argv: str, timeout: float = 30.0) -> str:
+    exe = shutil.which(argv[0])
+    if exe is None:
+        raise SlurmError(f"{argv[0]} is not on PATH (install Slurm's client commands)")
+    res = subprocess.run([exe, *argv[1:]], capture_output=True, text=True, timeout=timeout)
+    if res.returncode != 0:
+        raise SlurmError(f"{' '.join(argv[:2])}: {(res.stderr or res.stdout).strip()}")
+    return res.stdout
+
+
+def backend_cores(backend: object, point: dict[str, float]) -> int:
+    """The MPI ranks a backend's run of ``point`` wants (1 for a backend without ranks)."""
+    cores = getattr(backend, "cores", None)
+    return int(cores(point)) if callable(cores) else 1
+
+
+def check_target(cfg: SlurmSettings) -> None:
+    """Refuse a partition or account Slurm does not know, before anything is submitted.
+
+    Raises InputError naming the setting (DEMDOE_SLURM_PARTITION / _ACCOUNT).
+    """
+    if cfg.partition:
+        known = _cmd("sinfo", "-h", "-o", "%R").split()
+        if cfg.partition not in known:
+            raise InputError(f"Slurm has no partition {cfg.partition!r}",
+                             field="DEMDOE_SLURM_PARTITION", hint=f"one of {', '.join(known)}")
+    if cfg.account:
+        # sbatch --test-only checks the account against the association table
+        try:
+            _cmd("sbatch", "--test-only", f"--account={cfg.account}",
+                 *(["--partition", cfg.partition] if cfg.partition else []),
+                 "--wrap", "true")
+        except SlurmError as err:
+            raise InputError(f"Slurm refuses account {cfg.account!r}: {err}",
+                             field="DEMDOE_SLURM_ACCOUNT") from None
+
+
+def job_script(cfg: SlurmSettings, run_dir: Path, *, cores: int, time_limit_s: float,
+               name: str) -> str:
+    """The batch script of one run: its ranks, time, partition, account; the job itself."""
+    minutes = max(1, math.ceil(time_limit_s / 60.0))
+    lines = [
+        "#!/bin/bash",
+        f"#SBATCH --job-name={name}",
+        "#SBATCH --nodes=1-" + str(max(1, cores)),
+        f"#SBATCH --ntasks={cores}",
+        f"#SBATCH --time={minutes}",
+        f"#SBATCH --output={run_dir / JOB_OUTPUT}",
+        f"#SBATCH --chdir={run_dir}",
+        "#SBATCH --no-requeue",
+    ]
+    if cfg.partition:
+        lines.append(f"#SBATCH --partition={cfg.partition}")
+    if cfg.account:
+        lines.append(f"#SBATCH --account={cfg.account}")
+    lines += [
+        # the job's Python runs the backend; LIGGGHTS' mpirun takes its ranks from the
+        # allocation
+        f"exec {shlex.quote(cfg.python)} -m worker.slurm_job {shlex.quote(str(run_dir))}",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def submit(cfg: SlurmSettings, run_dir: Path, document: dict[str, Any],
+           point: dict[str, float], *, cores: int, time_limit_s: float, name: str) -> str:
+    """Write the job's inputs and script into the run directory and sbatch it; the job id."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    for stale in (procgroup.RESULT, procgroup.ERROR, JOB_OUTPUT):
+        (run_dir / stale).unlink(missing_ok=True)
+    (run_dir / JOB_INPUT).write_text(json.dumps({"document": document, "point": point}))
+    script = run_dir / JOB_SCRIPT
+    script.write_text(job_script(cfg, run_dir, cores=cores, time_limit_s=time_limit_s,
+                                 name=name))
+    out = _cmd("sbatch", "--parsable", *shlex.split(cfg.extra_args), str(script))
+    return out.strip().split(";")[0]
+
+
+def job_state(job_id: str) -> str | None:
+    """The job's state (``squeue``, then ``sacct`` once it has left the queue), or None."""
+    with_suffix = _cmd("squeue", "-h", "-t", "all", "-j", job_id, "-o", "%T").split()
+    if with_suffix:
+        return with_suffix[0].upper()
+    try:
+        rows = _cmd("sacct", "-n", "-X", "-P", "-j", job_id, "-o", "State").split()
+    except SlurmError:
+        return None
+    # "CANCELLED by 1000" -> CANCELLED
+    return rows[0].split()[0].upper() if rows else None
+
+
+def cancel(job_id: str) -> None:
+    _cmd("scancel", job_id)
+
+
+def outcome_of(state: str, run_dir: Path, duration: float, job_id: str) -> procgroup.Outcome:
+    """The run's outcome for a job that has ended in ``state``."""
+    tail = procgroup.tail(run_dir / JOB_OUTPUT)
+    if state == "COMPLETED":
+        return procgroup._read_outcome(run_dir, 0, duration)
+    if state in RETRY:
+        return procgroup.Outcome("crashed", duration, retryable=True, log_tail=tail,
+                                 message=f"Slurm job {job_id} ended {state}; retried")
+    reason = {"TIMEOUT": "reached its Slurm time limit",
+              "DEADLINE": "passed its Slurm deadline",
+              "CANCELLED": "was cancelled in Slurm (not by demdoe)"}.get(state, f"ended {state}")
+    return procgroup.Outcome("error", duration, retryable=False, log_tail=tail,
+                             message=f"Slurm job {job_id} {reason}")
+
+
+def execute(
+    document: dict[str, Any],
+    point: dict[str, float],
+    run_dir: Path,
+    *,
+    cores: int,
+    time_limit_s: float,
+    should_stop: Callable[[], bool],
+    name: str = "demdoe-run",
+    cfg: SlurmSettings | None = None,
+) -> procgroup.Outcome:
+    """Run one point as a Slurm job and wait for it; the same contract as
+    :func:`worker.procgroup.execute` (cancel and time limit end the job with scancel)."""
+    cfg = cfg or SlurmSettings()
+    start = time.monotonic()
+    try:
+        job_id = submit(cfg, run_dir, document, point, cores=cores,
+                        time_limit_s=time_limit_s, name=name)
+    except SlurmError as err:
+        return procgroup.Outcome("crashed", 0.0, message=str(err), retryable=True)
+    procgroup._write_json_atomic(run_dir / procgroup.PROCESS,
+                                {"executor": "slurm", "job_id": job_id, "state": "PENDING"})
+    last = "PENDING"
+    unknown = 0
+    running_since: float | None = None  # the time limit counts from the job's start
+    try:
+        while True:
+            try:
+                state = job_state(job_id)
+            except SlurmError:
+                state = None
+            duration = time.monotonic() - start
+            if state is None:
+                unknown += 1
+                if unknown * cfg.poll_s > 120:
+                    return procgroup.Outcome("crashed", duration, retryable=True,
+                                             message=f"Slurm lost job {job_id}")
+            else:
+                unknown = 0
+                if state in ACTIVE and running_since is None:
+                    running_since = time.monotonic()
+                if state != last:
+                    last = state
+                    procgroup._write_json_atomic(
+                        run_dir / procgroup.PROCESS,
+                        {"executor": "slurm", "job_id": job_id, "state": state})
+                if state not in WAITING | ACTIVE:
+                    return outcome_of(state, run_dir, duration, job_id)
+            if should_stop():
+                cancel(job_id)
+                return procgroup.Outcome("cancelled", duration, message="cancelled")
+            if running_since is not None and time.monotonic() - running_since > time_limit_s:
+                cancel(job_id)
+                return procgroup.Outcome(
+                    "timeout", duration, log_tail=procgroup.tail(run_dir / JOB_OUTPUT),
+                    message=f"time limit of {time_limit_s:g} s exceeded; job {job_id} "
+                    "was cancelled")
+            time.sleep(cfg.poll_s)
+    except BaseException:  # Celery's soft limit, a worker shutting down: do not leave the job
+        cancel(job_id)
+        raise
