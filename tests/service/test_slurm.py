@@ -1,0 +1,167 @@
+"""The slurm execution backend against a real one-node Slurm on this machine.
+
+scripts/slurm_local.sh installs Debian's slurm-wlm and munge and starts munged, slurmctld and
+slurmd (partition ``demdoe``, this machine's CPUs). A Celery worker of our own (its own
+queue prefix and SQLite store) runs with ``DEMDOE_SLURM_ENABLED=1``: every run becomes an
+sbatch job. Surrogate studies keep it short: one runs to its analysis; in one with slow runs
+a job's process is killed (Slurm: FAILED, so the run is retried as a new job) and then the
+study is cancelled (scancel: no job left).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+
+from api.app import create_app
+from store.db import session_scope
+from store.keys import create_key
+from store.migrate import upgrade
+from store.rundirs import run_dir
+from tests.service.conftest import Service, make_settings
+from tests.service.helpers import ROOT, surrogate_document, wait_for
+from worker import slurm
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(420)]
+
+
+@pytest.fixture(scope="module")
+def slurm_conf() -> Iterator[str]:
+    res = subprocess.run(["bash", str(ROOT / "scripts" / "slurm_local.sh"), "start"],
+                         capture_output=True, text=True, timeout=360)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
+    conf = res.stdout.strip().splitlines()[-1]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SLURM_CONF", conf)
+        yield conf
+
+
+@pytest.fixture(scope="module")
+def slurm_svc(slurm_conf: str, tmp_path_factory: pytest.TempPathFactory,
+              session_tag: str) -> Iterator[Service]:
+    base = tmp_path_factory.mktemp("svc-slurm")
+    url = f"sqlite:///{base / 'slurm.db'}"
+    settings = make_settings(url, base / "runs", f"demdoe-test-{session_tag}-slurm",
+                             max_retries=2)
+    upgrade(url)
+    with session_scope(url) as s:
+        keys = {"alice": create_key(s, f"alice-slurm-{session_tag}", "user")}
+    svc = Service("slurm", settings, TestClient(create_app(settings, migrate=False)), keys, base)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("DEMDOE_SLURM_ENABLED", "1")
+        mp.setenv("DEMDOE_SLURM_PARTITION", "demdoe")
+        mp.setenv("DEMDOE_SLURM_POLL_S", "0.3")
+        svc.start_worker("simulation", 2, "sim")
+        svc.start_worker("analysis", 1, "ana")
+    yield svc
+    svc.stop_workers()
+    svc.client.close()
+
+
+def _submit(svc: Service, doc: dict[str, Any]) -> int:
+    r = svc.client.post("/studies", json=doc, headers=svc.headers("alice"))
+    assert r.status_code == 201, r.text
+    sid: int = r.json()["id"]
+    return sid
+
+
+def _get(svc: Service, path: str) -> Any:
+    r = svc.client.get(path, headers=svc.headers("alice"))
+    assert r.status_code == 200, r.text
+    return r.json()
+
+
+def _process(svc: Service, sid: int, run_no: int) -> dict[str, Any]:
+    path = run_dir(svc.settings.runs_root, sid, run_no) / "process.json"
+    try:
+        data: dict[str, Any] = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return {}
+    return data
+
+
+def _squeue_state(job_id: str) -> str | None:
+    return slurm.job_state(job_id)
+
+
+def test_a_study_runs_through_slurm_to_its_analysis(slurm_svc: Service) -> None:
+    svc = slurm_svc
+    sid = _submit(svc, surrogate_document(cost_s=0.2))
+    study = wait_for(lambda: (s := _get(svc, f"/studies/{sid}"))
+                     and s["state"] in {"done", "stopped"} and s, 150, "the study to finish")
+    assert study["state"] == "done", study
+    runs = _get(svc, f"/studies/{sid}/runs")
+    assert len(runs) == 17 and all(r["state"] == "completed" for r in runs)
+    jobs = set()
+    for r in runs:
+        proc = _process(svc, sid, r["run_no"])
+        assert proc["executor"] == "slurm" and proc["state"] == "COMPLETED", proc
+        jobs.add(proc["job_id"])
+        d = run_dir(svc.settings.runs_root, sid, r["run_no"])
+        script = (d / slurm.JOB_SCRIPT).read_text()
+        assert "#SBATCH --partition=demdoe" in script and "#SBATCH --ntasks=1" in script
+    assert len(jobs) == 17  # one sbatch job per run
+    assert _get(svc, f"/studies/{sid}/analysis")["status"] == "ok"
+
+
+def _job_python(run_directory: Path) -> int | None:
+    """The pid of the job's ``worker.slurm_job`` process for this run directory."""
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"worker.slurm_job" in argv and str(run_directory).encode() in argv:
+            return int(entry.name)
+    return None
+
+
+def test_a_killed_job_is_retried_and_a_cancel_scancels(slurm_svc: Service) -> None:
+    svc = slurm_svc
+    # two slow runs on one factor: both hold a Slurm CPU, so a retry is the next job
+    doc = surrogate_document(cost_s=90.0, models={
+        "chopping_rate": {"Intercept": 96.0, "A": 1.5},
+        "throwing_cv": {"Intercept": 10.0, "A": -0.2}})
+    doc["factors"] = doc["factors"][:1]
+    doc["design"] = {"type": "full_factorial", "levels": 2, "seed": 3}
+    doc["model"] = {"order": "linear"}
+    sid = _submit(svc, doc)
+    first = wait_for(lambda: (p := _process(svc, sid, 1)) and p.get("state") == "RUNNING"
+                     and _job_python(run_dir(svc.settings.runs_root, sid, 1)) and p,
+                     90, "run 1's job to run")
+    os.kill(_job_python(run_dir(svc.settings.runs_root, sid, 1)) or 0, signal.SIGKILL)
+    wait_for(lambda: _squeue_state(first["job_id"]) == "FAILED", 30, "Slurm to see it FAILED")
+    # the worker maps FAILED to a retry: a new job for the same run
+    second = wait_for(lambda: (p := _process(svc, sid, 1)) and p.get("job_id") != first["job_id"]
+                      and p, 60, "run 1 to be submitted again")
+    runs = {r["run_no"]: r for r in _get(svc, f"/studies/{sid}/runs")}
+    assert runs[1]["attempts"] == 2 and runs[1]["state"] in {"running", "queued"}, runs[1]
+    r = svc.client.post(f"/studies/{sid}/cancel", headers=svc.headers("alice"))
+    assert r.status_code == 200 and r.json()["state"] == "cancelled"
+    jobs = [second["job_id"], _process(svc, sid, 2).get("job_id")]
+    for job in filter(None, jobs):
+        wait_for(lambda job=job: _squeue_state(job) == "CANCELLED", 30, f"job {job} cancelled")
+    wait_for(lambda: all(x["state"] == "cancelled" for x in _get(svc, f"/studies/{sid}/runs")),
+             30, "every run cancelled")
+    for n in (1, 2):
+        assert _job_python(run_dir(svc.settings.runs_root, sid, n)) is None
+
+
+def test_an_unknown_partition_is_refused_before_anything_is_submitted(slurm_conf: str) -> None:
+    from solver.errors import InputError
+
+    with pytest.raises(InputError) as caught:
+        slurm.check_target(slurm.SlurmSettings(partition="no-such-partition"))
+    assert caught.value.field == "DEMDOE_SLURM_PARTITION"
+    assert "demdoe" in (caught.value.hint or "")
+    slurm.check_target(slurm.SlurmSettings(partition="demdoe"))  # the real one passes
