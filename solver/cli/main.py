@@ -14,11 +14,11 @@ from importlib.metadata import EntryPoint, entry_points
 from typing import NoReturn
 
 from solver import __version__
-from solver.cli import commands, dem_commands, straw_commands
+from solver.cli import commands, dem_commands, plan_commands, straw_commands
 from solver.errors import DemdoeError
 
 PLUGIN_GROUP = "demdoe.commands"
-_COMMAND_MODULES = (commands, dem_commands, straw_commands)
+_COMMAND_MODULES = (commands, dem_commands, straw_commands, plan_commands)
 _CORE_NAMES = frozenset(name for m in _COMMAND_MODULES for name in m.NAMES)
 
 

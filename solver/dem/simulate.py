@@ -65,13 +65,17 @@ def _budget(straw_count: float, plan: RunPlan) -> float:
     return 60.0 + TIMEOUT_FACTOR * particle_steps / 1e6
 
 
-def time_budget_s(spec: RunSpec) -> float:
-    """The wall-time budget of a run, known before it starts (no files written): the feed
-    rate times the simulated time bounds the straw that enters. The service sets its task
-    time limits from this."""
-    plan = plan_run(spec)
+def expected_particle_steps(plan: RunPlan) -> float:
+    """Particle-steps of a run, known before it starts (no files written): the feed rate
+    times the simulated time bounds the straw that enters."""
     straws = plan.feed_rate_stems_s * plan.simulated_time_s + 1.0
-    return _budget(straws, plan)
+    return straws * plan.chain.sphere_count * plan.steps
+
+
+def time_budget_s(spec: RunSpec) -> float:
+    """The wall-time budget of a run, known before it starts. The service sets its task
+    time limits from this."""
+    return 60.0 + TIMEOUT_FACTOR * expected_particle_steps(plan_run(spec)) / 1e6
 
 
 def _instability(prep: PreparedRun, responses: dict[str, Any], log_text: str) -> str | None:

@@ -86,16 +86,22 @@ class BondBreak:
 
 
 def read_breaks(path: Path) -> list[BondBreak]:
-    """The bond style's events file: ``step time tag1 tag2 x y z mode sigma tau``."""
-    if not path.is_file():
-        return []
+    """The bond style's events file: ``step time tag1 tag2 x y z mode sigma tau``.
+
+    On several MPI ranks each rank writes its own breaks, rank r > 0 to ``<path>.<r>``;
+    all are read, in step order."""
+    ranks = [p for p in path.parent.glob(path.name + ".*") if p.suffix[1:].isdigit()]
     out: list[BondBreak] = []
-    for line in path.read_text().splitlines():
-        if not line.strip() or line.startswith("#"):
+    for part in [path, *ranks]:
+        if not part.is_file():
             continue
-        w = line.split()
-        if len(w) != 10:
-            raise _bad(path, f"expected 10 fields, got {len(w)}: {line!r}")
-        out.append(BondBreak(step=int(w[0]), time_s=float(w[1]), tag1=int(w[2]),
-                             tag2=int(w[3]), mode=w[7]))
+        for line in part.read_text().splitlines():
+            if not line.strip() or line.startswith("#"):
+                continue
+            w = line.split()
+            if len(w) != 10:
+                raise _bad(part, f"expected 10 fields, got {len(w)}: {line!r}")
+            out.append(BondBreak(step=int(w[0]), time_s=float(w[1]), tag1=int(w[2]),
+                                 tag2=int(w[3]), mode=w[7]))
+    out.sort(key=lambda b: (b.step, b.tag1, b.tag2))
     return out

@@ -1,0 +1,166 @@
+"""Strong scaling of one chopper run on 1 and 2 MPI ranks, LIGGGHTS' own time breakdown, the
+cost model fitted from the rates, and serial against MPI on every response.
+
+    python -m bench.scale [--fidelity smoke] [--seeds 1 2 3] [--ranks 1 2] [--write-model]
+
+For each seed the same run specification runs on every rank count (serial build for 1 rank,
+MPI build with the width split for more). Printed: wall time, particle-steps/s, speedup and
+the breakdown (pair, bond, neigh, comm, modify, other: the sum over the deck's ``run``
+commands of LIGGGHTS' seconds); then the fitted model (solver/dem/cost.py) with each run's
+predicted against measured wall time; then every scalar response, mean and standard
+deviation over the seeds per rank count, with Welch's t. ``--write-model`` stores the model
+in solver/dem/cost_model.json (what ``demdoe plan`` reads). JSON goes to bench/results/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import statistics
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from solver.dem.binary import liggghts_binary
+from solver.dem.cost import MODEL_FILE, estimate, fit
+from solver.dem.model.prepare import prepare_run
+from solver.dem.model.spec import RunSpec
+from solver.dem.parallel import decompose
+from solver.dem.post.analyse import analyse
+from solver.dem.runner import run_liggghts
+from solver.dem.simulate import expected_particle_steps
+
+RESULTS = Path(__file__).resolve().parent / "results"
+_BREAKDOWN_RE = re.compile(r"^(Pair|Bond|Kspce|Neigh|Comm|Outpt|Modify|Other)\s+time \(%\) = "
+                           r"([-+\d.eE]+)", re.MULTILINE)
+
+
+def breakdown(log_text: str) -> dict[str, float]:
+    """Seconds per LIGGGHTS task, summed over every ``run`` of the log."""
+    out: dict[str, float] = {}
+    for name, seconds in _BREAKDOWN_RE.findall(log_text):
+        out[name.lower()] = out.get(name.lower(), 0.0) + float(seconds)
+    return out
+
+
+def _spec(fidelity: str, seed: int, ranks: int, simulated_time_s: float | None) -> RunSpec:
+    return RunSpec(rotor_speed_rpm=2000.0, forward_speed_m_s=1.0, clearance_cm=10.0,
+                   fidelity=fidelity, seed=seed, cores=ranks,
+                   simulated_time_s=simulated_time_s, dumps="none")
+
+
+def one_run(spec: RunSpec, work: Path) -> dict[str, Any]:
+    """The run as simulate() makes it, except that every ``run`` command of the deck prints
+    LIGGGHTS' breakdown (``post yes``; the service's decks say ``post no``)."""
+    run_dir = work / f"{spec.fidelity}-s{spec.seed}-n{spec.cores}"
+    t0 = time.monotonic()
+    prep = prepare_run(spec, run_dir)
+    prep.deck.write_text(prep.deck.read_text().replace(" post no", " post yes"))
+    ranks = decompose(prep.plan)
+    outcome = run_liggghts(prep.deck, run_dir, timeout_s=3600,
+                           binary=liggghts_binary(ranks.flavour), launcher=ranks.launcher())
+    result = analyse(prep)
+    wall = time.monotonic() - t0
+    log = outcome.log_path.read_text(errors="replace")
+    responses = {k: float(v) for k, v in result.items()
+                 if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)}
+    liggghts_s = outcome.wall_time_s
+    steps = expected_particle_steps(prep.plan)
+    return {"fidelity": spec.fidelity, "seed": spec.seed, "ranks": spec.cores, "wall_s": wall,
+            "liggghts_s": liggghts_s, "particle_steps": steps,
+            "particle_steps_per_s": steps / liggghts_s, "breakdown_s": breakdown(log),
+            "responses": responses}
+
+
+def welch_t(a: list[float], b: list[float]) -> float | None:
+    if len(a) < 2 or len(b) < 2:
+        return None
+    va, vb = statistics.variance(a), statistics.variance(b)
+    se = math.sqrt(va / len(a) + vb / len(b))
+    if se == 0.0:
+        return 0.0 if statistics.mean(a) == statistics.mean(b) else math.inf
+    return (statistics.mean(a) - statistics.mean(b)) / se
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m bench.scale", description=__doc__)
+    p.add_argument("--fidelity", nargs="+", default=["smoke"])
+    p.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    p.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
+    p.add_argument("--simulated-time", type=float, default=None, help="override, s")
+    p.add_argument("--work", type=Path, default=None, help="keep run directories here")
+    p.add_argument("--write-model", action="store_true", help="update " + MODEL_FILE.name)
+    p.add_argument("--out", type=Path, default=RESULTS / "scale.json")
+    args = p.parse_args(argv)
+    work = args.work or Path(tempfile.mkdtemp(prefix="demdoe-scale-"))
+    runs = []
+    for fid in args.fidelity:
+        for seed in args.seeds:
+            for n in args.ranks:
+                runs.append(one_run(_spec(fid, seed, n, args.simulated_time), work))
+                r = runs[-1]
+                print(f"{fid} seed {seed} ranks {n}: {r['liggghts_s']:.1f} s, "
+                      f"{r['particle_steps_per_s']:.3g} particle-steps/s", flush=True)
+
+    print(f"\n{'fidelity':<8} {'seed':>4} {'ranks':>5} {'wall s':>8} {'ps/s':>9} "
+          f"{'speedup':>7}  breakdown s (pair bond neigh comm modify other)")
+    for r in runs:
+        base = [x for x in runs if x["fidelity"] == r["fidelity"] and x["seed"] == r["seed"]
+                and x["ranks"] == 1]
+        speedup = base[0]["liggghts_s"] / r["liggghts_s"] if base else float("nan")
+        b = r["breakdown_s"]
+        parts = " ".join(f"{b.get(k, 0.0):6.1f}" for k in
+                         ("pair", "bond", "neigh", "comm", "modify", "other"))
+        print(f"{r['fidelity']:<8} {r['seed']:>4} {r['ranks']:>5} {r['liggghts_s']:>8.1f} "
+              f"{r['particle_steps_per_s']:>9.3g} {speedup:>7.2f}  {parts}")
+
+    model = fit(runs, source=f"python -m bench.scale on {len(runs)} runs, "
+                f"{time.strftime('%Y-%m-%d', time.gmtime())}")
+    print(f"\nmodel: rates {model.rates}, serial fraction {model.serial_fraction:.3f}, "
+          f"overhead {model.overhead_s:.2f} s; S(2) = {model.speedup(2):.2f}")
+    checks = []
+    for r in runs:
+        spec = _spec(r["fidelity"], r["seed"], r["ranks"], args.simulated_time)
+        pred = estimate(spec, model).wall_s
+        checks.append({"fidelity": r["fidelity"], "seed": r["seed"], "ranks": r["ranks"],
+                       "predicted_s": pred, "measured_s": r["wall_s"],
+                       "error_pct": 100.0 * (pred - r["wall_s"]) / r["wall_s"]})
+    worst = max(abs(c["error_pct"]) for c in checks)
+    print(f"predicted vs measured wall: worst {worst:.1f} % over {len(checks)} runs "
+          f"({'within' if worst <= 25 else 'outside'} 25 %)")
+
+    agreement = []
+    for fid in args.fidelity:
+        names = sorted(set.intersection(*(set(r["responses"]) for r in runs
+                                          if r["fidelity"] == fid)))
+        print(f"\n{fid}: response, then mean +- sd over seeds per rank count, Welch t")
+        for name in names:
+            row: dict[str, Any] = {"fidelity": fid, "response": name}
+            groups = {n: [r["responses"][name] for r in runs
+                          if r["fidelity"] == fid and r["ranks"] == n] for n in args.ranks}
+            for n, vals in groups.items():
+                row[f"mean_{n}"] = statistics.mean(vals)
+                row[f"sd_{n}"] = statistics.stdev(vals) if len(vals) > 1 else None
+            t = welch_t(groups[args.ranks[0]], groups[args.ranks[-1]])
+            row["welch_t"] = t
+            agreement.append(row)
+            cells = "  ".join(f"{row[f'mean_{n}']:.4g} +- {row[f'sd_{n}'] or 0:.2g}"
+                              for n in args.ranks)
+            print(f"  {name:<32} {cells}  t {t if t is None else round(t, 2)}")
+
+    out = {"runs": runs, "model": model.as_dict(), "prediction": checks,
+           "agreement": agreement}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(out, indent=2) + "\n")
+    print(f"\nwrote {args.out}")
+    if args.write_model:
+        MODEL_FILE.write_text(json.dumps(model.as_dict(), indent=2) + "\n")
+        print(f"wrote {MODEL_FILE}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
