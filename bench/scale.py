@@ -26,8 +26,9 @@ from typing import Any
 
 from solver.dem.binary import liggghts_binary
 from solver.dem.cost import MODEL_FILE, estimate, fit
+from solver.dem.model.plan import plan_run
 from solver.dem.model.prepare import prepare_run
-from solver.dem.model.spec import RunSpec
+from solver.dem.model.spec import RunSpec, parse_spec
 from solver.dem.parallel import decompose
 from solver.dem.post.analyse import analyse
 from solver.dem.runner import run_liggghts
@@ -70,9 +71,32 @@ def one_run(spec: RunSpec, work: Path) -> dict[str, Any]:
     liggghts_s = outcome.wall_time_s
     steps = expected_particle_steps(prep.plan)
     return {"fidelity": spec.fidelity, "seed": spec.seed, "ranks": spec.cores, "wall_s": wall,
+            "spec": spec.canonical(),
             "liggghts_s": liggghts_s, "particle_steps": steps,
             "particle_steps_per_s": steps / liggghts_s, "breakdown_s": breakdown(log),
             "responses": responses}
+
+
+def past_run(run_dir: Path) -> dict[str, Any]:
+    """A completed run made elsewhere (``demdoe simulate``, the service, a cluster), from its
+    result.json: the same record as :func:`one_run` (no breakdown if its deck had
+    ``post no``)."""
+    doc = json.loads((run_dir / "result.json").read_text())
+    if doc.get("status") != "completed":
+        raise SystemExit(f"{run_dir}: not a completed run")
+    spec = parse_spec(doc["spec"])
+    t = doc["timings"]
+    steps = expected_particle_steps(plan_run(spec))
+    log = (run_dir / "log.liggghts").read_text(errors="replace")
+    return {"fidelity": spec.fidelity, "seed": spec.seed,
+            "ranks": int(doc.get("parallel", {}).get("ranks", 1)), "spec": doc["spec"],
+            "wall_s": t["prepare_s"] + t["liggghts_s"] + t["post_s"],
+            "liggghts_s": t["liggghts_s"], "particle_steps": steps,
+            "particle_steps_per_s": steps / t["liggghts_s"], "breakdown_s": breakdown(log),
+            "responses": {k: float(v) for k, v in doc["responses"].items()
+                          if isinstance(v, int | float) and not isinstance(v, bool)
+                          and math.isfinite(v)},
+            "from": str(run_dir)}
 
 
 def welch_t(a: list[float], b: list[float]) -> float | None:
@@ -88,15 +112,23 @@ def welch_t(a: list[float], b: list[float]) -> float | None:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench.scale", description=__doc__)
     p.add_argument("--fidelity", nargs="+", default=["smoke"])
-    p.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    p.add_argument("--seeds", type=int, nargs="*", default=[1, 2, 3])
     p.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
     p.add_argument("--simulated-time", type=float, default=None, help="override, s")
     p.add_argument("--work", type=Path, default=None, help="keep run directories here")
+    p.add_argument("--from-runs", type=Path, nargs="*", default=[],
+                   help="completed run directories made elsewhere, added to the fit")
+    p.add_argument("--from-json", type=Path, nargs="*", default=[],
+                   help="runs of earlier bench.scale outputs, added to the fit")
     p.add_argument("--write-model", action="store_true", help="update " + MODEL_FILE.name)
     p.add_argument("--out", type=Path, default=RESULTS / "scale.json")
     args = p.parse_args(argv)
     work = args.work or Path(tempfile.mkdtemp(prefix="demdoe-scale-"))
-    runs = []
+    runs = [past_run(d) for d in args.from_runs]
+    for path in args.from_json:
+        for r in json.loads(path.read_text())["runs"]:
+            r.setdefault("spec", _spec(r["fidelity"], r["seed"], r["ranks"], None).canonical())
+            runs.append(r)
     for fid in args.fidelity:
         for seed in args.seeds:
             for n in args.ranks:
@@ -123,8 +155,7 @@ def main(argv: list[str] | None = None) -> int:
           f"overhead {model.overhead_s:.2f} s; S(2) = {model.speedup(2):.2f}")
     checks = []
     for r in runs:
-        spec = _spec(r["fidelity"], r["seed"], r["ranks"], args.simulated_time)
-        pred = estimate(spec, model).wall_s
+        pred = estimate(parse_spec(r["spec"]), model, r["ranks"]).wall_s
         checks.append({"fidelity": r["fidelity"], "seed": r["seed"], "ranks": r["ranks"],
                        "predicted_s": pred, "measured_s": r["wall_s"],
                        "error_pct": 100.0 * (pred - r["wall_s"]) / r["wall_s"]})
@@ -133,22 +164,23 @@ def main(argv: list[str] | None = None) -> int:
           f"({'within' if worst <= 25 else 'outside'} 25 %)")
 
     agreement = []
-    for fid in args.fidelity:
+    rank_counts = sorted({r["ranks"] for r in runs})
+    for fid in sorted({r["fidelity"] for r in runs}):
         names = sorted(set.intersection(*(set(r["responses"]) for r in runs
                                           if r["fidelity"] == fid)))
         print(f"\n{fid}: response, then mean +- sd over seeds per rank count, Welch t")
         for name in names:
             row: dict[str, Any] = {"fidelity": fid, "response": name}
             groups = {n: [r["responses"][name] for r in runs
-                          if r["fidelity"] == fid and r["ranks"] == n] for n in args.ranks}
+                          if r["fidelity"] == fid and r["ranks"] == n] for n in rank_counts}
             for n, vals in groups.items():
-                row[f"mean_{n}"] = statistics.mean(vals)
+                row[f"mean_{n}"] = statistics.mean(vals) if vals else None
                 row[f"sd_{n}"] = statistics.stdev(vals) if len(vals) > 1 else None
-            t = welch_t(groups[args.ranks[0]], groups[args.ranks[-1]])
+            t = welch_t(groups[rank_counts[0]], groups[rank_counts[-1]])
             row["welch_t"] = t
             agreement.append(row)
-            cells = "  ".join(f"{row[f'mean_{n}']:.4g} +- {row[f'sd_{n}'] or 0:.2g}"
-                              for n in args.ranks)
+            cells = "  ".join(f"{row[f'mean_{n}'] or 0:.4g} +- {row[f'sd_{n}'] or 0:.2g}"
+                              for n in rank_counts)
             print(f"  {name:<32} {cells}  t {t if t is None else round(t, 2)}")
 
     out = {"runs": runs, "model": model.as_dict(), "prediction": checks,
