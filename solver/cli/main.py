@@ -18,6 +18,7 @@ from solver.cli import (
     commands,
     dem_commands,
     discrepancy_commands,
+    plan_commands,
     sequential_commands,
     straw_commands,
 )
@@ -25,7 +26,8 @@ from solver.errors import DemdoeError
 
 PLUGIN_GROUP = "demdoe.commands"
 _COMMAND_MODULES = (
-    commands, dem_commands, straw_commands, discrepancy_commands, sequential_commands
+    commands, dem_commands, straw_commands, discrepancy_commands, sequential_commands,
+    plan_commands,
 )
 _CORE_NAMES = frozenset(name for m in _COMMAND_MODULES for name in m.NAMES)
 
