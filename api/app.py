@@ -11,7 +11,7 @@ from typing import Any
 from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
-from api import errors
+from api import errors, static
 from api.limits import BodySizeLimit
 from api.routes import events, health, results, runs, schedules, studies
 from solver import __version__
@@ -39,6 +39,7 @@ def create_app(settings: Settings | None = None, *, migrate: bool = True) -> Fas
     errors.install(app)
     for module in (studies, runs, results, events, schedules, health):
         app.include_router(module.router)
+    static.install(app)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
 
     def openapi() -> dict[str, Any]:

@@ -58,4 +58,8 @@ fi
 if [ -f scripts/build_liggghts.sh ] && [ "${DEMDOE_SKIP_LIGGGHTS:-0}" != 1 ]; then
   bash scripts/build_liggghts.sh
 fi
+# --- the web dashboard (frontend/dist, served by the API at /) ----------------------------
+if [ "${DEMDOE_SKIP_DASHBOARD:-0}" != 1 ]; then
+  if [ "$dev" -eq 1 ]; then bash scripts/frontend.sh --dev; else bash scripts/frontend.sh; fi
+fi
 echo "setup: ok ($venv)"

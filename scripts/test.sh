@@ -11,4 +11,5 @@ DEMDOE_LIGGGHTS_MPI=1 bash scripts/build_liggghts.sh
 venv="${DEMDOE_VENV:-$here/.venv}"
 echo "== ruff"; "$venv/bin/ruff" check .
 echo "== mypy"; "$venv/bin/mypy"
+echo "== dashboard"; DEMDOE_PYTHON="$venv/bin/python" bash scripts/frontend.sh --test
 echo "== pytest"; "$venv/bin/python" -m pytest "$@"

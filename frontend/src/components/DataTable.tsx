@@ -1,0 +1,152 @@
+// A table that sorts by any column (click or Enter on its header) and copies itself to the
+// clipboard as CSV. With `virtual`, only the rows in view are in the DOM, so a list of
+// thousands of studies scrolls without jank.
+import { useVirtualizer } from "@tanstack/react-virtual";
+import { type ReactNode, useMemo, useRef, useState } from "react";
+import { type Cell, toCsv } from "../csv";
+
+export interface Column<T> {
+  key: string;
+  label: string;
+  value: (row: T) => Cell;
+  render?: (row: T) => ReactNode;
+  numeric?: boolean;
+}
+
+interface Props<T> {
+  caption: string;
+  columns: Column<T>[];
+  rows: T[];
+  rowKey: (row: T) => string | number;
+  virtual?: boolean;
+  height?: number;
+  rowClass?: (row: T) => string | undefined;
+  empty?: string;
+}
+
+const ROW_PX = 37;
+
+function compare(a: Cell, b: Cell): number {
+  if (a === b) return 0;
+  if (a === null || a === undefined || a === "") return 1;
+  if (b === null || b === undefined || b === "") return -1;
+  if (typeof a === "number" && typeof b === "number") return a - b;
+  return String(a).localeCompare(String(b), undefined, { numeric: true });
+}
+
+export function DataTable<T>(props: Props<T>) {
+  const { caption, columns, rows, rowKey, virtual = false, height = 520 } = props;
+  const [sort, setSort] = useState<{ key: string; dir: 1 | -1 } | null>(null);
+  const [copied, setCopied] = useState<string | null>(null);
+  const sorted = useMemo(() => {
+    if (!sort) return rows;
+    const col = columns.find((c) => c.key === sort.key);
+    if (!col) return rows;
+    return [...rows].sort((a, b) => sort.dir * compare(col.value(a), col.value(b)));
+  }, [rows, columns, sort]);
+
+  const scroller = useRef<HTMLDivElement>(null);
+  const virtualizer = useVirtualizer({
+    count: sorted.length,
+    getScrollElement: () => scroller.current,
+    estimateSize: () => ROW_PX,
+    overscan: 10,
+    enabled: virtual,
+    initialRect: { width: 1000, height },
+  });
+  const items = virtual ? virtualizer.getVirtualItems() : null;
+  const shown = items ? items.map((i) => sorted[i.index]) : sorted;
+  const padTop = items && items.length ? items[0].start : 0;
+  const padBottom =
+    items && items.length ? virtualizer.getTotalSize() - items[items.length - 1].end : 0;
+
+  function toggle(key: string) {
+    setSort((s) => (s && s.key === key ? { key, dir: s.dir === 1 ? -1 : 1 } : { key, dir: 1 }));
+  }
+
+  async function copy() {
+    const text = toCsv(
+      columns.map((c) => c.label),
+      sorted.map((r) => columns.map((c) => c.value(r))),
+    );
+    try {
+      await navigator.clipboard.writeText(text);
+      setCopied(`Copied ${sorted.length} rows as CSV`);
+    } catch {
+      setCopied("The browser refused the clipboard");
+    }
+  }
+
+  return (
+    <div className="table-block">
+      <div className="table-tools">
+        <button type="button" className="small" onClick={copy}>
+          Copy as CSV
+        </button>
+        <span role="status" className="muted">
+          {copied}
+        </span>
+      </div>
+      <div
+        ref={scroller}
+        className={virtual ? "scroller" : "table-wrap"}
+        style={virtual ? { maxHeight: height } : undefined}
+        tabIndex={0}
+        role="region"
+        aria-label={caption}
+      >
+        <table>
+          <caption className="visually-hidden">{caption}</caption>
+          <thead>
+            <tr>
+              {columns.map((c) => {
+                const dir = sort?.key === c.key ? sort.dir : 0;
+                return (
+                  <th
+                    key={c.key}
+                    scope="col"
+                    aria-sort={dir === 1 ? "ascending" : dir === -1 ? "descending" : "none"}
+                    className={c.numeric ? "num" : undefined}
+                  >
+                    <button type="button" className="sort" onClick={() => toggle(c.key)}>
+                      {c.label}
+                      <span aria-hidden="true">{dir === 1 ? " ▲" : dir === -1 ? " ▼" : ""}</span>
+                    </button>
+                  </th>
+                );
+              })}
+            </tr>
+          </thead>
+          <tbody>
+            {padTop > 0 && (
+              <tr aria-hidden="true" style={{ height: padTop }}>
+                <td colSpan={columns.length} />
+              </tr>
+            )}
+            {shown.map((r) => (
+              <tr key={rowKey(r)} className={props.rowClass?.(r)} style={virtual ? { height: ROW_PX } : undefined}>
+                {columns.map((c) => (
+                  <td key={c.key} className={c.numeric ? "num" : undefined}>
+                    {c.render ? c.render(r) : String(c.value(r) ?? "–")}
+                  </td>
+                ))}
+              </tr>
+            ))}
+            {padBottom > 0 && (
+              <tr aria-hidden="true" style={{ height: padBottom }}>
+                <td colSpan={columns.length} />
+              </tr>
+            )}
+            {sorted.length === 0 && (
+              <tr>
+                <td colSpan={columns.length} className="muted">
+                  {props.empty ?? "Nothing yet."}
+                </td>
+              </tr>
+            )}
+          </tbody>
+        </table>
+      </div>
+    </div>
+  );
+}

@@ -1,0 +1,31 @@
+import { MutationCache, QueryCache, QueryClient, QueryClientProvider } from "@tanstack/react-query";
+import { StrictMode } from "react";
+import { createRoot } from "react-dom/client";
+import { ApiError } from "./api/client";
+import { App } from "./App";
+import { isNetworkError, setLost } from "./connection";
+import "./styles.css";
+
+const queryClient = new QueryClient({
+  queryCache: new QueryCache({
+    onError: (err) => setLost(isNetworkError(err)),
+    onSuccess: () => setLost(false),
+  }),
+  mutationCache: new MutationCache({ onError: (err) => setLost(isNetworkError(err)) }),
+  defaultOptions: {
+    queries: {
+      // an API answer (4xx) will not change by asking again; a lost connection may
+      retry: (count, err) => !(err instanceof ApiError) && count < 30,
+      retryDelay: (n) => Math.min(1000 * 2 ** n, 10_000),
+      refetchOnWindowFocus: false,
+    },
+  },
+});
+
+createRoot(document.getElementById("root")!).render(
+  <StrictMode>
+    <QueryClientProvider client={queryClient}>
+      <App />
+    </QueryClientProvider>
+  </StrictMode>,
+);

@@ -1,0 +1,58 @@
+// The analysis document (`demdoe.analysis/1`, docs/contract.md) as the dashboard reads it.
+// The API types it as an open object, so the keys the pages use are spelled out here.
+
+export type Row = Record<string, number | string | boolean | null>;
+
+export interface ResponseAnalysis {
+  response: string;
+  unit: string;
+  n_runs: number;
+  missing_runs: string[];
+  model: { order: string; terms: string[]; aliased_terms: string[]; transform: string; lambda: number; shift: number; reduction: string; removed_terms: string[] };
+  fit_summary: { sequential: Row[]; lack_of_fit: Row[]; model_summary: Row[]; suggested: string };
+  anova: Row[];
+  fit: Record<string, number | null>;
+  coefficients: { term: string; estimate: number; se: number | null; ci_low: number | null; ci_high: number | null; vif: number | null }[];
+  equation_coded: string;
+  equation_actual: string;
+  diagnostics: { run: string; actual: number; predicted: number; residual: number; leverage: number; studentized_internal: number | null; studentized_external: number | null; cooks_distance: number | null; flags: string[] }[];
+  diagnostics_limits: { outlier_t: number | null; cooks: number | null };
+  boxcox: { best_lambda: number | null; ci_low: number | null; ci_high: number | null; current_lambda: number; recommended: boolean; note: string; curve: { lambda: number[]; ln_residual_ss: number[] } } | null;
+  warnings: { code: string; message: string }[];
+}
+
+export interface Prediction {
+  value: number;
+  pi_low: number | null;
+  pi_high: number | null;
+  ci_low: number | null;
+  ci_high: number | null;
+  desirability: number | null;
+}
+
+export interface Solution {
+  factors: Record<string, number>;
+  factors_coded: Record<string, number>;
+  predictions: Record<string, Prediction>;
+  desirability?: number | null;
+}
+
+export interface AnalysisDoc {
+  schema: string;
+  study: string;
+  responses: Record<string, ResponseAnalysis>;
+  method?: string;
+  optimum?: Solution;
+  solutions?: Solution[];
+  pareto?: { factors: Record<string, number>; factors_coded: Record<string, number>; predictions: Record<string, number> }[];
+  compromise_rule?: string;
+  warnings?: string[];
+}
+
+export interface FactorDoc {
+  name: string;
+  low: number;
+  high: number;
+  unit?: string;
+  symbol?: string | null;
+}

@@ -1,0 +1,98 @@
+// Response surfaces: 3-D surface and contour for any two factors, the others on sliders,
+// the design points overlaid; the hover shows the prediction at the cursor.
+import { useMemo, useState } from "react";
+import type { StudyOut } from "../../api/client";
+import { num } from "../../format";
+import type { AnalysisDoc, FactorDoc } from "../../model/analysis";
+import { grid, modelOf, toActual } from "../../model/surface";
+import { Plot } from "../../plots/Plot";
+import { AnalysisState, ResponsePicker } from "./AnalysisTab";
+import { useRuns } from "./RunsTab";
+import type { AnalysisQuery } from "./useAnalysis";
+
+export function SurfacesTab({ study, analysis }: { study: StudyOut; analysis: AnalysisQuery }) {
+  return <AnalysisState analysis={analysis}>{(doc) => <Surfaces study={study} doc={doc} />}</AnalysisState>;
+}
+
+function Surfaces({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
+  const factors = (study.document.factors ?? []) as FactorDoc[];
+  const names = Object.keys(doc.responses);
+  const [response, setResponse] = useState(names[0]);
+  const [x, setX] = useState(factors[0]?.name);
+  const [y, setY] = useState(factors[1]?.name ?? factors[0]?.name);
+  const [fixed, setFixed] = useState<Record<string, number>>(() => Object.fromEntries(factors.map((f) => [f.name, 0])));
+  const runs = useRuns(study.id);
+  const r = doc.responses[response] ?? doc.responses[names[0]];
+  const fx = factors.find((f) => f.name === x)!;
+  const fy = factors.find((f) => f.name === y)!;
+
+  const figure = useMemo(() => {
+    if (!fx || !fy || fx === fy) return null;
+    const model = modelOf(r, factors);
+    const { xs, z } = grid(model, fx.name, fy.name, fixed);
+    const ax = xs.map((c) => toActual(fx, c));
+    const ay = xs.map((c) => toActual(fy, c));
+    const pts = (runs.data ?? []).filter((run) => run.result && run.result[r.response] !== undefined);
+    const px = pts.map((p) => p.factors[fx.name]);
+    const py = pts.map((p) => p.factors[fy.name]);
+    const pz = pts.map((p) => p.result![r.response]);
+    const hover = `${fx.name} %{x:.4g}<br>${fy.name} %{y:.4g}<br>${r.response} %{z:.4g}<extra>predicted</extra>`;
+    const unit = (f: FactorDoc) => `${f.name}${f.unit ? ` (${f.unit})` : ""}`;
+    return {
+      surface: [
+        { type: "surface", x: ax, y: ay, z, colorscale: "Viridis", hovertemplate: hover, colorbar: { title: { text: r.response } } },
+        { type: "scatter3d", mode: "markers", x: px, y: py, z: pz, marker: { size: 4, color: "#a4161a" }, name: "design points", hovertemplate: `measured %{z:.4g}<extra>run</extra>` },
+      ],
+      surfaceLayout: { title: { text: `${r.response}: surface` }, scene: { xaxis: { title: { text: unit(fx) } }, yaxis: { title: { text: unit(fy) } }, zaxis: { title: { text: r.response } } }, showlegend: false },
+      contour: [
+        { type: "contour", x: ax, y: ay, z, colorscale: "Viridis", contours: { showlabels: true }, hovertemplate: hover },
+        { type: "scatter", mode: "markers", x: px, y: py, marker: { color: "#a4161a", size: 8, symbol: "circle-open" }, name: "design points", hoverinfo: "skip" },
+      ],
+      contourLayout: { title: { text: `${r.response}: contour` }, xaxis: { title: { text: unit(fx) } }, yaxis: { title: { text: unit(fy) } }, showlegend: false },
+    };
+  }, [r, factors, fx, fy, fixed, runs.data]);
+
+  const pick = (id: string, label: string, value: string | undefined, set: (v: string) => void) => (
+    <div className="field">
+      <label htmlFor={id}>{label}</label>
+      <select id={id} value={value} onChange={(e) => set(e.target.value)}>
+        {factors.map((f) => <option key={f.name}>{f.name}</option>)}
+      </select>
+    </div>
+  );
+  if (factors.length < 2) return <p className="muted">A surface needs two factors; this study has one.</p>;
+  return (
+    <section>
+      <div className="row">
+        <ResponsePicker id="surface-response" names={names} value={r.response} onChange={setResponse} />
+        {pick("surface-x", "X axis", x, setX)}
+        {pick("surface-y", "Y axis", y, setY)}
+        {factors
+          .filter((f) => f.name !== x && f.name !== y)
+          .map((f) => (
+            <div className="field" key={f.name}>
+              <label htmlFor={`slider-${f.name}`}>
+                {f.name} = {num(toActual(f, fixed[f.name] ?? 0))} {f.unit ?? ""}
+              </label>
+              <input
+                id={`slider-${f.name}`}
+                type="range"
+                min={-1}
+                max={1}
+                step={0.05}
+                value={fixed[f.name] ?? 0}
+                onChange={(e) => setFixed({ ...fixed, [f.name]: Number(e.target.value) })}
+              />
+            </div>
+          ))}
+      </div>
+      {x === y && <p className="error" role="alert">Choose two different factors.</p>}
+      {figure && (
+        <div className="plots">
+          <Plot label={`${r.response} response surface over ${x} and ${y}`} data={figure.surface} layout={figure.surfaceLayout} height={460} />
+          <Plot label={`${r.response} contour over ${x} and ${y}`} data={figure.contour} layout={figure.contourLayout} height={460} />
+        </div>
+      )}
+    </section>
+  );
+}
