@@ -37,16 +37,20 @@ export default function StudyPage({ id, tab }: { id: number; tab: string }) {
 
   useEffect(() => {
     if (!live) return;
+    // events come in bursts (one per run state change): refresh at most every 300 ms
     let timer: ReturnType<typeof setTimeout> | null = null;
-    const refresh = () => {
+    let studyChanged = false;
+    const refresh = (studyEvent: boolean) => {
+      studyChanged ||= studyEvent;
       timer ??= setTimeout(() => {
         timer = null;
         qc.invalidateQueries({ queryKey: ["study", id] });
         qc.invalidateQueries({ queryKey: ["runs", id] });
-        qc.invalidateQueries({ queryKey: ["analysis", id] });
+        if (studyChanged) qc.invalidateQueries({ queryKey: ["analysis", id] });
+        studyChanged = false;
       }, 300);
     };
-    const stream = followEvents(id, refresh, refresh);
+    const stream = followEvents(id, (e) => refresh(e.event === "study"), () => refresh(true));
     return () => {
       stream.close();
       if (timer) clearTimeout(timer);

@@ -49,8 +49,9 @@ export function Plot({ data, layout, label, onClick, height = 340 }: PlotProps) 
     };
   }, []);
   return (
-    <figure className="plot" aria-label={label}>
-      <div ref={el} role="img" aria-label={label} />
+    <figure className="plot">
+      <figcaption className="visually-hidden">{label}</figcaption>
+      <div ref={el} />
       {error && <p className="error">The plot failed: {error}</p>}
     </figure>
   );

@@ -17,7 +17,7 @@ export function AnalysisState({ analysis, children }: { analysis: AnalysisQuery;
   if (analysis.isLoading) return <p>Loading…</p>;
   const a = analysis.data;
   if (!a) return <p className="muted">No analysis yet: it runs when the study's runs have finished.</p>;
-  if (a.status !== "done" || !a.result) {
+  if (a.status !== "ok" || !a.result) {
     return a.error ? (
       <p className="error" role="alert">The analysis failed: {String((a.error as { message?: string }).message ?? JSON.stringify(a.error))}</p>
     ) : (

@@ -14,7 +14,7 @@ export function useAnalysis(id: number, state: string | undefined) {
         throw e;
       }
     },
-    refetchInterval: (q) => (state === "analysing" || q.state.data?.status === "pending" || q.state.data?.status === "running" ? 2000 : false),
+    refetchInterval: state === "analysing" ? 2000 : false,
   });
 }
 

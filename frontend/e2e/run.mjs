@@ -1,0 +1,261 @@
+// End-to-end run of the dashboard in Debian's chromium (playwright-core), against a real
+// `demdoe up` (tests/frontend/test_dashboard_e2e.py starts it and passes E2E_URL/E2E_KEY).
+// Every page is screenshotted to E2E_SHOTS, checked with axe-core (no serious or critical
+// violation) and walked with the Tab key (every control reachable).
+import { mkdtempSync, writeFileSync } from "node:fs";
+import { tmpdir } from "node:os";
+import { dirname, join, resolve } from "node:path";
+import { fileURLToPath } from "node:url";
+import { chromium } from "playwright-core";
+
+const here = dirname(fileURLToPath(import.meta.url));
+const URL_ = process.env.E2E_URL;
+const KEY = process.env.E2E_KEY;
+const SHOTS = process.env.E2E_SHOTS ?? resolve(here, "../../out/dashboard-e2e");
+const AXE = resolve(here, "../node_modules/axe-core/axe.min.js");
+if (!URL_ || !KEY) throw new Error("E2E_URL and E2E_KEY are needed");
+
+const t0 = Date.now();
+const log = (m) => console.log(`[${((Date.now() - t0) / 1000).toFixed(1)} s] ${m}`);
+function check(cond, message) {
+  if (!cond) throw new Error(message);
+}
+
+// a fresh profile every run (playwright passes it as --user-data-dir)
+const context = await chromium.launchPersistentContext(mkdtempSync(join(tmpdir(), "demdoe-chromium-")), {
+  executablePath: process.env.E2E_CHROMIUM ?? "/usr/bin/chromium",
+  headless: true,
+  viewport: { width: 1400, height: 1000 },
+  args: ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+    "--disable-component-update", "--disable-sync", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"],
+});
+const browser = context;
+await context.grantPermissions(["clipboard-read", "clipboard-write"], { origin: URL_ });
+const page = context.pages()[0] ?? (await context.newPage());
+const consoleErrors = [];
+page.on("pageerror", (e) => consoleErrors.push(String(e)));
+// an HTTP error the page handles (the wrong key's 401, a 422 shown beside its field, "no
+// analysis yet" 404) is logged by the browser as a failed resource; anything else is a bug
+page.on("console", (m) => m.type() === "error" && !m.text().startsWith("Failed to load resource") && consoleErrors.push(m.text()));
+
+async function axe(name) {
+  await page.addScriptTag({ path: AXE });
+  const result = await page.evaluate(async () => {
+    // eslint-disable-next-line no-undef
+    const r = await axe.run(document, { resultTypes: ["violations"] });
+    return r.violations.map((v) => ({ id: v.id, impact: v.impact, help: v.help, nodes: v.nodes.slice(0, 3).map((n) => n.target.join(" ")) }));
+  });
+  const bad = result.filter((v) => v.impact === "serious" || v.impact === "critical");
+  check(bad.length === 0, `axe on ${name}: ${JSON.stringify(bad, null, 1)}`);
+  log(`axe ${name}: no serious or critical violations (${result.length} minor)`);
+}
+
+/** Tab through the page; every visible, enabled control must take the focus once. */
+async function keyboard(name, limit = 800) {
+  await page.evaluate(() => {
+    document.querySelectorAll("[data-kbd]").forEach((e) => e.removeAttribute("data-kbd"));
+    const sel = "a[href], button, input, select, textarea, [tabindex]:not([tabindex='-1'])";
+    let i = 0;
+    for (const e of document.querySelectorAll(sel)) {
+      const r = e.getBoundingClientRect();
+      const style = getComputedStyle(e);
+      if (e.disabled || r.width === 0 || r.height === 0 || style.visibility === "hidden") continue;
+      if (e.closest(".js-plotly-plot") || e.closest("[aria-hidden='true']")) continue; // Plotly's own toolbar
+      if (e.matches("input[type='radio']")) continue;
+      e.setAttribute("data-kbd", String(i++));
+    }
+    document.body.focus();
+  });
+  const total = await page.evaluate(() => document.querySelectorAll("[data-kbd]").length);
+  const seen = new Set();
+  for (let i = 0; i < limit && seen.size < total; i++) {
+    await page.keyboard.press("Tab");
+    const k = await page.evaluate(() => document.activeElement?.getAttribute("data-kbd") ?? null);
+    if (k !== null) seen.add(k);
+  }
+  const missed = await page.evaluate((s) => [...document.querySelectorAll("[data-kbd]")].filter((e) => !s.includes(e.getAttribute("data-kbd"))).map((e) => e.outerHTML.slice(0, 120)), [...seen]);
+  check(missed.length === 0, `keyboard on ${name}: not reachable by Tab: ${missed.join(" | ")}`);
+  log(`keyboard ${name}: all ${total} controls reachable by Tab`);
+}
+
+async function shot(name) {
+  await page.screenshot({ path: join(SHOTS, `${name}.png`), fullPage: true });
+}
+
+async function visit(name, { keys = true } = {}) {
+  await shot(name);
+  await axe(name);
+  if (keys) await keyboard(name);
+}
+
+async function api(method, path, body) {
+  return page.evaluate(
+    async ([m, p, b, key]) => {
+      const res = await fetch(p, { method: m, headers: { "X-API-Key": key, "Content-Type": "application/json" }, body: b ? JSON.stringify(b) : undefined });
+      return { status: res.status, body: res.status === 204 ? null : await res.json() };
+    },
+    [method, path, body, KEY],
+  );
+}
+
+async function optimumFactors() {
+  const table = page.getByTestId("optimum");
+  await table.waitFor({ timeout: 60_000 });
+  const rows = await table.locator("tbody tr").allTextContents();
+  return rows.filter((r) => r.includes("factor")).join(" | ");
+}
+
+const SURROGATE = {
+  models: {
+    chopping_rate: { Intercept: 96.6, A: 1.5, B: -1.8, C: -0.9, AB: 0.4, AC: 0.2, BC: -0.3, "A^2": -3.1, "B^2": -2.0, "C^2": -1.2 },
+    throwing_cv: { Intercept: 10.4, A: -0.2, B: 0.3, C: 0.25, AB: 0.05, AC: -0.04, BC: 0.02, "A^2": 0.1, "B^2": -0.2, "C^2": 0.15 },
+  },
+  noise_sd: { chopping_rate: 0.3, throwing_cv: 0.05 },
+  seed: 7,
+  cost_s: 0.05,
+};
+
+try {
+  // --- sign in ----------------------------------------------------------------------------
+  await page.goto(URL_);
+  await page.getByLabel("API key").waitFor();
+  await visit("signin");
+  await page.getByLabel("API key").fill("ddk_wrong_key");
+  await page.getByRole("button", { name: "Sign in" }).click();
+  await page.getByText("That API key was not accepted.").waitFor();
+  await shot("signin-wrong-key");
+  log("a wrong key is refused with a message");
+  await page.getByLabel("API key").fill(KEY);
+  await page.getByRole("button", { name: "Sign in" }).click();
+  await page.getByRole("heading", { name: "Studies" }).waitFor();
+  log("signed in");
+
+  // --- new study -----------------------------------------------------------------------------
+  await page.getByRole("link", { name: "New study" }).click();
+  await page.getByLabel("Name", { exact: true }).fill("e2e surrogate chopper");
+  const factors = [["rotor_speed", "rpm", "1800", "2200"], ["forward_speed", "m/s", "0.8", "1.2"], ["clearance", "cm", "8", "12"]];
+  for (const [i, [n, u, lo, hi]] of factors.entries()) {
+    await page.locator(`#f-factors-${i}-name`).fill(n);
+    await page.locator(`#f-factors-${i}-unit`).fill(u);
+    await page.locator(`#f-factors-${i}-low`).fill(lo);
+    await page.locator(`#f-factors-${i}-high`).fill(hi);
+  }
+  // the form checks high > low before asking the API, and says so beside the field
+  await page.locator("#f-factors-0-high").fill("1700");
+  await page.locator("#f-factors-0-high-error").getByText("must be greater than low").waitFor();
+  await page.locator("#f-factors-0-high").fill("2200");
+  await page.locator("#f-design-center_points").fill("5");
+  await page.getByRole("button", { name: "Add response" }).click();
+  const responses = [["chopping_rate", "%", "maximize", "84.91", "98.93", "5"], ["throwing_cv", "%", "minimize", "8.71", "10.98", "3"]];
+  for (const [i, [n, u, goal, lo, hi, imp]] of responses.entries()) {
+    await page.locator(`#f-responses-${i}-name`).fill(n);
+    await page.locator(`#f-responses-${i}-unit`).fill(u);
+    await page.locator(`#f-responses-${i}-goal`).selectOption(goal);
+    await page.locator(`#f-responses-${i}-lower`).fill(lo);
+    await page.locator(`#f-responses-${i}-upper`).fill(hi);
+    await page.locator(`#f-responses-${i}-importance`).selectOption(imp);
+  }
+  await page.locator("#f-simulation-backend").selectOption("surrogate");
+  // an error only the API finds: its {field, message} appears beside the field it names
+  await page.locator("#f-simulation").fill(JSON.stringify({ ...SURROGATE, modelz: 1 }));
+  await page.locator("#f-simulation-error").waitFor({ timeout: 15_000 });
+  const apiMessage = await page.locator("#f-simulation-error").textContent();
+  log(`the API's 422 beside the surrogate field: ${apiMessage}`);
+  await page.locator("#f-simulation").fill(JSON.stringify(SURROGATE, null, 1));
+  await page.getByText("17 runs").waitFor({ timeout: 15_000 });
+  log("run sheet previewed by the API: 17 runs");
+  await visit("new-study");
+  await page.getByRole("button", { name: "Start study" }).click();
+
+  // --- the study: live progress until done --------------------------------------------------
+  await page.getByRole("link", { name: "Runs" }).waitFor();
+  const studyUrl = page.url();
+  const studyId = Number(/studies\/(\d+)/.exec(studyUrl)[1]);
+  await page.getByTestId("study-state").getByText("done").waitFor({ timeout: 90_000 });
+  log(`study ${studyId} done (followed live, no reload)`);
+  await page.getByRole("table", { name: "Runs" }).locator("tbody tr").nth(16).waitFor();
+  await visit("study-runs");
+
+  // --- analysis ---------------------------------------------------------------------------
+  await page.getByRole("link", { name: "Analysis" }).click();
+  await page.getByRole("heading", { name: "ANOVA" }).waitFor({ timeout: 60_000 });
+  const significant = await page.getByRole("table", { name: "ANOVA for chopping_rate" }).getByText("✱ significant").count();
+  check(significant >= 3, `expected the surrogate's strong terms marked significant, got ${significant}`);
+  log(`ANOVA read: ${significant} terms marked significant`);
+  await page.locator(".plot .main-svg").first().waitFor({ timeout: 30_000 });
+  await page.waitForTimeout(500);
+  await visit("analysis", { keys: false });
+
+  // --- response surfaces --------------------------------------------------------------------
+  await page.getByRole("link", { name: "Response surfaces" }).click();
+  await page.locator("#surface-x").selectOption("rotor_speed");
+  await page.locator("#surface-y").selectOption("clearance");
+  await page.locator("#slider-forward_speed").fill("0.5");
+  await page.getByText("forward_speed = 1.1").waitFor();
+  const gl = page.locator(".plot .gl-container canvas, .plot canvas").first();
+  await gl.waitFor({ timeout: 30_000 });
+  const box = await page.locator(".plot").first().boundingBox();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width / 2 + 120, box.y + box.height / 2 + 40, { steps: 8 });
+  await page.mouse.up();
+  log("surface turned by dragging");
+  await page.waitForTimeout(500);
+  await visit("surfaces");
+
+  // --- optimum: change a goal, see it move -------------------------------------------------
+  await page.getByRole("link", { name: "Optimum" }).click();
+  const before = await optimumFactors();
+  await visit("optimum");
+  await page.locator("#crit-0-goal").selectOption("minimize");
+  await page.getByRole("button", { name: "Re-optimise with these criteria" }).click();
+  await page.waitForURL((u) => !u.toString().includes(`/studies/${studyId}/`), { timeout: 15_000 });
+  await page.getByTestId("study-state").getByText("done").waitFor({ timeout: 90_000 });
+  const after = await optimumFactors();
+  check(before !== after, `the optimum did not move: ${before}`);
+  log(`optimum moved:\n   before ${before}\n   after  ${after}`);
+  await shot("optimum-moved");
+
+  // --- measured data ------------------------------------------------------------------------
+  await page.goto(`${URL_}/#/studies/${studyId}/measurements`);
+  const csv = join(mkdtempSync(join(tmpdir(), "demdoe-e2e-")), "field.csv");
+  writeFileSync(csv, "rotor_speed,forward_speed,clearance,chopping_rate,throwing_cv\n2000,1.0,10,95.1,10.2\n2100,1.1,11,96.3,10.0\n1900,0.9,9,93.8,10.6\n");
+  await page.locator("#measured-file").setInputFiles(csv);
+  await page.getByRole("button", { name: "Upload", exact: true }).click();
+  await page.getByText("Stored field.csv: 3 rows.").waitFor();
+  log("measured data uploaded");
+  await visit("measurements");
+
+  // --- cancel a study (a slow one, started through the API) --------------------------------
+  const slow = await api("POST", `/studies/${studyId}/clone`, { changes: { simulation: { cost_s: 20 } }, name: "e2e slow study" });
+  check(slow.status === 201, `clone: ${JSON.stringify(slow)}`);
+  await page.goto(`${URL_}/#/studies`);
+  const row = page.getByRole("row").filter({ hasText: "e2e slow study" });
+  await row.getByRole("button", { name: "Cancel" }).click();
+  await row.getByRole("button", { name: "Yes, cancel" }).click();
+  await row.getByText("cancelled").waitFor({ timeout: 15_000 });
+  log("a running study cancelled from the list");
+  await visit("studies");
+
+  // --- schedules ------------------------------------------------------------------------------
+  const sched = await api("POST", "/schedules", { name: "nightly e2e", cron: "0 1 * * *", timezone: "Europe/Berlin", template: (await api("GET", `/studies/${studyId}`)).body.document });
+  check(sched.status === 201, `schedule: ${JSON.stringify(sched)}`);
+  await page.getByRole("link", { name: "Schedules" }).click();
+  await page.getByRole("cell", { name: "nightly e2e" }).waitFor();
+  await visit("schedules");
+
+  // --- copy as CSV, sign out ------------------------------------------------------------------
+  await page.getByRole("button", { name: "Copy as CSV" }).click();
+  const clip = await page.evaluate(() => navigator.clipboard.readText());
+  check(clip.startsWith("Id,Name,Study,Cron") && clip.includes("nightly e2e"), `clipboard: ${clip.slice(0, 200)}`);
+  await page.getByRole("button", { name: "Sign out" }).click();
+  await page.getByLabel("API key").waitFor();
+  check(consoleErrors.length === 0, `errors in the page's console: ${consoleErrors.join(" | ")}`);
+  log("signed out; no errors in the console");
+} catch (err) {
+  await shot("failure").catch(() => {});
+  console.error(err);
+  process.exitCode = 1;
+} finally {
+  await browser.close();
+}
