@@ -13,6 +13,7 @@ export default defineConfig({
     environment: "jsdom",
     globals: true,
     setupFiles: ["tests/setup.ts"],
+    globalSetup: ["tests/api-server.ts"],
     include: ["tests/**/*.test.{ts,tsx}"],
     testTimeout: 20000,
     hookTimeout: 60000,

@@ -3,8 +3,9 @@
 # (frontend/dist) at /.
 #   bash scripts/frontend.sh           npm packages (from package-lock.json) and the build
 #   bash scripts/frontend.sh --dev     also Debian's chromium (the end-to-end tests drive it)
-#   bash scripts/frontend.sh --test    --dev, then the unit tests (Vitest) and the client's
-#                                      drift check against the API's schema
+#   bash scripts/frontend.sh --test    --dev, then the unit and component tests (Vitest; the
+#                                      client's tests start a real `demdoe serve`, with Python
+#                                      from $DEMDOE_PYTHON or .venv)
 # Needs Node.js >= 20.19 with npm. Each step is skipped when its inputs have not changed.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

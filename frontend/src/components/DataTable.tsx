@@ -26,12 +26,15 @@ interface Props<T> {
 
 const ROW_PX = 37;
 
-function compare(a: Cell, b: Cell): number {
+const blank = (v: Cell) => v === null || v === undefined || v === "";
+
+/** Ascending (dir 1) or descending (-1); blank cells go last either way. */
+function compare(a: Cell, b: Cell, dir: 1 | -1): number {
   if (a === b) return 0;
-  if (a === null || a === undefined || a === "") return 1;
-  if (b === null || b === undefined || b === "") return -1;
-  if (typeof a === "number" && typeof b === "number") return a - b;
-  return String(a).localeCompare(String(b), undefined, { numeric: true });
+  if (blank(a)) return 1;
+  if (blank(b)) return -1;
+  if (typeof a === "number" && typeof b === "number") return dir * (a - b);
+  return dir * String(a).localeCompare(String(b), undefined, { numeric: true });
 }
 
 export function DataTable<T>(props: Props<T>) {
@@ -42,7 +45,7 @@ export function DataTable<T>(props: Props<T>) {
     if (!sort) return rows;
     const col = columns.find((c) => c.key === sort.key);
     if (!col) return rows;
-    return [...rows].sort((a, b) => sort.dir * compare(col.value(a), col.value(b)));
+    return [...rows].sort((a, b) => compare(col.value(a), col.value(b), sort.dir));
   }, [rows, columns, sort]);
 
   const scroller = useRef<HTMLDivElement>(null);

@@ -1,0 +1,55 @@
+// The typed client against the real API (started by tests/api-server.ts).
+import { describe, expect, inject, it } from "vitest";
+import { clearKey, setKey } from "../src/api/auth";
+import { ApiError, makeClient, unwrap } from "../src/api/client";
+import { toDocument, blankForm, type FormState } from "../src/model/studyForm";
+
+const api = makeClient(inject("apiUrl"));
+
+function surrogateForm(): FormState {
+  const f = blankForm();
+  f.name = "vitest study";
+  f.backend = "surrogate";
+  f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 0 });
+  return f;
+}
+
+describe("the API client", () => {
+  it("sends the tab's key and reads a page of studies", async () => {
+    setKey(inject("apiKey"));
+    const page = unwrap(await api.GET("/studies", { params: { query: { limit: 5 } } }));
+    expect(page.limit).toBe(5);
+    expect(Array.isArray(page.items)).toBe(true);
+  });
+
+  it("turns a wrong key into a 401 ApiError naming the header", async () => {
+    setKey("ddk_nope");
+    const err = await api.GET("/studies").then(unwrap).catch((e) => e);
+    expect(err).toBeInstanceOf(ApiError);
+    expect(err.status).toBe(401);
+    expect(err.field).toBe("X-API-Key");
+    clearKey();
+  });
+
+  it("previews the form's document: a Box-Behnken of three factors", async () => {
+    setKey(inject("apiKey"));
+    const { doc, errors } = toDocument(surrogateForm());
+    expect(errors).toEqual([]);
+    const preview = unwrap(await api.POST("/studies/preview", { body: doc as never }));
+    expect(preview.n_runs).toBe(15); // 12 edge points and the customary 3 centre points
+    expect(preview.columns).toContain("x1");
+  });
+
+  it("gets the API's {field, message} for what only the API checks", async () => {
+    setKey(inject("apiKey"));
+    const f = surrogateForm();
+    f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1 } }, noise_sd: -1 });
+    const { doc, errors } = toDocument(f);
+    expect(errors).toEqual([]);
+    const err = await api.POST("/studies/preview", { body: doc as never }).then(unwrap).catch((e) => e);
+    expect(err).toBeInstanceOf(ApiError);
+    expect(err.status).toBe(422);
+    expect(err.field).toMatch(/^simulation/);
+    expect(err.message).toMatch(/noise_sd/);
+  });
+});
