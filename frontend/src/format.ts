@@ -19,10 +19,15 @@ export function duration(s: number | null | undefined): string {
   return `${Math.floor(m / 60)} h ${m % 60} min`;
 }
 
+// one formatter for every date: building one per call (toLocaleString) costs far more than
+// formatting, and a long list formats dozens on every scroll step
+const DATE = new Intl.DateTimeFormat(undefined, { dateStyle: "medium", timeStyle: "short" });
+
 export function when(iso: string | null | undefined): string {
   if (!iso) return "–";
+  // the API's times are UTC; one without an offset is read as such
   const d = new Date(iso.endsWith("Z") || /[+-]\d\d:\d\d$/.test(iso) ? iso : `${iso}Z`);
-  return d.toLocaleString(undefined, { dateStyle: "medium", timeStyle: "short" });
+  return DATE.format(d);
 }
 
 export const FINAL_STATES = ["done", "stopped", "cancelled"];

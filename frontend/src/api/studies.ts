@@ -22,8 +22,12 @@ export function useStudies(state?: string) {
   return useQuery({
     queryKey: ["studies", state ?? ""],
     queryFn: () => allStudies(state),
-    refetchInterval: (q) =>
-      q.state.data?.some((s) => s.state === "running" || s.state === "analysing") ? 3000 : false,
+    // poll while something runs; a long list less often (each poll reads every page)
+    refetchInterval: (q) => {
+      const data = q.state.data ?? [];
+      if (!data.some((s) => s.state === "running" || s.state === "analysing")) return false;
+      return Math.max(3000, data.length * 15);
+    },
   });
 }
 
