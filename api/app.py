@@ -10,7 +10,7 @@ from typing import Any
 
 from fastapi import FastAPI
 
-from api import errors, openapi
+from api import errors, openapi, static
 from api.finite import FiniteNumbers
 from api.limits import BodySizeLimit
 from api.options import AllowOptions
@@ -39,6 +39,7 @@ def create_app(settings: Settings | None = None, *, migrate: bool = True) -> Fas
     errors.install(app)
     for module in (studies, runs, results, events, schedules, health, discrepancy):
         app.include_router(module.router)
+    static.install(app)
     app.add_middleware(FiniteNumbers)  # inside the size limit: it buffers the body
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
     app.add_middleware(AllowOptions, router=app.router)
