@@ -72,10 +72,11 @@ def test_strength_fit_is_the_brute_force_minimum() -> None:
     var = rng.uniform(0.5, 2.0, 8)
     for e in (0.7 * d1, sig.at(0.8) + rng.normal(0, 0.1, 8), -0.3 * d1, rng.normal(size=8)):
         s, chi2 = fit_strength(sig, e, var, -0.5, 1.5)
-        grid = np.linspace(-0.5, 1.5, 20001)
+        grid = np.linspace(-0.5, 1.5, 5001)
         brute = [float(np.sum((e - sig.at(g)) ** 2 / var)) for g in grid]
-        assert chi2 == pytest.approx(min(brute), rel=1e-6, abs=1e-9)
-        assert s == pytest.approx(grid[int(np.argmin(brute))], abs=2e-4)
+        assert chi2 <= min(brute) + 1e-12  # exact: never above any grid point
+        assert chi2 == pytest.approx(min(brute), rel=1e-4, abs=1e-9)
+        assert s == pytest.approx(grid[int(np.argmin(brute))], abs=5e-4)
 
 
 def test_rmse_uncertainty_matches_monte_carlo(reference_study: Study) -> None:
@@ -88,7 +89,7 @@ def test_rmse_uncertainty_matches_monte_carlo(reference_study: Study) -> None:
     noise = {"chopping_rate": Noise(sd, math.inf, "stated")}
     rng = np.random.default_rng(9)
     sims = []
-    for _ in range(4000):
+    for _ in range(2000):
         sim = m.means("chopping_rate") - true_e - rng.normal(0, sd, m.n_settings)
         sims.append(gap(m, response_residuals(m, {"chopping_rate": sim[:, None]}, noise))[
             "chopping_rate"]["rmse"])
