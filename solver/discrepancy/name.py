@@ -138,9 +138,12 @@ def score_pairs(singles: Sequence[Score], signatures: Mapping[str, Signature],
     return sorted(out, key=lambda x: x.bic)
 
 
-def absorbed_by_existing(scores: Sequence[Score]) -> dict[str, bool]:
+def absorbed_by_existing(scores: Sequence[Score], null_bic: float) -> dict[str, bool]:
+    """A switch that explains something (beats "no effect") which an existing parameter
+    explains as well; a switch that explains nothing is not absorbed, just not it."""
     existing = [s.bic for s in scores if s.kind == "existing"]
-    return {s.name: s.kind == "switch" and any(b <= s.bic + TIE for b in existing)
+    return {s.name: s.kind == "switch" and s.bic < null_bic
+            and any(b <= s.bic + TIE for b in existing)
             for s in scores if len(s.members) == 1}
 
 
@@ -148,7 +151,7 @@ def decide(significant: bool, singles: list[Score], signatures: Mapping[str, Sig
            e: NDArray[np.float64], var: NDArray[np.float64], df: float) -> Naming:
     """The verdict from the scores (see the module docstring)."""
     null_bic = float(np.sum(e ** 2 / var))
-    absorbed = absorbed_by_existing(singles)
+    absorbed = absorbed_by_existing(singles, null_bic)
     if not significant:
         return Naming("none", "no_disagreement", singles, null_bic, [], absorbed)
     scores = list(singles)

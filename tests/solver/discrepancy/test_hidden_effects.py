@@ -148,3 +148,24 @@ def test_effects_option_restricts_and_checks_names(synthetic_study: Study,
     with pytest.raises(InputError) as err:
         investigate(synthetic_study, m, synthetic, Options(holdout=8))
     assert err.value.field == "holdout"
+
+
+def test_a_switch_an_existing_parameter_explains_as_well_is_not_named(
+        synthetic_study: Study) -> None:
+    """A new effect whose signature re-calibrating bond_strength reproduces is absorbed."""
+    sim = dict(synthetic_study.simulation or {})
+    effects = dict(sim["effects"])  # type: ignore[call-overload]
+    effects["mimic"] = {"signature": {"chopping_rate": {"Intercept": 3.0, "A": 1.0},
+                                      "throwing_cv": {"Intercept": -0.2}}}
+    sim["effects"] = effects
+    study = synthetic_study.model_copy(update={"simulation": sim})
+    backend = SyntheticBackend.from_study(study)
+    doc = hide(study, backend, {"mimic": 0.5}, seed=2)
+    assert doc["significant"]
+    assert doc["verdict"] != "named" or doc["effect"] != "mimic"
+    mimic = next(c for c in doc["candidates"] if c["name"] == "mimic")
+    assert mimic["absorbed_by_existing"] is True
+    assert "bond_strength" in doc["ambiguous_between"]
+    nothing = [c for c in doc["candidates"] if c["kind"] == "switch" and
+               c["delta_bic_vs_none"] >= 0]
+    assert nothing and not any(c["absorbed_by_existing"] for c in nothing)
