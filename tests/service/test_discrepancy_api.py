@@ -120,3 +120,25 @@ def test_the_investigation_runs_on_the_workers(live: Service) -> None:
     report = wait_for(with_section, 60, "the study's report with the discrepancy section")
     assert 'data-plot="gap"' in report and 'href="#discrepancy"' in report
     assert 'id="response-1"' in report  # still the whole study's report
+
+
+def test_an_investigation_is_claimed_and_finished_once(svc: Service) -> None:
+    """A re-delivered message finds the investigation taken (or done) and does nothing."""
+    from store import discrepancies
+    from store.db import session_scope
+
+    sid = _create(svc, _document())
+    url = svc.settings.database_url
+    with session_scope(url) as s:
+        did = discrepancies.create(s, sid, {"measured": "x"}).id
+    with session_scope(url) as s:
+        assert discrepancies.claim(s, did) is not None
+    with session_scope(url) as s:
+        assert discrepancies.claim(s, did) is None  # the second delivery
+    with session_scope(url) as s:
+        assert discrepancies.finish(s, did, result={"schema": "demdoe.discrepancy/1"},
+                                    error=None)
+    with session_scope(url) as s:
+        assert not discrepancies.finish(s, did, result=None, error={"message": "late"})
+        row = discrepancies.latest(s, sid)
+        assert row is not None and row.state == "done" and row.error is None
