@@ -21,7 +21,8 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--measured", type=Path, required=True,
                    help="measured CSV: factor and response names, optional trial/replicate")
     p.add_argument("--results", type=Path,
-                   help="the study's simulated results CSV (checked against the study)")
+                   help="the study's simulated results CSV: detection against their fitted "
+                   "surface too (alone, when the study has no simulator)")
     p.add_argument("--effects", help="candidate effects, comma-separated (default: all)")
     p.add_argument("--noise", help="stated measurement SD per response: NAME=SD,...")
     p.add_argument("--fidelity", help="DEM fidelity preset for the simulations")
@@ -64,7 +65,7 @@ def _discrepancy(args: argparse.Namespace) -> int:
     from solver.discrepancy import Options, investigate, read_measured
     from solver.discrepancy.noise import measurement_noise
     from solver.discrepancy.simulators import effect_simulator
-    from solver.discrepancy.surface import detect_against_results
+    from solver.discrepancy.surface import detect_against_results, detect_only
     from solver.study import load_study
 
     study = load_study(args.study)
@@ -74,13 +75,23 @@ def _discrepancy(args: argparse.Namespace) -> int:
                       noise=parse_noise(args.noise))
     try:
         measured = read_measured(args.measured, study)
-        sim = effect_simulator(study, fidelity=args.fidelity, jobs=args.jobs,
-                               work=out / "runs")
-        doc = investigate(study, measured, sim, options)
-        if args.results:
+        table = read_results(args.results, study) if args.results else None
+        try:
+            sim = effect_simulator(study, fidelity=args.fidelity, jobs=args.jobs,
+                                   work=out / "runs")
+        except InputError as err:
+            if table is None or not (err.field or "").startswith("simulation"):
+                raise
+            sim = None  # nothing to switch effects in: step 1 against the results
+        if sim is None:
+            assert table is not None
+            doc = detect_only(study, measured, table,
+                              measurement_noise(measured, options.noise))
+        else:
+            doc = investigate(study, measured, sim, options)
+        if table is not None and sim is not None:
             doc["detected_vs_results"] = detect_against_results(
-                study, measured, read_results(args.results, study),
-                measurement_noise(measured, options.noise))
+                study, measured, table, measurement_noise(measured, options.noise))
     except InputError as err:
         err.field = cli_field(err.field)
         raise

@@ -27,6 +27,34 @@ from solver.study.schema import Study
 def detect_against_results(study: Study, measured: Measured, table: ResultsTable,
                            noise: dict[str, Noise]) -> dict[str, Any]:
     """The ``detected`` block of the measured data against the results' surfaces."""
+    return detect(study, measured, surface_residuals(study, measured, table, noise))
+
+
+def detect_only(study: Study, measured: Measured, table: ResultsTable,
+                noise: dict[str, Noise]) -> dict[str, Any]:
+    """The whole document when the study has no simulator to switch effects in: step 1
+    against the results' surfaces, the gap there, nothing named (``no_simulator``)."""
+    from solver.discrepancy.detect import significant
+    from solver.discrepancy.gap import gap
+    from solver.discrepancy.workflow import SCHEMA
+
+    res = surface_residuals(study, measured, table, noise)
+    detected = detect(study, measured, res)
+    settings = [measured.setting(g) for g in range(measured.n_settings)]
+    return {"schema": SCHEMA, "study": study.name, "baseline": "results",
+            "detected": detected, "significant": significant(detected), "verdict": "none",
+            "reason": "no_simulator", "effect": None, "candidates": [],
+            "ambiguous_between": [], "calibrated": {}, "calibration": None,
+            "noise": {r: n.as_dict() for r, n in noise.items()},
+            "seed_scatter": {r: x.seeds.as_dict() for r, x in res.items()}, "seeds": 0,
+            "training": settings, "heldout": [], "gap_on": "training",
+            "discriminating_experiment": None, "unexplained": None,
+            "gap_before": gap(measured, res), "gap_after": None, "simulations": 0}
+
+
+def surface_residuals(study: Study, measured: Measured, table: ResultsTable,
+                      noise: dict[str, Noise]) -> dict[str, ResponseResiduals]:
+    """Measured means against the surfaces fitted to ``table`` (the study's model)."""
     from solver import pipeline  # the analysis stack loads on demand
 
     analysis = pipeline.analyze(study, table)
@@ -55,4 +83,4 @@ def detect_against_results(study: Study, measured: Measured, table: ResultsTable
         res[name] = ResponseResiduals(
             name, groups, means, counts[groups], pred, means - pred, a + b, df, m,
             Noise(math.sqrt(float(np.mean(b))), df_fit, "surface"))
-    return detect(study, measured, res)
+    return res

@@ -32,6 +32,9 @@ REASONS = {
                             "lacks what is missing",
     "indistinguishable": "see the discriminating experiment",
     "clearly_best": "its strength was calibrated and the model re-run",
+    "fails_heldout": "it explained the training settings, not the held-out ones",
+    "no_simulator": "the study has no simulator to switch effects in; compared with its "
+                    "results only",
 }
 
 

@@ -118,3 +118,21 @@ def test_a_backend_without_effects_is_refused(tmp_path: Path,
                str(EXAMPLES / "reference_field_validation.csv"), "--out", str(tmp_path / "o")])
     assert rc == 2
     assert "error: simulation" in capsys.readouterr().err
+
+
+def test_without_a_simulator_the_results_still_answer_step_1(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The study's five field trials against its published surface: 91.75 % measured where
+    the study's fit predicts 94.19 % (Applied Sciences 16(4) 1934)."""
+    rc = main(["discrepancy", str(EXAMPLES / "reference_study.yaml"), "--measured",
+               str(EXAMPLES / "reference_field_validation.csv"), "--results",
+               str(EXAMPLES / "reference_bbd_results.csv"), "--out", str(tmp_path / "o"),
+               "--json"])
+    assert rc == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["schema"] == "demdoe.discrepancy/1" and doc["baseline"] == "results"
+    assert (doc["verdict"], doc["reason"], doc["effect"]) == ("none", "no_simulator", None)
+    r1 = doc["detected"]["chopping_rate"]
+    assert r1["mean_residual"] == pytest.approx(91.75 - 94.19, abs=0.01)
+    assert r1["p"] < 0.01 and r1["trend"] is None  # one setting: no trend
+    assert doc["gap_before"]["chopping_rate"]["points"][0]["trials"] == 5
