@@ -165,7 +165,7 @@ def test_wetter_straw_is_softer_and_weaker_in_tension(tmp_path: Path) -> None:
     and weaker (strength x exp(-0.015 d) = 0.64). In a pull the clamp feels 0.55x the force
     at the same stretch, the straw breaks at 0.64x the force and, displacement-driven, after
     0.64/0.55 = 1.16x the stretch. (Whether wetter straw then chops more in the machine is a
-    separate question: blades impose displacement, docs/device-model.md.)"""
+    separate question: blades impose displacement, docs/device-record.md.)"""
     d = 92.0 - 62.45
     soft, weak = np.exp(-0.02 * d), np.exp(-0.015 * d)
     dry, dry_break, _ = pulled({}, tmp_path / "dry")
@@ -361,7 +361,7 @@ def test_worn_blades_chop_less(device: dict[str, dict[str, Any]]) -> None:
 def test_swinging_flails_run_with_the_trailed_rotor(device: dict[str, dict[str, Any]]) -> None:
     """The rotor that ran is the trailed one, turned by the moment-balance angle. That changes
     only the blades' pose; torque and breaks move within a smoke run's scatter (measured,
-    docs/device-model.md). No lower peak torque is claimed: the quasi-static approximation
+    docs/device-record.md). No lower peak torque is claimed: the quasi-static approximation
     has no recoil to absorb an impact."""
     swing = device["swinging_flails"]
     run = Path(swing["run_dir"])

@@ -29,7 +29,7 @@ CORNERS = list(itertools.product((1800.0, 2200.0), (0.8, 1.2), (8.0, 12.0)))
 """The study's Box-Behnken box (A rpm, B m/s, C cm) at its extremes."""
 WHIP_FACTOR = 2.0
 """A stem struck by a blade can whip its free end to about twice the tip speed; faster means
-energy came from somewhere other than the blade's push (docs/device-model.md)."""
+energy came from somewhere other than the blade's push (docs/device-record.md)."""
 
 
 def _corner(args: tuple[tuple[float, float, float], str]) -> dict[str, Any]:

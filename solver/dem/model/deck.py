@@ -55,7 +55,7 @@ def _header(plan: RunPlan, box: SimulationBox) -> list[str]:
         "hard_particles  yes",
         "atom_style      hybrid granular bond",
         # no spatial sort: a straw's spheres stay in the data file's chain order, which the
-        # bond style's four-bond blocks load as rows (docs/device-model.md, "Cost")
+        # bond style's four-bond blocks load as rows (docs/device-record.md, "Cost")
         "atom_modify     map array sort 0 0.0",
         f"boundary        f {y} f",
         "newton          off on",  # pair off (granular history), bond on (ours)

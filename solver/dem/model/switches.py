@@ -48,7 +48,7 @@ class AirDrag(_Switch):
     the inlet), except, with ``rotor_inflow_ratio`` > 0, under the rotor: a flail rotor is a
     fan, and it draws air up from the ground into its tips. Why it matters: the pieces a
     run leaves unchopped are long pieces lying flat on the ground under the rotor, below
-    the tips' lowest pass, where no blade reaches them (docs/device-model.md). A 2.3 m/s
+    the tips' lowest pass, where no blade reaches them (docs/device-record.md). A 2.3 m/s
     updraft bears a coarse segment's weight. The inflow is the simplest field that lifts
     them: straight up at ratio x the tip speed, in the rotor's footprint (|x| < tip
     radius) below the tip circle, still air elsewhere (not a flow model of the chamber; a
@@ -73,7 +73,7 @@ class MoistureBonds(_Switch):
     from a bending/shear test at two moistures (demdoe straw-test) before trusting them.
     Whether wetter straw then chops more depends on both: blades impose displacement and a
     bond breaks at the strain sigma_max / kn, which the defaults *raise* with moisture; at
-    equal impact the defaults break no more bonds (measured, docs/device-model.md)."""
+    equal impact the defaults break no more bonds (measured, docs/device-record.md)."""
 
     moisture_pct: float = _f(62.45, "%", "moisture content of the straw, wet basis",
                              ge=0.0, lt=95.0)
@@ -99,7 +99,7 @@ class SwingingFlails(_Switch):
     a straight blade's tip comes in, an L-blade's foot turns towards the radial (at 20 deg the
     rotor reaches 0.3 mm further, measured). It does not model the flail's recoil after single
     impacts, which is what lowers a real flail's peak torque; the switch makes no such claim
-    (docs/device-model.md, measured)."""
+    (docs/device-record.md, measured)."""
 
     tip_load_n: float = _f(15.0, "N", "mean cutting/drag load at one flail's tip", gt=0.0,
                            le=5000.0)

@@ -2,7 +2,7 @@
 
 A straw is chopped only while it is in the blades' reach: between the pin circle and the
 tip circle, and above the tips' lowest pass over the ground. R1 follows how often a straw
-is struck (docs/device-model.md), so the share of its time it spends there, against on the
+is struck (docs/device-record.md), so the share of its time it spends there, against on the
 ground under the rotor or beyond the tips, is what says why a faster rotor strikes it more
 often or not. Counted over sphere-frames of the dumps: every sphere of the given straws
 (stubble left out) in every frame from the straw's first break on, while it is between the
