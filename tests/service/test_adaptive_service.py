@@ -1,22 +1,35 @@
 """An adaptive study in the service: batches queued as ordinary runs by the real workers on
 the surrogate backend, the loop's verdict and the quadratic RSM in the analysis, and the
-loop resumed from the store after the workers are restarted with their messages lost.
-SQLite and PostgreSQL."""
+loop resumed from the store after a crash between batches. SQLite and PostgreSQL."""
 
 from __future__ import annotations
 
+import uuid
 from datetime import timedelta
+from pathlib import Path
 from typing import Any
 
 import pytest
 from sqlalchemy import func, select
 
+from solver.adaptive import decide
+from solver.adaptive.loop import actual_points
+from solver.backends import get_backend
+from solver.study import Study, study_from_mapping
+from store import runs as run_store
 from store import sweep as waiting
+from store.adaptive import add_batch
 from store.db import session_scope
 from store.dispatch import client, enqueue_analysis, enqueue_runs
+from store.keys import authenticate
+from store.rundirs import run_dir
+from store.studies import create_study
 from store.tables import Event, Run, utcnow
+from store.tables import Study as StudyRow
 from tests.service.conftest import Service
 from tests.service.helpers import surrogate_document, wait_for
+from worker.adaptive import observations
+from worker.analysis import results_table
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -115,26 +128,64 @@ def _resend_for(svc: Service, sid: int) -> None:
         enqueue_analysis(app, svc.settings, sid)
 
 
-def test_restarted_workers_resume_the_loop_from_the_store(live: Service) -> None:
-    sid = _submit(live, _adaptive_document(11, max_batch=1, tolerance={"patience": 2}))
-    wait_for(lambda: any(r.block >= 2 for r in _runs(live, sid)), 150,
-             "the loop's first batch")
-    live.stop_workers()
+def _complete_by_hand(svc: Service, study: Study, sid: int, tmp: Path) -> list[Any]:
+    """Run the study's queued runs the way a worker does, with the store functions it uses,
+    and send nothing afterwards (the process that did this died)."""
+    backend = get_backend(study)
+    with session_scope(svc.settings.database_url) as s:
+        ids = [r.id for r in s.scalars(select(Run).where(Run.study_id == sid,
+                                                         Run.state == "queued"))]
+    settled = []
+    for run_id in ids:
+        with session_scope(svc.settings.database_url) as s:
+            claim = run_store.claim(s, run_id, token=uuid.uuid4().hex, worker="gone")
+            assert claim is not None
+        result = backend.run(claim.factors, run_dir(tmp, sid, claim.run_no))
+        with session_scope(svc.settings.database_url) as s:
+            settled.append(run_store.complete(s, claim, result, 0.01))
+    return settled
+
+
+def test_a_restarted_service_resumes_the_loop_from_the_store(live: Service,
+                                                              tmp_path: Path) -> None:
+    """Two crashes of an earlier service: after the initial runs completed (the study is left
+    ``analysing``, no analysis message), and after the loop had committed its first batch
+    (queued runs, no messages). The live workers, fresh processes, go on from the store once
+    the sweeper's re-sends arrive."""
+    study = study_from_mapping(_adaptive_document(11, max_batch=1))
+    with session_scope(live.settings.database_url) as s:
+        who = authenticate(s, live.keys["alice"])
+        assert who is not None
+        sid = create_study(s, who.owner, study, max_runs=100).id
+        document = s.get(StudyRow, sid).document  # type: ignore[union-attr]
+    settled = _complete_by_hand(live, study, sid, tmp_path)
+    assert settled[-1] is run_store.Settled.analyse  # ...and that process died here
+    # the next one decided, committed the batch, and died before sending it
+    with session_scope(live.settings.database_url) as s:
+        runs = list(s.scalars(select(Run).where(Run.study_id == sid)))
+        s.expunge_all()
+    table = results_table(study, runs)
+    decision = decide(study, observations(study, table), spent=len(runs), free=1)
+    assert decision.action == "run" and len(decision.points) == 1
+    coded = [dict(zip([f.name for f in study.factors], map(float, p), strict=True))
+             for p in decision.points]
+    with session_scope(live.settings.database_url) as s:
+        added = add_batch(s, sid, list(zip(actual_points(study, decision.points), coded,
+                                           strict=True)))
+        assert added == [(added[0][0], 9)]
+        assert add_batch(s, sid, []) is None  # the study runs again: no second batch
     before = _runs(live, sid)
-    live.ensure_workers()  # fresh processes, and the queues' messages are gone
-    _resend_for(live, sid)
+    assert _study(live, sid)["state"] == "running"
+    _resend_for(live, sid)  # what the restarted service's sweeper does
     _done(live, sid)
     runs = _runs(live, sid)
-    # the rule needs 3 checkpoints (8 + 1 + 1 runs) before it may stop: the loop went on
-    # after the restart whenever it came before the 10th run, as it does but for a race
-    assert len(runs) >= max(10, len(before))
+    assert len(runs) >= 10  # the rule needs three checkpoints (8 + 1 + 1) to stop
     assert [r.run_no for r in runs] == list(range(1, len(runs) + 1))
     assert all(r.state == "completed" for r in runs)
-    assert _completed_events(live, sid) == {r.run_no: 1 for r in runs}
-    # the runs made before the restart are kept as they were, and the loop went on
     assert [(r.run_no, r.factors) for r in runs[: len(before)]] == [
         (r.run_no, r.factors) for r in before]
-    blocks = [r.block for r in runs]
-    assert blocks == sorted(blocks) and max(blocks) >= 3
+    assert [r.block for r in runs] == [1] * 8 + list(range(2, len(runs) - 6))
+    assert _completed_events(live, sid) == {r.run_no: 1 for r in runs}
     a = live.client.get(f"/studies/{sid}/analysis", headers=live.headers("alice")).json()
     assert a["status"] == "ok" and a["result"]["adaptive"]["runs"] == len(runs)
+    assert document["design"]["type"] == "adaptive"
