@@ -40,6 +40,9 @@ from solver.study.schema import DesignType, Study
 
 LOCAL_FRACTION = 0.25  # candidates drawn near the current optimum, the rest space-filling
 LOCAL_SD = 0.15  # coded units
+CANDIDATES = 2000  # points the acquisition is evaluated on, per pick
+SAMPLES = 256  # Monte-Carlo draws of the GP posteriors
+DEFAULT_MAX_BATCH = 8
 
 
 @dataclass(frozen=True)
@@ -108,7 +111,7 @@ def settings_of(study: Study) -> Settings:
                          "goals", field="design.acquisition", hint="use ei")
     return Settings(d.budget, d.tolerance or Tolerance(),
                     "ehvi" if acq is Acquisition.ehvi else "ei",
-                    d.max_batch or 8, 2000, 256, d.seed)
+                    d.max_batch or DEFAULT_MAX_BATCH, CANDIDATES, SAMPLES, d.seed)
 
 
 def _arrays(study: Study, obs: Sequence[Observation]
@@ -257,8 +260,9 @@ def _screen(models: ResponseModels, gps: Sequence[GaussianProcess], cand: NDArra
     """The ``n`` candidates with the highest optimistic D (mean + 2 sd per response, in
     the direction of its goal): EHVI per candidate is costly, the screen keeps the ones
     that could improve the front."""
-    up = np.column_stack([gp.mean_sd(cand)[0] + 2 * gp.mean_sd(cand)[1] for gp in gps])
-    dn = np.column_stack([gp.mean_sd(cand)[0] - 2 * gp.mean_sd(cand)[1] for gp in gps])
+    posterior = [gp.mean_sd(cand) for gp in gps]
+    up = np.column_stack([m + 2 * sd for m, sd in posterior])
+    dn = np.column_stack([m - 2 * sd for m, sd in posterior])
     d_up = np.fmax(models.individual_d(up), models.individual_d(dn))
     score = np.nansum(d_up, axis=1)
     return np.argsort(-score, kind="stable")[: max(n, 1)]
