@@ -1,0 +1,293 @@
+"""Benchmark: how many simulations an adaptive study needs against the 17-run Box-Behnken.
+
+Three problems, each in three factors:
+
+- ``reference``: the truth is the reference study's two quadratic models (fitted to its 17
+  published runs), observed with Gaussian noise at the study's pure-error level (the
+  standard deviation of its 5 centre replicates, per response), with the study's own
+  desirability limits and importances;
+- ``hartmann3``: the Hartmann 3-D function (minimise; global minimum -3.86278), noise-free;
+- ``rosenbrock3``: the Rosenbrock function on [-2, 2]^3 (minimise; minimum 0 at (1, 1, 1)),
+  noise-free.
+
+For each seed both ways are simulated: the Box-Behnken study (17 runs, 5 centre points,
+quadratic fit, the desirability optimum) and the adaptive study (``design: {type: adaptive,
+budget: 17}``, an 8-run Latin hypercube, then one run at a time, batch size 1, until the
+stopping rule or the budget). A study's optimum is judged by the *true* overall
+desirability at its recommended setting. "Runs to 1 %" is the first number of runs after
+which the adaptive recommendation's true D is within 1 % of the true optimum's D*; the
+Box-Behnken reaches it at 17 runs or never.
+
+    .venv/bin/python -m bench.adaptive [--seeds 50] [--problems reference,hartmann3,...]
+                                       [--out bench/results/adaptive.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
+
+from solver import pipeline
+from solver.adaptive import Observation, decide
+from solver.adaptive.loop import Cache
+from solver.backends.surrogate import SurrogateBackend
+from solver.data import read_results
+from solver.data.results import ResultsTable
+from solver.design import build_design
+from solver.design.coding import to_actual
+from solver.optimize.constraints import to_coded_constraints
+from solver.optimize.models import ResponseModels
+from solver.optimize.search import desirability_search
+from solver.optimize.surrogate import IntervalKind
+from solver.rsm.pure_error import pure_error
+from solver.study import load_study, study_from_mapping
+from solver.study.schema import Study
+
+ROOT = Path(__file__).resolve().parent.parent
+BUDGET = 17
+WITHIN = 0.01
+
+Truth = Callable[[NDArray[np.float64]], NDArray[np.float64]]  # coded (n, k) -> (n, responses)
+
+
+@dataclass(frozen=True)
+class Problem:
+    name: str
+    study: Study  # a Box-Behnken study (the comparison), with the responses' goals
+    truth: Truth
+    noise_sd: tuple[float, ...]
+
+
+class _TruthModel:
+    """A noiseless truth as a Surrogate, to find D* and judge recommendations."""
+
+    def __init__(self, name: str, column: int, truth: Truth):
+        self.name, self._col, self._truth = name, column, truth
+
+    def predict(self, x_coded: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(self._truth(np.atleast_2d(x_coded))[:, self._col], dtype=float)
+
+    def interval(self, x_coded: NDArray[np.float64], *, kind: IntervalKind = "prediction",
+                 confidence: float = 0.95, m: int = 1
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        y = self.predict(x_coded)
+        return y, y
+
+
+def _truth_models(p: Problem) -> ResponseModels:
+    sur = [_TruthModel(r.name, i, p.truth) for i, r in enumerate(p.study.responses)]
+    return ResponseModels.from_study(p.study, sur, {})
+
+
+def true_d(p: Problem, coded: NDArray[np.float64]) -> float:
+    m = _truth_models(p)
+    return float(m.overall_d(m.predict(np.atleast_2d(coded)))[0])
+
+
+def true_optimum(p: Problem) -> float:
+    cons = to_coded_constraints(p.study.optimizer.constraints, p.study.factors)
+    found = desirability_search(_truth_models(p), cons, starts=60, seed=0, top=1)
+    return float(found.solutions[0].desirability)
+
+
+def _reference() -> Problem:
+    study = load_study(ROOT / "examples" / "reference_study.yaml")
+    table = read_results(ROOT / "examples" / "reference_bbd_results.csv", study)
+    doc = study.model_dump(mode="json", exclude_unset=True)
+    doc["simulation"] = {"backend": "surrogate",
+                         "results_csv": str(ROOT / "examples" / "reference_bbd_results.csv")}
+    backend = SurrogateBackend.from_study(study_from_mapping(doc))
+    names = [f.name for f in study.factors]
+
+    def truth(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        act = to_actual(x, study.factors)
+        rows = [backend.predict(dict(zip(names, a.tolist(), strict=True))) for a in act]
+        return np.array([[row[r.name] for r in study.responses] for row in rows])
+
+    sds = []
+    for r in study.responses:
+        pe = pure_error(table.coded, table.responses[r.name])
+        sds.append(math.sqrt(pe.mean_sq))
+    return Problem("reference", study, truth, tuple(sds))
+
+
+def _function_study(name: str, low: float, high: float, lower: float, upper: float) -> Study:
+    return study_from_mapping({
+        "name": name,
+        "factors": [{"name": f"x{i + 1}", "low": low, "high": high} for i in range(3)],
+        "design": {"type": "box_behnken", "center_points": 5, "seed": 1},
+        "responses": [{"name": "f", "goal": "minimize", "lower": lower, "upper": upper}],
+        "model": {"order": "quadratic"},
+    })
+
+
+_H_A = np.array([[3.0, 10, 30], [0.1, 10, 35], [3.0, 10, 30], [0.1, 10, 35]])
+_H_P = 1e-4 * np.array([[3689, 1170, 2673], [4699, 4387, 7470], [1091, 8732, 5547],
+                        [381, 5743, 8828]])
+_H_C = np.array([1.0, 1.2, 3.0, 3.2])
+
+
+def hartmann3(u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Hartmann 3-D on [0, 1]^3 (Dixon & Szego 1978): minimum -3.86278 at
+    (0.114614, 0.555649, 0.852547)."""
+    inner = np.sum(_H_A[None, :, :] * (u[:, None, :] - _H_P[None, :, :]) ** 2, axis=2)
+    return np.asarray(-np.sum(_H_C[None, :] * np.exp(-inner), axis=1), dtype=float)
+
+
+def rosenbrock(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.asarray(np.sum(100.0 * (v[:, 1:] - v[:, :-1] ** 2) ** 2
+                             + (1.0 - v[:, :-1]) ** 2, axis=1), dtype=float)
+
+
+def _hartmann() -> Problem:
+    study = _function_study("hartmann3", 0.0, 1.0, -3.86278, 0.0)
+    return Problem("hartmann3", study,
+                   lambda x: hartmann3((np.atleast_2d(x) + 1.0) / 2.0)[:, None], (0.0,))
+
+
+def _rosenbrock() -> Problem:
+    study = _function_study("rosenbrock3", -2.0, 2.0, 0.0, 400.0)
+    return Problem("rosenbrock3", study, lambda x: rosenbrock(2.0 * np.atleast_2d(x))[:, None],
+                   (0.0,))
+
+
+PROBLEMS: dict[str, Callable[[], Problem]] = {
+    "reference": _reference, "hartmann3": _hartmann, "rosenbrock3": _rosenbrock,
+}
+
+
+def _observe(p: Problem, x: NDArray[np.float64], rng: np.random.Generator
+             ) -> NDArray[np.float64]:
+    y = p.truth(np.atleast_2d(x))
+    return np.asarray(y + rng.normal(0.0, 1.0, y.shape) * np.array(p.noise_sd), dtype=float)
+
+
+def run_bbd(p: Problem, seed: int) -> float:
+    """True D at the Box-Behnken study's optimum (17 noisy runs, quadratic fit)."""
+    rng = np.random.default_rng(10_000 + seed)
+    design = build_design(p.study)
+    y = _observe(p, design.coded, rng)
+    table = ResultsTable([str(i + 1) for i in range(design.n_runs)], design.actual,
+                         design.coded, {r.name: y[:, i] for i, r in enumerate(p.study.responses)})
+    study = p.study.model_copy(update={"model": p.study.model.model_copy(
+        update={"order": p.study.model.order.__class__("quadratic")})})
+    analysis = pipeline.analyze(study, table)
+    opt = pipeline.optimize(study, table, analysis)["optimum"]
+    coded = np.array([opt["factors_coded"][f.name] for f in study.factors])
+    return true_d(p, coded)
+
+
+def adaptive_study(p: Problem, seed: int, batch: int = 1) -> Study:
+    doc = p.study.model_dump(mode="json", exclude_unset=True)
+    doc["design"] = {"type": "adaptive", "budget": BUDGET, "seed": seed,
+                     "max_batch": batch}
+    return study_from_mapping(doc)
+
+
+def run_adaptive(p: Problem, seed: int, d_star: float, batch: int = 1) -> dict[str, Any]:
+    study = adaptive_study(p, seed, batch)
+    rng = np.random.default_rng(20_000 + seed)
+    x0 = build_design(study).coded
+    y0 = _observe(p, x0, rng)
+    names = [r.name for r in study.responses]
+    obs = [Observation(tuple(x), dict(zip(names, y.tolist(), strict=True)), 0)
+           for x, y in zip(x0, y0, strict=True)]
+    cache: Cache = {}
+    trace: list[tuple[int, float]] = []
+    b = 0
+    while True:
+        dec = decide(study, obs, spent=len(obs), free=batch, cache=cache)
+        assert dec.optimum is not None
+        trace.append((len(obs), true_d(p, dec.optimum.coded)))
+        if dec.action == "stop":
+            break
+        b += 1
+        ys = _observe(p, dec.points, rng)
+        obs += [Observation(tuple(x), dict(zip(names, y.tolist(), strict=True)), b)
+                for x, y in zip(dec.points, ys, strict=True)]
+    reached = next((n for n, d in trace if d >= (1 - WITHIN) * d_star), None)
+    return {"runs": len(obs), "reason": dec.reason, "final_true_d": trace[-1][1],
+            "runs_to_1pct": reached, "trace": trace}
+
+
+def bench(problems: list[str], seeds: int) -> dict[str, Any]:
+    out: dict[str, Any] = {"budget": BUDGET, "within": WITHIN, "seeds": seeds, "problems": {}}
+    for name in problems:
+        p = PROBLEMS[name]()
+        d_star = true_optimum(p)
+        rows = []
+        t0, c0 = time.perf_counter(), time.process_time()
+        for seed in range(seeds):
+            d_bbd = run_bbd(p, seed)
+            ad = run_adaptive(p, seed, d_star)
+            rows.append({"seed": seed, "bbd_true_d": d_bbd,
+                         "bbd_within_1pct": d_bbd >= (1 - WITHIN) * d_star, **ad})
+        reached = [r["runs_to_1pct"] for r in rows if r["runs_to_1pct"] is not None]
+        needed = [r["runs_to_1pct"] if r["runs_to_1pct"] is not None else math.inf
+                  for r in rows]
+        out["problems"][name] = {
+            "d_star": d_star, "noise_sd": list(p.noise_sd),
+            "adaptive_median_runs_to_1pct": statistics.median(needed),
+            "adaptive_reached_1pct": len(reached),
+            "adaptive_median_runs_used": statistics.median(r["runs"] for r in rows),
+            "adaptive_stopped_stable": sum(r["reason"] == "stable" for r in rows),
+            "bbd_reached_1pct": sum(r["bbd_within_1pct"] for r in rows),
+            "adaptive_at_least_as_good": sum(r["final_true_d"] >= r["bbd_true_d"] for r in rows),
+            "median_true_d_adaptive": statistics.median(r["final_true_d"] for r in rows),
+            "median_true_d_bbd": statistics.median(r["bbd_true_d"] for r in rows),
+            "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+            "rows": rows,
+        }
+    return out
+
+
+def _table(doc: dict[str, Any]) -> str:
+    lines = [f"{'problem':<12} {'D*':>7} {'seeds':>5} {'AD runs->1%':>11} {'AD reach':>8} "
+             f"{'AD used':>7} {'stable':>6} {'BBD reach':>9} {'AD>=BBD':>7} "
+             f"{'med D AD':>8} {'med D BBD':>9} {'cpu s':>6}"]
+    n = doc["seeds"]
+    for name, r in doc["problems"].items():
+        med = r["adaptive_median_runs_to_1pct"]
+        lines.append(
+            f"{name:<12} {r['d_star']:>7.4f} {n:>5d} "
+            f"{'>' + str(BUDGET) if med == math.inf else f'{med:g}':>11} "
+            f"{r['adaptive_reached_1pct']:>8d} {r['adaptive_median_runs_used']:>7g} "
+            f"{r['adaptive_stopped_stable']:>6d} {r['bbd_reached_1pct']:>9d} "
+            f"{r['adaptive_at_least_as_good']:>7d} {r['median_true_d_adaptive']:>8.4f} "
+            f"{r['median_true_d_bbd']:>9.4f} {r['cpu_s']:>6.0f}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=50)
+    ap.add_argument("--problems", default=",".join(PROBLEMS))
+    ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "adaptive.json")
+    args = ap.parse_args(argv)
+    problems = [p.strip() for p in args.problems.split(",") if p.strip()]
+    unknown = sorted(set(problems) - set(PROBLEMS))
+    if unknown:
+        ap.error(f"unknown problems {unknown}; one of {sorted(PROBLEMS)}")
+    with threadpool_limits(limits=1, user_api="blas"):
+        doc = bench(problems, args.seeds)
+    print(_table(doc))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    clean = json.loads(json.dumps(doc, default=float).replace("Infinity", "null"))
+    args.out.write_text(json.dumps(clean, indent=1) + "\n", encoding="utf-8")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
