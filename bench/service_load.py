@@ -7,6 +7,8 @@ studies, then lets ``--clients`` asyncio clients (httpx, one connection each, 12
 loop for ``--seconds`` over a mix of requests: GET a study, list studies, list a study's
 runs, preview a document, create a study. Each request has a 10 s timeout; a timeout or a
 5xx counts as an error, a 503 with Retry-After as a refusal (SQLite may shed load that way).
+The API process's CPU time per request is reported too: on a shared machine it says what
+the API costs when the wall-clock figures mostly say how busy the machine was.
 Prints a table and writes JSON (``--out``). Usage: python -m bench.service_load
 """
 
@@ -129,6 +131,12 @@ async def _client(
                 errors.append(f"{kind}: {r.status_code}")
 
 
+def _cpu_s(pid: int) -> float:
+    """CPU seconds (user + system) a process has used, from /proc."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def _pct(values: list[float], q: float) -> float | None:
     if not values:
         return None
@@ -177,6 +185,7 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
             statuses: dict[str, dict[int, int]] = defaultdict(dict)
             errors: list[str] = []
             t0 = time.monotonic()
+            cpu0 = _cpu_s(procs[0].pid)
 
             async def all_clients() -> None:
                 stop_at = time.monotonic() + seconds
@@ -187,6 +196,7 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
 
             asyncio.run(all_clients())
             wall = time.monotonic() - t0
+            api_cpu = _cpu_s(procs[0].pid) - cpu0
             with httpx.Client(base_url=base, headers={"X-API-Key": key}, timeout=30) as c:
                 running = sum(
                     1 for sid in studies
@@ -214,6 +224,8 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
         "studies_running_at_end": running,
         "requests": total,
         "requests_per_s": round(total / wall, 1),
+        "api_cpu_s": round(api_cpu, 2),
+        "api_cpu_ms_per_request": round(1000 * api_cpu / max(total, 1), 2),
         "get_p50_ms": _ms(_pct(gets, 0.5)),
         "get_p99_ms": _ms(_pct(gets, 0.99)),
         "errors": len(errors),
@@ -237,6 +249,7 @@ def _table(results: list[dict[str, Any]]) -> str:
             f"{res['database']:<11}{'ALL':<14}{res['requests']:>7}  {res['requests_per_s']} "
             f"req/s, GET p50 {res['get_p50_ms']} ms p99 {res['get_p99_ms']} ms, "
             f"errors {res['errors']}, 503 {res['refused_503']}, "
+            f"API CPU {res['api_cpu_ms_per_request']} ms/request, "
             f"studies running at end {res['studies_running_at_end']}"
         )
     return "\n".join(lines)

@@ -74,16 +74,18 @@ def enqueue_runs(
     """Send one simulation task per (run id, run no); returns how many were sent."""
     _, soft, hard = time_limits(settings, document)
     sent = 0
-    for run_id, run_no in runs:
-        app.send_task(
-            SIMULATE_TASK,
-            args=[run_id],
-            task_id=run_task_id(settings.queue_prefix, study_id, run_no),
-            queue=settings.simulation_queue,
-            soft_time_limit=soft,
-            time_limit=hard,
-        )
-        sent += 1
+    with app.producer_or_acquire() as producer:  # one connection for the whole study
+        for run_id, run_no in runs:
+            app.send_task(
+                SIMULATE_TASK,
+                args=[run_id],
+                task_id=run_task_id(settings.queue_prefix, study_id, run_no),
+                queue=settings.simulation_queue,
+                soft_time_limit=soft,
+                time_limit=hard,
+                producer=producer,
+            )
+            sent += 1
     return sent
 
 
