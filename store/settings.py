@@ -45,9 +45,9 @@ class Settings(BaseSettings):
     cancel_poll_s: float = Field(default=0.5, gt=0)
     max_upload_bytes: int = Field(default=1 << 20, gt=0, description="request body limit")
     max_runs_per_study: int = Field(default=2000, ge=1)
-    liggghts_binary: str = "liggghts"
     require_solver: bool = Field(
-        default=True, description="readiness fails when the LIGGGHTS binary is missing"
+        default=True, description="readiness fails when the LIGGGHTS binary is missing "
+        "(DEMDOE_LIGGGHTS, or the cached build of scripts/build_liggghts.sh)"
     )
     beat_interval_s: float = Field(default=15.0, gt=0)
     sweep_grace_s: float = Field(

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import shutil
 from typing import Any
 
 import redis
@@ -47,14 +45,23 @@ def _check_redis(settings: Settings) -> dict[str, Any]:
 
 
 def _check_solver(settings: Settings) -> dict[str, Any]:
-    name = settings.liggghts_binary
-    path = name if os.sep in name else shutil.which(name)
-    found = bool(path) and os.path.isfile(str(path)) and os.access(str(path), os.X_OK)
+    """The binary the runs will use, found as the runs find it (``DEMDOE_LIGGGHTS`` or the
+    cached build for the current sources: :func:`solver.dem.binary.liggghts_binary`)."""
+    from solver.dem.binary import liggghts_binary
+    from solver.errors import SimulationError
+
+    try:
+        path: str | None = str(liggghts_binary())
+        error = None
+    except SimulationError as err:
+        path, error = None, err.one_line()
+    found = path is not None
     return {
         "ok": found or not settings.require_solver,
         "found": found,
-        "path": path if found else None,
+        "path": path,
         "required": settings.require_solver,
+        **({"error": error} if error else {}),
     }
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import pytest
+
 from tests.service.conftest import Service
 from tests.service.helpers import EXAMPLES, surrogate_document
 
@@ -229,7 +231,9 @@ def test_openapi_publishes_the_study_schema(svc: Service) -> None:
         assert path in spec["paths"]
 
 
-def test_health_and_readiness(svc: Service, tmp_path: Any) -> None:
+def test_health_and_readiness(
+    svc: Service, tmp_path: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
     assert svc.client.get("/health").json() == {"status": "ok"}
     r = svc.client.get("/ready")
     assert r.status_code == 200, r.text
@@ -239,19 +243,19 @@ def test_health_and_readiness(svc: Service, tmp_path: Any) -> None:
 
     from api.app import create_app
 
-    strict = svc.settings.model_copy(
-        update={"require_solver": True, "liggghts_binary": str(tmp_path / "no-such-liggghts")}
-    )
+    # the binary is found as the runs find it: DEMDOE_LIGGGHTS, else the cached build
+    strict = svc.settings.model_copy(update={"require_solver": True})
+    monkeypatch.setenv("DEMDOE_LIGGGHTS", str(tmp_path / "no-such-liggghts"))
     with TestClient(create_app(strict, migrate=False)) as c:
         r = c.get("/ready")
         assert r.status_code == 503 and r.json()["solver"]["ok"] is False
     fake = tmp_path / "liggghts"
     fake.write_text("#!/bin/sh\nexit 0\n")
     fake.chmod(0o755)
-    with TestClient(
-        create_app(strict.model_copy(update={"liggghts_binary": str(fake)}), migrate=False)
-    ) as c:
-        assert c.get("/ready").status_code == 200
+    monkeypatch.setenv("DEMDOE_LIGGGHTS", str(fake))
+    with TestClient(create_app(strict, migrate=False)) as c:
+        r = c.get("/ready")
+        assert r.status_code == 200 and r.json()["solver"]["path"] == str(fake)
     no_redis = svc.settings.model_copy(update={"redis_url": "redis://127.0.0.1:1/0"})
     with TestClient(create_app(no_redis, migrate=False)) as c:
         r = c.get("/ready")
