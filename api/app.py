@@ -10,7 +10,7 @@ from typing import Any
 
 from fastapi import FastAPI
 
-from api import errors, openapi
+from api import errors, openapi, writegate
 from api.limits import BodySizeLimit
 from api.options import AllowOptions
 from api.quotas import StreamSlots
@@ -40,6 +40,8 @@ def create_app(settings: Settings | None = None, *, migrate: bool = True) -> Fas
         app.include_router(module.router)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
     app.add_middleware(AllowOptions, router=app.router)
+    slots = settings.max_concurrent_writes or writegate.default_slots(settings.database_url)
+    app.add_middleware(writegate.WriteGate, slots=slots, wait_s=settings.write_wait_s)
 
     def openapi_document() -> dict[str, Any]:
         return openapi.build(app)

@@ -79,6 +79,12 @@ class Settings(BaseSettings):
         default=1 << 30, gt=0, description="largest run directory files.zip sends"
     )
     api_docs: bool = Field(default=True, description="serve /docs and /redoc")
+    max_concurrent_writes: int | None = Field(
+        default=None, ge=1, description="writing requests at once (default: 4 on SQLite, 16)"
+    )
+    write_wait_s: float = Field(
+        default=5.0, gt=0, description="how long a writing request waits for a slot (then 503)"
+    )
 
     @model_validator(mode="after")
     def _visibility_above_hard_limit(self) -> Self:

@@ -130,3 +130,58 @@ def test_files_zip_is_streamed_and_capped(svc: Service, tmp_path: Path) -> None:
     r = client.get(f"/studies/{sid}/runs/1/files.zip", headers=h)
     assert r.status_code == 413 and r.json()["detail"]["field"] == "files.zip"
     client.close()
+
+
+def test_writes_past_the_slots_are_503_while_reads_go_on(
+    services: Any, tmp_path: Path
+) -> None:
+    """SQLite locked by another writer: the writing request in the slot waits, the next one
+    is 503 with Retry-After after DEMDOE_WRITE_WAIT_S, reads are answered meanwhile."""
+    import sqlite3
+
+    svc: Service = services("sqlite")
+    settings = make_settings(
+        svc.settings.database_url, tmp_path / "runs", svc.settings.queue_prefix,
+        max_concurrent_writes=1, write_wait_s=0.5,
+    )
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    srv = uvicorn.Server(uvicorn.Config(create_app(settings, migrate=False), host="127.0.0.1",
+                                        port=port, log_level="warning"))
+    thread = threading.Thread(target=srv.run, daemon=True)
+    thread.start()
+    wait_for(lambda: srv.started, 20, "uvicorn")
+    url, h = f"http://127.0.0.1:{port}", svc.headers("alice")
+    lock = sqlite3.connect(svc.settings.database_url.removeprefix("sqlite:///"),
+                           isolation_level=None)
+    try:
+        sid = httpx.post(f"{url}/studies", json=surrogate_document(), headers=h).json()["id"]
+        lock.execute("BEGIN IMMEDIATE")  # another process writing for a long time
+        results: dict[str, httpx.Response] = {}
+
+        def create() -> None:
+            results["first"] = httpx.post(
+                f"{url}/studies", json=surrogate_document(), headers=h, timeout=60
+            )
+
+        first = threading.Thread(target=create)
+        first.start()
+        time.sleep(0.5)  # the first create holds the only slot, waiting for the lock
+        t0 = time.monotonic()
+        r = httpx.post(f"{url}/studies", json=surrogate_document(), headers=h, timeout=30)
+        assert r.status_code == 503, r.text
+        assert r.headers["retry-after"] and r.json()["detail"]["field"] == "database"
+        assert time.monotonic() - t0 < 5
+        t0 = time.monotonic()
+        assert httpx.get(f"{url}/studies/{sid}", headers=h, timeout=30).status_code == 200
+        assert time.monotonic() - t0 < 5
+        lock.execute("ROLLBACK")
+        first.join(timeout=60)
+        assert results["first"].status_code == 201, results["first"].text
+    finally:
+        if lock.in_transaction:
+            lock.execute("ROLLBACK")
+        lock.close()
+        srv.should_exit = True
+        thread.join(timeout=20)
