@@ -3,9 +3,9 @@
 A writing request holds a thread of the pool while it waits for the database: on SQLite
 only one transaction writes at a time, and 64 clients creating studies filled the pool
 with requests waiting for the lock, so reads queued behind them and clients timed out.
-Requests that may write (every method but GET, HEAD and OPTIONS) take one of a few slots;
-one that cannot get a slot within ``DEMDOE_WRITE_WAIT_S`` is answered 503 with
-``Retry-After`` at once, and reads keep the rest of the pool.
+Requests that may write (every method but GET, HEAD and OPTIONS; a preview does not) take
+one of a few slots; one that cannot get a slot within ``DEMDOE_WRITE_WAIT_S`` is answered
+503 with ``Retry-After`` at once, and reads keep the rest of the pool.
 """
 
 from __future__ import annotations
@@ -18,6 +18,8 @@ from starlette.types import ASGIApp, Receive, Scope, Send
 from api.errors import BUSY_RETRY_S, error_body
 
 READS = ("GET", "HEAD", "OPTIONS")
+NON_WRITING_POSTS = ("/studies/preview",)
+"""POSTs that store nothing (a preview only validates and designs): no slot needed."""
 
 
 def default_slots(database_url: str) -> int:
@@ -33,7 +35,11 @@ class WriteGate:
         self._slots = asyncio.Semaphore(slots)
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http" or scope["method"] in READS:
+        if (
+            scope["type"] != "http"
+            or scope["method"] in READS
+            or scope.get("path") in NON_WRITING_POSTS
+        ):
             await self.app(scope, receive, send)
             return
         try:
