@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from functools import wraps
+from pathlib import Path
 from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
@@ -73,3 +74,23 @@ def analyze_and_optimize(study: Study, table: ResultsTable) -> dict[str, Any]:
     """The JSON contract of ``demdoe optimize --json``: the analysis plus the optimum."""
     analysis = analyze(study, table)
     return {**analysis_document(study, analysis), **optimize(study, table, analysis)}
+
+
+def write_report(
+    path: Path,
+    study: Study,
+    table: ResultsTable,
+    analysis: StudyAnalysis,
+    doc: dict[str, Any],
+    optimum: dict[str, Any] | None,
+) -> Path:
+    """The HTML report of an analysis, with the overall desirability's maps: the one report
+    the CLI, the workers (the service's report) and the API's users all get."""
+    from solver.optimize.desirability import overall_desirability_function
+    from solver.report import render_report
+
+    models = {m.name: m for m in analysis.models()}
+    desirability = overall_desirability_function(
+        study, analysis.models(), observed_ranges(study, table)
+    )
+    return render_report(study, doc, models, optimum, path, desirability=desirability)

@@ -21,7 +21,6 @@ from solver import pipeline
 from solver.backends import get_backend
 from solver.data.results import ResultsTable
 from solver.errors import DemdoeError
-from solver.report import render_report
 from solver.study import Study, study_from_mapping
 from store import runs as run_store
 from store.db import session_scope
@@ -139,8 +138,7 @@ def _analyse_and_report(study: Study, table: ResultsTable, report: Path) -> dict
     optimum = pipeline.optimize(study, table, analysis)
     doc = {**pipeline.analysis_document(study, analysis), **optimum}
     try:
-        models = {m.name: m for m in analysis.models()}
-        render_report(study, doc, models, optimum, report)
+        pipeline.write_report(report, study, table, analysis, doc, optimum)
     except Exception:
         log.exception("the HTML report of %s failed", report.parent.name)
     return doc

@@ -156,14 +156,8 @@ def write_report(
     path: Path, study: Any, analysis: Any, doc: dict[str, Any], opt: Any, table: Any
 ) -> None:
     from solver import pipeline
-    from solver.optimize.desirability import overall_desirability_function
-    from solver.report import render_report
 
-    models = {m.name: m for m in analysis.models()}
-    desirability = overall_desirability_function(
-        study, analysis.models(), pipeline.observed_ranges(study, table)
-    )
-    render_report(study, doc, models, opt, path, desirability=desirability)
+    pipeline.write_report(path, study, table, analysis, doc, opt)
     sys.stderr.write(f"wrote report {path}\n")
 
 
