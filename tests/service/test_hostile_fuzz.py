@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import collections
 import contextlib
+from pathlib import Path
 from typing import Any
 
 import pytest
+import redis
 import schemathesis
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis.errors import Unsatisfiable
@@ -24,9 +26,10 @@ from schemathesis.specs.openapi.checks import (
     status_code_conformance,
 )
 
+from api.app import create_app
 from store.db import session_scope
 from store.keys import create_key
-from tests.service.conftest import Service
+from tests.service.conftest import Service, make_settings
 
 EXAMPLES = 30
 """Examples per operation, generation mode and key/no key (about 2,600 requests a database)."""
@@ -64,10 +67,16 @@ def _fuzz(headers: dict[str, str], mode: Any, op: Any,
 
 
 @pytest.mark.slow
-def test_fuzzed_requests_never_get_a_5xx_or_an_answer_off_the_schema(svc: Service) -> None:
+def test_fuzzed_requests_never_get_a_5xx_or_an_answer_off_the_schema(
+    svc: Service, tmp_path: Path, redis_client: redis.Redis
+) -> None:
     with session_scope(svc.settings.database_url) as s:
         key = create_key(s, f"fuzz-{svc.name}", "user")
-    app = svc.client.app
+    # queues of its own: a study the fuzzer manages to create is never run by a worker
+    settings = make_settings(
+        svc.settings.database_url, tmp_path / "runs", f"{svc.settings.queue_prefix}-fuzz"
+    )
+    app = create_app(settings, migrate=False)
     schema = schemathesis.openapi.from_asgi("/openapi.json", app)
     statuses: collections.Counter[int] = collections.Counter()
     failures: list[str] = []
@@ -77,6 +86,7 @@ def test_fuzzed_requests_never_get_a_5xx_or_an_answer_off_the_schema(svc: Servic
         for mode in MODES:
             for headers in ({"X-API-Key": key}, {}):
                 _fuzz(headers, mode, op, statuses, failures)
+    redis_client.delete(settings.simulation_queue, settings.analysis_queue)
     total = sum(statuses.values())
     print(f"{svc.name}: {total} requests, statuses {dict(sorted(statuses.items()))}")
     assert not failures, "\n\n".join(failures[:10])
