@@ -132,9 +132,18 @@ async def _client(
 
 
 def _cpu_s(pid: int) -> float:
-    """CPU seconds (user + system) a process has used, from /proc."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    """CPU seconds (user + system) a process and its children (uvicorn's workers) have
+    used, from /proc."""
+    total = 0.0
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            _, rest = stat.read_text().rsplit(")", 1)
+        except OSError:
+            continue
+        fields = rest.split()
+        if stat.parent.name == str(pid) or fields[1] == str(pid):
+            total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    return total
 
 
 def _pct(values: list[float], q: float) -> float | None:
@@ -145,7 +154,7 @@ def _pct(values: list[float], q: float) -> float | None:
 
 
 def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: int,
-            tmp: Path) -> dict[str, Any]:
+            tmp: Path, api_workers: int = 1) -> dict[str, Any]:
     with _database(kind, tmp) as url:
         upgrade(url)
         with session_scope(url) as s:
@@ -158,8 +167,8 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
         port = _free_port()
         base = f"http://127.0.0.1:{port}"
         procs = [
-            _start(["api.cli", "serve", "--port", str(port), "--log-level", "warning"], env,
-                   tmp / f"api-{kind}.log"),
+            _start(["api.cli", "serve", "--port", str(port), "--log-level", "warning",
+                    "--workers", str(api_workers)], env, tmp / f"api-{kind}.log"),
             _start(["worker.cli", "worker", "--queues", "simulation", "--concurrency", "2",
                     "--name", f"{prefix}-sim", "--loglevel", "WARNING"], env,
                    tmp / f"sim-{kind}.log"),
@@ -220,6 +229,7 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
     return {
         "database": kind,
         "clients": clients,
+        "api_workers": api_workers,
         "seconds": round(wall, 1),
         "studies_running_at_end": running,
         "requests": total,
@@ -262,13 +272,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--studies", type=int, default=20)
     p.add_argument("--cost", type=float, default=2.0, help="seconds per surrogate run")
     p.add_argument("--databases", default="postgresql,sqlite")
+    p.add_argument("--api-workers", type=int, default=1, help="uvicorn worker processes")
     p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "service_load.json")
     args = p.parse_args(argv)
     results = []
     with tempfile.TemporaryDirectory(prefix="demdoe-load-") as tmp:
         for kind in args.databases.split(","):
             results.append(run_one(kind, args.clients, args.seconds, args.cost, args.studies,
-                                   Path(tmp)))
+                                   Path(tmp), args.api_workers))
     print(_table(results))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     doc = {"command": "python -m bench.service_load " + " ".join(argv or sys.argv[1:]),
