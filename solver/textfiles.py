@@ -45,3 +45,22 @@ def csv_table(text: str, field: str) -> tuple[list[str], list[dict[str, str]]]:
             f"not a readable CSV table (line {reader.line_num}): {err}", field=field
         ) from None
     return header, rows
+
+
+def log_tail(path: str | Path, lines: int = 50, max_chars: int = 8000) -> str:
+    """The last ``lines`` lines of a log (at most ``max_chars`` characters), read from its
+    end, so a solver log of gigabytes costs one seek; a missing file is ``""``.
+
+    The one tail of a log for every error that carries one (LIGGGHTS, the run's process,
+    the worker's process group).
+    """
+    try:
+        with Path(path).open("rb") as fh:
+            fh.seek(0, 2)
+            size = fh.tell()
+            fh.seek(max(0, size - 4 * max_chars))
+            data = fh.read()
+    except OSError:
+        return ""
+    text = data.decode("utf-8", errors="replace")
+    return "\n".join(text.splitlines()[-lines:])[-max_chars:]

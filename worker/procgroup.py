@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from solver.errors import SimulationError
+from solver.textfiles import log_tail
 
 PR_SET_PDEATHSIG = 1
 # The run directory belongs to the simulation (the DEM model writes its own result.json
@@ -92,14 +93,7 @@ def _child_main(job: Callable[[Path], dict[str, float]], run_dir: Path) -> int:
 
 
 def tail(path: Path, chars: int = 4000) -> str:
-    try:
-        with path.open("rb") as fh:
-            fh.seek(0, os.SEEK_END)
-            size = fh.tell()
-            fh.seek(max(0, size - chars))
-            return fh.read().decode("utf-8", errors="replace")
-    except OSError:
-        return ""
+    return log_tail(path, lines=200, max_chars=chars)
 
 
 def kill_group(pgid: int) -> None:

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from solver.dem.binary import liggghts_binary
 from solver.errors import SimulationError
+from solver.textfiles import log_tail
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
@@ -191,8 +192,7 @@ def _read(path: Path) -> str:
 
 def _tail(log_path: Path, screen_path: Path, n: int = TAIL_LINES) -> str:
     """Last lines of the log, or of the screen output when the log has nothing."""
-    text = _read(log_path) or _read(screen_path)
-    return "\n".join(text.splitlines()[-n:])
+    return log_tail(log_path, n) or log_tail(screen_path, n)
 
 
 def thermo_has_nan(log_text: str) -> bool:

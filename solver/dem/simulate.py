@@ -24,6 +24,7 @@ from solver.dem.model.spec import RunSpec
 from solver.dem.post.analyse import analyse, prune_dumps
 from solver.dem.runner import run_liggghts
 from solver.errors import SimulationError
+from solver.textfiles import log_tail
 
 SCHEMA = "demdoe.dem-run/1"
 RESULT_FILE = "result.json"
@@ -94,10 +95,7 @@ def _write(run_dir: Path, doc: dict[str, Any]) -> None:
 
 
 def _tail(log: Path, n: int = 50) -> str:
-    try:
-        return "\n".join(log.read_text(errors="replace").splitlines()[-n:])
-    except FileNotFoundError:
-        return ""
+    return log_tail(log, n)
 
 
 def simulate(spec: RunSpec, run_dir: Path, *, cancel: threading.Event | None = None,

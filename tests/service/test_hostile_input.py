@@ -201,3 +201,18 @@ def test_framework_errors_have_the_error_body(svc: Service) -> None:
     )
     assert 400 <= r.status_code < 500 and _is_error(r.json())
     _refused(svc.client.get("/studies/999999999", headers=h), 404)
+
+
+def test_one_log_tail_reads_the_end_of_a_big_log(tmp_path: Any) -> None:
+    from solver.textfiles import log_tail
+
+    log = tmp_path / "log.liggghts"
+    with log.open("w") as fh:
+        for i in range(200_000):
+            fh.write(f"step {i} \u00e9nergie\n")
+    tail = log_tail(log, lines=3)
+    assert tail.splitlines() == [f"step {i} \u00e9nergie" for i in (199_997, 199_998, 199_999)]
+    assert len(log_tail(log, lines=10_000, max_chars=500)) <= 500
+    assert log_tail(tmp_path / "missing.log") == ""
+    log.write_bytes(b"ok\n\xff\xfe broken\n")
+    assert log_tail(log).splitlines()[-1].endswith("broken")
