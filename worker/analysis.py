@@ -6,14 +6,15 @@ which runs are missing rather than silently fitting fewer points.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from typing import Any
 
 from solver.data.results import ResultsTable, results_from_rows
+from solver.rsm.jsonable import json_safe
 from solver.study import Study
 from store.states import RunState
 from store.tables import Run
+
+__all__ = ["json_safe", "results_table"]
 
 
 def results_table(study: Study, runs: Sequence[Run]) -> ResultsTable:
@@ -31,16 +32,3 @@ def results_table(study: Study, runs: Sequence[Run]) -> ResultsTable:
             row[r.results_column] = "" if value is None else repr(float(value))
         rows.append(row)
     return results_from_rows(header, rows, study, source="service")
-
-
-def json_safe(value: Any) -> Any:
-    """NaN and infinities become ``None``: JSON (and PostgreSQL's json type) has no NaN."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [json_safe(v) for v in value]
-    if hasattr(value, "tolist"):  # numpy scalars and arrays
-        return json_safe(value.tolist())
-    return value

@@ -23,8 +23,11 @@ def num(value: Any) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def plain(value: Any) -> Any:
-    """Recursively turn numpy and dataclass values into JSON-ready Python values."""
+def plain(value: Any, *, strict: bool = True) -> Any:
+    """Recursively turn numpy and dataclass values into JSON-ready Python values.
+
+    ``strict``: a value of any other type is an error; otherwise it is kept as it is.
+    """
     if value is None or isinstance(value, str | bool):
         return value
     if isinstance(value, np.bool_):
@@ -34,14 +37,24 @@ def plain(value: Any) -> Any:
     if isinstance(value, float | np.floating):
         return num(value)
     if isinstance(value, np.ndarray):
-        return [plain(v) for v in value.tolist()]
+        return [plain(v, strict=strict) for v in value.tolist()]
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        return {f.name: plain(getattr(value, f.name), strict=strict)
+                for f in dataclasses.fields(value)}
     if isinstance(value, Mapping):
-        return {str(k): plain(v) for k, v in value.items()}
-    if isinstance(value, Iterable):
-        return [plain(v) for v in value]
-    raise TypeError(f"cannot convert {type(value).__name__} to JSON")
+        return {str(k): plain(v, strict=strict) for k, v in value.items()}
+    if isinstance(value, list | tuple) or (strict and isinstance(value, Iterable)):
+        return [plain(v, strict=strict) for v in value]
+    if strict:
+        raise TypeError(f"cannot convert {type(value).__name__} to JSON")
+    return value
+
+
+def json_safe(value: Any) -> Any:
+    """:func:`plain` that keeps values of other types: NaN and infinities become ``None``
+    (JSON, and PostgreSQL's json type, have no NaN). The one JSON cleaner of the project:
+    the analysis contract, the service's stored results, the calibration's figures."""
+    return plain(value, strict=False)
 
 
 def rows_as_dicts(rows: Iterable[Any]) -> list[dict[str, Any]]:

@@ -216,3 +216,25 @@ def test_one_log_tail_reads_the_end_of_a_big_log(tmp_path: Any) -> None:
     assert log_tail(tmp_path / "missing.log") == ""
     log.write_bytes(b"ok\n\xff\xfe broken\n")
     assert log_tail(log).splitlines()[-1].endswith("broken")
+
+
+def test_one_json_cleaner_for_the_contract_the_service_and_calibration() -> None:
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    from solver.dem.calibration.results import VirtualTestResult
+    from solver.rsm.jsonable import json_safe, plain
+    from worker.analysis import json_safe as worker_json_safe
+
+    assert worker_json_safe is json_safe
+    doc = {"a": float("nan"), "b": [np.float64(np.inf), (1, np.int64(2))], "c": np.array([1.5])}
+    assert json_safe(doc) == {"a": None, "b": [None, [1, 2]], "c": [1.5]}
+    assert json_safe({"p": Path("x")}) == {"p": Path("x")}  # kept, not an error
+    with pytest.raises(TypeError):
+        plain({"p": Path("x")})  # the analysis contract stays strict
+    result = VirtualTestResult("bending", "smoke", {"k_n_m": float("nan")}, [[0.0, 1.0]],
+                               details={"fit": {"r2": float("-inf")}})
+    text = json.dumps(result.as_dict(), allow_nan=False)
+    assert json.loads(text)["k_n_m"] is None and json.loads(text)["details"]["fit"]["r2"] is None

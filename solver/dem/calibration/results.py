@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import csv
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from solver.rsm.jsonable import json_safe
 
 
 @dataclass(frozen=True)
@@ -25,20 +26,9 @@ class VirtualTestResult:
     def as_dict(self) -> dict[str, Any]:
         """The JSON document: figures at the top level, then curve, details, notes, files."""
         return {"test": self.test, "fidelity": self.fidelity, "status": "completed",
-                **_finite(self.figures), "curve": self.curve,
-                "details": _finite(self.details), "notes": list(self.notes),
+                **json_safe(self.figures), "curve": self.curve,
+                "details": json_safe(self.details), "notes": list(self.notes),
                 "files": dict(self.files)}
-
-
-def _finite(doc: Any) -> Any:
-    """NaN and inf have no JSON spelling: they become null."""
-    if isinstance(doc, dict):
-        return {k: _finite(v) for k, v in doc.items()}
-    if isinstance(doc, list | tuple):
-        return [_finite(v) for v in doc]
-    if isinstance(doc, float) and not math.isfinite(doc):
-        return None
-    return doc
 
 
 def write_csv(path: Path, header: Sequence[str], rows: Sequence[Sequence[float]]) -> Path:
