@@ -7,6 +7,8 @@ studies, then lets ``--clients`` asyncio clients (httpx, one connection each, 12
 loop for ``--seconds`` over a mix of requests: GET a study, list studies, list a study's
 runs, preview a document, create a study. Each request has a 10 s timeout; a timeout or a
 5xx counts as an error, a 503 with Retry-After as a refusal (SQLite may shed load that way).
+The API process's CPU time per request is reported too: on a shared machine it says what
+the API costs when the wall-clock figures mostly say how busy the machine was.
 Prints a table and writes JSON (``--out``). Usage: python -m bench.service_load
 """
 
@@ -129,6 +131,21 @@ async def _client(
                 errors.append(f"{kind}: {r.status_code}")
 
 
+def _cpu_s(pid: int) -> float:
+    """CPU seconds (user + system) a process and its children (uvicorn's workers) have
+    used, from /proc."""
+    total = 0.0
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            _, rest = stat.read_text().rsplit(")", 1)
+        except OSError:
+            continue
+        fields = rest.split()
+        if stat.parent.name == str(pid) or fields[1] == str(pid):
+            total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    return total
+
+
 def _pct(values: list[float], q: float) -> float | None:
     if not values:
         return None
@@ -137,7 +154,7 @@ def _pct(values: list[float], q: float) -> float | None:
 
 
 def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: int,
-            tmp: Path) -> dict[str, Any]:
+            tmp: Path, api_workers: int = 1) -> dict[str, Any]:
     with _database(kind, tmp) as url:
         upgrade(url)
         with session_scope(url) as s:
@@ -150,8 +167,8 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
         port = _free_port()
         base = f"http://127.0.0.1:{port}"
         procs = [
-            _start(["api.cli", "serve", "--port", str(port), "--log-level", "warning"], env,
-                   tmp / f"api-{kind}.log"),
+            _start(["api.cli", "serve", "--port", str(port), "--log-level", "warning",
+                    "--workers", str(api_workers)], env, tmp / f"api-{kind}.log"),
             _start(["worker.cli", "worker", "--queues", "simulation", "--concurrency", "2",
                     "--name", f"{prefix}-sim", "--loglevel", "WARNING"], env,
                    tmp / f"sim-{kind}.log"),
@@ -177,6 +194,7 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
             statuses: dict[str, dict[int, int]] = defaultdict(dict)
             errors: list[str] = []
             t0 = time.monotonic()
+            cpu0 = _cpu_s(procs[0].pid)
 
             async def all_clients() -> None:
                 stop_at = time.monotonic() + seconds
@@ -187,6 +205,7 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
 
             asyncio.run(all_clients())
             wall = time.monotonic() - t0
+            api_cpu = _cpu_s(procs[0].pid) - cpu0
             with httpx.Client(base_url=base, headers={"X-API-Key": key}, timeout=30) as c:
                 running = sum(
                     1 for sid in studies
@@ -210,10 +229,13 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
     return {
         "database": kind,
         "clients": clients,
+        "api_workers": api_workers,
         "seconds": round(wall, 1),
         "studies_running_at_end": running,
         "requests": total,
         "requests_per_s": round(total / wall, 1),
+        "api_cpu_s": round(api_cpu, 2),
+        "api_cpu_ms_per_request": round(1000 * api_cpu / max(total, 1), 2),
         "get_p50_ms": _ms(_pct(gets, 0.5)),
         "get_p99_ms": _ms(_pct(gets, 0.99)),
         "errors": len(errors),
@@ -237,6 +259,7 @@ def _table(results: list[dict[str, Any]]) -> str:
             f"{res['database']:<11}{'ALL':<14}{res['requests']:>7}  {res['requests_per_s']} "
             f"req/s, GET p50 {res['get_p50_ms']} ms p99 {res['get_p99_ms']} ms, "
             f"errors {res['errors']}, 503 {res['refused_503']}, "
+            f"API CPU {res['api_cpu_ms_per_request']} ms/request, "
             f"studies running at end {res['studies_running_at_end']}"
         )
     return "\n".join(lines)
@@ -249,13 +272,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--studies", type=int, default=20)
     p.add_argument("--cost", type=float, default=2.0, help="seconds per surrogate run")
     p.add_argument("--databases", default="postgresql,sqlite")
+    p.add_argument("--api-workers", type=int, default=1, help="uvicorn worker processes")
     p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "service_load.json")
     args = p.parse_args(argv)
     results = []
     with tempfile.TemporaryDirectory(prefix="demdoe-load-") as tmp:
         for kind in args.databases.split(","):
             results.append(run_one(kind, args.clients, args.seconds, args.cost, args.studies,
-                                   Path(tmp)))
+                                   Path(tmp), args.api_workers))
     print(_table(results))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     doc = {"command": "python -m bench.service_load " + " ".join(argv or sys.argv[1:]),

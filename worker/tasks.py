@@ -25,7 +25,6 @@ from solver import pipeline
 from solver.backends import get_backend
 from solver.data.results import ResultsTable
 from solver.errors import DemdoeError
-from solver.report import render_report
 from solver.study import Study, study_from_mapping
 from store import discrepancies
 from store import runs as run_store
@@ -260,8 +259,8 @@ def _analyse_and_report(study: Study, table: ResultsTable, report: Path,
     optimum = pipeline.optimize(study, table, analysis)
     doc = {**pipeline.analysis_document(study, analysis), **optimum}
     try:
-        models = {m.name: m for m in analysis.models()}
-        render_report(study, doc, models, optimum, report, discrepancy=discrepancy)
+        pipeline.write_report(report, study, table, analysis, doc, optimum,
+                              discrepancy=discrepancy)
     except Exception:
         log.exception("the HTML report of %s failed", report.parent.name)
     return doc

@@ -201,3 +201,40 @@ def test_framework_errors_have_the_error_body(svc: Service) -> None:
     )
     assert 400 <= r.status_code < 500 and _is_error(r.json())
     _refused(svc.client.get("/studies/999999999", headers=h), 404)
+
+
+def test_one_log_tail_reads_the_end_of_a_big_log(tmp_path: Any) -> None:
+    from solver.textfiles import log_tail
+
+    log = tmp_path / "log.liggghts"
+    with log.open("w") as fh:
+        for i in range(200_000):
+            fh.write(f"step {i} \u00e9nergie\n")
+    tail = log_tail(log, lines=3)
+    assert tail.splitlines() == [f"step {i} \u00e9nergie" for i in (199_997, 199_998, 199_999)]
+    assert len(log_tail(log, lines=10_000, max_chars=500)) <= 500
+    assert log_tail(tmp_path / "missing.log") == ""
+    log.write_bytes(b"ok\n\xff\xfe broken\n")
+    assert log_tail(log).splitlines()[-1].endswith("broken")
+
+
+def test_one_json_cleaner_for_the_contract_the_service_and_calibration() -> None:
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    from solver.dem.calibration.results import VirtualTestResult
+    from solver.rsm.jsonable import json_safe, plain
+    from worker.analysis import json_safe as worker_json_safe
+
+    assert worker_json_safe is json_safe
+    doc = {"a": float("nan"), "b": [np.float64(np.inf), (1, np.int64(2))], "c": np.array([1.5])}
+    assert json_safe(doc) == {"a": None, "b": [None, [1, 2]], "c": [1.5]}
+    assert json_safe({"p": Path("x")}) == {"p": Path("x")}  # kept, not an error
+    with pytest.raises(TypeError):
+        plain({"p": Path("x")})  # the analysis contract stays strict
+    result = VirtualTestResult("bending", "smoke", {"k_n_m": float("nan")}, [[0.0, 1.0]],
+                               details={"fit": {"r2": float("-inf")}})
+    text = json.dumps(result.as_dict(), allow_nan=False)
+    assert json.loads(text)["k_n_m"] is None and json.loads(text)["details"]["fit"]["r2"] is None
