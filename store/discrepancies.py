@@ -8,6 +8,7 @@ delivery that holds it (``running``) stores the result. The API sends the task b
 
 from __future__ import annotations
 
+from datetime import datetime
 from typing import Any
 
 from celery import Celery
@@ -54,6 +55,30 @@ def finish(session: Session, discrepancy_id: int, *, result: dict[str, Any] | No
         Discrepancy.id == discrepancy_id, Discrepancy.state == "running").values(
         state="done" if error is None else "failed", result=result, error=error,
         finished_at=utcnow()))
+    return isinstance(res, CursorResult) and res.rowcount == 1
+
+
+def waiting_before(session: Session, queued_before: datetime, running_before: datetime
+                   ) -> list[tuple[int, datetime | None]]:
+    """(id, started_at) of investigations the sweeper must look at: queued since before
+    ``queued_before``, or running since before ``running_before`` (a task holds its message
+    unacknowledged while it runs, so a running one with no live message lost its holder)."""
+    rows = session.execute(select(Discrepancy.id, Discrepancy.started_at).where(
+        ((Discrepancy.state == "queued") & (Discrepancy.created_at < queued_before))
+        | ((Discrepancy.state == "running") & (Discrepancy.started_at < running_before)))
+        .order_by(Discrepancy.id)).all()
+    return [(int(i), t) for i, t in rows]
+
+
+def requeue(session: Session, discrepancy_id: int, started_at: datetime | None) -> bool:
+    """``running -> queued`` when it is still the start the sweeper saw (no other delivery
+    took it since), so the message sent next can claim it; True for a queued one too."""
+    if started_at is None:
+        return session.scalar(select(Discrepancy.state).where(
+            Discrepancy.id == discrepancy_id)) == "queued"
+    res = session.execute(update(Discrepancy).where(
+        Discrepancy.id == discrepancy_id, Discrepancy.state == "running",
+        Discrepancy.started_at == started_at).values(state="queued", started_at=None))
     return isinstance(res, CursorResult) and res.rowcount == 1
 
 

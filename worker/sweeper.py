@@ -30,6 +30,7 @@ import redis
 from celery import Celery
 
 from solver.errors import DemdoeError
+from store import discrepancies as investigations
 from store import runs as run_store
 from store import sweep as waiting
 from store.db import session_scope
@@ -54,6 +55,7 @@ class Swept:
     analyses: list[int] = field(default_factory=list)
     requeued: list[tuple[int, int]] = field(default_factory=list)  # lease expired, sent again
     abandoned: list[tuple[int, int]] = field(default_factory=list)  # lease expired, attempts spent
+    discrepancies: list[int] = field(default_factory=list)  # investigations sent again
 
 
 def expire_leases(app: Celery, settings: Settings, now: datetime) -> Swept:
@@ -141,7 +143,9 @@ def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept
     with session_scope(settings.database_url, readonly=True) as session:
         runs = waiting.queued_runs_before(session, cutoff)
         analyses = waiting.analysing_before(session, cutoff)
-    if not runs and not analyses:
+        stuck = investigations.waiting_before(
+            session, cutoff, now - timedelta(seconds=settings.lease_s))
+    if not runs and not analyses and not stuck:
         return swept
     client = redis.Redis.from_url(settings.redis_url)
     try:
@@ -170,4 +174,21 @@ def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept
             enqueue_analysis(app, settings, study_id)
             swept.analyses.append(study_id)
             log.warning("study %s: re-sent its analysis, stuck in analysing", study_id)
+    resend_investigations(app, settings, stuck, live, swept)
     return swept
+
+
+def resend_investigations(app: Celery, settings: Settings,
+                          stuck: list[tuple[int, datetime | None]], live: set[str],
+                          swept: Swept) -> None:
+    """Investigations with no live message: a running one (its worker died, and the
+    redelivery found it taken) goes back to queued first, so the new message can claim it."""
+    for did, started_at in stuck:
+        if investigations.task_id(settings.queue_prefix, did) in live:
+            continue
+        with session_scope(settings.database_url) as session:
+            if not investigations.requeue(session, did, started_at):
+                continue  # finished or taken meanwhile
+        investigations.enqueue(app, settings, did)
+        swept.discrepancies.append(did)
+        log.warning("discrepancy %s: re-sent, it had no message", did)
