@@ -1,6 +1,6 @@
 // The page side of bench/frontend.py: first contentful paint, the studies list filled, and
 // frame times while scrolling it to the end. Prints one JSON line.
-import { mkdtempSync } from "node:fs";
+import { mkdtempSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 import { chromium } from "playwright-core";
@@ -34,11 +34,17 @@ try {
   await page2.getByText(`${N} of ${N} studies`).waitFor({ timeout: 120_000 });
   const listReady = Date.now() - t0;
   const rows = await page2.locator(".scroller tbody tr:not([aria-hidden])").count();
+  // BENCH_PROFILE=FILE: a CPU profile of the scroll (open it in Chromium's DevTools)
+  const cdp = process.env.BENCH_PROFILE ? await context.newCDPSession(page2) : null;
+  if (cdp) {
+    await cdp.send("Profiler.enable");
+    await cdp.send("Profiler.start");
+  }
   const frames = await page2.evaluate(async () => {
     const el = document.querySelector(".scroller");
     const times = [];
     let last = performance.now();
-    while (el.scrollTop + el.clientHeight < el.scrollHeight - 1) {
+    for (let i = 0; i < 5000 && el.scrollTop + el.clientHeight < el.scrollHeight - 1; i++) {
       el.scrollTop += 300;
       await new Promise((r) => requestAnimationFrame(r));
       const now = performance.now();
@@ -47,6 +53,10 @@ try {
     }
     return times;
   });
+  if (cdp) {
+    const { profile } = await cdp.send("Profiler.stop");
+    writeFileSync(process.env.BENCH_PROFILE, JSON.stringify(profile));
+  }
   // the same number of frames with nothing to do: what the machine gives an idle page
   const idle = await page2.evaluate(async (n) => {
     const times = [];
