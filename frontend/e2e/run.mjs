@@ -244,6 +244,19 @@ try {
   await page.getByRole("cell", { name: "nightly e2e" }).waitFor();
   await visit("schedules");
 
+  // --- a lost connection: a banner, then back to normal --------------------------------------
+  // the API stops answering (every request refused, as when its process is gone)
+  const refuse = (route) => route.abort("connectionrefused");
+  await page.route(/\/(studies|schedules)(\/|\?|$)/, refuse);
+  await page.getByRole("link", { name: "Studies" }).click();
+  await page.getByText("The connection to the API is lost").waitFor({ timeout: 15_000 });
+  await shot("connection-lost");
+  await page.unroute(/\/(studies|schedules)(\/|\?|$)/, refuse);
+  await page.getByText("The connection to the API is lost").waitFor({ state: "hidden", timeout: 30_000 });
+  await page.getByRole("link", { name: "Schedules" }).click();
+  await page.getByRole("cell", { name: "nightly e2e" }).waitFor();
+  log("a lost connection shows a banner; it goes when the API answers again");
+
   // --- copy as CSV, sign out ------------------------------------------------------------------
   await page.getByRole("button", { name: "Copy as CSV" }).click();
   const clip = await page.evaluate(() => navigator.clipboard.readText());

@@ -22,6 +22,14 @@ const queryClient = new QueryClient({
   },
 });
 
+// A query that fails while it is still retrying raises the banner at once (onError above
+// comes only after the last retry); the next answer lowers it.
+queryClient.getQueryCache().subscribe((event) => {
+  if (event.type !== "updated") return;
+  if (event.action.type === "failed") setLost(isNetworkError(event.action.error));
+  if (event.action.type === "success") setLost(false);
+});
+
 createRoot(document.getElementById("root")!).render(
   <StrictMode>
     <QueryClientProvider client={queryClient}>

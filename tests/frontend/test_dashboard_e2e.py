@@ -100,5 +100,6 @@ def test_dashboard_end_to_end(server: tuple[str, str, dict[str, str]], node: str
     assert r.returncode == 0, f"{r.stdout[-4000:]}\n{r.stderr[-4000:]}"
     pages = {p.stem for p in SHOTS.glob("*.png")}
     for page in ("signin", "signin-wrong-key", "studies", "new-study", "study-runs", "analysis",
-                 "surfaces", "optimum", "optimum-moved", "measurements", "schedules"):
+                 "surfaces", "optimum", "optimum-moved", "measurements", "schedules",
+                 "connection-lost"):
         assert page in pages, f"no screenshot of {page}: {sorted(pages)}"
