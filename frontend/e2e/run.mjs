@@ -200,6 +200,15 @@ try {
   await page.mouse.move(box.x + box.width / 2 + 120, box.y + box.height / 2 + 40, { steps: 8 });
   await page.mouse.up();
   log("surface turned by dragging");
+  // the prediction and its 95 % interval at the cursor, on the contour
+  const contour = await page.locator(".plot").nth(1).locator(".nsewdrag").first().boundingBox();
+  await page.mouse.move(contour.x + contour.width * 0.4, contour.y + contour.height * 0.6);
+  const hoverPi = page.locator(".hoverlayer").getByText(/95% PI/).first();
+  await hoverPi.waitFor({ timeout: 10_000 });
+  const piText = await hoverPi.textContent();
+  const [lo, hi] = (/95% PI (\S+) to (\S+)/.exec(piText) ?? []).slice(1).map(Number);
+  check(Number.isFinite(lo) && Number.isFinite(hi) && hi > lo, `hover interval: ${piText}`);
+  log(`hover at the cursor: ${piText}`);
   await page.waitForTimeout(500);
   await visit("surfaces");
 

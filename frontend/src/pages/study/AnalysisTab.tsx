@@ -57,7 +57,9 @@ function AnalysisView({ doc }: { doc: AnalysisDoc }) {
   const r = doc.responses[name] ?? doc.responses[names[0]];
   return (
     <section>
-      <ResponsePicker id="analysis-response" names={names} value={r.response} onChange={setName} />
+      <div className="row">
+        <ResponsePicker id="analysis-response" names={names} value={r.response} onChange={setName} />
+      </div>
       <ResponseView r={r} />
     </section>
   );

@@ -4,7 +4,8 @@ import { useMemo, useState } from "react";
 import type { StudyOut } from "../../api/client";
 import { num } from "../../format";
 import type { AnalysisDoc, FactorDoc } from "../../model/analysis";
-import { grid, modelOf, toActual } from "../../model/surface";
+import { intervalModel } from "../../model/intervals";
+import { grid, modelOf, toActual, toCoded } from "../../model/surface";
 import { Plot } from "../../plots/Plot";
 import { AnalysisState, ResponsePicker } from "./AnalysisTab";
 import { useRuns } from "./RunsTab";
@@ -36,18 +37,35 @@ function Surfaces({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
     const px = pts.map((p) => p.factors[fx.name]);
     const py = pts.map((p) => p.factors[fy.name]);
     const pz = pts.map((p) => p.result![r.response]);
-    const hover = `${fx.name} %{x:.4g}<br>${fy.name} %{y:.4g}<br>${r.response} %{z:.4g}<extra>predicted</extra>`;
+    // the 95 % prediction interval at every grid point, from the runs the fit used (their
+    // factors coded as the analysis codes them); none when a run is missing
+    let pi: [number, number][][] | null = null;
+    let piNote = "";
+    try {
+      const coded = new Map((runs.data ?? []).map((run) => [String(run.run_no), Object.fromEntries(factors.map((f) => [f.name, toCoded(f, run.factors[f.name])]))]));
+      const im = intervalModel(r, factors, coded);
+      pi = xs.map((cy) => xs.map((cx) => {
+        const at = im.at({ ...fixed, [fx.name]: cx, [fy.name]: cy });
+        return [at.low, at.high] as [number, number];
+      }));
+    } catch (e) {
+      pi = null;
+      piNote = `No prediction interval at the cursor: ${(e as Error).message}.`;
+    }
+    const piText = pi ? "<br>95% PI %{customdata[0]:.4g} to %{customdata[1]:.4g}" : "";
+    const hover = `${fx.name} %{x:.4g}<br>${fy.name} %{y:.4g}<br>${r.response} %{z:.4g}${piText}<extra>predicted</extra>`;
     const unit = (f: FactorDoc) => `${f.name}${f.unit ? ` (${f.unit})` : ""}`;
     return {
       surface: [
-        { type: "surface", x: ax, y: ay, z, colorscale: "Viridis", hovertemplate: hover, colorbar: { title: { text: r.response } } },
+        { type: "surface", x: ax, y: ay, z, customdata: pi ?? undefined, colorscale: "Viridis", hovertemplate: hover, colorbar: { title: { text: r.response } } },
         { type: "scatter3d", mode: "markers", x: px, y: py, z: pz, marker: { size: 4, color: "#a4161a" }, name: "design points", hovertemplate: `measured %{z:.4g}<extra>run</extra>` },
       ],
       surfaceLayout: { title: { text: `${r.response}: surface` }, scene: { xaxis: { title: { text: unit(fx) } }, yaxis: { title: { text: unit(fy) } }, zaxis: { title: { text: r.response } } }, showlegend: false },
       contour: [
-        { type: "contour", x: ax, y: ay, z, colorscale: "Viridis", contours: { showlabels: true }, hovertemplate: hover },
+        { type: "contour", x: ax, y: ay, z, customdata: pi ?? undefined, colorscale: "Viridis", contours: { showlabels: true }, hovertemplate: hover },
         { type: "scatter", mode: "markers", x: px, y: py, marker: { color: "#a4161a", size: 8, symbol: "circle-open" }, name: "design points", hoverinfo: "skip" },
       ],
+      piNote,
       contourLayout: { title: { text: `${r.response}: contour` }, xaxis: { title: { text: unit(fx) } }, yaxis: { title: { text: unit(fy) } }, showlegend: false },
     };
   }, [r, factors, fx, fy, fixed, runs.data]);
@@ -87,6 +105,7 @@ function Surfaces({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
           ))}
       </div>
       {x === y && <p className="error" role="alert">Choose two different factors.</p>}
+      {figure?.piNote && <p className="muted">{figure.piNote}</p>}
       {figure && (
         <div className="plots">
           <Plot label={`${r.response} response surface over ${x} and ${y}`} data={figure.surface} layout={figure.surfaceLayout} height={460} />
