@@ -215,6 +215,8 @@ try {
   // --- optimum: change a goal, see it move -------------------------------------------------
   await page.getByRole("link", { name: "Optimum" }).click();
   const before = await optimumFactors();
+  await page.getByRole("heading", { name: "Desirability contour" }).waitFor();
+  await page.locator(".plot .main-svg").first().waitFor({ timeout: 30_000 });
   await visit("optimum");
   await page.locator("#crit-0-goal").selectOption("minimize");
   await page.getByRole("button", { name: "Re-optimise with these criteria" }).click();

@@ -89,15 +89,21 @@ def test_dashboard_end_to_end(server: tuple[str, str, dict[str, str]], node: str
     if SHOTS.exists():
         shutil.rmtree(SHOTS)
     SHOTS.mkdir(parents=True)
-    r = subprocess.run(
-        [node, "e2e/run.mjs"],
-        cwd=FRONTEND,
-        env={**env, "E2E_URL": url, "E2E_KEY": key, "E2E_SHOTS": str(SHOTS),
-             "E2E_CHROMIUM": chromium},
-        capture_output=True, text=True, timeout=240,
-    )
-    print(r.stdout)
-    assert r.returncode == 0, f"{r.stdout[-4000:]}\n{r.stderr[-4000:]}"
+    # the run's log goes to a file, so a run stopped by the timeout still shows how far it got
+    log = SHOTS / "run.log"
+    with log.open("w") as out:
+        try:
+            r = subprocess.run(
+                [node, "e2e/run.mjs"],
+                cwd=FRONTEND,
+                env={**env, "E2E_URL": url, "E2E_KEY": key, "E2E_SHOTS": str(SHOTS),
+                     "E2E_CHROMIUM": chromium},
+                stdout=out, stderr=subprocess.STDOUT, timeout=420,
+            )
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"the browser run took over 420 s:\n{log.read_text()[-4000:]}")
+    print(log.read_text())
+    assert r.returncode == 0, log.read_text()[-6000:]
     pages = {p.stem for p in SHOTS.glob("*.png")}
     for page in ("signin", "signin-wrong-key", "studies", "new-study", "study-runs", "analysis",
                  "surfaces", "optimum", "optimum-moved", "measurements", "schedules",

@@ -8,7 +8,9 @@ import { useStudyActions } from "../../api/studies";
 import { type Column, DataTable } from "../../components/DataTable";
 import { ErrorText } from "../../components/ErrorText";
 import { num } from "../../format";
-import type { AnalysisDoc, Solution } from "../../model/analysis";
+import type { AnalysisDoc, FactorDoc, Solution } from "../../model/analysis";
+import { individual, overall } from "../../model/desirability";
+import { grid, modelOf, toActual } from "../../model/surface";
 import { GOALS } from "../../model/studyForm";
 import { Plot } from "../../plots/Plot";
 import { navigate } from "../../router";
@@ -57,6 +59,34 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
       layout: { title: { text: "Pareto front (click a point)" }, xaxis: { title: { text: a } }, yaxis: { title: { text: b } } },
     };
   }, [doc, opt, names]);
+
+  // D over two factors, the others at the optimum, for the criteria as edited
+  const factors = (study.document.factors ?? []) as FactorDoc[];
+  const [dx, setDx] = useState(factors[0]?.name);
+  const [dy, setDy] = useState(factors[1]?.name);
+  const dmap = useMemo(() => {
+    const fx = factors.find((f) => f.name === dx);
+    const fy = factors.find((f) => f.name === dy);
+    if (!opt || !fx || !fy || fx === fy) return null;
+    const models = criteria.map((c) => (doc.responses[c.name] ? modelOf(doc.responses[c.name], factors) : null));
+    const observed = criteria.map((c) => {
+      const ys = (doc.responses[c.name]?.diagnostics ?? []).map((d) => d.actual);
+      return [Math.min(...ys), Math.max(...ys)] as [number, number];
+    });
+    const imp = criteria.map((c) => c.importance ?? 3);
+    const D = {
+      predict: (x: Record<string, number>) =>
+        overall(criteria.map((c, i) => (models[i] ? individual(models[i]!.predict(x), c, observed[i]) : null)), imp),
+    };
+    const { xs, z } = grid(D, fx.name, fy.name, opt.factors_coded, 41);
+    return {
+      data: [
+        { type: "contour", x: xs.map((c) => toActual(fx, c)), y: xs.map((c) => toActual(fy, c)), z, zmin: 0, zmax: 1, colorscale: "Viridis", contours: { showlabels: true }, hovertemplate: `${fx.name} %{x:.4g}<br>${fy.name} %{y:.4g}<br>D %{z:.3f}<extra></extra>` },
+        { type: "scatter", mode: "markers", x: [opt.factors[fx.name]], y: [opt.factors[fy.name]], marker: { color: "#a4161a", size: 14, symbol: "star" }, name: "optimum", hoverinfo: "skip" },
+      ],
+      layout: { title: { text: "Desirability (criteria as edited below)" }, xaxis: { title: { text: fx.name } }, yaxis: { title: { text: fy.name } }, showlegend: false },
+    };
+  }, [criteria, doc, opt, factors, dx, dy]);
 
   const setField = (i: number, key: string, raw: string) => {
     setCriteria((c) => {
@@ -123,6 +153,22 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
               s={{ factors: doc.pareto[picked].factors, factors_coded: doc.pareto[picked].factors_coded, predictions: Object.fromEntries(Object.entries(doc.pareto[picked].predictions).map(([k, v]) => [k, { value: v, pi_low: null, pi_high: null, ci_low: null, ci_high: null, desirability: null }])) }}
             />
           )}
+        </>
+      )}
+      {dmap && (
+        <>
+          <h3>Desirability contour</h3>
+          <div className="row">
+            {[["d-x", "X axis", dx, setDx], ["d-y", "Y axis", dy, setDy]].map(([id, label, value, set]) => (
+              <div className="field" key={id as string}>
+                <label htmlFor={id as string}>{label as string}</label>
+                <select id={id as string} value={value as string} onChange={(e) => (set as (v: string) => void)(e.target.value)}>
+                  {factors.map((f) => <option key={f.name}>{f.name}</option>)}
+                </select>
+              </div>
+            ))}
+          </div>
+          <Plot label="Desirability contour over two factors, the others at the optimum" data={dmap.data} layout={dmap.layout} height={420} />
         </>
       )}
       <h2>Criteria</h2>
