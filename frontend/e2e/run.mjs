@@ -200,12 +200,23 @@ try {
   await page.mouse.move(box.x + box.width / 2 + 120, box.y + box.height / 2 + 40, { steps: 8 });
   await page.mouse.up();
   log("surface turned by dragging");
+  // the prediction and its 95 % interval at the cursor, on the contour
+  const contour = await page.locator(".plot").nth(1).locator(".nsewdrag").first().boundingBox();
+  await page.mouse.move(contour.x + contour.width * 0.4, contour.y + contour.height * 0.6);
+  const hoverPi = page.locator(".hoverlayer").getByText(/95% PI/).first();
+  await hoverPi.waitFor({ timeout: 10_000 });
+  const piText = await hoverPi.textContent();
+  const [lo, hi] = (/95% PI (\S+) to (\S+)/.exec(piText) ?? []).slice(1).map(Number);
+  check(Number.isFinite(lo) && Number.isFinite(hi) && hi > lo, `hover interval: ${piText}`);
+  log(`hover at the cursor: ${piText}`);
   await page.waitForTimeout(500);
   await visit("surfaces");
 
   // --- optimum: change a goal, see it move -------------------------------------------------
   await page.getByRole("link", { name: "Optimum" }).click();
   const before = await optimumFactors();
+  await page.getByRole("heading", { name: "Desirability contour" }).waitFor();
+  await page.locator(".plot .main-svg").first().waitFor({ timeout: 30_000 });
   await visit("optimum");
   await page.locator("#crit-0-goal").selectOption("minimize");
   await page.getByRole("button", { name: "Re-optimise with these criteria" }).click();
@@ -243,6 +254,19 @@ try {
   await page.getByRole("link", { name: "Schedules" }).click();
   await page.getByRole("cell", { name: "nightly e2e" }).waitFor();
   await visit("schedules");
+
+  // --- a lost connection: a banner, then back to normal --------------------------------------
+  // the API stops answering (every request refused, as when its process is gone)
+  const refuse = (route) => route.abort("connectionrefused");
+  await page.route(/\/(studies|schedules)(\/|\?|$)/, refuse);
+  await page.getByRole("link", { name: "Studies" }).click();
+  await page.getByText("The connection to the API is lost").waitFor({ timeout: 15_000 });
+  await shot("connection-lost");
+  await page.unroute(/\/(studies|schedules)(\/|\?|$)/, refuse);
+  await page.getByText("The connection to the API is lost").waitFor({ state: "hidden", timeout: 30_000 });
+  await page.getByRole("link", { name: "Schedules" }).click();
+  await page.getByRole("cell", { name: "nightly e2e" }).waitFor();
+  log("a lost connection shows a banner; it goes when the API answers again");
 
   // --- copy as CSV, sign out ------------------------------------------------------------------
   await page.getByRole("button", { name: "Copy as CSV" }).click();
