@@ -217,12 +217,16 @@ def abandon_running(
     session: Session,
     run_id: int,
     *,
+    worker: str,
     reason: str,
     max_failure_rate: float,
     min_failures_to_stop: int,
 ) -> Settled:
-    """Abandon a run whose holder was killed from outside (Celery's hard time limit): the
-    worker's main process knows the run, not the claim, so any running claim is ended."""
+    """Abandon a run whose holder was killed from outside (Celery's hard time limit).
+
+    The worker's main process knows the run and its own node name, not the claim token:
+    the run is ended only while a process of that node holds it, so a run the sweeper took
+    back (its lease ran out first) and another worker claimed is left alone."""
     owner = select(Run.study_id).where(Run.id == run_id).scalar_subquery()
     study = session.scalar(
         select(Study).where(Study.id == owner).with_for_update()
@@ -232,7 +236,7 @@ def abandon_running(
         return Settled.ignored
     res = session.execute(
         update(Run)
-        .where(Run.id == run_id, Run.state == RunState.running.value)
+        .where(Run.id == run_id, Run.state == RunState.running.value, Run.worker == worker[:200])
         .values(
             state=RunState.abandoned.value,
             finished_at=utcnow(),

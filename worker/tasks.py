@@ -16,7 +16,7 @@ from typing import Any
 
 from celery import Celery, Task
 from celery.exceptions import SoftTimeLimitExceeded, TimeLimitExceeded
-from celery.signals import task_failure
+from celery.signals import celeryd_init, task_failure
 from sqlalchemy import select
 from sqlalchemy.exc import DBAPIError, OperationalError, SQLAlchemyError
 from sqlalchemy.orm import Session
@@ -42,6 +42,12 @@ from worker.holder import Holder
 log = logging.getLogger("demdoe.worker")
 
 CLAIM_RETRIES = 10  # deliveries retried when the claim meets a database outage
+_NODE = [""]  # this worker's node name, set when the worker starts
+
+
+def _remember_node(sender: Any = None, **_: Any) -> None:
+    """The worker's node name (``--hostname``), the one its claims record."""
+    _NODE[0] = str(sender)
 
 
 def register(app: Celery, settings: Settings) -> None:
@@ -62,12 +68,18 @@ def register(app: Celery, settings: Settings) -> None:
 
     def on_hard_limit(sender: Any = None, exception: Any = None, args: Any = None,
                       **_: Any) -> None:
-        if isinstance(exception, TimeLimitExceeded) and args:
-            _abandon_after_hard_limit(app, settings, int(args[0]), exception)
+        if (
+            getattr(sender, "name", None) == SIMULATE_TASK
+            and isinstance(exception, TimeLimitExceeded)
+            and args
+        ):
+            _abandon_after_hard_limit(app, settings, int(args[0]), exception, _NODE[0])
 
     # Celery's hard time limit kills the pool process and acknowledges the message; the
-    # main process gets this signal, and ends the run (nothing else would).
-    task_failure.connect(on_hard_limit, sender=simulate_run, weak=False)
+    # main process gets this signal, and ends the run (nothing else would). Filtered by
+    # name: the task object here may be a proxy of the one the signal is sent with.
+    task_failure.connect(on_hard_limit, weak=False)
+    celeryd_init.connect(_remember_node, weak=False)
 
     @app.task(
         bind=True,
@@ -137,7 +149,7 @@ def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int
 
 
 def _abandon_after_hard_limit(
-    app: Celery, settings: Settings, run_id: int, exc: TimeLimitExceeded
+    app: Celery, settings: Settings, run_id: int, exc: TimeLimitExceeded, node: str
 ) -> None:
     reason = (
         f"Celery hard time limit ({exc.args[0] if exc.args else '?'} s) reached: the worker "
@@ -148,6 +160,7 @@ def _abandon_after_hard_limit(
             settled = run_store.abandon_running(
                 session,
                 run_id,
+                worker=node,
                 reason=reason,
                 max_failure_rate=settings.max_failure_rate,
                 min_failures_to_stop=settings.min_failures_to_stop,

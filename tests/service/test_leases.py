@@ -27,7 +27,7 @@ from api.app import create_app
 from solver.study import study_from_mapping
 from store import runs as run_store
 from store.db import session_scope
-from store.dispatch import client
+from store.dispatch import client, time_limits
 from store.keys import create_key
 from store.migrate import upgrade
 from store.rundirs import run_dir
@@ -42,7 +42,7 @@ from worker.tasks import _record
 
 pytestmark = pytest.mark.timeout(240)
 
-LEASE_S = 2.0
+LEASE_S = 5.0  # above the hard time limit of the hung-run test (1 + 2 x 1 s)
 BEAT_S = 0.5
 
 
@@ -84,7 +84,7 @@ def leased(
         url = f"postgresql+psycopg://postgres@127.0.0.1:5432/demdoe_test_{tag}"
     settings = make_settings(
         url, base / "runs", f"demdoe-test-{tag}", lease_s=LEASE_S, beat_interval_s=BEAT_S,
-        sweep_grace_s=30.0, max_retries=2,
+        sweep_grace_s=30.0, max_retries=2, soft_margin_s=1.0,
     )
     upgrade(url)
     with session_scope(url) as s:
@@ -206,6 +206,36 @@ def test_a_lease_that_expires_on_the_last_attempt_abandons_the_run(leased: Servi
     assert run.state == "abandoned" and "lease expired" in (run.reason or "")
     with session_scope(url) as s:
         assert run_store.cancel_study(s, sid)
+
+
+def test_a_run_killed_by_the_hard_time_limit_is_abandoned_with_the_reason(
+    leased: Service,
+) -> None:
+    svc = leased
+    _, _, hard = time_limits(svc.settings, surrogate_document(time_limit_s=1.0))
+    sid = _submit(svc, cost_s=30.0, time_limit_s=1.0)
+    directory = run_dir(svc.settings.runs_root, sid, 1)
+    info = wait_for(
+        lambda: (directory / PROCESS).is_file() and json.loads((directory / PROCESS).read_text()),
+        60,
+        "run 1 to start",
+    )
+    # The pool process hangs (stopped): it can neither stop the run at its own limit nor
+    # honour Celery's soft limit, so Celery's hard limit kills it.
+    os.kill(info["supervisor_pid"], signal.SIGSTOP)
+    stopped_at = time.monotonic()
+    run = wait_for(
+        lambda: (r := next(x for x in _runs(svc, sid) if x.run_no == 1)).state != "running"
+        and r,
+        hard + 20,
+        "the hung run to be ended",
+    )
+    assert run.state == "abandoned", (run.state, run.reason)
+    assert "hard time limit" in (run.reason or "")
+    assert time.monotonic() - stopped_at < hard + 10
+    wait_for(lambda: not group_alive(info["pgid"]), 10, "the run's process group to die")
+    assert svc.client.post(f"/studies/{sid}/cancel", headers=svc.headers("alice")).status_code \
+        == 200
 
 
 def test_a_killed_workers_run_is_queued_again_when_its_lease_expires(leased: Service) -> None:
