@@ -11,7 +11,7 @@ from typing import Any
 from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
-from api import errors
+from api import errors, outage
 from api.finite import FiniteNumbers
 from api.limits import BodySizeLimit
 from api.routes import events, health, results, runs, schedules, studies
@@ -38,6 +38,7 @@ def create_app(settings: Settings | None = None, *, migrate: bool = True) -> Fas
     app.state.settings = settings
     app.state.tasks = client(settings)
     errors.install(app)
+    outage.install(app)
     for module in (studies, runs, results, events, schedules, health):
         app.include_router(module.router)
     app.add_middleware(FiniteNumbers)  # inside the size limit: it buffers the body

@@ -12,6 +12,7 @@ import secrets
 from collections.abc import Iterable
 
 from celery import Celery
+from kombu.exceptions import OperationalError as KombuOperationalError
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
@@ -57,7 +58,23 @@ def client(settings: Settings) -> Celery:
     }
     app.conf.broker_connection_retry_on_startup = True
     app.conf.control_exchange = f"{settings.queue_prefix}.control"  # as the workers'
+    # A broker that does not answer fails a send within seconds (BrokerUnavailable below),
+    # instead of holding the request while kombu retries.
+    app.conf.broker_connection_timeout = 2.0
+    app.conf.task_publish_retry_policy = {
+        "max_retries": 2, "interval_start": 0, "interval_step": 0.2, "interval_max": 0.5
+    }
     return app
+
+
+class BrokerUnavailable(Exception):
+    """The study is stored (committed) but its runs could not be sent: the broker did not
+    answer. Not an error for the client: beat's sweeper sends the runs once the broker is
+    back (after ``sweep_grace_s``); the API answers 202."""
+
+    def __init__(self, study_id: int, cause: BaseException) -> None:
+        super().__init__(f"study {study_id} stored; its runs wait for the broker: {cause}")
+        self.study_id = study_id
 
 
 def time_limits(settings: Settings, document: dict[str, object]) -> tuple[float, float, float]:
@@ -132,7 +149,8 @@ def submit_study(
     ``session``, when given (an API request's), is committed here. The commit comes first so
     that a worker never receives a run it cannot find. A crash between the two leaves runs
     queued in the database without a message; beat's sweeper (``worker/sweeper.py``) sends
-    them after ``sweep_grace_s``.
+    them after ``sweep_grace_s``. A broker that does not answer is that case too:
+    :class:`BrokerUnavailable` says the study is stored and will be sent later.
     """
     # Everything that can refuse the study runs before the first write, on the document as
     # it will be stored (the stored JSON is what workers and the sweeper read back): an
@@ -160,5 +178,8 @@ def submit_study(
             )
         ]
         session.commit()
-    enqueue_runs(app, settings, study_id, runs, document, nonce=nonce)
+    try:
+        enqueue_runs(app, settings, study_id, runs, document, nonce=nonce)
+    except (KombuOperationalError, ConnectionError, OSError) as err:
+        raise BrokerUnavailable(study_id, err) from err
     return study_id

@@ -18,7 +18,7 @@ from solver.errors import DemdoeError
 from solver.study import study_from_mapping
 from store import schedules
 from store.db import session_scope
-from store.dispatch import submit_study
+from store.dispatch import BrokerUnavailable, submit_study
 from store.settings import Settings
 from store.tables import Schedule, utcnow
 from worker.sweeper import sweep
@@ -68,9 +68,14 @@ def _fire(app: Celery, settings: Settings, sched_id: int, now: datetime) -> int 
         sched.last_error = None
         # The study's name column is as long as the schedule's: keep the time, cut the name.
         name = f"{sched.name[: NAME_CHARS - len(local) - 1]} {local}"
-        return submit_study(
-            app, settings, sched.owner, study, schedule_id=sched_id, name=name, session=session
-        )
+        try:
+            return submit_study(
+                app, settings, sched.owner, study, schedule_id=sched_id, name=name,
+                session=session,
+            )
+        except BrokerUnavailable as err:  # stored: the sweeper sends it when Redis is back
+            log.warning("schedule %s: %s", sched_id, err)
+            return err.study_id
 
 
 def _mark_failed(

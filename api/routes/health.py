@@ -28,8 +28,8 @@ def _check_db(settings: Settings) -> dict[str, Any]:
         with engine_for(settings.database_url).connect() as conn:
             conn.execute(text("SELECT 1"))
         return {"ok": True}
-    except Exception as err:
-        return {"ok": False, "error": f"{type(err).__name__}: {str(err).splitlines()[0]}"}
+    except Exception as err:  # a short reason, no host or credentials from the URL
+        return {"ok": False, "error": f"{type(err).__name__}: the database does not answer"}
 
 
 def _check_redis(settings: Settings) -> dict[str, Any]:
@@ -43,7 +43,7 @@ def _check_redis(settings: Settings) -> dict[str, Any]:
             client.close()
         return {"ok": True}
     except Exception as err:
-        return {"ok": False, "error": f"{type(err).__name__}: {err}"}
+        return {"ok": False, "error": f"{type(err).__name__}: the broker does not answer"}
 
 
 def _check_solver(settings: Settings) -> dict[str, Any]:

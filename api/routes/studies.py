@@ -14,8 +14,9 @@ from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
 from api.schemas import CloneIn, PreviewOut, StudyOut, StudyPage
 from solver.backends import SurrogateBackend, get_backend
 from solver.design import build_design, runsheet_columns, runsheet_rows
+from solver.study import Study
 from store import runs as run_store
-from store.dispatch import enqueue_analysis, revoke_runs, submit_study
+from store.dispatch import BrokerUnavailable, enqueue_analysis, revoke_runs, submit_study
 from store.rundirs import study_dir
 from store.states import RunState, StudyState
 from store.studies import progress
@@ -43,9 +44,10 @@ def create_study(
     session: SessionDep,
     settings: SettingsDep,
     tasks: TasksDep,
+    response: Response,
 ) -> StudyOut:
     study = documents.parse(document, settings)
-    sid = submit_study(tasks, settings, who.owner, study, session=session)
+    sid = _submit(tasks, settings, who.owner, study, session, response)
     row = session.get(StudyRow, sid)
     assert row is not None
     return study_out(session, row)
@@ -141,13 +143,14 @@ def clone_study(
     session: SessionDep,
     settings: SettingsDep,
     tasks: TasksDep,
+    response: Response,
 ) -> StudyOut:
     row = owned_study(session, who, study_id)
     doc = documents.merge(row.document, body.changes)
     if body.name:
         doc["name"] = body.name
     study = documents.parse(doc, settings)
-    sid = submit_study(tasks, settings, who.owner, study, session=session)
+    sid = _submit(tasks, settings, who.owner, study, session, response)
     new = session.get(StudyRow, sid)
     assert new is not None
     return study_out(session, new)
@@ -169,6 +172,23 @@ def reanalyse(
     enqueue_analysis(tasks, settings, study_id)
     session.refresh(row)
     return study_out(session, row)
+
+
+def _submit(
+    tasks: TasksDep,
+    settings: SettingsDep,
+    owner: str,
+    study: Study,
+    session: SessionDep,
+    response: Response,
+) -> int:
+    """Store and send; when the broker is down the study is stored and answered 202: beat's
+    sweeper sends its runs once the broker is back (docs/service.md, Recovery)."""
+    try:
+        return submit_study(tasks, settings, owner, study, session=session)
+    except BrokerUnavailable as err:
+        response.status_code = status.HTTP_202_ACCEPTED
+        return err.study_id
 
 
 def _conflict(message: str) -> HTTPException:
