@@ -1,8 +1,9 @@
 """``demdoe serve``, ``demdoe up`` and ``demdoe apikey``: functions of argv returning an exit code.
 
 ``up`` is the single-machine service: a local Redis when none answers at DEMDOE_REDIS_URL,
-then the API, a simulation worker, an analysis worker and beat, as child processes that
-stop together. The worker is started as a process (``python -m worker.cli``), so the API
+then the API, a simulation worker, an analysis worker and beat, as child processes under a
+supervisor (``api/supervisor.py``) that restarts a part that died and stops all on
+request. The worker is started as a process (``python -m worker.cli``), so the API
 package still never imports the worker package.
 """
 
@@ -12,7 +13,6 @@ import argparse
 import os
 import shutil
 import signal
-import subprocess
 import sys
 import time
 from collections.abc import Sequence
@@ -21,6 +21,7 @@ from urllib.parse import urlparse
 import redis
 from pydantic import ValidationError
 
+from api.supervisor import Part, Supervisor
 from store.db import session_scope
 from store.keys import ROLES, create_key, revoke_key
 from store.migrate import upgrade
@@ -110,56 +111,38 @@ def up(argv: list[str]) -> int:
     settings = _settings()
     if settings is None:
         return 2
-    procs: list[subprocess.Popen[bytes]] = []
+    parts: list[Part] = []
     if not _redis_answers(settings.redis_url):
         binary = shutil.which("redis-server")
         u = urlparse(settings.redis_url)
         if binary is None or u.hostname not in ("127.0.0.1", "localhost"):
             sys.stderr.write(f"demdoe up: error: no Redis at {settings.redis_url}\n")
             return 1
-        procs.append(
-            subprocess.Popen(
-                [binary, "--bind", "127.0.0.1", "--port", str(u.port or 6379), "--save", "",
-                 "--appendonly", "no"]
-            )
-        )
+        parts.append(Part("redis", [binary, "--bind", "127.0.0.1", "--port",
+                                    str(u.port or 6379), "--save", "", "--appendonly", "no"]))
+    upgrade(settings.database_url)
+    py = sys.executable
+    conc = [] if args.concurrency is None else ["--concurrency", str(args.concurrency)]
+    env = os.environ.copy()
+    parts += [
+        Part("api", [py, "-m", "api.cli", "serve", "--host", args.host, "--port",
+                     str(args.port)], env),
+        Part("simulation worker", [py, "-m", "worker.cli", "worker", "--queues", "simulation",
+                                   *conc], env),
+        Part("analysis worker", [py, "-m", "worker.cli", "worker", "--queues", "analysis",
+                                 "--concurrency", "1"], env),
+        Part("beat", [py, "-m", "worker.cli", "beat"], env),
+    ]
+    supervisor = Supervisor(parts)
+    signal.signal(signal.SIGTERM, supervisor.stop)
+    signal.signal(signal.SIGINT, supervisor.stop)
+    if parts[0].name == "redis":  # the others start against a Redis that answers
+        supervisor.start(parts[0])
         for _ in range(50):
             if _redis_answers(settings.redis_url):
                 break
             time.sleep(0.1)
-    upgrade(settings.database_url)
-    py = sys.executable
-    conc = [] if args.concurrency is None else ["--concurrency", str(args.concurrency)]
-    commands = [
-        [py, "-m", "api.cli", "serve", "--host", args.host, "--port", str(args.port)],
-        [py, "-m", "worker.cli", "worker", "--queues", "simulation", *conc],
-        [py, "-m", "worker.cli", "worker", "--queues", "analysis", "--concurrency", "1"],
-        [py, "-m", "worker.cli", "beat"],
-    ]
-    procs += [subprocess.Popen(c, env=os.environ.copy()) for c in commands]
-    stopping = False
-
-    def _stop(*_: object) -> None:
-        nonlocal stopping
-        stopping = True
-
-    signal.signal(signal.SIGTERM, _stop)
-    signal.signal(signal.SIGINT, _stop)
-    code = 0
-    while not stopping:
-        if any(pr.poll() is not None for pr in procs):
-            code = 1  # one part died: take the others down rather than half-run
-            break
-        time.sleep(0.5)
-    for pr in reversed(procs):
-        if pr.poll() is None:
-            pr.terminate()
-    for pr in procs:
-        try:
-            pr.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            pr.kill()
-    return code
+    return supervisor.run()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
