@@ -1,0 +1,274 @@
+"""The fault suite: real faults on a running service, each followed by the same checks.
+
+The service here has a PostgreSQL cluster and a Redis of its own, on free ports (the suite
+stops and restarts them), two simulation workers, an analysis worker and a beat process,
+with a 3 s lease and a 4 s sweep grace. For each fault a 17-run surrogate study runs; after
+it the study must reach ``done`` within a bound (lease + grace + margin), every run must be
+completed exactly once (one ``completed`` event), and, during an outage, ``/ready`` says
+503 with a short reason naming no host and a GET is 503, not 500.
+
+``python -m pytest tests/service/test_faults.py -s -q`` prints each fault's recovery time
+(fault to study done); docs/reliability.md has the figures.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+from sqlalchemy import func, select
+
+from api.app import create_app
+from store.db import dispose_all, session_scope
+from store.keys import create_key
+from store.migrate import upgrade
+from store.rundirs import run_dir
+from store.tables import Event, Run
+from tests.service.conftest import Service, make_settings
+from tests.service.helpers import ROOT, surrogate_document, wait_for
+from worker.procgroup import PROCESS
+
+pytestmark = pytest.mark.timeout(300)
+
+LEASE_S = 3.0
+GRACE_S = 4.0
+BEAT_S = 0.5
+COST_S = 0.4
+PG_DOWN_S = 20.0
+# Runs left when a fault strikes (about 17 x COST_S / 2 workers), plus lease, grace, beat
+# rounds, backoffs, and a loaded CI machine's slack.
+BOUND_S = 17 * COST_S + LEASE_S + GRACE_S + 30.0
+RECOVERY: dict[str, float] = {}
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port: int = s.getsockname()[1]
+        return port
+
+
+@dataclass
+class OwnPostgres:
+    """A throwaway PostgreSQL cluster (initdb as the postgres user; trust, loopback)."""
+
+    data: Path
+    port: int
+
+    def _as_postgres(self, *cmd: str) -> None:
+        subprocess.run(["runuser", "-u", "postgres", "--", *cmd], check=True,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+
+    @property
+    def bin(self) -> str:
+        return sorted(glob.glob("/usr/lib/postgresql/*/bin"))[-1]
+
+    def init(self) -> None:
+        shutil.chown(self.data, "postgres", "postgres")
+        self._as_postgres(f"{self.bin}/initdb", "-D", str(self.data), "-A", "trust",
+                          "-U", "postgres")
+
+    def start(self) -> None:
+        self._as_postgres(
+            f"{self.bin}/pg_ctl", "-D", str(self.data), "-w", "-l", str(self.data / "log"),
+            "-o", f"-p {self.port} -k {self.data} -c listen_addresses=127.0.0.1", "start",
+        )
+
+    def stop(self) -> None:
+        self._as_postgres(f"{self.bin}/pg_ctl", "-D", str(self.data), "-w", "-m", "fast",
+                          "stop")
+
+    @property
+    def url(self) -> str:
+        return f"postgresql+psycopg://postgres@127.0.0.1:{self.port}/postgres"
+
+
+@dataclass
+class OwnRedis:
+    port: int
+    proc: subprocess.Popen[bytes] | None = None
+
+    def start(self) -> None:
+        self.proc = subprocess.Popen(
+            ["redis-server", "--bind", "127.0.0.1", "--port", str(self.port), "--save", "",
+             "--appendonly", "no"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True,
+        )
+        import redis
+
+        wait_for(lambda: _pings(redis.Redis(port=self.port)), 10, "Redis to answer")
+
+    def kill(self) -> None:
+        assert self.proc is not None
+        self.proc.kill()
+        self.proc.wait()
+
+    @property
+    def url(self) -> str:
+        return f"redis://127.0.0.1:{self.port}/0"
+
+
+def _pings(client: Any) -> bool:
+    try:
+        return bool(client.ping())
+    except Exception:
+        return False
+    finally:
+        client.close()
+
+
+@dataclass
+class Stack:
+    svc: Service
+    pg: OwnPostgres
+    redis: OwnRedis
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
+    base = tmp_path_factory.mktemp("faults")
+    # Outside pytest's root-only temporary tree: the postgres user must reach it.
+    pg = OwnPostgres(Path(tempfile.mkdtemp(prefix="demdoe-faults-pg-")), _free_port())
+    pg.init()
+    pg.start()
+    rd = OwnRedis(_free_port())
+    rd.start()
+    settings = make_settings(
+        pg.url, base / "runs", f"demdoe-faults-{uuid.uuid4().hex[:8]}", redis_url=rd.url,
+        lease_s=LEASE_S, sweep_grace_s=GRACE_S, beat_interval_s=BEAT_S, max_retries=2,
+    )
+    upgrade(pg.url)
+    with session_scope(pg.url) as s:
+        keys = {"alice": create_key(s, "alice-faults")}
+    svc = Service("faults", settings, TestClient(create_app(settings, migrate=False),
+                                                 raise_server_exceptions=False), keys, base)
+    for queue, name in (("simulation", "simA"), ("simulation", "simB"), ("analysis", "ana")):
+        svc.start_worker(queue, 1, name)
+    beat = subprocess.Popen(
+        [sys.executable, "-m", "worker.cli", "beat"], env=svc.env,
+        stdout=(base / "beat.log").open("ab"), stderr=subprocess.STDOUT, cwd=ROOT,
+        start_new_session=True,
+    )
+    yield Stack(svc, pg, rd)
+    os.killpg(beat.pid, signal.SIGTERM)
+    beat.wait(timeout=20)
+    svc.stop_workers()
+    svc.client.close()
+    dispose_all()
+    rd.kill()
+    pg.stop()
+    shutil.rmtree(pg.data, ignore_errors=True)
+    if RECOVERY:
+        print("\nfault                          recovery (fault -> study done)")
+        for name, secs in RECOVERY.items():
+            print(f"{name:30s} {secs:6.1f} s")
+
+
+def _submit(svc: Service) -> int:
+    r = svc.client.post("/studies", json=surrogate_document(cost_s=COST_S),
+                        headers=svc.headers("alice"))
+    assert r.status_code == 201, r.text
+    sid: int = r.json()["id"]
+    return sid
+
+
+def _running(svc: Service, sid: int) -> list[Run]:
+    with session_scope(svc.settings.database_url) as s:
+        rows = list(s.scalars(select(Run).where(Run.study_id == sid, Run.state == "running")))
+        s.expunge_all()
+    return rows
+
+
+def _check_recovered(svc: Service, sid: int, fault: str, since: float) -> None:
+    h = svc.headers("alice")
+    study = wait_for(
+        lambda: (b := svc.client.get(f"/studies/{sid}", headers=h)).status_code == 200
+        and b.json()["state"] in ("done", "stopped", "cancelled") and b.json(),
+        BOUND_S,
+        f"the study to finish after: {fault}",
+        step=0.2,
+    )
+    RECOVERY[fault] = round(time.monotonic() - since, 1)
+    assert study["state"] == "done", study
+    with session_scope(svc.settings.database_url) as s:
+        done = dict(s.execute(
+            select(Event.run_no, func.count())
+            .where(Event.study_id == sid, Event.kind == "run", Event.state == "completed")
+            .group_by(Event.run_no)
+        ).all())
+    assert done == {n: 1 for n in range(1, 18)}, done
+
+
+def test_no_fault(stack: Stack) -> None:
+    """The reference: the same study with nothing going wrong."""
+    svc = stack.svc
+    sid = _submit(svc)
+    wait_for(lambda: _running(svc, sid), 60, "a run to start")
+    _check_recovered(svc, sid, "no fault (reference)", time.monotonic())
+
+
+def test_redis_restarted_empty(stack: Stack) -> None:
+    svc = stack.svc
+    sid = _submit(svc)
+    wait_for(lambda: _running(svc, sid), 60, "a run to start")
+    stack.redis.kill()
+    since = time.monotonic()
+    ready = svc.client.get("/ready")
+    assert ready.status_code == 503 and ready.json()["redis"]["ok"] is False
+    assert "127.0.0.1" not in ready.text
+    stack.redis.start()  # empty: every queued message is gone
+    _check_recovered(svc, sid, "Redis restarted empty", since)
+
+
+def test_postgresql_stopped_for_20_s(stack: Stack) -> None:
+    svc = stack.svc
+    sid = _submit(svc)
+    wait_for(lambda: _running(svc, sid), 60, "a run to start")
+    stack.pg.stop()
+    since = time.monotonic()
+    try:
+        ready = svc.client.get("/ready")
+        assert ready.status_code == 503 and ready.json()["database"]["ok"] is False
+        assert "127.0.0.1" not in ready.text
+        r = svc.client.get(f"/studies/{sid}", headers=svc.headers("alice"))
+        assert r.status_code == 503, r.text
+        time.sleep(max(0.0, PG_DOWN_S - (time.monotonic() - since)))
+    finally:
+        stack.pg.start()
+    _check_recovered(svc, sid, "PostgreSQL stopped 20 s", since)
+
+
+def test_pool_child_killed(stack: Stack) -> None:
+    svc = stack.svc
+    sid = _submit(svc)
+    (victim, *_) = wait_for(lambda: _running(svc, sid), 60, "a run to start")
+    path = run_dir(svc.settings.runs_root, sid, victim.run_no) / PROCESS
+    info = wait_for(lambda: path.is_file() and json.loads(path.read_text()), 30, "its process")
+    os.kill(info["supervisor_pid"], signal.SIGKILL)
+    _check_recovered(svc, sid, "kill -9 a pool child", time.monotonic())
+
+
+def test_worker_killed_with_its_pool(stack: Stack) -> None:
+    svc = stack.svc
+    sid = _submit(svc)
+    wait_for(lambda: _running(svc, sid), 60, "a run to start")
+    victim = svc.workers[0]
+    os.killpg(victim.pid, signal.SIGKILL)  # main process, pool and run
+    victim.wait()
+    svc.workers.remove(victim)
+    _check_recovered(svc, sid, "kill -9 a worker (main + pool)", time.monotonic())
