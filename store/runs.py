@@ -341,19 +341,6 @@ def cancelled(session: Session, claim: Claim, duration_s: float) -> Settled:
     return _settle(session, study)
 
 
-def cancel_wanted(session: Session, run_id: int) -> bool:
-    """Whether the run or its study was asked to stop (polled by the worker)."""
-    row = session.execute(
-        select(Run.cancel_requested, Study.cancel_requested, Study.state)
-        .join(Study, Study.id == Run.study_id)
-        .where(Run.id == run_id)
-    ).one_or_none()
-    if row is None:
-        return True
-    run_flag, study_flag, study_state = row
-    return bool(run_flag or study_flag or study_state != StudyState.running.value)
-
-
 def _hopeless(session: Session, study: Study, rate: float, min_failures: int) -> bool:
     """Too many runs lost for good. A failure that will be retried is not counted yet: it
     is no evidence that the study cannot succeed."""
