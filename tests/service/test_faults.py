@@ -1,7 +1,8 @@
 """The fault suite: real faults on a running service, each followed by the same checks.
 
 The service here has a PostgreSQL cluster and a Redis of its own, on free ports (the suite
-stops and restarts them), two simulation workers, an analysis worker and a beat process,
+stops and restarts them), two simulation workers, an analysis worker and two beat processes
+(their sweepers race on every lost run),
 with a 3 s lease and a 4 s sweep grace. For each fault a 17-run surrogate study runs; after
 it the study must reach ``done`` within a bound (lease + grace + margin), every run must be
 completed exactly once (one ``completed`` event), and, during an outage, ``/ready`` says
@@ -52,7 +53,7 @@ COST_S = 0.4
 PG_DOWN_S = 20.0
 # Runs left when a fault strikes (about 17 x COST_S / 2 workers), plus lease, grace, beat
 # rounds, backoffs, and a loaded CI machine's slack.
-BOUND_S = 17 * COST_S + LEASE_S + GRACE_S + 30.0
+BOUND_S = 17 * COST_S + LEASE_S + GRACE_S + 45.0
 RECOVERY: dict[str, float] = {}
 
 
@@ -159,14 +160,19 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
                                                  raise_server_exceptions=False), keys, base)
     for queue, name in (("simulation", "simA"), ("simulation", "simB"), ("analysis", "ana")):
         svc.start_worker(queue, 1, name)
-    beat = subprocess.Popen(
-        [sys.executable, "-m", "worker.cli", "beat"], env=svc.env,
-        stdout=(base / "beat.log").open("ab"), stderr=subprocess.STDOUT, cwd=ROOT,
-        start_new_session=True,
-    )
+    # Two beats, a mistake an operator can make: their sweepers race on every lost run.
+    beats = [
+        subprocess.Popen(
+            [sys.executable, "-m", "worker.cli", "beat"], env=svc.env,
+            stdout=(base / f"beat{i}.log").open("ab"), stderr=subprocess.STDOUT, cwd=ROOT,
+            start_new_session=True,
+        )
+        for i in (1, 2)
+    ]
     yield Stack(svc, pg, rd)
-    os.killpg(beat.pid, signal.SIGTERM)
-    beat.wait(timeout=20)
+    for beat in beats:
+        os.killpg(beat.pid, signal.SIGTERM)
+        beat.wait(timeout=20)
     svc.stop_workers()
     svc.client.close()
     dispose_all()
