@@ -138,6 +138,7 @@ class Stack:
     svc: Service
     pg: OwnPostgres
     redis: OwnRedis
+    beats: list[subprocess.Popen[bytes]]
 
 
 @pytest.fixture(scope="module")
@@ -169,10 +170,11 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
         )
         for i in (1, 2)
     ]
-    yield Stack(svc, pg, rd)
+    yield Stack(svc, pg, rd, beats)
     for beat in beats:
-        os.killpg(beat.pid, signal.SIGTERM)
-        beat.wait(timeout=20)
+        if beat.poll() is None:
+            os.killpg(beat.pid, signal.SIGTERM)
+            beat.wait(timeout=20)
     svc.stop_workers()
     svc.client.close()
     dispose_all()
@@ -269,12 +271,15 @@ def test_pool_child_killed(stack: Stack) -> None:
     _check_recovered(svc, sid, "kill -9 a pool child", time.monotonic())
 
 
-def test_worker_killed_with_its_pool(stack: Stack) -> None:
+def test_worker_and_a_beat_killed(stack: Stack) -> None:
     svc = stack.svc
     sid = _submit(svc)
     wait_for(lambda: _running(svc, sid), 60, "a run to start")
     victim = svc.workers[0]
     os.killpg(victim.pid, signal.SIGKILL)  # main process, pool and run
+    os.killpg(stack.beats[0].pid, signal.SIGKILL)  # and one beat: the other must recover
+    since = time.monotonic()
     victim.wait()
+    stack.beats[0].wait()
     svc.workers.remove(victim)
-    _check_recovered(svc, sid, "kill -9 a worker (main + pool)", time.monotonic())
+    _check_recovered(svc, sid, "kill -9 a worker and a beat", since)
