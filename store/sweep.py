@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import func, select
+from sqlalchemy import and_, func, or_, select
 from sqlalchemy.orm import Session
 
 from store.states import RunState, StudyState
@@ -31,17 +31,25 @@ class WaitingRun:
     nonce: str | None
 
 
-def queued_runs_before(session: Session, cutoff: datetime) -> list[WaitingRun]:
-    """Runs queued since before ``cutoff`` in studies that can still run them.
+def queued_runs_before(
+    session: Session, cutoff: datetime, failed_cutoff: datetime | None = None
+) -> list[WaitingRun]:
+    """Runs queued since before ``cutoff`` in studies that can still run them; with
+    ``failed_cutoff``, also runs that failed before it and wait for their automatic retry
+    (whose message, a Celery retry, a restarted Redis may have lost too).
 
     A cancelled or finished study's queued runs are not work (the claim would refuse them).
     """
+    waiting = and_(Run.state == RunState.queued.value, Run.queued_at < cutoff)
+    if failed_cutoff is not None:
+        waiting = or_(
+            waiting, and_(Run.state == RunState.failed.value, Run.finished_at < failed_cutoff)
+        )
     rows = session.execute(
         select(Run.study_id, Run.id, Run.run_no, Study.document, Study.task_nonce)
         .join(Study, Study.id == Run.study_id)
         .where(
-            Run.state == RunState.queued.value,
-            Run.queued_at < cutoff,
+            waiting,
             Run.cancel_requested.is_(False),
             Study.state == StudyState.running.value,
             Study.cancel_requested.is_(False),

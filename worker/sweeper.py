@@ -139,7 +139,11 @@ def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept
     swept = expire_leases(app, settings, now)
     cutoff = now - timedelta(seconds=settings.sweep_grace_s)
     with session_scope(settings.database_url, readonly=True) as session:
-        runs = waiting.queued_runs_before(session, cutoff)
+        # A failed run's retry waits up to the longest backoff before its message is due.
+        longest_retry = settings.retry_backoff_s * 2 ** settings.max_retries
+        runs = waiting.queued_runs_before(
+            session, cutoff, cutoff - timedelta(seconds=longest_retry)
+        )
         analyses = waiting.analysing_before(session, cutoff)
     if not runs and not analyses:
         return swept

@@ -96,3 +96,36 @@ def test_a_database_that_does_not_answer_is_503_not_500(
     assert ready.status_code == 503 and ready.json()["database"]["ok"] is False
     assert "127.0.0.1" not in ready.text and "no-such-dir" not in ready.text
     api.close()
+
+
+def test_a_failed_run_whose_retry_message_was_lost_is_sent_again(
+    fresh_url: str, tmp_path: Path, redis_client: redis.Redis
+) -> None:
+    from solver.study import study_from_mapping
+    from store import runs as run_store
+    from store.dispatch import run_task_id
+    from store.studies import create_study
+
+    prefix = f"demdoe-test-retry-{uuid.uuid4().hex[:8]}"
+    settings = make_settings(fresh_url, tmp_path / "runs", prefix, sweep_grace_s=30.0)
+    upgrade(fresh_url)
+    with session_scope(fresh_url) as s:
+        row = create_study(s, "alice", study_from_mapping(surrogate_document()), max_runs=100)
+        sid = row.id
+        run_id = s.scalar(select(Run.id).where(Run.study_id == sid, Run.run_no == 1))
+    assert run_id is not None
+    with session_scope(fresh_url) as s:
+        claim = run_store.claim(s, run_id, token="t", worker="w")
+        assert claim is not None
+        run_store.fail(s, claim, reason="transient", log_tail="", final=False, duration_s=1.0,
+                       max_failure_rate=1.0, min_failures_to_stop=100)
+    # Its Celery retry was due in retry_backoff_s; Redis restarted and lost it.
+    later = utcnow() + timedelta(seconds=30 + 60)
+    try:
+        swept = sweep(client(settings), settings, now=later)
+        assert (sid, 1) in swept.runs
+        assert run_task_id(prefix, sid, 1, None) in live_task_ids(
+            redis_client, [settings.simulation_queue], prefix
+        )
+    finally:
+        redis_client.delete(settings.simulation_queue, settings.analysis_queue)
