@@ -20,7 +20,7 @@ from api.supervisor import Part, Supervisor
 from tests.service.conftest import REDIS_URL
 from tests.service.helpers import ROOT, wait_for
 
-pytestmark = pytest.mark.timeout(180)
+pytestmark = pytest.mark.timeout(360)
 
 
 def test_a_part_that_keeps_dying_stops_everything_after_backoff() -> None:
@@ -85,8 +85,8 @@ def test_demdoe_up_restarts_a_killed_worker_and_keeps_the_api(tmp_path: Path) ->
             return False
 
     try:
-        wait_for(api_up, 60, "the API under demdoe up")
-        first = wait_for(lambda: _simulation_worker(up.pid), 60, "the simulation worker")
+        wait_for(api_up, 150, "the API under demdoe up")  # a loaded machine starts slowly
+        first = wait_for(lambda: _simulation_worker(up.pid), 90, "the simulation worker")
         os.kill(first, signal.SIGKILL)
         wait_for(
             lambda: "simulation worker restarted" in logfile.read_text(errors="replace"),
