@@ -10,7 +10,7 @@ from typing import Any
 
 from fastapi import FastAPI
 
-from api import errors, openapi, static, writegate
+from api import errors, openapi, outage, static, writegate
 from api.finite import FiniteNumbers
 from api.limits import BodySizeLimit
 from api.options import AllowOptions
@@ -37,6 +37,7 @@ def create_app(settings: Settings | None = None, *, migrate: bool = True) -> Fas
     app.state.tasks = client(settings)
     app.state.streams = StreamSlots(settings.max_event_streams)
     errors.install(app)
+    outage.install(app)
     for module in (studies, runs, results, events, schedules, health, discrepancy):
         app.include_router(module.router)
     static.install(app)

@@ -18,13 +18,19 @@ from api.routing import AuthFirstRoute
 from api.schemas import CloneIn, PreviewOut, StudyOut, StudyPage
 from solver.backends import SurrogateBackend, get_backend
 from solver.design import build_design, runsheet_columns, runsheet_rows
+from solver.study import Study
 from store import runs as run_store
-from store.dispatch import enqueue_analysis, revoke_runs, submit_study
+from store.dispatch import BrokerUnavailable, enqueue_analysis, revoke_runs, submit_study
 from store.rundirs import study_dir
 from store.states import RunState, StudyState
 from store.studies import progress, progress_many
 from store.tables import Run
 from store.tables import Study as StudyRow
+
+BROKER_DOWN = (
+    "stored while the task broker (Redis) is unreachable: beat's sweeper sends its runs "
+    "when the broker is back"
+)
 
 router = APIRouter(prefix="/studies", tags=["studies"], route_class=AuthFirstRoute)
 
@@ -46,6 +52,7 @@ def studies_out(session: Session, rows: Sequence[StudyRow]) -> list[StudyOut]:
     status_code=status.HTTP_201_CREATED,
     response_model=StudyOut,
     summary="Create a study and queue its runs",
+    responses={202: {"model": StudyOut, "description": BROKER_DOWN}},
 )
 def create_study(
     document: DocumentBody,
@@ -53,10 +60,11 @@ def create_study(
     session: SessionDep,
     settings: SettingsDep,
     tasks: TasksDep,
+    response: Response,
 ) -> StudyOut:
     study = documents.parse(document, settings)
     quotas.check_new_runs(session, settings, who.owner, build_design(study).n_runs, new_study=True)
-    sid = submit_study(tasks, settings, who.owner, study, session=session)
+    sid = _submit(tasks, settings, who.owner, study, session, response)
     row = session.get(StudyRow, sid)
     assert row is not None
     return study_out(session, row)
@@ -157,6 +165,7 @@ def delete_study(
     status_code=status.HTTP_201_CREATED,
     response_model=StudyOut,
     summary="A new study from this one's document with changes merged in",
+    responses={202: {"model": StudyOut, "description": BROKER_DOWN}},
 )
 def clone_study(
     study_id: StudyId,
@@ -165,6 +174,7 @@ def clone_study(
     session: SessionDep,
     settings: SettingsDep,
     tasks: TasksDep,
+    response: Response,
 ) -> StudyOut:
     row = owned_study(session, who, study_id)
     doc = documents.merge(row.document, body.changes)
@@ -172,7 +182,7 @@ def clone_study(
         doc["name"] = body.name
     study = documents.parse(doc, settings)
     quotas.check_new_runs(session, settings, who.owner, build_design(study).n_runs, new_study=True)
-    sid = submit_study(tasks, settings, who.owner, study, session=session)
+    sid = _submit(tasks, settings, who.owner, study, session, response)
     new = session.get(StudyRow, sid)
     assert new is not None
     return study_out(session, new)
@@ -198,6 +208,23 @@ def reanalyse(
     enqueue_analysis(tasks, settings, study_id)
     session.refresh(row)
     return study_out(session, row)
+
+
+def _submit(
+    tasks: TasksDep,
+    settings: SettingsDep,
+    owner: str,
+    study: Study,
+    session: SessionDep,
+    response: Response,
+) -> int:
+    """Store and send; when the broker is down the study is stored and answered 202: beat's
+    sweeper sends its runs once the broker is back (docs/service.md, Recovery)."""
+    try:
+        return submit_study(tasks, settings, owner, study, session=session)
+    except BrokerUnavailable as err:
+        response.status_code = status.HTTP_202_ACCEPTED
+        return err.study_id
 
 
 def _conflict(message: str) -> HTTPException:
