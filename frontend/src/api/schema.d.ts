@@ -193,6 +193,41 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/studies/{study_id}/discrepancy": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** The latest discrepancy investigation */
+        get: operations["get_discrepancy_studies__study_id__discrepancy_get"];
+        put?: never;
+        /** Queue a discrepancy investigation (simulation against measurement) */
+        post: operations["post_discrepancy_studies__study_id__discrepancy_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/studies/{study_id}/discrepancy/report.html": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** The latest investigation's report section */
+        get: operations["get_discrepancy_report_studies__study_id__discrepancy_report_html_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/studies/{study_id}/events": {
         parameters: {
             query?: never;
@@ -220,7 +255,11 @@ export interface paths {
         /** Measured data sets */
         get: operations["list_measurements_studies__study_id__measurements_get"];
         put?: never;
-        /** Upload field measurements (CSV: factor and response columns, as results) */
+        /**
+         * Upload field measurements (CSV: factor and response columns, as results)
+         * @description The body is read here; checking and storing it (database and CSV parsing) run in the
+         *     thread pool, so one upload never stalls the event loop that serves every other request.
+         */
         post: operations["upload_measurements_studies__study_id__measurements_post"];
         delete?: never;
         options?: never;
@@ -341,6 +380,58 @@ export type webhooks = Record<string, never>;
 export interface components {
     schemas: {
         /**
+         * Acquisition
+         * @description How the next batch is chosen.
+         *
+         *     ``ei``: expected improvement of the overall desirability D; ``ehvi``: expected
+         *     hypervolume improvement of the responses' individual desirabilities (multi-objective);
+         *     ``auto``: ehvi when the optimizer method is nsga2, else ei.
+         * @enum {string}
+         */
+        Acquisition: "auto" | "ei" | "ehvi";
+        /**
+         * AirDrag
+         * @description Quadratic air drag on every straw sphere, F = 1/2 rho_air Cd A |u - v| (u - v), with A
+         *     the broadside area of the straw segment the sphere stands for (outer diameter x
+         *     spacing): a cylinder in cross-flow, the worst case for a tumbling stem.
+         *
+         *     The air u is still (the machine frame moves through still air, which is not exact at
+         *     the inlet), except, with ``rotor_inflow_ratio`` > 0, under the rotor: a flail rotor is a
+         *     fan, and it draws air up from the ground into its tips. Why it matters: the pieces a
+         *     run leaves unchopped are long pieces lying flat on the ground under the rotor, below
+         *     the tips' lowest pass, where no blade reaches them (docs/device-record.md). A 2.3 m/s
+         *     updraft bears a coarse segment's weight. The inflow is the simplest field that lifts
+         *     them: straight up at ratio x the tip speed, in the rotor's footprint (|x| < tip
+         *     radius) below the tip circle, still air elsewhere (not a flow model of the chamber; a
+         *     swirl about the rotor blew the feed out of the inlet and was dropped). The ratio is a
+         *     placeholder to be measured under a running rotor (an anemometer in the ground gap).
+         */
+        AirDrag: {
+            /**
+             * Air Density Kg M3
+             * @description density of air [kg/m3]
+             * @default 1.2
+             */
+            air_density_kg_m3: number;
+            /**
+             * Drag Coefficient
+             * @description drag coefficient of a cylinder in cross-flow [-]
+             * @default 1.2
+             */
+            drag_coefficient: number;
+            /**
+             * Enabled
+             * @default false
+             */
+            enabled: boolean;
+            /**
+             * Rotor Inflow Ratio
+             * @description speed of the air the rotor draws up from under it, as a fraction of the blade tip speed (0 = still air everywhere) [-]
+             * @default 0
+             */
+            rotor_inflow_ratio: number;
+        };
+        /**
          * AlphaRule
          * @enum {string}
          */
@@ -366,6 +457,27 @@ export interface components {
             runs_used: number;
             /** Status */
             status: string;
+        };
+        /**
+         * BladeWear
+         * @description Worn (blunted) flails: the cutting edge is worn back by ``worn_length_mm``.
+         *
+         *     The tip radius shrinks by the worn length while the housing stays where it is, so the
+         *     clearance grows by the same amount; the rounding of the worn edge itself is smaller than
+         *     a coarse straw sphere and is not resolved.
+         */
+        BladeWear: {
+            /**
+             * Enabled
+             * @default false
+             */
+            enabled: boolean;
+            /**
+             * Worn Length Mm
+             * @description material worn off the flail tips [mm]
+             * @default 5
+             */
+            worn_length_mm: number;
         };
         /** Body_upload_measurements_studies__study_id__measurements_post */
         Body_upload_measurements_studies__study_id__measurements_post: {
@@ -400,6 +512,8 @@ export interface components {
         Compromise: "pseudo_weights" | "asf" | "knee";
         /** Design */
         Design: {
+            /** @default null */
+            acquisition: components["schemas"]["Acquisition"] | null;
             /**
              * Alpha
              * @default rotatable
@@ -417,11 +531,28 @@ export interface components {
              */
             blocks: number;
             /**
+             * Budget
+             * @description adaptive: most simulations the study may spend
+             * @default null
+             */
+            budget: number | null;
+            /**
              * Center Points
              * @description centre points in total (CCD: split over blocks as evenly as possible); default: the design's customary number
              * @default null
              */
             center_points: number | null;
+            /**
+             * Generators
+             * @description fractional_factorial: generators such as 'D = ABC' (default: the half fraction whose last factor is the product of the others)
+             * @default null
+             */
+            generators: string[] | null;
+            /**
+             * @description adaptive: first batch
+             * @default null
+             */
+            initial: components["schemas"]["InitialDesign"] | null;
             /**
              * Levels
              * @description full factorial: 2 or 3 levels
@@ -429,6 +560,11 @@ export interface components {
              * @enum {integer}
              */
             levels: 2 | 3;
+            /**
+             * Max Batch
+             * @default null
+             */
+            max_batch: number | null;
             /** @default circumscribed */
             placement: components["schemas"]["CcdPlacement"];
             /**
@@ -446,13 +582,92 @@ export interface components {
              * @default 1
              */
             seed: number;
+            /**
+             * @description adaptive: stopping rule
+             * @default null
+             */
+            tolerance: components["schemas"]["Tolerance"] | null;
             type: components["schemas"]["DesignType"];
         };
         /**
          * DesignType
          * @enum {string}
          */
-        DesignType: "central_composite" | "box_behnken" | "full_factorial";
+        DesignType: "central_composite" | "box_behnken" | "full_factorial" | "none" | "fractional_factorial" | "adaptive";
+        /** DiscrepancyIn */
+        DiscrepancyIn: {
+            /**
+             * Effects
+             * @description candidates (default all)
+             */
+            effects?: string[] | null;
+            /**
+             * Holdout
+             * @description settings held out
+             */
+            holdout?: number | null;
+            /**
+             * Measured
+             * @description measured CSV text; default: the study's uploaded measurements
+             */
+            measured?: string | null;
+            /**
+             * Measurement Id
+             * @description which upload to use
+             */
+            measurement_id?: number | null;
+            /**
+             * Noise
+             * @description stated measurement SD per response
+             */
+            noise?: {
+                [key: string]: number;
+            } | null;
+            /**
+             * Seeds
+             * @description seeds per simulated setting
+             * @default 2
+             */
+            seeds: number;
+        };
+        /** DiscrepancyOut */
+        DiscrepancyOut: {
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Error */
+            error: {
+                [key: string]: unknown;
+            } | null;
+            /** Finished At */
+            finished_at: string | null;
+            /** Id */
+            id: number;
+            /**
+             * Result
+             * @description the demdoe.discrepancy/1 document
+             */
+            result: {
+                [key: string]: unknown;
+            } | null;
+            /** Started At */
+            started_at: string | null;
+            /** State */
+            state: string;
+        };
+        /** Error */
+        Error: {
+            detail: {
+                /** @description the offending field, dotted (factors.0.high) */
+                field: string | null;
+                /** @description how to put it right */
+                hint: string | null;
+                /** @description what is wrong */
+                message: string;
+            };
+        };
         /**
          * Factor
          * @description A continuous factor varied between ``low`` and ``high`` (actual units).
@@ -492,15 +707,63 @@ export interface components {
             unit: string;
         };
         /**
+         * FeedOptions
+         * @description How straw arrives: standing stubble (the study's stems) or straw lying on the field.
+         */
+        FeedOptions: {
+            /**
+             * Max Tilt Deg
+             * @description standing: largest lean from vertical; lying: largest pitch [deg]
+             * @default 10
+             */
+            max_tilt_deg: number;
+            /**
+             * Mode
+             * @default standing
+             * @enum {string}
+             */
+            mode: "standing" | "lying";
+            /**
+             * Rooted
+             * @description standing stems are anchored at their root sphere, which moves with the field, until it has passed under the machine (a standing stem stands because it is rooted; unrooted stems topple before the blades reach them)
+             * @default true
+             */
+            rooted: boolean;
+            /**
+             * Stem Density Per M2
+             * @description stems per field area; None = parameter set (study: 300) [stems/m2]
+             * @default null
+             */
+            stem_density_per_m2: number | null;
+        };
+        /**
          * Goal
          * @enum {string}
          */
         Goal: "maximize" | "minimize" | "target" | "in_range" | "none";
-        /** HTTPValidationError */
-        HTTPValidationError: {
-            /** Detail */
-            detail?: components["schemas"]["ValidationError"][];
+        /** InitialDesign */
+        InitialDesign: {
+            /**
+             * Center Points
+             * @description factorial: centre points
+             * @default 1
+             */
+            center_points: number;
+            /**
+             * Runs
+             * @description lhs: number of points (default 2k + 2); factorial: not used
+             * @default null
+             */
+            runs: number | null;
+            /** @default lhs */
+            type: components["schemas"]["InitialKind"];
         };
+        /**
+         * InitialKind
+         * @description The first batch: space-filling (Latin hypercube) or a small two-level factorial.
+         * @enum {string}
+         */
+        InitialKind: "lhs" | "factorial";
         /**
          * LinearConstraint
          * @description ``sum(coefficients[f] * f) <= upper`` and/or ``>= lower``, factors in actual units.
@@ -564,6 +827,74 @@ export interface components {
             /** @default none */
             transform: components["schemas"]["Transform"];
         };
+        /**
+         * MoistureBonds
+         * @description Bond strength and stiffness as functions of the straw's moisture content.
+         *
+         *     The study calibrated its bonds at one moisture (62.45 % wet basis). Wet plant stems
+         *     get softer and weaker as moisture rises; we scale both exponentially,
+         *     x(MC) = x_ref exp(s (MC - MC_ref)), with per-point sensitivities s. The default
+         *     sensitivities are literature-typical orders of magnitude, not a calibration: set them
+         *     from a bending/shear test at two moistures (demdoe straw-test) before trusting them.
+         *     Whether wetter straw then chops more depends on both: blades impose displacement and a
+         *     bond breaks at the strain sigma_max / kn, which the defaults *raise* with moisture; at
+         *     equal impact the defaults break no more bonds (measured, docs/device-record.md).
+         */
+        MoistureBonds: {
+            /**
+             * Enabled
+             * @default false
+             */
+            enabled: boolean;
+            /**
+             * Moisture Pct
+             * @description moisture content of the straw, wet basis [%]
+             * @default 62.45
+             */
+            moisture_pct: number;
+            /**
+             * Reference Moisture Pct
+             * @description moisture at which the bonds were calibrated; None = parameter set's straw_moisture_content_mean [%]
+             * @default null
+             */
+            reference_moisture_pct: number | null;
+            /**
+             * Stiffness Sensitivity Per Pct
+             * @description d ln(stiffness) / d MC [1/%]
+             * @default -0.02
+             */
+            stiffness_sensitivity_per_pct: number;
+            /**
+             * Strength Sensitivity Per Pct
+             * @description d ln(strength) / d MC [1/%]
+             * @default -0.015
+             */
+            strength_sensitivity_per_pct: number;
+        };
+        /**
+         * NonSteadyFeed
+         * @description A fluctuating feed (swaths, uneven stubble): the stem rate varies sinusoidally,
+         *     rate(t) = rate0 (1 + a sin(2 pi t / T)), with the same mean as the steady feed.
+         */
+        NonSteadyFeed: {
+            /**
+             * Amplitude
+             * @description relative amplitude a of the feed-rate fluctuation [-]
+             * @default 0.5
+             */
+            amplitude: number;
+            /**
+             * Enabled
+             * @default false
+             */
+            enabled: boolean;
+            /**
+             * Period S
+             * @description period T of the fluctuation [s]
+             * @default 0.2
+             */
+            period_s: number;
+        };
         /** Optimizer */
         Optimizer: {
             /** @default pseudo_weights */
@@ -612,6 +943,70 @@ export interface components {
              * @default 5
              */
             top: number;
+        };
+        /**
+         * PhysicsSwitches
+         * @description Every physical-effect switch of the device model; defaults are the study's model.
+         */
+        PhysicsSwitches: {
+            /**
+             * @default {
+             *       "air_density_kg_m3": 1.2,
+             *       "drag_coefficient": 1.2,
+             *       "enabled": false,
+             *       "rotor_inflow_ratio": 0
+             *     }
+             */
+            air_drag: components["schemas"]["AirDrag"];
+            /**
+             * @default {
+             *       "enabled": false,
+             *       "worn_length_mm": 5
+             *     }
+             */
+            blade_wear: components["schemas"]["BladeWear"];
+            /**
+             * @default {
+             *       "enabled": false,
+             *       "moisture_pct": 62.45,
+             *       "reference_moisture_pct": null,
+             *       "stiffness_sensitivity_per_pct": -0.02,
+             *       "strength_sensitivity_per_pct": -0.015
+             *     }
+             */
+            moisture_bonds: components["schemas"]["MoistureBonds"];
+            /**
+             * @default {
+             *       "amplitude": 0.5,
+             *       "enabled": false,
+             *       "period_s": 0.2
+             *     }
+             */
+            non_steady_feed: components["schemas"]["NonSteadyFeed"];
+            /**
+             * @default {
+             *       "enabled": false,
+             *       "friction": 0.6,
+             *       "restitution": 0.2,
+             *       "rolling_friction": 0.1
+             *     }
+             */
+            straw_ground: components["schemas"]["StrawGround"];
+            /**
+             * @default {
+             *       "enabled": false,
+             *       "max_trailing_deg": 60,
+             *       "tip_load_n": 15
+             *     }
+             */
+            swinging_flails: components["schemas"]["SwingingFlails"];
+            /**
+             * @default {
+             *       "enabled": true,
+             *       "surface_energy_j_m2": null
+             *     }
+             */
+            wet_adhesion: components["schemas"]["WetAdhesion"];
         };
         /** PreviewOut */
         PreviewOut: {
@@ -791,6 +1186,11 @@ export interface components {
             enabled: boolean;
             /** Id */
             id: number;
+            /**
+             * Last Error
+             * @description why the last window failed to start a study; null after a success
+             */
+            last_error?: string | null;
             /** Last Fired At */
             last_fired_at: string | null;
             /** Name */
@@ -817,6 +1217,194 @@ export interface components {
             /** Timezone */
             timezone?: string | null;
         };
+        /** SimulationBlock */
+        SimulationBlock: {
+            /**
+             * Backend
+             * @default liggghts
+             * @constant
+             */
+            backend: "liggghts";
+            /** Factors */
+            factors?: {
+                [key: string]: string;
+            };
+            /**
+             * Fidelity
+             * @default bench
+             */
+            fidelity: string;
+            /** Responses */
+            responses: {
+                [key: string]: string;
+            };
+            /**
+             * RunOverrides
+             * @description One simulation of the chopper. Factors in the study's units (rpm, m/s, cm).
+             */
+            run?: {
+                /**
+                 * Clearance Cm
+                 * @description factor C, blade tip to housing [cm]
+                 */
+                clearance_cm?: number;
+                /**
+                 * Cores
+                 * @description MPI ranks of the run; None = the preset's (solver/dem/parallel.py splits the chamber's width between them)
+                 * @default null
+                 */
+                cores: number | null;
+                /**
+                 * Dumps
+                 * @description keep: all dump files; final: the last frame only; none: delete dumps after post-processing
+                 * @default final
+                 * @enum {string}
+                 */
+                dumps: "keep" | "final" | "none";
+                /**
+                 * @default {
+                 *       "max_tilt_deg": 10,
+                 *       "mode": "standing",
+                 *       "rooted": true,
+                 *       "stem_density_per_m2": null
+                 *     }
+                 */
+                feed: components["schemas"]["FeedOptions"];
+                /**
+                 * Fidelity
+                 * @default smoke
+                 */
+                fidelity: string;
+                /**
+                 * Forward Speed M S
+                 * @description factor B [m/s]
+                 */
+                forward_speed_m_s?: number;
+                /**
+                 * Geometry
+                 * @description overrides of solver.dem.geometry.ChopperGeometry (metres, degrees); the clearance is the factor clearance_cm, not an override
+                 */
+                geometry?: {
+                    [key: string]: unknown;
+                };
+                /**
+                 * Params
+                 * @description material parameter overrides (table names/units)
+                 */
+                params?: {
+                    [key: string]: number;
+                };
+                /**
+                 * Params File
+                 * @description material parameter file (CSV table, YAML or JSON)
+                 * @default null
+                 */
+                params_file: string | null;
+                /**
+                 * @default {
+                 *       "air_drag": {
+                 *         "air_density_kg_m3": 1.2,
+                 *         "drag_coefficient": 1.2,
+                 *         "enabled": false,
+                 *         "rotor_inflow_ratio": 0
+                 *       },
+                 *       "blade_wear": {
+                 *         "enabled": false,
+                 *         "worn_length_mm": 5
+                 *       },
+                 *       "moisture_bonds": {
+                 *         "enabled": false,
+                 *         "moisture_pct": 62.45,
+                 *         "reference_moisture_pct": null,
+                 *         "stiffness_sensitivity_per_pct": -0.02,
+                 *         "strength_sensitivity_per_pct": -0.015
+                 *       },
+                 *       "non_steady_feed": {
+                 *         "amplitude": 0.5,
+                 *         "enabled": false,
+                 *         "period_s": 0.2
+                 *       },
+                 *       "straw_ground": {
+                 *         "enabled": false,
+                 *         "friction": 0.6,
+                 *         "restitution": 0.2,
+                 *         "rolling_friction": 0.1
+                 *       },
+                 *       "swinging_flails": {
+                 *         "enabled": false,
+                 *         "max_trailing_deg": 60,
+                 *         "tip_load_n": 15
+                 *       },
+                 *       "wet_adhesion": {
+                 *         "enabled": true,
+                 *         "surface_energy_j_m2": null
+                 *       }
+                 *     }
+                 */
+                physics: components["schemas"]["PhysicsSwitches"];
+                /**
+                 * Qualifying Length Mm
+                 * @description a fragment no longer than this counts as chopped (NY/T 500) [mm]
+                 * @default 100
+                 */
+                qualifying_length_mm: number;
+                /**
+                 * Rotor Speed Rpm
+                 * @description factor A [rpm]
+                 */
+                rotor_speed_rpm?: number;
+                /**
+                 * Seed
+                 * @default 1
+                 */
+                seed: number;
+                /**
+                 * Simulated Time S
+                 * @description override the preset's simulated time
+                 * @default null
+                 */
+                simulated_time_s: number | null;
+                /**
+                 * Time Step S
+                 * @description override the chosen step (refused above the critical step)
+                 * @default null
+                 */
+                time_step_s: number | null;
+            };
+        };
+        /**
+         * StrawGround
+         * @description Straw-ground contact: soil friction and restitution on the moving field.
+         *
+         *     Off (as in the study, which names "no soil-straw interaction"), the ground is a smooth
+         *     plane that only stops straw falling through it. On, straw lying on or landing on the
+         *     field is held by soil friction, so it moves with the field and stops where it lands.
+         */
+        StrawGround: {
+            /**
+             * Enabled
+             * @default false
+             */
+            enabled: boolean;
+            /**
+             * Friction
+             * @description static friction straw-soil [-]
+             * @default 0.6
+             */
+            friction: number;
+            /**
+             * Restitution
+             * @description coefficient of restitution straw-soil [-]
+             * @default 0.2
+             */
+            restitution: number;
+            /**
+             * Rolling Friction
+             * @description rolling friction straw-soil [-]
+             * @default 0.1
+             */
+            rolling_friction: number;
+        };
         /** Study */
         Study: {
             /**
@@ -824,6 +1412,27 @@ export interface components {
              * @default
              */
             description: string;
+            /**
+             * @description how the runs were placed; leave out for data without a standard design (historical or irregular runs): the analysis then needs only the factors' ranges
+             * @default {
+             *       "acquisition": null,
+             *       "alpha": "rotatable",
+             *       "axial_center_points": null,
+             *       "blocks": 1,
+             *       "budget": null,
+             *       "center_points": null,
+             *       "generators": null,
+             *       "initial": null,
+             *       "levels": 2,
+             *       "max_batch": null,
+             *       "placement": "circumscribed",
+             *       "randomize": true,
+             *       "replicates": 1,
+             *       "seed": 1,
+             *       "tolerance": null,
+             *       "type": "none"
+             *     }
+             */
             design: components["schemas"]["Design"];
             /** Factors */
             factors: components["schemas"]["Factor"][];
@@ -860,9 +1469,7 @@ export interface components {
              * @description the DEM simulation block (fidelity, physics switches)
              * @default null
              */
-            simulation: {
-                [key: string]: unknown;
-            } | null;
+            simulation: components["schemas"]["SurrogateSpec"] | components["schemas"]["SimulationBlock"] | null;
         };
         /** StudyOut */
         StudyOut: {
@@ -910,22 +1517,159 @@ export interface components {
          */
         StudyState: "running" | "analysing" | "done" | "stopped" | "cancelled";
         /**
+         * SurrogateSpec
+         * @description The ``simulation`` block of a study that uses the surrogate backend.
+         */
+        SurrogateSpec: {
+            /**
+             * Backend
+             * @constant
+             */
+            backend: "surrogate";
+            /**
+             * Cost Mode
+             * @description spend cost_s waiting, or busy on one core like a solver
+             * @default sleep
+             * @enum {string}
+             */
+            cost_mode: "sleep" | "cpu";
+            /**
+             * Cost S
+             * @description wall time of one run
+             * @default 0
+             */
+            cost_s: number;
+            /**
+             * Fail Probability
+             * @default 0
+             */
+            fail_probability: number;
+            /**
+             * Fail Retryable
+             * @default false
+             */
+            fail_retryable: boolean;
+            /**
+             * Models
+             * @description response -> {coded term label: coefficient}
+             * @default null
+             */
+            models: {
+                [key: string]: {
+                    [key: string]: number;
+                };
+            } | null;
+            /**
+             * Noise Sd
+             * @description standard deviation of Gaussian noise, one or per response
+             * @default 0
+             */
+            noise_sd: number | {
+                [key: string]: number;
+            };
+            /**
+             * Order
+             * @default quadratic
+             * @enum {string}
+             */
+            order: "linear" | "2fi" | "quadratic";
+            /**
+             * Results Csv
+             * @description results table to fit each response to, by least squares
+             * @default null
+             */
+            results_csv: string | null;
+            /**
+             * Seed
+             * @default 0
+             */
+            seed: number;
+            /**
+             * Time Limit S
+             * @default null
+             */
+            time_limit_s: number | null;
+        };
+        /**
+         * SwingingFlails
+         * @description Pin-mounted flails that swing back under load instead of rigid, fixed blades.
+         *
+         *     LIGGGHTS 3.8 moves a mesh only by prescribed motion, so a free flail (its own rigid
+         *     body on a pin carried by the rotor) cannot be expressed. Our approximation: each flail
+         *     is turned back about its own pin, against the sense of rotation, by the quasi-static
+         *     trailing angle where the centrifugal restoring moment balances the cutting load,
+         *     tan(theta) = F l / (m omega^2 r_pin a) (F load at the tip, l blade length, a pin-to-
+         *     centre-of-mass distance, m flail mass), more at low speed. Only the blades' pose changes:
+         *     a straight blade's tip comes in, an L-blade's foot turns towards the radial (at 20 deg the
+         *     rotor reaches 0.3 mm further, measured). It does not model the flail's recoil after single
+         *     impacts, which is what lowers a real flail's peak torque; the switch makes no such claim
+         *     (docs/device-record.md, measured).
+         */
+        SwingingFlails: {
+            /**
+             * Enabled
+             * @default false
+             */
+            enabled: boolean;
+            /**
+             * Max Trailing Deg
+             * @description stop of the flail on its lug [deg]
+             * @default 60
+             */
+            max_trailing_deg: number;
+            /**
+             * Tip Load N
+             * @description mean cutting/drag load at one flail's tip [N]
+             * @default 15
+             */
+            tip_load_n: number;
+        };
+        /**
+         * Tolerance
+         * @description When the optimum counts as stable: between consecutive batches its location moved
+         *     less than ``location`` (coded units, largest factor) and its overall desirability less
+         *     than ``desirability``, ``patience`` times in a row.
+         */
+        Tolerance: {
+            /**
+             * Desirability
+             * @default 0.005
+             */
+            desirability: number;
+            /**
+             * Location
+             * @default 0.05
+             */
+            location: number;
+            /**
+             * Patience
+             * @default 2
+             */
+            patience: number;
+        };
+        /**
          * Transform
          * @enum {string}
          */
         Transform: "none" | "auto" | "log" | "sqrt" | "inverse";
-        /** ValidationError */
-        ValidationError: {
-            /** Context */
-            ctx?: Record<string, never>;
-            /** Input */
-            input?: unknown;
-            /** Location */
-            loc: (string | number)[];
-            /** Message */
-            msg: string;
-            /** Error Type */
-            type: string;
+        /**
+         * WetAdhesion
+         * @description JKR adhesion between wet straws, mapped to LIGGGHTS' ``cohesion sjkr2`` so that the
+         *     pull-off force per contact is 1.5 pi gamma R* (solver/dem/adhesion.py). On, as in the
+         *     study; ``surface_energy_j_m2`` None takes the parameter set's value (0.55 J/m^2).
+         */
+        WetAdhesion: {
+            /**
+             * Enabled
+             * @default true
+             */
+            enabled: boolean;
+            /**
+             * Surface Energy J M2
+             * @description JKR surface energy gamma straw-straw; None = parameter set [J/m2]
+             * @default null
+             */
+            surface_energy_j_m2: number | null;
         };
     };
     responses: never;
@@ -976,15 +1720,23 @@ export interface operations {
                     "application/json": unknown;
                 };
             };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": Record<string, never>;
+                };
+            };
         };
     };
     list_schedules_schedules_get: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -999,13 +1751,33 @@ export interface operations {
                     "application/json": components["schemas"]["ScheduleOut"][];
                 };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1013,10 +1785,7 @@ export interface operations {
     create_schedule_schedules_post: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -1035,13 +1804,51 @@ export interface operations {
                     "application/json": components["schemas"]["ScheduleOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description The body could not be read */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The request body (or the zip asked for) is larger than the limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1049,11 +1856,9 @@ export interface operations {
     get_schedule_schedules__schedule_id__get: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the schedule's id */
                 schedule_id: number;
             };
             cookie?: never;
@@ -1069,13 +1874,42 @@ export interface operations {
                     "application/json": components["schemas"]["ScheduleOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1083,11 +1917,9 @@ export interface operations {
     delete_schedule_schedules__schedule_id__delete: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the schedule's id */
                 schedule_id: number;
             };
             cookie?: never;
@@ -1101,13 +1933,42 @@ export interface operations {
                 };
                 content?: never;
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1115,11 +1976,9 @@ export interface operations {
     patch_schedule_schedules__schedule_id__patch: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the schedule's id */
                 schedule_id: number;
             };
             cookie?: never;
@@ -1139,13 +1998,60 @@ export interface operations {
                     "application/json": components["schemas"]["ScheduleOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description The body could not be read */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The request body (or the zip asked for) is larger than the limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1153,11 +2059,9 @@ export interface operations {
     schedule_history_schedules__schedule_id__studies_get: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the schedule's id */
                 schedule_id: number;
             };
             cookie?: never;
@@ -1173,13 +2077,42 @@ export interface operations {
                     "application/json": components["schemas"]["StudyOut"][];
                 };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1189,12 +2122,10 @@ export interface operations {
             query?: {
                 state?: components["schemas"]["StudyState"] | null;
                 limit?: number;
+                /** @description items to skip */
                 offset?: number;
             };
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -1209,13 +2140,33 @@ export interface operations {
                     "application/json": components["schemas"]["StudyPage"];
                 };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1223,10 +2174,7 @@ export interface operations {
     create_study_studies_post: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -1245,13 +2193,71 @@ export interface operations {
                     "application/json": components["schemas"]["StudyOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description stored while the task broker (Redis) is unreachable: beat's sweeper sends its runs when the broker is back */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyOut"];
+                };
+            };
+            /** @description The body could not be read */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The request body (or the zip asked for) is larger than the limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A quota of the caller is used up (see Retry-After) */
+            429: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1259,10 +2265,7 @@ export interface operations {
     preview_studies_preview_post: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -1281,13 +2284,51 @@ export interface operations {
                     "application/json": components["schemas"]["PreviewOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description The body could not be read */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The request body (or the zip asked for) is larger than the limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1295,11 +2336,9 @@ export interface operations {
     get_study_studies__study_id__get: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
             };
             cookie?: never;
@@ -1315,13 +2354,42 @@ export interface operations {
                     "application/json": components["schemas"]["StudyOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1329,11 +2397,9 @@ export interface operations {
     delete_study_studies__study_id__delete: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
             };
             cookie?: never;
@@ -1347,13 +2413,42 @@ export interface operations {
                 };
                 content?: never;
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1361,11 +2456,9 @@ export interface operations {
     get_analysis_studies__study_id__analysis_get: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
             };
             cookie?: never;
@@ -1381,13 +2474,42 @@ export interface operations {
                     "application/json": components["schemas"]["AnalysisOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1395,11 +2517,9 @@ export interface operations {
     reanalyse_studies__study_id__analysis_post: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
             };
             cookie?: never;
@@ -1415,13 +2535,51 @@ export interface operations {
                     "application/json": components["schemas"]["StudyOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1429,11 +2587,9 @@ export interface operations {
     cancel_study_studies__study_id__cancel_post: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
             };
             cookie?: never;
@@ -1449,13 +2605,42 @@ export interface operations {
                     "application/json": components["schemas"]["StudyOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1463,11 +2648,9 @@ export interface operations {
     clone_study_studies__study_id__clone_post: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
             };
             cookie?: never;
@@ -1487,29 +2670,88 @@ export interface operations {
                     "application/json": components["schemas"]["StudyOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description stored while the task broker (Redis) is unreachable: beat's sweeper sends its runs when the broker is back */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyOut"];
+                };
+            };
+            /** @description The body could not be read */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The request body (or the zip asked for) is larger than the limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A quota of the caller is used up (see Retry-After) */
+            429: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
     };
-    stream_events_studies__study_id__events_get: {
+    get_discrepancy_studies__study_id__discrepancy_get: {
         parameters: {
-            query?: {
-                /** @description start after this event id */
-                after?: number;
-                follow?: boolean;
-            };
-            header?: {
-                "last-event-id"?: string | null;
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            query?: never;
+            header?: never;
             path: {
                 study_id: number;
             };
@@ -1522,15 +2764,267 @@ export interface operations {
                 headers: {
                     [name: string]: unknown;
                 };
-                content?: never;
+                content: {
+                    "application/json": components["schemas"]["DiscrepancyOut"];
+                };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+        };
+    };
+    post_discrepancy_studies__study_id__discrepancy_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: {
+            content: {
+                "application/json": components["schemas"]["DiscrepancyIn"] | null;
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DiscrepancyOut"];
+                };
+            };
+            /** @description The body could not be read */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The request body (or the zip asked for) is larger than the limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+        };
+    };
+    get_discrepancy_report_studies__study_id__discrepancy_report_html_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/html": string;
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+        };
+    };
+    stream_events_studies__study_id__events_get: {
+        parameters: {
+            query?: {
+                /** @description start after this event id */
+                after?: number;
+                follow?: boolean;
+            };
+            header?: {
+                /** @description resume after this event id (as sent by the stream) */
+                "last-event-id"?: string | null;
+            };
+            path: {
+                /** @description the study's id */
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/event-stream": string;
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A quota of the caller is used up (see Retry-After) */
+            429: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1538,11 +3032,9 @@ export interface operations {
     list_measurements_studies__study_id__measurements_get: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
             };
             cookie?: never;
@@ -1558,13 +3050,42 @@ export interface operations {
                     "application/json": components["schemas"]["MeasurementOut"][];
                 };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1572,11 +3093,9 @@ export interface operations {
     upload_measurements_studies__study_id__measurements_post: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
             };
             cookie?: never;
@@ -1596,13 +3115,60 @@ export interface operations {
                     "application/json": components["schemas"]["MeasurementOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description The body could not be read */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The request body (or the zip asked for) is larger than the limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1610,11 +3176,9 @@ export interface operations {
     get_report_studies__study_id__report_html_get: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
             };
             cookie?: never;
@@ -1630,13 +3194,42 @@ export interface operations {
                     "text/html": string;
                 };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1644,11 +3237,9 @@ export interface operations {
     list_runs_studies__study_id__runs_get: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
             };
             cookie?: never;
@@ -1664,13 +3255,42 @@ export interface operations {
                     "application/json": components["schemas"]["RunOut"][];
                 };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1678,12 +3298,11 @@ export interface operations {
     get_run_studies__study_id__runs__run_no__get: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
+                /** @description the run's number in its study */
                 run_no: number;
             };
             cookie?: never;
@@ -1699,13 +3318,42 @@ export interface operations {
                     "application/json": components["schemas"]["RunOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1713,12 +3361,11 @@ export interface operations {
     cancel_run_studies__study_id__runs__run_no__cancel_post: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
+                /** @description the run's number in its study */
                 run_no: number;
             };
             cookie?: never;
@@ -1734,13 +3381,51 @@ export interface operations {
                     "application/json": components["schemas"]["RunOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1748,12 +3433,11 @@ export interface operations {
     run_files_studies__study_id__runs__run_no__files_zip_get: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
+                /** @description the run's number in its study */
                 run_no: number;
             };
             cookie?: never;
@@ -1765,15 +3449,55 @@ export interface operations {
                 headers: {
                     [name: string]: unknown;
                 };
-                content?: never;
+                content: {
+                    "application/zip": string;
+                };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The request body (or the zip asked for) is larger than the limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -1781,12 +3505,11 @@ export interface operations {
     retry_run_studies__study_id__runs__run_no__retry_post: {
         parameters: {
             query?: never;
-            header?: {
-                "x-api-key"?: string | null;
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
+                /** @description the run's number in its study */
                 run_no: number;
             };
             cookie?: never;
@@ -1802,13 +3525,62 @@ export interface operations {
                     "application/json": components["schemas"]["RunOut"];
                 };
             };
-            /** @description Validation Error */
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A quota of the caller is used up (see Retry-After) */
+            429: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
