@@ -39,8 +39,9 @@ class LiggghtsBackend:
         return self._time_limit_s
 
     def cores(self, point: dict[str, float]) -> int:
-        """The MPI ranks of this point's run (its spec's cores, else the fidelity's)."""
-        return requested_ranks(point_spec(self._study, self._block, point))
+        """The MPI ranks of this point's run as a cluster job asks them (its spec's cores,
+        else the fidelity's, whatever this machine has)."""
+        return requested_ranks(point_spec(self._study, self._block, point), here=False)
 
     def run(
         self, point: dict[str, float], run_dir: Path, cancel: threading.Event | None = None

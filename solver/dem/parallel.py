@@ -75,9 +75,27 @@ class Decomposition:
                 "ghost_cutoff_m": self.ghost_cutoff_m, "slab_width_m": self.slab_width_m}
 
 
-def requested_ranks(spec: RunSpec) -> int:
-    """The spec's ``cores``, else its fidelity preset's."""
-    return spec.cores if spec.cores is not None else fidelity(spec.fidelity).cores
+def requested_ranks(spec: RunSpec, *, here: bool = True) -> int:
+    """The spec's ``cores``, else its fidelity preset's.
+
+    A preset's default is for a cluster job (the study preset asks 32); a run made ``here``
+    takes at most the slots this machine or its Slurm allocation gives, so the same
+    document runs on a laptop instead of failing in ``mpirun``. The cores a spec names are
+    kept as asked. The submitting side of a cluster job asks with ``here=False``.
+    """
+    if spec.cores is not None:
+        return spec.cores
+    wanted = fidelity(spec.fidelity).cores
+    return min(wanted, local_slots()) if here else wanted
+
+
+def local_slots() -> int:
+    """The ranks a run started here may take: the Slurm allocation's tasks inside a job,
+    else the CPUs this process may run on."""
+    tasks = os.environ.get("SLURM_NTASKS", "")
+    if tasks.isdigit() and int(tasks) > 0:
+        return int(tasks)
+    return max(1, len(os.sched_getaffinity(0)))
 
 
 def ghost_cutoff_m(plan: RunPlan) -> float:
