@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from pydoe import ff2n
 
+from solver.design.grids import full_grid
 from solver.design.points import BasePoints, PointType, center_rows, repeat_kind
 from solver.errors import InputError
 
@@ -58,7 +58,7 @@ class Fraction:
 
     def points(self) -> NDArray[np.float64]:
         basic = self.basic
-        base = ff2n(len(basic))[:, ::-1].astype(float)  # Yates order in the basic factors
+        base = full_grid(2, len(basic))  # Yates order in the basic factors
         out = np.zeros((base.shape[0], self.k))
         out[:, basic] = base
         for t, sign, w in self.generators:

@@ -8,7 +8,6 @@ the same points (a restarted service must ask for the runs it already queued, no
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import qmc
 
 from solver.design.factorial import two_level
 from solver.design.points import BasePoints, repeat_kind
@@ -17,6 +16,8 @@ from solver.study.adaptive_options import InitialDesign, InitialKind, initial_ru
 
 def latin_hypercube(k: int, n: int, *, seed: int) -> np.ndarray:
     """``n`` points in [-1, 1]^k, one per stratum of every factor."""
+    from scipy.stats import qmc  # here: scipy.stats costs a second of every command's start
+
     sampler = qmc.LatinHypercube(d=k, optimization="random-cd", rng=np.random.default_rng(seed))
     return np.asarray(2.0 * sampler.random(n) - 1.0, dtype=float)
 
