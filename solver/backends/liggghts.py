@@ -10,10 +10,11 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
+from solver.dem.model.plan import plan_run
 from solver.dem.model.study_block import SimulationBlock, point_spec, simulation_block
-from solver.dem.parallel import requested_ranks
+from solver.dem.parallel import decompose, requested_ranks
 from solver.dem.simulate import simulate, time_budget_s
-from solver.errors import SimulationError
+from solver.errors import InputError, SimulationError
 from solver.study.schema import Study
 
 
@@ -23,9 +24,14 @@ class LiggghtsBackend:
     def __init__(self, study: Study, block: SimulationBlock):
         self._study = study
         self._block = block
-        self._time_limit_s = max(
-            time_budget_s(point_spec(study, block, corner)) for corner in _corners(study)
-        )
+        specs = [point_spec(study, block, corner) for corner in _corners(study)]
+        self._time_limit_s = max(time_budget_s(spec) for spec in specs)
+        for spec in specs:  # a rank count the chamber cannot take: refused before queueing
+            try:
+                decompose(plan_run(spec))
+            except InputError as err:
+                err.field = f"simulation.run.{err.field}"
+                raise
 
     @classmethod
     def from_study(cls, study: Study) -> LiggghtsBackend:
