@@ -52,7 +52,11 @@ services:
       dockerfile: deploy/Dockerfile.worker
     environment:
       <<: *demdoe-env
+      # SIGTERM (docker compose stop, scaling down) ends the run at once and hands it back
+      # to the queue instead of waiting for it (docs/cluster.md)
+      REMAP_SIGTERM: SIGQUIT
     command: ["demdoe", "worker", "--queues", "simulation"]
+    shm_size: 1gb  # OpenMPI's shared-memory transport between a run's ranks
     volumes:
       - runs:/data/runs
     depends_on:
