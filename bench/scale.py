@@ -5,8 +5,9 @@ cost model fitted from the rates, and serial against MPI on every response.
 
 For each seed the same run specification runs on every rank count (serial build for 1 rank,
 MPI build with the width split for more). Printed: wall time, particle-steps/s, speedup and
-the breakdown (pair, bond, neigh, comm, modify, other: the sum over the deck's ``run``
-commands of LIGGGHTS' seconds); then the fitted model (solver/dem/cost.py) with each run's
+the breakdown (pair, bond, neigh, comm, outpt, other: the sum over the deck's ``run``
+commands of LIGGGHTS' seconds; LIGGGHTS 3.8 has no Modify row, its fixes, the mesh walls
+above all, are in Other); then the fitted model (solver/dem/cost.py) with each run's
 predicted against measured wall time; then every scalar response, mean and standard
 deviation over the seeds per rank count, with Welch's t. ``--write-model`` stores the model
 in solver/dem/cost_model.json (what ``demdoe plan`` reads). JSON goes to bench/results/.
@@ -138,14 +139,14 @@ def main(argv: list[str] | None = None) -> int:
                       f"{r['particle_steps_per_s']:.3g} particle-steps/s", flush=True)
 
     print(f"\n{'fidelity':<8} {'seed':>4} {'ranks':>5} {'wall s':>8} {'ps/s':>9} "
-          f"{'speedup':>7}  breakdown s (pair bond neigh comm modify other)")
+          f"{'speedup':>7}  breakdown s (pair bond neigh comm outpt other)")
     for r in runs:
         base = [x for x in runs if x["fidelity"] == r["fidelity"] and x["seed"] == r["seed"]
                 and x["ranks"] == 1]
         speedup = base[0]["liggghts_s"] / r["liggghts_s"] if base else float("nan")
         b = r["breakdown_s"]
         parts = " ".join(f"{b.get(k, 0.0):6.1f}" for k in
-                         ("pair", "bond", "neigh", "comm", "modify", "other"))
+                         ("pair", "bond", "neigh", "comm", "outpt", "other"))
         print(f"{r['fidelity']:<8} {r['seed']:>4} {r['ranks']:>5} {r['liggghts_s']:>8.1f} "
               f"{r['particle_steps_per_s']:>9.3g} {speedup:>7.2f}  {parts}")
 
