@@ -61,6 +61,11 @@ def preview(document: DocumentBody, who: PrincipalDep, settings: SettingsDep) ->
     design = build_design(study)
     backend = get_backend(study)
     cost = backend.spec.cost_s if isinstance(backend, SurrogateBackend) else None
+    if cost is None and hasattr(backend, "cores"):  # DEM: the measured cost model
+        from solver.dem.cost import study_run_estimates  # the DEM model loads on demand
+
+        walls = [e.wall_s for e in study_run_estimates(study)]
+        cost = sum(walls) / len(walls)
     return PreviewOut(
         n_runs=design.n_runs,
         columns=runsheet_columns(study),

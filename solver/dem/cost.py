@@ -118,3 +118,17 @@ def estimate(spec: RunSpec, model: CostModel, ranks: int | None = None) -> Estim
     rate, measured_at = model.rate_for(spec.fidelity)
     wall = model.overhead_s + work / (rate * model.speedup(n))
     return Estimate(wall_s=wall, ranks=n, particle_steps=work, rate_fidelity=measured_at)
+
+
+def study_run_estimates(study: Any, fidelity_name: str | None = None,
+                        model: CostModel | None = None) -> list[Estimate]:
+    """The estimate of every design point of a study with a LIGGGHTS simulation block."""
+    from solver.dem.model.study_block import point_spec, simulation_block
+    from solver.design import build_design
+
+    model = model or load_model()
+    block = simulation_block(study, fidelity_name)
+    design = build_design(study)
+    return [estimate(point_spec(study, block, {f.name: float(design.actual[i, j])
+                                               for j, f in enumerate(study.factors)}), model)
+            for i in range(design.n_runs)]
