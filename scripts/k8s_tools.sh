@@ -16,8 +16,12 @@ if [ -x "$root/bin/kubectl" ] && [ -x "$root/bin/checkov" ] && [ "$(cat "$stamp"
   echo "$root/bin"
   exit 0
 fi
+sudo_cmd=()
+[ "$(id -u)" -eq 0 ] || sudo_cmd=(sudo)
 python3 -m venv "$root" 2>/dev/null || {
-  apt-get install -y -qq python3-venv >/dev/null
+  "${sudo_cmd[@]}" apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq python3-venv >/dev/null
+  rm -rf "$root"
   python3 -m venv "$root"
 }
 # shellcheck disable=SC2086
