@@ -27,8 +27,8 @@ class LiggghtsBackend:
         specs = [point_spec(study, block, corner) for corner in _corners(study)]
         self._time_limit_s = max(time_budget_s(spec) for spec in specs)
         for spec in specs:  # a rank count the chamber cannot take: refused before queueing
-            try:
-                decompose(plan_run(spec))
+            try:  # the most a run may ask (a cluster job's); a run made here takes fewer
+                decompose(plan_run(spec), requested_ranks(spec, here=False))
             except InputError as err:
                 err.field = f"simulation.run.{err.field}"
                 raise

@@ -22,7 +22,7 @@ from typing import Any
 from solver.dem.model.fidelity import fidelity
 from solver.dem.model.plan import plan_run
 from solver.dem.model.spec import RunSpec
-from solver.dem.parallel import decompose
+from solver.dem.parallel import decompose, requested_ranks
 from solver.dem.simulate import expected_particle_steps
 from solver.errors import InputError
 
@@ -110,10 +110,11 @@ def fit(runs: list[dict[str, Any]], source: str) -> CostModel:
 
 
 def estimate(spec: RunSpec, model: CostModel, ranks: int | None = None) -> Estimate:
-    """The run's predicted wall time on ``ranks`` (default: its own cores). Raises InputError
-    for a rank count its chamber cannot be split into."""
+    """The run's predicted wall time on ``ranks`` (default: its own cores, as a cluster job
+    asks them, not capped at this machine). Raises InputError for a rank count its chamber
+    cannot be split into."""
     plan = plan_run(spec)
-    n = decompose(plan, ranks).ranks
+    n = decompose(plan, ranks if ranks is not None else requested_ranks(spec, here=False)).ranks
     work = expected_particle_steps(plan)
     rate, measured_at = model.rate_for(spec.fidelity)
     wall = model.overhead_s + work / (rate * model.speedup(n))
