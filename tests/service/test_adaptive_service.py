@@ -123,7 +123,7 @@ def _resend_for(svc: Service, sid: int) -> None:
         analysing = sid in waiting.analysing_before(s, later)
     if queued:
         enqueue_runs(app, svc.settings, sid, [(r.run_id, r.run_no) for r in queued],
-                     queued[0].document)
+                     queued[0].document, nonce=queued[0].nonce)
     if analysing:
         enqueue_analysis(app, svc.settings, sid)
 
