@@ -19,30 +19,38 @@ from sqlalchemy import select
 
 from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
+from api.params import MAX_ID, StudyId
+from api.routing import AuthFirstRoute
 from solver.discrepancy import Options, measured_from_text
 from solver.discrepancy.simulators import effect_simulator
 from solver.discrepancy.workflow import plan
 from solver.errors import InputError
 from solver.study import study_from_mapping
+from solver.study.text import Label, Storable
 from store import discrepancies
 from store.rundirs import study_dir
 from store.tables import Discrepancy, Measurement
 
-router = APIRouter(prefix="/studies/{study_id}", tags=["discrepancy"])
+router = APIRouter(prefix="/studies/{study_id}", tags=["discrepancy"],
+                   route_class=AuthFirstRoute)
 REPORT = "discrepancy.html"  # as worker/discrepancy.py writes it
 
 
 class DiscrepancyIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    measured: str | None = Field(default=None, description="measured CSV text; default: "
-                                 "the study's uploaded measurements")
-    measurement_id: int | None = Field(default=None, description="which upload to use")
-    effects: list[str] | None = Field(default=None, description="candidates (default all)")
-    seeds: int = Field(default=2, description="seeds per simulated setting")
-    holdout: int | None = Field(default=None, description="settings held out")
-    noise: dict[str, float] | None = Field(default=None,
-                                           description="stated measurement SD per response")
+    measured: Storable | None = Field(
+        default=None, description="measured CSV text; default: the study's uploaded "
+        "measurements")
+    measurement_id: int | None = Field(default=None, ge=1, le=MAX_ID,
+                                       description="which upload to use")
+    effects: list[Label] | None = Field(default=None, max_length=64,
+                                        description="candidates (default all)")
+    seeds: int = Field(default=2, ge=1, le=64, description="seeds per simulated setting")
+    holdout: int | None = Field(default=None, ge=0, le=10_000,
+                                description="settings held out")
+    noise: dict[Label, float] | None = Field(default=None, max_length=64,
+                                             description="stated measurement SD per response")
 
 
 class DiscrepancyOut(BaseModel):
@@ -78,7 +86,7 @@ def _measured_text(session: SessionDep, study_id: int, body: DiscrepancyIn) -> s
 @router.post("/discrepancy", status_code=status.HTTP_202_ACCEPTED,
              response_model=DiscrepancyOut,
              summary="Queue a discrepancy investigation (simulation against measurement)")
-def post_discrepancy(study_id: int, who: PrincipalDep, session: SessionDep,
+def post_discrepancy(study_id: StudyId, who: PrincipalDep, session: SessionDep,
                      settings: SettingsDep, tasks: TasksDep,
                      body: Annotated[DiscrepancyIn | None, Body()] = None) -> DiscrepancyOut:
     row = owned_study(session, who, study_id)
@@ -102,7 +110,7 @@ def post_discrepancy(study_id: int, who: PrincipalDep, session: SessionDep,
 
 @router.get("/discrepancy", response_model=DiscrepancyOut,
             summary="The latest discrepancy investigation")
-def get_discrepancy(study_id: int, who: PrincipalDep, session: SessionDep) -> DiscrepancyOut:
+def get_discrepancy(study_id: StudyId, who: PrincipalDep, session: SessionDep) -> DiscrepancyOut:
     owned_study(session, who, study_id)
     item = discrepancies.latest(session, study_id)
     if item is None:
@@ -112,7 +120,7 @@ def get_discrepancy(study_id: int, who: PrincipalDep, session: SessionDep) -> Di
 
 @router.get("/discrepancy/report.html", response_class=HTMLResponse,
             summary="The latest investigation's report section")
-def get_discrepancy_report(study_id: int, who: PrincipalDep, session: SessionDep,
+def get_discrepancy_report(study_id: StudyId, who: PrincipalDep, session: SessionDep,
                            settings: SettingsDep) -> HTMLResponse:
     owned_study(session, who, study_id)
     path = study_dir(settings.runs_root, study_id) / REPORT

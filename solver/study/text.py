@@ -43,6 +43,8 @@ def _storable(value: str) -> str:
 
 
 Name = Annotated[str, StringConstraints(max_length=NAME_MAX), AfterValidator(_storable)]
+Storable = Annotated[str, AfterValidator(_storable)]
+"""Text of any length (the request's size limit bounds it) that the database can store."""
 Label = Annotated[str, StringConstraints(max_length=LABEL_MAX), AfterValidator(_storable)]
 Description = Annotated[
     str, StringConstraints(max_length=DESCRIPTION_MAX), AfterValidator(_storable)

@@ -2753,6 +2753,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
             };
             cookie?: never;
@@ -2813,6 +2814,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
             };
             cookie?: never;
@@ -2895,6 +2897,7 @@ export interface operations {
             query?: never;
             header?: never;
             path: {
+                /** @description the study's id */
                 study_id: number;
             };
             cookie?: never;
