@@ -21,7 +21,9 @@ def test_create_stores_the_design_as_queued_runs(svc: Service) -> None:
     study = _create(svc)
     assert study["n_runs"] == 17  # Box-Behnken, 3 factors, 5 centre points
     assert study["state"] == "running"
-    assert study["progress"]["counts"]["queued"] == 17
+    # every run stored and sent; a worker of an earlier test may already have claimed some
+    counts = study["progress"]["counts"]
+    assert sum(counts.get(k, 0) for k in ("queued", "running", "completed")) == 17, counts
     runs = svc.client.get(f"/studies/{study['id']}/runs", headers=svc.headers("alice")).json()
     assert [r["run_no"] for r in runs] == list(range(1, 18))
     centre = [r for r in runs if r["point_type"] == "center"]
