@@ -16,6 +16,8 @@ from fastapi import HTTPException, status
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from api.estimates import ScheduleCost
+from solver.errors import InputError
 from store.settings import Settings
 from store.states import RunState, StudyState
 from store.tables import Run
@@ -61,6 +63,23 @@ def check_new_runs(session: Session, settings: Settings, owner: str, new_runs: i
             f"{settings.max_queued_runs} allowed",
             "wait for queued runs to start (DEMDOE_MAX_QUEUED_RUNS)",
         )
+
+
+def check_schedule_cost(settings: Settings, cost: ScheduleCost | None) -> None:
+    """Refuse a schedule whose estimated core-hours per week pass the configured cap.
+
+    Not a 429: waiting does not make it cheaper; the cron or the template must change."""
+    cap = settings.max_schedule_core_hours_per_week
+    if cap is None or cost is None or cost.core_hours_per_week <= cap:
+        return
+    raise InputError(
+        f"the schedule would cost about {cost.core_hours_per_week:.3g} core-hours a week "
+        f"({cost.firings_per_week} firings x {cost.per_firing.core_hours:.3g} core-hours), "
+        f"more than the {cap:g} allowed",
+        field="cron",
+        hint="fire less often, or make each study smaller (fewer runs, a lower fidelity); "
+        "DEMDOE_MAX_SCHEDULE_CORE_HOURS_PER_WEEK sets the cap",
+    )
 
 
 class StreamSlots:

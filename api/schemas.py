@@ -11,7 +11,9 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from api.estimates import ScheduleCost
 from solver.study.text import Cron, Label, Name
+from store.states import shown_state
 from store.tables import Run, Schedule
 from store.tables import Study as StudyRow
 
@@ -78,6 +80,15 @@ class RunOut(BaseModel):
     result: dict[str, float] | None
     reason: str | None
     log_tail: str | None
+    scheduler_state: str | None = Field(
+        default=None,
+        description="the cluster scheduler's state of the run's job (Slurm: PENDING, RUNNING, "
+        "COMPLETED ...); null when a worker runs it itself. A run whose job is still "
+        "waiting there is shown queued",
+    )
+    scheduler_reason: str | None = Field(
+        default=None, description="why the scheduler holds the job (e.g. Resources, JobHeldUser)"
+    )
 
     @classmethod
     def of(cls, r: Run) -> RunOut:
@@ -88,7 +99,7 @@ class RunOut(BaseModel):
             point_type=r.point_type,
             factors=r.factors,
             coded=r.coded,
-            state=r.state,
+            state=shown_state(r.state, r.scheduler_state),
             attempts=r.attempts,
             worker=r.worker,
             queued_at=r.queued_at,
@@ -98,6 +109,8 @@ class RunOut(BaseModel):
             result=r.result,
             reason=r.reason,
             log_tail=r.log_tail,
+            scheduler_state=r.scheduler_state,
+            scheduler_reason=r.scheduler_reason,
         )
 
 
@@ -106,7 +119,12 @@ class PreviewOut(BaseModel):
     columns: list[str]
     rows: list[dict[str, Any]]
     estimated_run_s: float | None = Field(
-        description="wall time of one run where the backend knows it (surrogate cost_s)"
+        description="wall time of one run where the backend knows it (surrogate cost_s, "
+        "the DEM cost model: the mean over the design)"
+    )
+    estimated_core_hours: float | None = Field(
+        default=None, description="predicted core-hours of the whole study (every run on its "
+        "own MPI ranks)"
     )
     notes: list[str]
 
@@ -154,6 +172,26 @@ class SchedulePatch(BaseModel):
     name: Name | None = Field(default=None, min_length=1)
 
 
+class ScheduleEstimateOut(BaseModel):
+    """The cost model's estimate of a schedule (the same as the study preview's)."""
+
+    run_s: float = Field(description="predicted wall time of one run, mean over the design")
+    core_hours_per_firing: float = Field(description="predicted core-hours of one study")
+    firings_per_week: int = Field(description="times the cron fires in the coming week")
+    core_hours_per_day: float
+    core_hours_per_week: float
+
+    @classmethod
+    def of(cls, cost: ScheduleCost) -> ScheduleEstimateOut:
+        return cls(
+            run_s=cost.per_firing.run_s,
+            core_hours_per_firing=cost.per_firing.core_hours,
+            firings_per_week=cost.firings_per_week,
+            core_hours_per_day=cost.core_hours_per_day,
+            core_hours_per_week=cost.core_hours_per_week,
+        )
+
+
 class ScheduleOut(BaseModel):
     id: int
     name: str
@@ -169,9 +207,14 @@ class ScheduleOut(BaseModel):
         default=None,
         description="why the last window failed to start a study; null after a success",
     )
+    estimate: ScheduleEstimateOut | None = Field(
+        default=None,
+        description="predicted cost per firing and at the cron's rate, where the backend "
+        "has a cost model (answered by create, get and patch; null in the listing)",
+    )
 
     @classmethod
-    def of(cls, s: Schedule) -> ScheduleOut:
+    def of(cls, s: Schedule, cost: ScheduleCost | None = None) -> ScheduleOut:
         return cls(
             id=s.id,
             name=s.name,
@@ -184,4 +227,5 @@ class ScheduleOut(BaseModel):
             created_at=s.created_at,
             template=s.template,
             last_error=s.last_error,
+            estimate=ScheduleEstimateOut.of(cost) if cost is not None else None,
         )

@@ -25,7 +25,7 @@ from sqlalchemy.engine import CursorResult
 from sqlalchemy.orm import Session
 
 from store import events
-from store.states import CLAIMABLE, TERMINAL, RunState, StudyState
+from store.states import CLAIMABLE, TERMINAL, RunState, StudyState, shown_state
 from store.tables import Run, Study, utcnow
 
 LOG_TAIL_CHARS = 4000
@@ -91,6 +91,8 @@ def claim(
             started_at=utcnow(),
             reason=None,
             lease_expires_at=_lease_end(lease_s),
+            scheduler_state=None,
+            scheduler_reason=None,
         )
         .execution_options(synchronize_session=False)
     )
@@ -130,6 +132,41 @@ def heartbeat(session: Session, claim: Claim, lease_s: float) -> bool:
         .execution_options(synchronize_session=False)
     )
     return _rowcount(res) == 1
+
+
+def scheduler_update(
+    session: Session, claim: Claim, state: str, reason: str | None = None
+) -> bool:
+    """Record the cluster scheduler's state of the claim's job (and why it waits).
+
+    Conditional on the claim, like :func:`heartbeat`: a superseded holder writes nothing
+    (``False``). When the change moves the run between waiting in the cluster's queue and
+    computing (:func:`store.states.shown_state`), an event says so, so the live stream and
+    the dashboard show the run ``queued`` until the scheduler starts it.
+    """
+    row = session.execute(
+        select(Run.state, Run.scheduler_state, Run.run_no, Run.study_id)
+        .where(Run.id == claim.run_id, Run.claim_token == claim.token)
+    ).one_or_none()
+    if row is None or row.state != RunState.running.value:
+        return False
+    res = session.execute(
+        update(Run)
+        .where(
+            Run.id == claim.run_id,
+            Run.state == RunState.running.value,
+            Run.claim_token == claim.token,
+        )
+        .values(scheduler_state=state[:32], scheduler_reason=(reason or None) and reason[:200])
+        .execution_options(synchronize_session=False)
+    )
+    if _rowcount(res) != 1:
+        return False
+    before = shown_state(row.state, row.scheduler_state)
+    after = shown_state(row.state, state)
+    if after != before:
+        events.record(session, row.study_id, "run", after, row.run_no)
+    return True
 
 
 class Poll(StrEnum):

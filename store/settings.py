@@ -89,6 +89,10 @@ class Settings(BaseSettings):
     min_schedule_interval_s: float = Field(
         default=300.0, ge=0, description="a schedule may fire at most once in this time"
     )
+    max_schedule_core_hours_per_week: float | None = Field(
+        default=None, gt=0, description="a schedule whose estimated cost (core-hours per "
+        "firing x firings in a week) passes this is refused; unset: no cap",
+    )
     max_zip_bytes: int = Field(
         default=1 << 30, gt=0, description="largest run directory files.zip sends"
     )

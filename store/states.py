@@ -38,3 +38,21 @@ CLAIMABLE = (RunState.queued, RunState.running, RunState.failed)
 # ``failed`` is not among them while retries remain; the worker turns it into ``abandoned``.
 TERMINAL = (RunState.completed, RunState.abandoned, RunState.cancelled)
 FINAL_STUDY = (StudyState.done, StudyState.stopped, StudyState.cancelled)
+
+# States of a cluster scheduler's job (Slurm's names) in which a claimed run waits for the
+# scheduler, not for our worker: the job is queued in the cluster, nothing computes yet.
+SCHEDULER_WAITING = frozenset({"PENDING", "CONFIGURING", "REQUEUED", "RESIZING", "SUSPENDED"})
+
+
+def shown_state(state: str, scheduler_state: str | None) -> str:
+    """The run's state as users see it: a claimed run whose job still waits in the cluster's
+    queue is ``queued``, not ``running``.
+
+    Why not store it so: ``running`` in the table means "claimed, lease held" and the
+    claim, lease and sweeper rules rest on it; the worker that submitted the job holds the
+    claim (and renews its lease) while Slurm keeps the job pending, so the stored state
+    stays and only what is shown (API, progress counts, dashboard) says where the run is.
+    """
+    if state == RunState.running.value and scheduler_state in SCHEDULER_WAITING:
+        return RunState.queued.value
+    return state

@@ -19,7 +19,7 @@ from solver.design import build_design
 from solver.errors import InputError
 from solver.study import Study
 from store import events
-from store.states import RunState, StudyState
+from store.states import RunState, StudyState, shown_state
 from store.tables import Run, utcnow
 from store.tables import Study as StudyRow
 
@@ -106,13 +106,15 @@ def progress_many(
     if not studies:
         return {}
     rows = session.execute(
-        select(Run.study_id, Run.state, func.count(), func.avg(Run.duration_s))
+        select(Run.study_id, Run.state, Run.scheduler_state, func.count(),
+               func.avg(Run.duration_s))
         .where(Run.study_id.in_([s.id for s in studies]))
-        .group_by(Run.study_id, Run.state)
+        .group_by(Run.study_id, Run.state, Run.scheduler_state)
     ).all()
     per_study: dict[int, list[tuple[str, int, float | None]]] = {s.id: [] for s in studies}
-    for study_id, state, count, mean in rows:
-        per_study[study_id].append((state, int(count), mean))
+    for study_id, state, scheduler_state, count, mean in rows:
+        # a run whose job waits in the cluster's queue counts as queued (shown_state)
+        per_study[study_id].append((shown_state(state, scheduler_state), int(count), mean))
     return {s.id: _progress(s, per_study[s.id], now) for s in studies}
 
 
@@ -121,10 +123,14 @@ def _progress(
 ) -> Progress:
     counts = {s.value: 0 for s in RunState}
     mean_completed: float | None = None
+    done_s, done_n = 0.0, 0  # completed runs may come in several rows (scheduler states)
     for state, count, mean in rows:
-        counts[state] = int(count)
+        counts[state] += int(count)
         if state == RunState.completed.value and mean is not None:
-            mean_completed = float(mean)
+            done_s += float(mean) * int(count)
+            done_n += int(count)
+    if done_n:
+        mean_completed = done_s / done_n
     finished = counts["completed"] + counts["abandoned"] + counts["cancelled"]
     total = study.n_runs
     end = study.finished_at or now

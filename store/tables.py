@@ -133,6 +133,9 @@ class Run(Base):
     reason: Mapped[str | None] = mapped_column(Text, default=None)
     log_tail: Mapped[str | None] = mapped_column(Text, default=None)
     lease_expires_at: Mapped[datetime | None] = mapped_column(default=None)
+    # A run executed by a cluster scheduler (worker/slurm.py): its job's state and reason
+    scheduler_state: Mapped[str | None] = mapped_column(String(32), default=None)
+    scheduler_reason: Mapped[str | None] = mapped_column(String(200), default=None)
 
     __table_args__ = (
         UniqueConstraint("study_id", "run_no", name="uq_runs_study_run"),

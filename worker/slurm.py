@@ -11,7 +11,8 @@ its time is up. One small worker thus drives a whole cluster.
 States map onto the run's outcome (:class:`worker.procgroup.Outcome`, the same one the local
 executor returns):
 
-- PENDING, CONFIGURING -> the run waits (recorded in ``process.json``); RUNNING -> running;
+- PENDING, CONFIGURING, ... -> the run waits: stored on the run (``scheduler_state`` and
+  squeue's reason) and shown ``queued`` until Slurm starts the job; RUNNING -> running;
 - COMPLETED -> the job's own result or error files (a run that failed in LIGGGHTS failed);
 - FAILED, NODE_FAIL, BOOT_FAIL, OUT_OF_MEMORY, PREEMPTED -> crashed, so it is retried;
 - TIMEOUT, DEADLINE, and CANCELLED by someone else -> failed for good, with the reason.
@@ -34,17 +35,20 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from celery.worker.request import Request
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from solver.errors import InputError
+from store.settings import Settings
+from store.states import SCHEDULER_WAITING
 from worker import procgroup
 
 JOB_INPUT = "slurm-job.json"
 JOB_SCRIPT = "slurm-job.sh"
 JOB_OUTPUT = "slurm-job.out"
 
-WAITING = {"PENDING", "CONFIGURING", "REQUEUED", "RESIZING", "SUSPENDED"}
+WAITING = set(SCHEDULER_WAITING)  # the run is shown queued (store.states.shown_state)
 ACTIVE = {"RUNNING", "COMPLETING", "STAGE_OUT", "SIGNALING"}
 RETRY = {"FAILED", "NODE_FAIL", "BOOT_FAIL", "OUT_OF_MEMORY", "PREEMPTED"}
 ABANDON = {"TIMEOUT", "DEADLINE", "CANCELLED", "REVOKED"}
@@ -60,6 +64,29 @@ class SlurmSettings(BaseSettings):
     poll_s: float = Field(default=2.0, gt=0, description="squeue/sacct polling interval")
     python: str = Field(default=sys.executable, description="the Python on the nodes")
     extra_args: str = Field(default="", description="more sbatch options (shell words)")
+
+
+def watcher_request(settings: Settings) -> type[Request]:
+    """The Celery request class of the simulation task when runs are Slurm jobs.
+
+    Why: the run's message carries Celery limits sized for the run itself (its fidelity's
+    time limit plus a margin); a watcher whose job waits in Slurm's queue would be killed by
+    them before the job even starts. With Slurm the run's limit counts from the job's start
+    (:func:`execute`) and Slurm's ``--time`` bounds the job; Celery's limits only guard a
+    stuck watcher, so they sit just under the broker's visibility timeout (which must stay
+    above them, or Redis would hand the run to a second worker). A cluster whose queue
+    holds jobs for longer needs a larger ``DEMDOE_VISIBILITY_TIMEOUT_S``.
+    """
+    vt = settings.broker_visibility_timeout_s
+    margin = max(1.0, min(settings.soft_margin_s, vt / 10))
+    limits = (vt - margin, vt - 2 * margin)  # (hard, soft), as Celery's ``timelimit``
+
+    class SlurmWatcherRequest(Request):
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            super().__init__(*args, **kwargs)
+            self.time_limits = limits
+
+    return SlurmWatcherRequest
 
 
 class SlurmError(RuntimeError):
@@ -144,17 +171,26 @@ def submit(cfg: SlurmSettings, run_dir: Path, document: dict[str, Any],
     return out.strip().split(";")[0]
 
 
-def job_state(job_id: str) -> str | None:
-    """The job's state (``squeue``, then ``sacct`` once it has left the queue), or None."""
-    with_suffix = _cmd("squeue", "-h", "-t", "all", "-j", job_id, "-o", "%T").split()
-    if with_suffix:
-        return with_suffix[0].upper()
+def job_status(job_id: str) -> tuple[str, str | None] | None:
+    """The job's state and squeue's reason for it (``squeue``; ``sacct`` once the job has
+    left the queue, without a reason), or None when Slurm knows no such job."""
+    rows = _cmd("squeue", "-h", "-t", "all", "-j", job_id, "-o", "%T|%r").split("\n")
+    for row in rows:
+        state, _, reason = row.strip().partition("|")
+        if state:
+            return state.upper(), (reason if reason and reason != "None" else None)
     try:
-        rows = _cmd("sacct", "-n", "-X", "-P", "-j", job_id, "-o", "State").split()
+        done = _cmd("sacct", "-n", "-X", "-P", "-j", job_id, "-o", "State").split()
     except SlurmError:
         return None
     # "CANCELLED by 1000" -> CANCELLED
-    return rows[0].split()[0].upper() if rows else None
+    return (done[0].split()[0].upper(), None) if done else None
+
+
+def job_state(job_id: str) -> str | None:
+    """The job's state alone (see :func:`job_status`)."""
+    status = job_status(job_id)
+    return status[0] if status else None
 
 
 def cancel(job_id: str) -> None:
@@ -186,9 +222,16 @@ def execute(
     should_stop: Callable[[], bool],
     name: str = "demdoe-run",
     cfg: SlurmSettings | None = None,
+    on_state: Callable[[str, str | None], None] | None = None,
 ) -> procgroup.Outcome:
     """Run one point as a Slurm job and wait for it; the same contract as
-    :func:`worker.procgroup.execute` (cancel and time limit end the job with scancel)."""
+    :func:`worker.procgroup.execute` (cancel and time limit end the job with scancel).
+
+    ``on_state(state, reason)`` hears every change of the job's Slurm state or squeue
+    reason (the task stores it on the run, which is shown queued while the job waits).
+    The time limit counts from the job's start: time pending in Slurm's queue is not the
+    run's, and the holder (``should_stop``) renews the run's lease all along.
+    """
     cfg = cfg or SlurmSettings()
     start = time.monotonic()
     try:
@@ -198,30 +241,34 @@ def execute(
         return procgroup.Outcome("crashed", 0.0, message=str(err), retryable=True)
     procgroup._write_json_atomic(run_dir / procgroup.PROCESS,
                                 {"executor": "slurm", "job_id": job_id, "state": "PENDING"})
-    last = "PENDING"
+    last: tuple[str, str | None] | None = None
     unknown = 0
     running_since: float | None = None  # the time limit counts from the job's start
     try:
         while True:
             try:
-                state = job_state(job_id)
+                status = job_status(job_id)
             except SlurmError:
-                state = None
+                status = None
             duration = time.monotonic() - start
-            if state is None:
+            if status is None:
                 unknown += 1
                 if unknown * cfg.poll_s > 120:
                     return procgroup.Outcome("crashed", duration, retryable=True,
                                              message=f"Slurm lost job {job_id}")
             else:
                 unknown = 0
+                state, reason = status
                 if state in ACTIVE and running_since is None:
                     running_since = time.monotonic()
-                if state != last:
-                    last = state
+                if status != last:
+                    last = status
                     procgroup._write_json_atomic(
                         run_dir / procgroup.PROCESS,
-                        {"executor": "slurm", "job_id": job_id, "state": state})
+                        {"executor": "slurm", "job_id": job_id, "state": state,
+                         "reason": reason})
+                    if on_state is not None:
+                        on_state(state, reason)
                 if state not in WAITING | ACTIVE:
                     return outcome_of(state, run_dir, duration, job_id)
             if should_stop():

@@ -52,10 +52,14 @@ def _remember_node(sender: Any = None, **_: Any) -> None:
 
 def register(app: Celery, settings: Settings) -> None:
     url = settings.database_url
+    # with Slurm, time spent pending in the cluster's queue must not count as the run's
+    watcher = ({"Request": slurm.watcher_request(settings)} if slurm.SlurmSettings().enabled
+               else {})
 
     @app.task(
         bind=True,
         name=SIMULATE_TASK,
+        **watcher,
         acks_late=True,
         reject_on_worker_lost=True,
         max_retries=CLAIM_RETRIES,  # a claim that meets a database outage; not the run
@@ -129,6 +133,7 @@ def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int
                 should_stop=should_stop,
                 name=f"demdoe-{claim.study_id}-{claim.run_no}",
                 cfg=slurm_cfg,
+                on_state=lambda state, reason: _scheduler_state(settings, claim, state, reason),
             )
         else:
             outcome = procgroup.execute(
@@ -163,6 +168,22 @@ def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int
             raise task.retry(countdown=countdown, max_retries=None)
     log.info("run %s of study %s: %s (%s)", claim.run_no, claim.study_id, outcome.kind, settled)
     return f"{outcome.kind}:{settled.value}"
+
+
+def _scheduler_state(settings: Settings, claim: run_store.Claim, state: str,
+                     reason: str | None) -> None:
+    """Store the Slurm job's state on the run (shown queued while the job is pending).
+
+    Best effort: a database that does not answer loses only this display; the run goes on
+    and the next change is stored."""
+    try:
+        with session_scope(settings.database_url) as session:
+            run_store.scheduler_update(session, claim, state, reason)
+    except OperationalError as err:
+        log.warning("run %s: Slurm state %s not stored (%s)", claim.run_no, state,
+                    type(err).__name__)
+    log.info("run %s of study %s: Slurm job %s%s", claim.run_no, claim.study_id, state,
+             f" ({reason})" if reason else "")
 
 
 def _abandon_after_hard_limit(

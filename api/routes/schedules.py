@@ -5,14 +5,16 @@ from __future__ import annotations
 from fastapi import APIRouter, Response, status
 from sqlalchemy import select
 
-from api import documents
+from api import documents, quotas
 from api.access import owned_schedule
 from api.cron import check_schedule_cron
 from api.deps import PrincipalDep, SessionDep, SettingsDep
+from api.estimates import ScheduleCost, schedule_cost
 from api.params import ScheduleId
 from api.routes.studies import studies_out
 from api.routing import AuthFirstRoute
 from api.schemas import ScheduleIn, ScheduleOut, SchedulePatch, StudyOut
+from solver.study import study_from_mapping
 from store import schedules
 from store.tables import Schedule, utcnow
 from store.tables import Study as StudyRow
@@ -26,6 +28,8 @@ def create_schedule(
 ) -> ScheduleOut:
     check_schedule_cron(body.cron, body.timezone, settings.min_schedule_interval_s)
     study = documents.parse(body.template, settings)
+    cost = schedule_cost(study, body.cron, body.timezone)
+    quotas.check_schedule_cost(settings, cost)
     row = Schedule(
         owner=who.owner,
         name=body.name,
@@ -37,7 +41,7 @@ def create_schedule(
     )
     session.add(row)
     session.flush()
-    return ScheduleOut.of(row)
+    return ScheduleOut.of(row, cost)
 
 
 @router.get("", response_model=list[ScheduleOut])
@@ -50,7 +54,13 @@ def list_schedules(who: PrincipalDep, session: SessionDep) -> list[ScheduleOut]:
 
 @router.get("/{schedule_id}", response_model=ScheduleOut)
 def get_schedule(schedule_id: ScheduleId, who: PrincipalDep, session: SessionDep) -> ScheduleOut:
-    return ScheduleOut.of(owned_schedule(session, who, schedule_id))
+    row = owned_schedule(session, who, schedule_id)
+    return ScheduleOut.of(row, _cost(row))
+
+
+def _cost(row: Schedule) -> ScheduleCost | None:
+    """The stored schedule's estimate (its template was checked when it was stored)."""
+    return schedule_cost(study_from_mapping(row.template), row.cron, row.timezone)
 
 
 @router.patch("/{schedule_id}", response_model=ScheduleOut, summary="Enable, disable, re-time")
@@ -65,6 +75,9 @@ def patch_schedule(
     cron = body.cron if body.cron is not None else row.cron
     tz = body.timezone if body.timezone is not None else row.timezone
     check_schedule_cron(cron, tz, settings.min_schedule_interval_s)
+    cost = schedule_cost(study_from_mapping(row.template), cron, tz)
+    if body.enabled if body.enabled is not None else row.enabled:  # off: it costs nothing
+        quotas.check_schedule_cost(settings, cost)
     retimed = (cron, tz) != (row.cron, row.timezone)
     row.cron, row.timezone = cron, tz
     if body.name is not None:
@@ -77,7 +90,7 @@ def patch_schedule(
     if retimed:
         row.next_fire_at = schedules.next_fire(cron, tz, utcnow())
     session.flush()
-    return ScheduleOut.of(row)
+    return ScheduleOut.of(row, cost)
 
 
 @router.delete("/{schedule_id}", status_code=status.HTTP_204_NO_CONTENT)

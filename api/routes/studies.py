@@ -13,10 +13,10 @@ from sqlalchemy.orm import Session
 from api import documents, quotas, reads
 from api.access import owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
+from api.estimates import study_cost
 from api.params import Offset, StudyId
 from api.routing import AuthFirstRoute
 from api.schemas import CloneIn, PreviewOut, StudyOut, StudyPage
-from solver.backends import SurrogateBackend, get_backend
 from solver.design import build_design, runsheet_columns, runsheet_rows
 from solver.study import Study
 from store import runs as run_store
@@ -78,18 +78,13 @@ def create_study(
 def preview(document: DocumentBody, who: PrincipalDep, settings: SettingsDep) -> PreviewOut:
     study = documents.parse(document, settings)
     design = build_design(study)
-    backend = get_backend(study)
-    cost = backend.spec.cost_s if isinstance(backend, SurrogateBackend) else None
-    if cost is None and hasattr(backend, "cores"):  # DEM: the measured cost model
-        from solver.dem.cost import study_run_estimates  # the DEM model loads on demand
-
-        walls = [e.wall_s for e in study_run_estimates(study)]
-        cost = sum(walls) / len(walls)
+    cost = study_cost(study)
     return PreviewOut(
         n_runs=design.n_runs,
         columns=runsheet_columns(study),
         rows=runsheet_rows(design, study),
-        estimated_run_s=cost,
+        estimated_run_s=cost.run_s if cost else None,
+        estimated_core_hours=cost.core_hours if cost else None,
         notes=list(design.notes),
     )
 

@@ -5,7 +5,9 @@ slurmd (partition ``demdoe``, this machine's CPUs). A Celery worker of our own (
 queue prefix and SQLite store) runs with ``DEMDOE_SLURM_ENABLED=1``: every run becomes an
 sbatch job. Surrogate studies keep it short: one runs to its analysis; in one with slow runs
 a job's process is killed (Slurm: FAILED, so the run is retried as a new job) and then the
-study is cancelled (scancel: no job left).
+study is cancelled (scancel: no job left). A job that Slurm keeps pending (the node's CPUs
+taken by another job, then held) shows its run queued with Slurm's state and reason, for
+longer than the run's lease and its Celery limits, and runs once released.
 """
 
 from __future__ import annotations
@@ -14,21 +16,26 @@ import json
 import os
 import signal
 import subprocess
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
+from sqlalchemy import select
 
 from api.app import create_app
+from store import events
 from store.db import session_scope
+from store.dispatch import client as sender
 from store.keys import create_key
 from store.migrate import upgrade
 from store.rundirs import run_dir
+from store.tables import Run, utcnow
 from tests.service.conftest import Service, make_settings
 from tests.service.helpers import ROOT, surrogate_document, wait_for
-from worker import slurm
+from worker import slurm, sweeper
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(420)]
 
@@ -49,8 +56,9 @@ def slurm_svc(slurm_conf: str, tmp_path_factory: pytest.TempPathFactory,
               session_tag: str) -> Iterator[Service]:
     base = tmp_path_factory.mktemp("svc-slurm")
     url = f"sqlite:///{base / 'slurm.db'}"
+    # a short lease: a run pending in Slurm's queue outlives several of them
     settings = make_settings(url, base / "runs", f"demdoe-test-{session_tag}-slurm",
-                             max_retries=2)
+                             max_retries=2, lease_s=4.0)
     upgrade(url)
     with session_scope(url) as s:
         keys = {"alice": create_key(s, f"alice-slurm-{session_tag}", "user")}
@@ -165,3 +173,71 @@ def test_an_unknown_partition_is_refused_before_anything_is_submitted(slurm_conf
     assert caught.value.field == "DEMDOE_SLURM_PARTITION"
     assert "demdoe" in (caught.value.hint or "")
     slurm.check_target(slurm.SlurmSettings(partition="demdoe"))  # the real one passes
+
+
+def _slurm(*argv: str) -> str:
+    res = subprocess.run(list(argv), capture_output=True, text=True, timeout=30, check=True)
+    return res.stdout.strip()
+
+
+def test_a_pending_job_shows_queued_and_keeps_its_lease(slurm_svc: Service) -> None:
+    svc = slurm_svc
+    cpus = _slurm("sinfo", "-h", "-p", "demdoe", "-o", "%c").split()[0]
+    # a job of someone else takes every CPU of the node: ours must wait in Slurm's queue
+    blocker = _slurm("sbatch", "--parsable", "-p", "demdoe", "-n", cpus, "-o", "/dev/null",
+                     "--wrap", "sleep 120")
+    try:
+        wait_for(lambda: _squeue_state(blocker) == "RUNNING", 30, "the blocking job to run")
+        # the message's Celery limits: 15 s soft, 20 s hard (run limit + 5 s margins)
+        doc = surrogate_document(cost_s=0.2, time_limit_s=10.0)
+        doc["factors"] = doc["factors"][:1]
+        doc["design"] = {"type": "full_factorial", "levels": 2, "seed": 3}
+        doc["model"] = {"order": "linear"}
+        doc["simulation"]["models"] = {
+            "chopping_rate": {"Intercept": 96.0, "A": 1.5},
+            "throwing_cv": {"Intercept": 10.0, "A": -0.2}}
+        sid = _submit(svc, doc)
+        runs = wait_for(lambda: (rs := _get(svc, f"/studies/{sid}/runs"))
+                        and all(r["scheduler_state"] == "PENDING" and r["scheduler_reason"]
+                                for r in rs) and rs,
+                        60, "both runs' jobs pending in Slurm, with squeue's reason")
+        assert [r["state"] for r in runs] == ["queued", "queued"], runs
+        assert all(r["attempts"] == 1 for r in runs), runs
+        study = _get(svc, f"/studies/{sid}")
+        assert study["progress"]["counts"]["queued"] == 2, study["progress"]
+        assert study["progress"]["counts"]["running"] == 0, study["progress"]
+        held = _process(svc, sid, 1)["job_id"]
+        _slurm("scontrol", "hold", held)
+    finally:
+        _slurm("scancel", blocker)
+    # run 2 gets the CPUs and finishes; run 1 stays held, shown queued with the reason
+    wait_for(lambda: _get(svc, f"/studies/{sid}/runs/2")["state"] == "completed", 60,
+             "run 2 to complete")
+    run1 = wait_for(lambda: (r := _get(svc, f"/studies/{sid}/runs/1"))
+                    and r["scheduler_reason"] in {"JobHeldUser", "JobHeldAdmin"} and r, 30,
+                    "run 1 held")
+    assert run1["state"] == "queued" and run1["scheduler_state"] == "PENDING", run1
+    # past several leases and the message's Celery limits: nothing expires, nothing re-sent
+    app = sender(svc.settings)
+    for _ in range(6):  # 24 s
+        time.sleep(svc.settings.lease_s)
+        swept = sweeper.sweep(app, svc.settings)
+        assert not swept.requeued and not swept.abandoned and not swept.runs, swept
+    run1 = _get(svc, f"/studies/{sid}/runs/1")
+    assert run1["state"] == "queued" and run1["attempts"] == 1, run1
+    assert _squeue_state(held) == "PENDING"
+    with session_scope(svc.settings.database_url, readonly=True) as s:
+        lease = s.scalar(select(Run.lease_expires_at).where(Run.study_id == sid,
+                                                            Run.run_no == 1))
+    assert lease is not None and lease > utcnow()  # its holder renews it all along
+    _slurm("scontrol", "release", held)
+    study = wait_for(lambda: (s := _get(svc, f"/studies/{sid}"))
+                     and s["state"] in {"done", "stopped"} and s, 60, "the study to finish")
+    assert study["state"] == "done", study
+    run1 = _get(svc, f"/studies/{sid}/runs/1")
+    assert run1["state"] == "completed" and run1["attempts"] == 1, run1
+    assert run1["scheduler_state"] == "COMPLETED", run1
+    # the event log saw run 1 claimed, queued in Slurm, running once Slurm started it
+    with session_scope(svc.settings.database_url, readonly=True) as s:
+        seen = [e.state for e in events.since(s, sid, 0) if e.run_no == 1]
+    assert seen == ["running", "queued", "running", "completed"], seen

@@ -1013,8 +1013,13 @@ export interface components {
             /** Columns */
             columns: string[];
             /**
+             * Estimated Core Hours
+             * @description predicted core-hours of the whole study (every run on its own MPI ranks)
+             */
+            estimated_core_hours?: number | null;
+            /**
              * Estimated Run S
-             * @description wall time of one run where the backend knows it (surrogate cost_s)
+             * @description wall time of one run where the backend knows it (surrogate cost_s, the DEM cost model: the mean over the design)
              */
             estimated_run_s: number | null;
             /** N Runs */
@@ -1136,6 +1141,16 @@ export interface components {
             } | null;
             /** Run No */
             run_no: number;
+            /**
+             * Scheduler Reason
+             * @description why the scheduler holds the job (e.g. Resources, JobHeldUser)
+             */
+            scheduler_reason?: string | null;
+            /**
+             * Scheduler State
+             * @description the cluster scheduler's state of the run's job (Slurm: PENDING, RUNNING, COMPLETED ...); null when a worker runs it itself. A run whose job is still waiting there is shown queued
+             */
+            scheduler_state?: string | null;
             /** Started At */
             started_at: string | null;
             /** State */
@@ -1144,6 +1159,31 @@ export interface components {
             std_order: number;
             /** Worker */
             worker: string | null;
+        };
+        /**
+         * ScheduleEstimateOut
+         * @description The cost model's estimate of a schedule (the same as the study preview's).
+         */
+        ScheduleEstimateOut: {
+            /** Core Hours Per Day */
+            core_hours_per_day: number;
+            /**
+             * Core Hours Per Firing
+             * @description predicted core-hours of one study
+             */
+            core_hours_per_firing: number;
+            /** Core Hours Per Week */
+            core_hours_per_week: number;
+            /**
+             * Firings Per Week
+             * @description times the cron fires in the coming week
+             */
+            firings_per_week: number;
+            /**
+             * Run S
+             * @description predicted wall time of one run, mean over the design
+             */
+            run_s: number;
         };
         /** ScheduleIn */
         ScheduleIn: {
@@ -1184,6 +1224,8 @@ export interface components {
             cron: string;
             /** Enabled */
             enabled: boolean;
+            /** @description predicted cost per firing and at the cron's rate, where the backend has a cost model (answered by create, get and patch; null in the listing) */
+            estimate?: components["schemas"]["ScheduleEstimateOut"] | null;
             /** Id */
             id: number;
             /**

@@ -1,4 +1,5 @@
-// The runs table: state, attempts, duration, result, log tail; retry and download.
+// The runs table: state (and a cluster job's Slurm state), attempts, duration, result, log
+// tail; retry and download.
 import { useMutation, useQuery, useQueryClient } from "@tanstack/react-query";
 import { type RunOut, type StudyOut, api, download, unwrap } from "../../api/client";
 import { type Column, DataTable } from "../../components/DataTable";
@@ -33,7 +34,24 @@ export function RunsTab({ study }: { study: StudyOut }) {
     { key: "std", label: "Std", value: (r) => r.std_order, numeric: true },
     { key: "type", label: "Point", value: (r) => r.point_type },
     ...factorNames.map((n) => ({ key: `f-${n}`, label: n, value: (r: RunOut) => r.factors[n], numeric: true, render: (r: RunOut) => num(r.factors[n]) })),
-    { key: "state", label: "State", value: (r) => r.state, render: (r) => <span className={`state ${r.state}`}>{r.state}</span> },
+    {
+      key: "state",
+      label: "State",
+      value: (r) => r.state,
+      render: (r) => (
+        <>
+          <span className={`state ${r.state}`}>{r.state}</span>
+          {/* a run that is a cluster job: where the scheduler has it (queued: its reason) */}
+          {r.scheduler_state && (r.state === "queued" || r.state === "running") && (
+            <small className="scheduler">
+              {" "}
+              Slurm {r.scheduler_state}
+              {r.scheduler_reason ? ` (${r.scheduler_reason})` : ""}
+            </small>
+          )}
+        </>
+      ),
+    },
     { key: "attempts", label: "Attempts", value: (r) => r.attempts, numeric: true },
     { key: "duration", label: "Duration", value: (r) => r.duration_s ?? null, numeric: true, render: (r) => duration(r.duration_s) },
     ...responseNames.map((n) => ({ key: `r-${n}`, label: n, value: (r: RunOut) => r.result?.[n] ?? null, numeric: true, render: (r: RunOut) => num(r.result?.[n]) })),
