@@ -43,6 +43,9 @@ def worker(argv: list[str]) -> int:
     p.add_argument("--concurrency", type=int, default=None, help="processes (default: setting)")
     p.add_argument("--name", default=None, help="node name (default: demdoe-<queues>@host)")
     p.add_argument("--loglevel", default="INFO")
+    p.add_argument("--one-run", action="store_true",
+                   help="take one task, then exit 0 once it is acknowledged (a Kubernetes Job "
+                   "per run: deploy/k8s/components/scaledjob)")
     args = p.parse_args(argv)
     settings = _settings()
     if settings is None:
@@ -59,11 +62,17 @@ def worker(argv: list[str]) -> int:
     queues = [settings.simulation_queue if q == "simulation" else settings.analysis_queue
               for q in wanted]
     name = args.name or f"demdoe-{'-'.join(wanted)}@{socket.gethostname()}"
+    pool: list[str] = []
+    if args.one_run:
+        _exit_after_one_task()
+        pool = ["--pool", "solo"]  # the task in this process: its end is seen here
     app.worker_main(
         [
             "worker",
+            *pool,
             "--queues", ",".join(queues),
-            "--concurrency", str(args.concurrency or settings.worker_concurrency),
+            "--concurrency", str(1 if args.one_run else
+                                 args.concurrency or settings.worker_concurrency),
             "--prefetch-multiplier", "1",
             "-O", "fair",
             "--hostname", name,
@@ -73,6 +82,26 @@ def worker(argv: list[str]) -> int:
         ]
     )
     return 0
+
+
+def _exit_after_one_task() -> None:
+    """Make this worker stop (warm shutdown, exit 0) after its first task.
+
+    Why: KEDA's ScaledJob starts one Kubernetes Job per waiting run; the Job's worker takes
+    one message, runs it and ends, so a scale-in never stops a running point (a Deployment's
+    worker is stopped by scale-in and hands its run back). With the solo pool the task runs
+    in the worker's own process, where ``task_postrun`` fires; the stop is taken at the
+    consumer loop's next turn, after the message was acknowledged. Time limits are then the
+    run's own (the executor's) and the Job's ``activeDeadlineSeconds``: the solo pool has no
+    Celery time limits.
+    """
+    from celery.signals import task_postrun
+    from celery.worker import state
+
+    def stop(**_: object) -> None:
+        state.should_stop = 0  # EX_OK
+
+    task_postrun.connect(stop, weak=False)
 
 
 def beat(argv: list[str]) -> int:
