@@ -1,4 +1,6 @@
-# A run's cores become the simulation worker's CPU request and limit (one run per worker).
+# A run's cores become the simulation worker's CPU request and limit (one run per worker):
+# the worker Deployment's, or the pod of components/scaledjob's Job (list that component
+# before this one).
 apiVersion: kustomize.config.k8s.io/v1alpha1
 kind: Component
 replacements:
@@ -13,3 +15,9 @@ replacements:
         fieldPaths:
           - spec.template.spec.containers.[name=worker].resources.requests.cpu
           - spec.template.spec.containers.[name=worker].resources.limits.cpu
+      - select:
+          kind: ScaledJob
+          name: demdoe-worker
+        fieldPaths:
+          - spec.jobTargetRef.template.spec.containers.[name=worker].resources.requests.cpu
+          - spec.jobTargetRef.template.spec.containers.[name=worker].resources.limits.cpu
