@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Response, status
+from pydantic import ValidationError
 from sqlalchemy import select
 
 from api import documents, quotas
@@ -14,6 +15,7 @@ from api.params import ScheduleId
 from api.routes.studies import studies_out
 from api.routing import AuthFirstRoute
 from api.schemas import ScheduleIn, ScheduleOut, SchedulePatch, StudyOut
+from solver.errors import DemdoeError
 from solver.study import study_from_mapping
 from store import schedules
 from store.tables import Schedule, utcnow
@@ -58,9 +60,14 @@ def get_schedule(schedule_id: ScheduleId, who: PrincipalDep, session: SessionDep
     return ScheduleOut.of(row, _cost(row))
 
 
-def _cost(row: Schedule) -> ScheduleCost | None:
-    """The stored schedule's estimate (its template was checked when it was stored)."""
-    return schedule_cost(study_from_mapping(row.template), row.cron, row.timezone)
+def _cost(row: Schedule, cron: str | None = None, tz: str | None = None) -> ScheduleCost | None:
+    """The stored schedule's estimate (at ``cron``/``tz`` when given), or None when its
+    template no longer builds a study (the schedule then shows its ``last_error``)."""
+    try:
+        study = study_from_mapping(row.template)
+        return schedule_cost(study, cron or row.cron, tz or row.timezone)
+    except (DemdoeError, ValidationError):
+        return None
 
 
 @router.patch("/{schedule_id}", response_model=ScheduleOut, summary="Enable, disable, re-time")
@@ -75,7 +82,7 @@ def patch_schedule(
     cron = body.cron if body.cron is not None else row.cron
     tz = body.timezone if body.timezone is not None else row.timezone
     check_schedule_cron(cron, tz, settings.min_schedule_interval_s)
-    cost = schedule_cost(study_from_mapping(row.template), cron, tz)
+    cost = _cost(row, cron, tz)
     if body.enabled if body.enabled is not None else row.enabled:  # off: it costs nothing
         quotas.check_schedule_cost(settings, cost)
     retimed = (cron, tz) != (row.cron, row.timezone)
