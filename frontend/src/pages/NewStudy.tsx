@@ -312,6 +312,8 @@ export function NewStudy({ from }: { from?: number }) {
             <p role="status">
               <strong>{preview.data.n_runs} runs</strong>
               {preview.data.estimated_run_s != null ? `, about ${num(preview.data.estimated_run_s * preview.data.n_runs, 3)} s of simulation in all` : ""}
+              {/* the cost model's core-hours (runs on their MPI ranks): what a schedule spends per firing */}
+              {preview.data.estimated_core_hours != null ? `, ${num(preview.data.estimated_core_hours, 3)} core-hours` : ""}
             </p>
             {preview.data.notes.length > 0 && (
               <ul className="notes" aria-label="Design quality">
