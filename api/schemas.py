@@ -12,6 +12,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from solver.study.text import Cron, Label, Name
+from store import schedules
 from store.tables import Run, Schedule
 from store.tables import Study as StudyRow
 
@@ -154,6 +155,26 @@ class SchedulePatch(BaseModel):
     name: Name | None = Field(default=None, min_length=1)
 
 
+FIRINGS_SHOWN = 5
+"""Fire times a schedule's read model lists (the dashboard shows them)."""
+MAX_PREVIEW_FIRINGS = 50
+
+
+class CronPreviewIn(BaseModel):
+    """A cron expression and zone to check and expand before a schedule is made of them."""
+
+    model_config = ConfigDict(extra="forbid")
+    cron: Cron = Field(description="five-field cron expression, e.g. '0 1 * * *'")
+    timezone: Label = Field(default="UTC", description="IANA time zone the cron is read in")
+    count: int = Field(default=FIRINGS_SHOWN, ge=1, le=MAX_PREVIEW_FIRINGS)
+
+
+class CronPreviewOut(BaseModel):
+    cron: str
+    timezone: str
+    next_firings: list[datetime] = Field(description="fire times strictly after now, UTC")
+
+
 class ScheduleOut(BaseModel):
     id: int
     name: str
@@ -169,10 +190,21 @@ class ScheduleOut(BaseModel):
         default=None,
         description="why the last window failed to start a study; null after a success",
     )
+    next_firings: list[datetime] = Field(
+        default_factory=list,
+        description=f"the next {FIRINGS_SHOWN} fire times (UTC), the stored next one first; "
+        "empty while disabled",
+    )
 
     @classmethod
     def of(cls, s: Schedule) -> ScheduleOut:
+        firings: list[datetime] = []
+        if s.enabled and s.next_fire_at is not None:
+            firings = [s.next_fire_at, *schedules.fire_times(
+                s.cron, s.timezone, s.next_fire_at, FIRINGS_SHOWN - 1
+            )]
         return cls(
+            next_firings=firings,
             id=s.id,
             name=s.name,
             owner=s.owner,

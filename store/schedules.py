@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from datetime import datetime
 from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
-from croniter import CroniterBadCronError, croniter
+from croniter import CroniterBadCronError, CroniterBadDateError, croniter
 from sqlalchemy import select, update
 from sqlalchemy.engine import CursorResult
 from sqlalchemy.orm import Session
@@ -48,6 +48,25 @@ def next_fire(cron: str, timezone: str, after: datetime) -> datetime:
         raise InputError(str(err), field="cron") from None
     nxt: datetime = it.get_next(datetime)
     return nxt.astimezone(ZoneInfo("UTC"))
+
+
+def fire_times(cron: str, timezone: str, after: datetime, count: int) -> list[datetime]:
+    """The first ``count`` fire times strictly after ``after`` (aware), in UTC, computed as
+    :func:`next_fire` computes one (in the schedule's zone), so what the dashboard lists is
+    what beat will fire. Fewer when the expression stops firing (no such date)."""
+    tz = ZoneInfo(timezone)
+    try:
+        it = croniter(cron, after.astimezone(tz))
+    except CroniterBadCronError as err:  # pragma: no cover - check_cron ran before
+        raise InputError(str(err), field="cron") from None
+    utc = ZoneInfo("UTC")
+    out: list[datetime] = []
+    try:
+        for _ in range(count):
+            out.append(it.get_next(datetime).astimezone(utc))
+    except CroniterBadDateError:
+        pass
+    return out
 
 
 def due(session: Session, now: datetime | None = None) -> Sequence[Schedule]:

@@ -12,7 +12,14 @@ from api.deps import PrincipalDep, SessionDep, SettingsDep
 from api.params import ScheduleId
 from api.routes.studies import studies_out
 from api.routing import AuthFirstRoute
-from api.schemas import ScheduleIn, ScheduleOut, SchedulePatch, StudyOut
+from api.schemas import (
+    CronPreviewIn,
+    CronPreviewOut,
+    ScheduleIn,
+    ScheduleOut,
+    SchedulePatch,
+    StudyOut,
+)
 from store import schedules
 from store.tables import Schedule, utcnow
 from store.tables import Study as StudyRow
@@ -38,6 +45,24 @@ def create_schedule(
     session.add(row)
     session.flush()
     return ScheduleOut.of(row)
+
+
+@router.post(
+    "/preview",
+    response_model=CronPreviewOut,
+    summary="Check a cron expression and list its next firings",
+)
+def preview_cron(
+    body: CronPreviewIn, who: PrincipalDep, settings: SettingsDep
+) -> CronPreviewOut:
+    """What creating a schedule of ``cron`` in ``timezone`` would check (422 naming the
+    field otherwise), and the fire times it would have; nothing is stored, no database."""
+    check_schedule_cron(body.cron, body.timezone, settings.min_schedule_interval_s)
+    return CronPreviewOut(
+        cron=body.cron,
+        timezone=body.timezone,
+        next_firings=schedules.fire_times(body.cron, body.timezone, utcnow(), body.count),
+    )
 
 
 @router.get("", response_model=list[ScheduleOut])

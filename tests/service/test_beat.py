@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from datetime import UTC, datetime, timedelta
 
 from sqlalchemy import func, select
@@ -53,6 +54,69 @@ def test_schedule_api_validates_and_reports_next_fire(svc: Service) -> None:
     assert r.status_code == 200 and r.json()["enabled"] is False
     assert svc.client.get(f"/schedules/{sid}", headers=svc.headers("bob")).status_code == 404
     assert svc.client.delete(f"/schedules/{sid}", headers=h).status_code == 204
+
+
+def test_fire_times_are_next_fire_repeated_in_the_zone() -> None:
+    # weekdays at 01:00 Berlin from Friday 2026-03-27: Fri, Mon, Tue (summer time from
+    # Sunday 29 March, so 00:00 UTC becomes 23:00 UTC the day before)
+    after = datetime(2026, 3, 26, 12, tzinfo=UTC)
+    fires = schedules.fire_times("0 1 * * 1-5", "Europe/Berlin", after, 3)
+    assert fires == [
+        datetime(2026, 3, 27, 0, 0, tzinfo=UTC),
+        datetime(2026, 3, 29, 23, 0, tzinfo=UTC),
+        datetime(2026, 3, 30, 23, 0, tzinfo=UTC),
+    ]
+    assert fires[0] == schedules.next_fire("0 1 * * 1-5", "Europe/Berlin", after)
+    assert fires[1] == schedules.next_fire("0 1 * * 1-5", "Europe/Berlin", fires[0])
+
+
+def test_schedules_list_their_next_five_firings_and_a_cron_previews(svc: Service) -> None:
+    h = svc.headers("alice")
+    body = {
+        "name": "hourly",
+        "cron": "30 */2 * * *",
+        "timezone": "Asia/Kolkata",
+        "template": surrogate_document(),
+    }
+    sched = svc.client.post("/schedules", json=body, headers=h).json()
+    fires = [datetime.fromisoformat(t) for t in sched["next_firings"]]
+    assert len(fires) == 5
+    assert fires[0] == datetime.fromisoformat(sched["next_fire_at"])
+    assert fires == sorted(fires) and fires[0] > datetime.now(UTC)
+    # every 2 h at :30 Kolkata time (UTC+5:30): on the hour in UTC, odd hours
+    assert all(t.minute == 0 and t.hour % 2 == 1 for t in fires), fires
+    assert all(b - a == timedelta(hours=2) for a, b in itertools.pairwise(fires))
+    listed = svc.client.get("/schedules", headers=h).json()
+    mine = next(s for s in listed if s["id"] == sched["id"])
+    assert mine["next_firings"] == sched["next_firings"]
+    off = svc.client.patch(f"/schedules/{sched['id']}", json={"enabled": False}, headers=h)
+    assert off.json()["next_firings"] == []
+
+    r = svc.client.post(
+        "/schedules/preview", json={"cron": "0 1 * * *", "timezone": "Europe/Berlin"}, headers=h
+    )
+    assert r.status_code == 200, r.text
+    preview = [datetime.fromisoformat(t) for t in r.json()["next_firings"]]
+    assert preview[0] == schedules.next_fire("0 1 * * *", "Europe/Berlin", datetime.now(UTC))
+    assert len(preview) == 5 and all(
+        b - a in (timedelta(hours=23), timedelta(hours=24), timedelta(hours=25))
+        for a, b in itertools.pairwise(preview)
+    )
+    r = svc.client.post("/schedules/preview", json={"cron": "0 0 1 1 *", "count": 3}, headers=h)
+    assert [datetime.fromisoformat(t).month for t in r.json()["next_firings"]] == [1, 1, 1]
+    for bad, field in (
+        ({"cron": "61 * * * *"}, "cron"),
+        ({"cron": "0 0 30 2 *"}, "cron"),  # never fires
+        ({"cron": "* * * * *"}, "cron"),  # more often than the minimum interval
+        ({"cron": "0 1 * * *", "timezone": "Mars/Olympus"}, "timezone"),
+        ({"cron": "0 1 * * *", "count": 51}, "count"),
+        ({"cron": "0 1 * * *", "count": 0}, "count"),
+    ):
+        r = svc.client.post("/schedules/preview", json=bad, headers=h)
+        assert r.status_code == 422, (bad, r.text)
+        assert r.json()["detail"]["field"] == field, r.text
+    r = svc.client.post("/schedules/preview", json={"cron": "0 1 * * *"})
+    assert r.status_code == 401
 
 
 def test_beat_fires_a_missed_window_once(svc: Service) -> None:

@@ -12,6 +12,7 @@ export type PreviewOut = Schemas["PreviewOut"];
 export type AnalysisOut = Schemas["AnalysisOut"];
 export type MeasurementOut = Schemas["MeasurementOut"];
 export type ScheduleOut = Schemas["ScheduleOut"];
+export type CronPreviewOut = Schemas["CronPreviewOut"];
 
 /** The API's error body, as every 4xx answer carries it. */
 export interface ErrorDetail {

@@ -52,6 +52,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/schedules/preview": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Check a cron expression and list its next firings
+         * @description What creating a schedule of ``cron`` in ``timezone`` would check (422 naming the
+         *     field otherwise), and the fire times it would have; nothing is stored, no database.
+         */
+        post: operations["preview_cron_schedules_preview_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/schedules/{schedule_id}": {
         parameters: {
             query?: never;
@@ -510,6 +531,40 @@ export interface components {
          * @enum {string}
          */
         Compromise: "pseudo_weights" | "asf" | "knee";
+        /**
+         * CronPreviewIn
+         * @description A cron expression and zone to check and expand before a schedule is made of them.
+         */
+        CronPreviewIn: {
+            /**
+             * Count
+             * @default 5
+             */
+            count: number;
+            /**
+             * Cron
+             * @description five-field cron expression, e.g. '0 1 * * *'
+             */
+            cron: string;
+            /**
+             * Timezone
+             * @description IANA time zone the cron is read in
+             * @default UTC
+             */
+            timezone: string;
+        };
+        /** CronPreviewOut */
+        CronPreviewOut: {
+            /** Cron */
+            cron: string;
+            /**
+             * Next Firings
+             * @description fire times strictly after now, UTC
+             */
+            next_firings: string[];
+            /** Timezone */
+            timezone: string;
+        };
         /** Design */
         Design: {
             /** @default null */
@@ -1197,6 +1252,11 @@ export interface components {
             name: string;
             /** Next Fire At */
             next_fire_at: string | null;
+            /**
+             * Next Firings
+             * @description the next 5 fire times (UTC), the stored next one first; empty while disabled
+             */
+            next_firings?: string[];
             /** Owner */
             owner: string;
             /** Template */
@@ -1802,6 +1862,77 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["ScheduleOut"];
+                };
+            };
+            /** @description The body could not be read */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The request body (or the zip asked for) is larger than the limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+        };
+    };
+    preview_cron_schedules_preview_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["CronPreviewIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CronPreviewOut"];
                 };
             };
             /** @description The body could not be read */

@@ -3,7 +3,8 @@
 // is shown beside the input it names. Submit, or start it on a schedule instead.
 import { useMutation, useQuery } from "@tanstack/react-query";
 import { type ReactNode, useEffect, useMemo, useState } from "react";
-import { ApiError, type PreviewOut, api, unwrap } from "../api/client";
+import { ApiError, type CronPreviewOut, type PreviewOut, api, unwrap } from "../api/client";
+import { Firings } from "../components/Firings";
 import { type Column, DataTable } from "../components/DataTable";
 import { ErrorText } from "../components/ErrorText";
 import { num } from "../format";
@@ -54,6 +55,18 @@ export function NewStudy({ from }: { from?: number }) {
     queryFn: async () => unwrap(await api.POST("/studies/preview", { body: JSON.parse(docJson) })),
   });
 
+  // the schedule's cron as typed, checked and expanded by the API (never parsed here)
+  const cronKey = useDebounced(JSON.stringify([schedule.cron, schedule.timezone]), 400);
+  const firings = useQuery<CronPreviewOut, ApiError>({
+    queryKey: ["cron-preview", cronKey],
+    enabled: schedule.on,
+    retry: false,
+    queryFn: async () => {
+      const [cron, timezone] = JSON.parse(cronKey) as [string, string];
+      return unwrap(await api.POST("/schedules/preview", { body: { cron, timezone, count: 5 } }));
+    },
+  });
+
   const submit = useMutation({
     mutationFn: async () => {
       if (schedule.on) {
@@ -78,7 +91,13 @@ export function NewStudy({ from }: { from?: number }) {
     ...form.factors.flatMap((_, i) => [`factors.${i}`, ...["name", "unit", "low", "high"].map((k) => `factors.${i}.${k}`)]),
     ...form.responses.flatMap((_, i) => [`responses.${i}`, ...["name", "unit", "goal", "lower", "upper", "target", "weight", "importance", "metric"].map((k) => `responses.${i}.${k}`)]),
   ];
-  const all: FieldError[] = [...(showErrors ? errors : errors.filter((e) => touchedOk(e))), ...(apiError ? [apiError] : [])];
+  const cronError: FieldError | null =
+    schedule.on && firings.error instanceof ApiError ? { field: firings.error.field ?? "cron", message: firings.error.message, hint: firings.error.hint } : null;
+  const all: FieldError[] = [
+    ...(showErrors ? errors : errors.filter((e) => touchedOk(e))),
+    ...(apiError ? [apiError] : []),
+    ...(cronError && cronError.field !== apiError?.field ? [cronError] : []),
+  ];
   function touchedOk(e: FieldError) {
     return !e.message.startsWith("a number is required");
   }
@@ -278,14 +297,22 @@ export function NewStudy({ from }: { from?: number }) {
                 <label htmlFor="f-schedule-name">Schedule name</label>
                 <input id="f-schedule-name" value={schedule.name} placeholder={form.name} onChange={(e) => setSchedule({ ...schedule, name: e.target.value })} />
               </div>
-              <div className="field">
+              <div className={`field ${errAt("cron").length ? "has-error" : ""}`}>
                 <label htmlFor="f-schedule-cron">Cron (five fields)</label>
-                <input id="f-schedule-cron" value={schedule.cron} onChange={(e) => setSchedule({ ...schedule, cron: e.target.value })} />
+                <input id="f-schedule-cron" value={schedule.cron} aria-describedby={errAt("cron").length ? errId("cron") : undefined} aria-invalid={errAt("cron").length > 0 || undefined} onChange={(e) => { setServerError(null); setSchedule({ ...schedule, cron: e.target.value }); }} />
+                {fieldMsg("cron")}
               </div>
-              <div className="field">
+              <div className={`field ${errAt("timezone").length ? "has-error" : ""}`}>
                 <label htmlFor="f-schedule-tz">Time zone</label>
-                <input id="f-schedule-tz" value={schedule.timezone} onChange={(e) => setSchedule({ ...schedule, timezone: e.target.value })} />
+                <input id="f-schedule-tz" value={schedule.timezone} aria-describedby={errAt("timezone").length ? errId("timezone") : undefined} aria-invalid={errAt("timezone").length > 0 || undefined} onChange={(e) => { setServerError(null); setSchedule({ ...schedule, timezone: e.target.value }); }} />
+                {fieldMsg("timezone")}
               </div>
+            </div>
+          )}
+          {schedule.on && firings.data && !cronError && (
+            <div className="field" aria-live="polite">
+              <span id="firings-h">Next {firings.data.next_firings.length} firings</span>
+              <Firings times={firings.data.next_firings} timeZone={firings.data.timezone} label="Next firings of the cron as typed" />
             </div>
           )}
         </fieldset>

@@ -4,6 +4,7 @@ import { type ScheduleOut, api, unwrap } from "../api/client";
 import { ConfirmButton } from "../components/Confirm";
 import { type Column, DataTable } from "../components/DataTable";
 import { ErrorText } from "../components/ErrorText";
+import { Firings } from "../components/Firings";
 import { when } from "../format";
 
 export function Schedules() {
@@ -26,7 +27,12 @@ export function Schedules() {
     { key: "cron", label: "Cron", value: (s) => s.cron, render: (s) => <code>{s.cron}</code> },
     { key: "tz", label: "Time zone", value: (s) => s.timezone },
     { key: "enabled", label: "Enabled", value: (s) => (s.enabled ? "yes" : "no") },
-    { key: "next", label: "Next firing", value: (s) => s.next_fire_at ?? null, render: (s) => (s.enabled ? when(s.next_fire_at) : "–") },
+    {
+      key: "next",
+      label: "Next five firings",
+      value: (s) => s.next_fire_at ?? null,
+      render: (s) => (s.enabled ? <Firings times={s.next_firings ?? []} timeZone={s.timezone} label={`Next firings of ${s.name}`} /> : "–"),
+    },
     { key: "last", label: "Last fired", value: (s) => s.last_fired_at ?? null, render: (s) => when(s.last_fired_at) },
     {
       key: "actions",

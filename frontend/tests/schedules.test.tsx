@@ -1,0 +1,66 @@
+// Schedules' fire times against the real API (tests/api-server.ts): the list shows the five
+// the API computed, and the New study form previews the cron as typed, with the API's own
+// error beside the cron field.
+import { QueryClient, QueryClientProvider } from "@tanstack/react-query";
+import { fireEvent, render, screen, within } from "@testing-library/react";
+import type { ReactNode } from "react";
+import { describe, expect, inject, it, vi } from "vitest";
+import { setKey } from "../src/api/auth";
+import { makeClient, unwrap } from "../src/api/client";
+import { inZone } from "../src/components/Firings";
+import { blankForm, toDocument } from "../src/model/studyForm";
+import { NewStudy } from "../src/pages/NewStudy";
+import { Schedules } from "../src/pages/Schedules";
+
+vi.mock("../src/api/client", async (orig) => {
+  const real = await orig<typeof import("../src/api/client")>();
+  return { ...real, api: real.makeClient(inject("apiUrl")) };
+});
+
+const api = makeClient(inject("apiUrl"));
+
+function wrap(node: ReactNode) {
+  const qc = new QueryClient({ defaultOptions: { queries: { retry: false } } });
+  return render(<QueryClientProvider client={qc}>{node}</QueryClientProvider>);
+}
+
+describe("schedules", () => {
+  it("lists each schedule's next five firings as the API computed them", async () => {
+    setKey(inject("apiKey"));
+    const f = blankForm();
+    f.name = "vitest scheduled";
+    f.backend = "surrogate";
+    f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 0 });
+    const { doc } = toDocument(f);
+    const made = unwrap(
+      await api.POST("/schedules", { body: { name: "vitest-weekly", cron: "15 6 * * 1", timezone: "America/New_York", template: doc, enabled: true } }),
+    );
+    expect(made.next_firings).toHaveLength(5);
+    wrap(<Schedules />);
+    const list = await screen.findByRole("list", { name: "Next firings of vitest-weekly" });
+    const items = within(list).getAllByRole("listitem");
+    expect(items.map((li) => li.textContent)).toEqual(made.next_firings.map((t) => `${inZone(t, "America/New_York")} (America/New_York)`));
+    // a week apart, Mondays at 06:15 in New York whatever the offset (DST included)
+    const wall = made.next_firings.map((t) => new Intl.DateTimeFormat("en-GB", { weekday: "short", hour: "2-digit", minute: "2-digit", timeZone: "America/New_York" }).format(new Date(t)));
+    expect(new Set(wall)).toEqual(new Set(["Mon 06:15"]));
+  });
+
+  it("previews the cron as typed and shows the API's error beside the cron field", async () => {
+    setKey(inject("apiKey"));
+    wrap(<NewStudy />);
+    fireEvent.click(screen.getByLabelText("Start on a schedule instead of now"));
+    const cron = screen.getByLabelText("Cron (five fields)");
+    fireEvent.change(cron, { target: { value: "0 0 30 2 *" } });
+    const err = await screen.findByText(/never fires/, {}, { timeout: 5000 });
+    expect(cron).toHaveAttribute("aria-invalid", "true");
+    expect(cron.getAttribute("aria-describedby")).toBe(err.closest("[id]")!.id);
+    fireEvent.change(cron, { target: { value: "0 12 * * *" } });
+    const list = await screen.findByRole("list", { name: "Next firings of the cron as typed" }, { timeout: 5000 });
+    const times = within(list).getAllByRole("listitem").map((li) => li.querySelector("time")!.getAttribute("dateTime")!);
+    expect(times).toHaveLength(5);
+    const preview = unwrap(await api.POST("/schedules/preview", { body: { cron: "0 12 * * *", timezone: "UTC", count: 5 } }));
+    expect(times).toEqual(preview.next_firings);
+    expect(times.every((t) => new Date(t).getUTCHours() === 12)).toBe(true);
+    expect(screen.queryByText(/never fires/)).toBeNull();
+  });
+});
