@@ -35,13 +35,14 @@ describe("schedules", () => {
     const made = unwrap(
       await api.POST("/schedules", { body: { name: "vitest-weekly", cron: "15 6 * * 1", timezone: "America/New_York", template: doc, enabled: true } }),
     );
-    expect(made.next_firings).toHaveLength(5);
+    const fires = made.next_firings ?? [];
+    expect(fires).toHaveLength(5);
     wrap(<Schedules />);
     const list = await screen.findByRole("list", { name: "Next firings of vitest-weekly" });
     const items = within(list).getAllByRole("listitem");
-    expect(items.map((li) => li.textContent)).toEqual(made.next_firings.map((t) => `${inZone(t, "America/New_York")} (America/New_York)`));
+    expect(items.map((li) => li.textContent)).toEqual(fires.map((t) => `${inZone(t, "America/New_York")} (America/New_York)`));
     // a week apart, Mondays at 06:15 in New York whatever the offset (DST included)
-    const wall = made.next_firings.map((t) => new Intl.DateTimeFormat("en-GB", { weekday: "short", hour: "2-digit", minute: "2-digit", timeZone: "America/New_York" }).format(new Date(t)));
+    const wall = fires.map((t) => new Intl.DateTimeFormat("en-GB", { weekday: "short", hour: "2-digit", minute: "2-digit", timeZone: "America/New_York" }).format(new Date(t)));
     expect(new Set(wall)).toEqual(new Set(["Mon 06:15"]));
   });
 

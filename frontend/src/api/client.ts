@@ -13,6 +13,7 @@ export type AnalysisOut = Schemas["AnalysisOut"];
 export type MeasurementOut = Schemas["MeasurementOut"];
 export type ScheduleOut = Schemas["ScheduleOut"];
 export type CronPreviewOut = Schemas["CronPreviewOut"];
+export type DiscrepancyOut = Schemas["DiscrepancyOut"];
 
 /** The API's error body, as every 4xx answer carries it. */
 export interface ErrorDetail {

@@ -1,5 +1,5 @@
 // One study: state and progress (live from the API's server-sent events), actions, and its
-// tabs: runs, analysis, response surfaces, optimum, measured data.
+// tabs: runs, analysis, response surfaces, optimum, measured data, discrepancy.
 import { useQuery, useQueryClient } from "@tanstack/react-query";
 import { useEffect } from "react";
 import { api, unwrap } from "../api/client";
@@ -11,6 +11,7 @@ import { StudyProgress, eta, failedRuns } from "../components/Progress";
 import { FINAL_STATES, duration, when } from "../format";
 import { href, navigate } from "../router";
 import { AnalysisTab } from "./study/AnalysisTab";
+import { DiscrepancyTab } from "./study/DiscrepancyTab";
 import { MeasurementsTab } from "./study/MeasurementsTab";
 import { OptimumTab } from "./study/OptimumTab";
 import { RunsTab } from "./study/RunsTab";
@@ -23,6 +24,7 @@ const TABS = [
   ["surfaces", "Response surfaces"],
   ["optimum", "Optimum"],
   ["measurements", "Measured data"],
+  ["discrepancy", "Discrepancy"],
 ];
 
 export default function StudyPage({ id, tab }: { id: number; tab: string }) {
@@ -107,6 +109,7 @@ export default function StudyPage({ id, tab }: { id: number; tab: string }) {
       {current === "surfaces" && <SurfacesTab study={s} analysis={analysis} />}
       {current === "optimum" && <OptimumTab study={s} analysis={analysis} />}
       {current === "measurements" && <MeasurementsTab study={s} />}
+      {current === "discrepancy" && <DiscrepancyTab study={s} />}
     </section>
   );
 }

@@ -1,0 +1,107 @@
+// The Discrepancy tab: the workflow's own documents (tests/fixtures/README.md) rendered, and
+// the tab against the real API (tests/api-server.ts): a request the API refuses shows the
+// API's message beside the field it names.
+import { QueryClient, QueryClientProvider } from "@tanstack/react-query";
+import { fireEvent, render, screen, within } from "@testing-library/react";
+import type { ReactNode } from "react";
+import { describe, expect, inject, it, vi } from "vitest";
+import { setKey } from "../src/api/auth";
+import { makeClient, unwrap } from "../src/api/client";
+import { num } from "../src/format";
+import { type DiscrepancyDoc, detectRows, gapRows } from "../src/model/discrepancy";
+import { DiscrepancyResult, DiscrepancyTab } from "../src/pages/study/DiscrepancyTab";
+import named from "./fixtures/discrepancy.json";
+import agree from "./fixtures/discrepancy_agree.json";
+import synthetic from "./fixtures/synthetic_study.json";
+
+vi.mock("../src/api/client", async (orig) => {
+  const real = await orig<typeof import("../src/api/client")>();
+  return { ...real, api: real.makeClient(inject("apiUrl")) };
+});
+
+const api = makeClient(inject("apiUrl"));
+const namedDoc = named as unknown as DiscrepancyDoc;
+const agreeDoc = agree as unknown as DiscrepancyDoc;
+
+function wrap(node: ReactNode) {
+  const qc = new QueryClient({ defaultOptions: { queries: { retry: false } } });
+  return render(<QueryClientProvider client={qc}>{node}</QueryClientProvider>);
+}
+
+const cells = (table: HTMLElement) =>
+  within(table).getAllByRole("row").slice(1).map((r) => within(r).getAllByRole("cell").map((c) => c.textContent));
+
+describe("the discrepancy model", () => {
+  it("marks a response significant below 5 % over the responses, as the workflow does", () => {
+    const rows = detectRows(namedDoc);
+    expect(rows.map((r) => [r.response, r.significant])).toEqual([["chopping_rate", true], ["throwing_cv", false]]);
+    expect(rows[0].threshold).toBeCloseTo(0.025);
+    // the document's own overall flag agrees with the per-response test
+    expect(rows.some((r) => r.significant)).toBe(namedDoc.significant);
+    expect(detectRows(agreeDoc).some((r) => r.significant)).toBe(agreeDoc.significant);
+  });
+
+  it("pairs each response's gap before with its gap after", () => {
+    const g = gapRows(namedDoc);
+    expect(g.map((r) => r.response)).toEqual(["chopping_rate", "throwing_cv"]);
+    expect(g[0].after!.rmse).toBeLessThan(g[0].before.rmse);
+    expect(g[0].ratio).toBeCloseTo(g[0].after!.rmse / g[0].before.rmse, 9);
+    expect(gapRows(agreeDoc).every((r) => r.after === null && r.ratio === null)).toBe(true);
+  });
+});
+
+describe("the discrepancy result", () => {
+  it("shows the detect step, the named verdict with its candidates and the gap", () => {
+    wrap(<DiscrepancyResult doc={namedDoc} />);
+    const detect = cells(screen.getByRole("table", { name: "Disagreement per response" }));
+    expect(detect[0].slice(0, 3)).toEqual(["chopping_rate", "✱ yes", "0.0002"]);
+    expect(detect[0][6]).toMatch(/grows with forward_speed/);
+    expect(detect[1].slice(0, 2)).toEqual(["throwing_cv", "no"]);
+    const verdict = screen.getByTestId("verdict");
+    expect(verdict).toHaveTextContent("Verdict: Named");
+    expect(verdict).toHaveTextContent("the missing effect is straw_ground");
+    expect(verdict).toHaveTextContent(`straw_ground.friction = ${num(namedDoc.calibrated["straw_ground.friction"])}`);
+    const cands = cells(screen.getByRole("table", { name: "Candidates, best first" }));
+    expect(cands.map((c) => c[0])).toEqual(namedDoc.candidates.map((c) => c.name));
+    expect(cands[0][1]).toBe("switch");
+    const gap = cells(screen.getByRole("table", { name: "Gap before and after" }));
+    const before = namedDoc.gap_before.chopping_rate;
+    const after = namedDoc.gap_after!.chopping_rate;
+    expect(gap[0]).toEqual([
+      "chopping_rate",
+      `${num(before.rmse)} ± ${num(before.rmse_se, 2)}`,
+      `${num(after.rmse)} ± ${num(after.rmse_se, 2)}`,
+      num(namedDoc.gap_ratio!.chopping_rate, 3),
+      num(before.noise_floor),
+    ]);
+    expect(screen.getByText(/On the 4 held-out settings/)).toBeInTheDocument();
+  });
+
+  it("says so when the simulation agrees: verdict none, no gap after", () => {
+    wrap(<DiscrepancyResult doc={agreeDoc} />);
+    expect(screen.getByText(/No significant disagreement/)).toBeInTheDocument();
+    expect(screen.getByTestId("verdict")).toHaveTextContent("Verdict: None");
+    expect(screen.getByTestId("verdict")).toHaveTextContent("the simulation agrees with the measurements");
+    expect(screen.getByText("No candidates (nothing disagrees).")).toBeInTheDocument();
+    const gap = cells(screen.getByRole("table", { name: "Gap before and after" }));
+    expect(gap.map((r) => r[2])).toEqual(["–", "–"]);
+  });
+});
+
+describe("the discrepancy tab against the API", () => {
+  it("shows the API's refusal beside the measured-data field", async () => {
+    setKey(inject("apiKey"));
+    const doc = { ...synthetic, name: "vitest synthetic" };
+    const study = unwrap(await api.POST("/studies", { body: doc as never }));
+    wrap(<DiscrepancyTab study={study} />);
+    expect(await screen.findByText("No investigation yet.")).toBeInTheDocument();
+    fireEvent.click(screen.getByRole("button", { name: "Start investigation" }));
+    const err = await screen.findByRole("alert");
+    expect(err.id).toBe("disc-measured-error");
+    expect(err).toHaveTextContent("the study has no such measured data");
+    fireEvent.change(screen.getByLabelText("Seeds per setting"), { target: { value: "0" } });
+    fireEvent.click(screen.getByRole("button", { name: "Start investigation" }));
+    expect(await screen.findByText(/greater than or equal to 1/)).toHaveAttribute("id", "disc-seeds-error");
+    unwrap(await api.DELETE("/studies/{study_id}", { params: { path: { study_id: study.id } } }));
+  });
+});
