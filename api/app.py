@@ -15,7 +15,17 @@ from api.finite import FiniteNumbers
 from api.limits import BodySizeLimit
 from api.options import AllowOptions
 from api.quotas import StreamSlots
-from api.routes import discrepancy, events, health, results, runs, schedules, studies
+from api.routes import (
+    criteria,
+    discrepancy,
+    events,
+    health,
+    keys,
+    results,
+    runs,
+    schedules,
+    studies,
+)
 from solver import __version__
 from store.dispatch import client
 from store.migrate import upgrade
@@ -38,7 +48,8 @@ def create_app(settings: Settings | None = None, *, migrate: bool = True) -> Fas
     app.state.streams = StreamSlots(settings.max_event_streams)
     errors.install(app)
     outage.install(app)
-    for module in (studies, runs, results, events, schedules, health, discrepancy):
+    for module in (studies, criteria, runs, results, events, schedules, health, discrepancy,
+                   keys):
         app.include_router(module.router)
     static.install(app)
     app.add_middleware(FiniteNumbers)  # inside the size limit: it buffers the body

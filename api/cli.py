@@ -68,6 +68,7 @@ def apikey(argv: list[str]) -> int:
     c = sub.add_parser("create", help="a new key for an owner")
     c.add_argument("--owner", required=True)
     c.add_argument("--role", choices=ROLES, default="user")
+    c.add_argument("--label", default=None, help="what the key is for (shown in the dashboard)")
     r = sub.add_parser("revoke", help="revoke a key by its prefix (the part after 'ddk_')")
     r.add_argument("prefix")
     args = p.parse_args(argv)
@@ -78,7 +79,7 @@ def apikey(argv: list[str]) -> int:
     with session_scope(settings.database_url) as session:
         if args.action == "create":
             try:
-                key = create_key(session, args.owner, args.role)
+                key = create_key(session, args.owner, args.role, args.label)
             except ValueError as err:
                 sys.stderr.write(f"demdoe apikey: error: {err}\n")
                 return 2

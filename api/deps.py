@@ -13,7 +13,7 @@ from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
 from store.db import session_scope
-from store.keys import Principal, authenticate
+from store.keys import Principal, authenticate, note_use
 from store.settings import Settings
 
 
@@ -61,6 +61,7 @@ def principal_of(request: Request) -> Principal:
             principal = authenticate(session, key)
         if principal is not None:
             _remember(request, key, principal)
+            note_use(settings.database_url, principal)  # a write at most once a minute
     if principal is None:
         raise HTTPException(
             status.HTTP_401_UNAUTHORIZED,

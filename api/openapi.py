@@ -36,6 +36,7 @@ ERROR_SCHEMA: dict[str, Any] = {
 STATUS_TEXT = {
     "400": "The body could not be read",
     "401": "No valid API key",
+    "403": "The caller's role does not allow this",
     "404": "No such resource (or another owner's)",
     "409": "The resource is in a state that does not allow this",
     "413": "The request body (or the zip asked for) is larger than the limit",
@@ -48,7 +49,11 @@ CONFLICTS = {
     ("post", "/studies/{study_id}/runs/{run_no}/cancel"),
     ("post", "/studies/{study_id}/runs/{run_no}/retry"),
     ("post", "/studies/{study_id}/analysis"),
+    ("post", "/studies/{study_id}/criteria"),
+    ("delete", "/keys/{prefix}"),
 }
+# Operations an admin key may do more of (403 for a user key).
+ROLES = {("post", "/keys")}
 QUOTAS = {
     ("post", "/studies"),
     ("post", "/studies/{study_id}/clone"),
@@ -124,6 +129,8 @@ def _operation(path: str, method: str, op: dict[str, Any]) -> None:
         codes.add("409")
     if (method, path) in QUOTAS:
         codes.add("429")
+    if (method, path) in ROLES:
+        codes.add("403")
     if (method, path) in MEDIA and MEDIA[(method, path)] == "application/zip":
         codes.add("413")
     if path == "/ready":

@@ -8,7 +8,7 @@ export default defineConfig({
   plugins: [react()],
   base: "/",
   build: { outDir: "dist", assetsDir: "assets", chunkSizeWarningLimit: 5000 },
-  server: { proxy: { "^/(studies|schedules|health|ready|openapi.json)": "http://127.0.0.1:8000" } },
+  server: { proxy: { "^/(studies|schedules|keys|health|ready|openapi.json)": "http://127.0.0.1:8000" } },
   test: {
     environment: "jsdom",
     globals: true,

@@ -71,6 +71,9 @@ class ApiKey(Base):
     role: Mapped[str] = mapped_column(String(16), default="user")
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     revoked_at: Mapped[datetime | None] = mapped_column(default=None)
+    label: Mapped[str | None] = mapped_column(String(200), default=None)
+    last_used_at: Mapped[datetime | None] = mapped_column(default=None)
+    """Last authentication, to :data:`store.keys.USE_RESOLUTION_S` (not every request)."""
 
 
 class Schedule(Base):

@@ -2,7 +2,7 @@
 // `demdoe up` (tests/frontend/test_dashboard_e2e.py starts it and passes E2E_URL/E2E_KEY).
 // Every page is screenshotted to E2E_SHOTS, checked with axe-core (no serious or critical
 // violation) and walked with the Tab key (every control reachable).
-import { mkdtempSync, writeFileSync } from "node:fs";
+import { mkdtempSync, readFileSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { dirname, join, resolve } from "node:path";
 import { fileURLToPath } from "node:url";
@@ -167,6 +167,11 @@ try {
   await visit("new-study");
   await page.getByRole("button", { name: "Start study" }).click();
 
+  // a study on the synthetic backend for the discrepancy tab, run meanwhile (its document
+  // and measured CSV are the fixtures of tests/discrepancy.test.tsx, see tests/fixtures/)
+  const synthetic = await api("POST", "/studies", { ...JSON.parse(readFileSync(resolve(here, "../tests/fixtures/synthetic_study.json"), "utf8")), name: "e2e synthetic" });
+  check(synthetic.status === 201, `synthetic study: ${JSON.stringify(synthetic)}`);
+
   // --- the study: live progress until done --------------------------------------------------
   await page.getByRole("link", { name: "Runs" }).waitFor();
   const studyUrl = page.url();
@@ -220,11 +225,16 @@ try {
   await visit("optimum");
   await page.locator("#crit-0-goal").selectOption("minimize");
   await page.getByRole("button", { name: "Re-optimise with these criteria" }).click();
-  await page.waitForURL((u) => !u.toString().includes(`/studies/${studyId}/`), { timeout: 15_000 });
+  // re-optimised in place (POST /studies/{id}/criteria): the same study, analysed again
+  let after = before;
+  for (const end = Date.now() + 90_000; after === before && Date.now() < end; ) {
+    await page.waitForTimeout(500);
+    after = await optimumFactors();
+  }
   await page.getByTestId("study-state").getByText("done").waitFor({ timeout: 90_000 });
-  const after = await optimumFactors();
   check(before !== after, `the optimum did not move: ${before}`);
-  log(`optimum moved:\n   before ${before}\n   after  ${after}`);
+  check(page.url().includes(`/studies/${studyId}/optimum`), `left the study: ${page.url()}`);
+  log(`optimum moved, same study, no runs repeated:\n   before ${before}\n   after  ${after}`);
   await shot("optimum-moved");
 
   // --- measured data ------------------------------------------------------------------------
@@ -237,6 +247,28 @@ try {
   log("measured data uploaded");
   await visit("measurements");
 
+  // --- discrepancy: measured data uploaded, an investigation started and read -------------
+  await page.goto(`${URL_}/#/studies/${synthetic.body.id}/measurements`);
+  await page.locator("#measured-file").setInputFiles(resolve(here, "../tests/fixtures/discrepancy_measured.csv"));
+  await page.getByRole("button", { name: "Upload", exact: true }).click();
+  await page.getByText("Stored discrepancy_measured.csv: 36 rows.").waitFor();
+  await page.getByRole("link", { name: "Discrepancy" }).click();
+  await page.getByText("No investigation yet.").waitFor();
+  await page.locator("#disc-measurement option", { hasText: "discrepancy_measured.csv (36 rows)" }).waitFor({ state: "attached" });
+  await page.locator("#disc-measurement").selectOption({ index: 1 });
+  await page.locator("#disc-seeds").fill("3");
+  await page.locator("#disc-holdout").fill("4");
+  await page.getByRole("button", { name: "Start investigation" }).click();
+  await page.getByTestId("verdict").waitFor({ timeout: 90_000 });
+  const verdict = await page.getByTestId("verdict").textContent();
+  check(/Verdict: Named/.test(verdict) && verdict.includes("straw_ground"), `verdict: ${verdict}`);
+  const detect = await page.getByRole("table", { name: "Disagreement per response" }).locator("tbody tr").allTextContents();
+  check(detect.some((r) => r.startsWith("chopping_rate✱ yes")), `detect: ${detect.join(" | ")}`);
+  await page.getByRole("table", { name: "Gap before and after" }).waitFor();
+  await page.locator(".plot .main-svg").first().waitFor({ timeout: 30_000 });
+  log(`discrepancy investigated: ${verdict.trim()}`);
+  await visit("discrepancy");
+
   // --- cancel a study (a slow one, started through the API) --------------------------------
   const slow = await api("POST", `/studies/${studyId}/clone`, { changes: { simulation: { cost_s: 20 } }, name: "e2e slow study" });
   check(slow.status === 201, `clone: ${JSON.stringify(slow)}`);
@@ -248,11 +280,23 @@ try {
   log("a running study cancelled from the list");
   await visit("studies");
 
-  // --- schedules ------------------------------------------------------------------------------
-  const sched = await api("POST", "/schedules", { name: "nightly e2e", cron: "0 1 * * *", timezone: "Europe/Berlin", template: (await api("GET", `/studies/${studyId}`)).body.document });
-  check(sched.status === 201, `schedule: ${JSON.stringify(sched)}`);
-  await page.getByRole("link", { name: "Schedules" }).click();
-  await page.getByRole("cell", { name: "nightly e2e" }).waitFor();
+  // --- schedules: made from the form, the cron previewed as typed ------------------------------
+  await page.goto(`${URL_}/#/new?from=${studyId}`);
+  await page.waitForFunction(() => document.querySelector("#f-name")?.value.endsWith("(copy)"));
+  await page.getByLabel("Start on a schedule instead of now").check();
+  await page.locator("#f-schedule-name").fill("nightly e2e");
+  await page.locator("#f-schedule-cron").fill("0 0 30 2 *");
+  await page.locator("#f-cron-error").getByText("never fires").waitFor({ timeout: 15_000 });
+  await page.locator("#f-schedule-cron").fill("0 1 * * *");
+  await page.locator("#f-schedule-tz").fill("Europe/Berlin");
+  const typed = page.getByRole("list", { name: "Next firings of the cron as typed" });
+  await typed.getByText("(Europe/Berlin)").first().waitFor({ timeout: 15_000 });
+  check((await typed.locator("li").count()) === 5, "five firings previewed");
+  log("cron previewed as typed: the API's error beside the field, then five firings");
+  await page.getByRole("button", { name: "Create schedule" }).click();
+  await page.getByRole("cell", { name: "nightly e2e", exact: true }).waitFor();
+  const fires = await page.getByRole("list", { name: "Next firings of nightly e2e" }).locator("time").evaluateAll((ts) => ts.map((t) => t.getAttribute("datetime")));
+  check(fires.length === 5 && fires.every((t, i) => i === 0 || Date.parse(t) > Date.parse(fires[i - 1])), `firings: ${fires}`);
   await visit("schedules");
 
   // --- a lost connection: a banner, then back to normal --------------------------------------
@@ -265,13 +309,34 @@ try {
   await page.unroute(/\/(studies|schedules)(\/|\?|$)/, refuse);
   await page.getByText("The connection to the API is lost").waitFor({ state: "hidden", timeout: 30_000 });
   await page.getByRole("link", { name: "Schedules" }).click();
-  await page.getByRole("cell", { name: "nightly e2e" }).waitFor();
+  await page.getByRole("cell", { name: "nightly e2e", exact: true }).waitFor();
   log("a lost connection shows a banner; it goes when the API answers again");
 
   // --- copy as CSV, sign out ------------------------------------------------------------------
   await page.getByRole("button", { name: "Copy as CSV" }).click();
   const clip = await page.evaluate(() => navigator.clipboard.readText());
   check(clip.startsWith("Id,Name,Study,Cron") && clip.includes("nightly e2e"), `clipboard: ${clip.slice(0, 200)}`);
+
+  // --- API keys: create one (its secret shown once), revoke it ---------------------------------
+  await page.getByRole("link", { name: "API keys" }).click();
+  await page.getByRole("cell", { name: /this tab's key/ }).waitFor();
+  await page.getByLabel("Label").fill("e2e ci");
+  await page.getByRole("button", { name: "Create key" }).click();
+  const secret = await page.getByTestId("new-key").textContent();
+  check(/^ddk_[0-9a-f]{12}_/.test(secret), `new key: ${secret}`);
+  const keyRow = page.getByRole("row").filter({ hasText: "e2e ci" });
+  await keyRow.waitFor();
+  check(!(await page.getByRole("table", { name: "API keys" }).textContent()).includes(secret.slice(17)), "a secret in the table");
+  await visit("keys");
+  const current = page.getByRole("row").filter({ hasText: "this tab's key" });
+  await current.getByRole("button", { name: "Revoke" }).click();
+  await current.getByText("revoking it signs you out").waitFor();
+  await current.getByRole("button", { name: "No" }).click();
+  await keyRow.getByRole("button", { name: "Revoke" }).click();
+  await keyRow.getByRole("button", { name: "Yes, revoke" }).click();
+  await keyRow.getByText(/^revoked/).waitFor();
+  log("an API key created (secret shown once) and revoked; the key in use asks first");
+
   await page.getByRole("button", { name: "Sign out" }).click();
   await page.getByLabel("API key").waitFor();
   check(consoleErrors.length === 0, `errors in the page's console: ${consoleErrors.join(" | ")}`);

@@ -4,6 +4,7 @@ import { lazy, Suspense, useState } from "react";
 import { clearKey, getKey } from "./api/auth";
 import { useConnectionLost } from "./connection";
 import { NewStudy } from "./pages/NewStudy";
+import { Keys } from "./pages/Keys";
 import { Schedules } from "./pages/Schedules";
 import { SignIn } from "./pages/SignIn";
 import { Studies } from "./pages/Studies";
@@ -44,6 +45,9 @@ export function App() {
           <a href={href({ page: "schedules" })} aria-current={current === "schedules" ? "page" : undefined}>
             Schedules
           </a>
+          <a href={href({ page: "keys" })} aria-current={current === "keys" ? "page" : undefined}>
+            API keys
+          </a>
         </nav>
         <button type="button" className="small" onClick={signOut}>
           Sign out
@@ -58,6 +62,7 @@ export function App() {
         {route.page === "studies" && <Studies />}
         {route.page === "new" && <NewStudy from={route.from} />}
         {route.page === "schedules" && <Schedules />}
+        {route.page === "keys" && <Keys onSignedOut={signOut} />}
         {route.page === "study" && (
           <Suspense fallback={<p>Loading…</p>}>
             <StudyPage id={route.id} tab={route.tab} />

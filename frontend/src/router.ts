@@ -6,7 +6,8 @@ export type Route =
   | { page: "studies" }
   | { page: "new"; from?: number }
   | { page: "study"; id: number; tab: string }
-  | { page: "schedules" };
+  | { page: "schedules" }
+  | { page: "keys" };
 
 export function parseRoute(hash: string): Route {
   const parts = hash.replace(/^#\/?/, "").split("?")[0].split("/").filter(Boolean);
@@ -15,6 +16,7 @@ export function parseRoute(hash: string): Route {
     return Number.isInteger(from) && from > 0 ? { page: "new", from } : { page: "new" };
   }
   if (parts[0] === "schedules") return { page: "schedules" };
+  if (parts[0] === "keys") return { page: "keys" };
   if (parts[0] === "studies" && parts[1] && /^\d+$/.test(parts[1])) {
     return { page: "study", id: Number(parts[1]), tab: parts[2] ?? "runs" };
   }
@@ -31,6 +33,8 @@ export function href(route: Route): string {
       return `#/studies/${route.id}/${route.tab}`;
     case "schedules":
       return "#/schedules";
+    case "keys":
+      return "#/keys";
   }
 }
 

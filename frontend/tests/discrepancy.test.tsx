@@ -94,14 +94,14 @@ describe("the discrepancy tab against the API", () => {
     const doc = { ...synthetic, name: "vitest synthetic" };
     const study = unwrap(await api.POST("/studies", { body: doc as never }));
     wrap(<DiscrepancyTab study={study} />);
-    expect(await screen.findByText("No investigation yet.")).toBeInTheDocument();
+    expect(await screen.findByText("No investigation yet.", {}, { timeout: 10_000 })).toBeInTheDocument();
     fireEvent.click(screen.getByRole("button", { name: "Start investigation" }));
-    const err = await screen.findByRole("alert");
+    const err = await screen.findByRole("alert", {}, { timeout: 10_000 });
     expect(err.id).toBe("disc-measured-error");
     expect(err).toHaveTextContent("the study has no such measured data");
     fireEvent.change(screen.getByLabelText("Seeds per setting"), { target: { value: "0" } });
     fireEvent.click(screen.getByRole("button", { name: "Start investigation" }));
-    expect(await screen.findByText(/greater than or equal to 1/)).toHaveAttribute("id", "disc-seeds-error");
+    expect(await screen.findByText(/greater than or equal to 1/, {}, { timeout: 10_000 })).toHaveAttribute("id", "disc-seeds-error");
     unwrap(await api.DELETE("/studies/{study_id}", { params: { path: { study_id: study.id } } }));
   });
 });

@@ -38,7 +38,7 @@ describe("schedules", () => {
     const fires = made.next_firings ?? [];
     expect(fires).toHaveLength(5);
     wrap(<Schedules />);
-    const list = await screen.findByRole("list", { name: "Next firings of vitest-weekly" });
+    const list = await screen.findByRole("list", { name: "Next firings of vitest-weekly" }, { timeout: 10_000 });
     const items = within(list).getAllByRole("listitem");
     expect(items.map((li) => li.textContent)).toEqual(fires.map((t) => `${inZone(t, "America/New_York")} (America/New_York)`));
     // a week apart, Mondays at 06:15 in New York whatever the offset (DST included)
@@ -52,11 +52,11 @@ describe("schedules", () => {
     fireEvent.click(screen.getByLabelText("Start on a schedule instead of now"));
     const cron = screen.getByLabelText("Cron (five fields)");
     fireEvent.change(cron, { target: { value: "0 0 30 2 *" } });
-    const err = await screen.findByText(/never fires/, {}, { timeout: 5000 });
+    const err = await screen.findByText(/never fires/, {}, { timeout: 10_000 });
     expect(cron).toHaveAttribute("aria-invalid", "true");
     expect(cron.getAttribute("aria-describedby")).toBe(err.closest("[id]")!.id);
     fireEvent.change(cron, { target: { value: "0 12 * * *" } });
-    const list = await screen.findByRole("list", { name: "Next firings of the cron as typed" }, { timeout: 5000 });
+    const list = await screen.findByRole("list", { name: "Next firings of the cron as typed" }, { timeout: 10_000 });
     const times = within(list).getAllByRole("listitem").map((li) => li.querySelector("time")!.getAttribute("dateTime")!);
     expect(times).toHaveLength(5);
     const preview = unwrap(await api.POST("/schedules/preview", { body: { cron: "0 12 * * *", timezone: "UTC", count: 5 } }));

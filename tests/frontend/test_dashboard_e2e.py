@@ -4,7 +4,9 @@
 simulation worker, an analysis worker and beat, on Redis (own queue prefix) and a throwaway
 SQLite database. frontend/e2e/run.mjs drives Debian's chromium through playwright-core: sign
 in, create a surrogate study, watch it complete, read ANOVA, turn a surface, change a goal
-and see the optimum move, upload measured data, cancel a study; axe-core on every page and
+and see the optimum move, upload measured data, investigate a discrepancy (a synthetic
+study), cancel a study, make a schedule with its cron previewed, create and revoke an API
+key; axe-core on every page and
 a keyboard walk. Screenshots of every page go to out/dashboard-e2e/.
 """
 
@@ -106,6 +108,6 @@ def test_dashboard_end_to_end(server: tuple[str, str, dict[str, str]], node: str
     assert r.returncode == 0, log.read_text()[-6000:]
     pages = {p.stem for p in SHOTS.glob("*.png")}
     for page in ("signin", "signin-wrong-key", "studies", "new-study", "study-runs", "analysis",
-                 "surfaces", "optimum", "optimum-moved", "measurements", "schedules",
-                 "connection-lost"):
+                 "surfaces", "optimum", "optimum-moved", "measurements", "discrepancy",
+                 "schedules", "keys", "connection-lost"):
         assert page in pages, f"no screenshot of {page}: {sorted(pages)}"

@@ -14,6 +14,8 @@ export type MeasurementOut = Schemas["MeasurementOut"];
 export type ScheduleOut = Schemas["ScheduleOut"];
 export type CronPreviewOut = Schemas["CronPreviewOut"];
 export type DiscrepancyOut = Schemas["DiscrepancyOut"];
+export type KeyOut = Schemas["KeyOut"];
+export type KeyCreated = Schemas["KeyCreated"];
 
 /** The API's error body, as every 4xx answer carries it. */
 export interface ErrorDetail {

@@ -17,6 +17,41 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/keys": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** The caller's keys (an admin: all) */
+        get: operations["list_keys_keys_get"];
+        put?: never;
+        /** A new key (its secret is in this answer only) */
+        post: operations["create_key_keys_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/keys/{prefix}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        post?: never;
+        /** Revoke a key */
+        delete: operations["revoke_key_keys__prefix__delete"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/ready": {
         parameters: {
             query?: never;
@@ -208,6 +243,23 @@ export interface paths {
         put?: never;
         /** A new study from this one's document with changes merged in */
         post: operations["clone_study_studies__study_id__clone_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/studies/{study_id}/criteria": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /** Re-optimise with new criteria: analysed again from its runs, not cloned */
+        post: operations["reoptimise_studies__study_id__criteria_post"];
         delete?: never;
         options?: never;
         head?: never;
@@ -531,6 +583,36 @@ export interface components {
          * @enum {string}
          */
         Compromise: "pseudo_weights" | "asf" | "knee";
+        /** CriteriaIn */
+        CriteriaIn: {
+            /** Responses */
+            responses: components["schemas"]["Criterion"][];
+        };
+        /**
+         * Criterion
+         * @description One response's optimisation criteria; a field left out keeps its value, ``null``
+         *     clears an optional one.
+         */
+        Criterion: {
+            goal?: components["schemas"]["Goal"] | null;
+            /** Importance */
+            importance?: number | null;
+            /** Lower */
+            lower?: number | null;
+            /**
+             * Name
+             * @description the response, by its name in the study
+             */
+            name: string;
+            /** Target */
+            target?: number | null;
+            /** Upper */
+            upper?: number | null;
+            /** Weight */
+            weight?: number | null;
+            /** Weight Upper */
+            weight_upper?: number | null;
+        };
         /**
          * CronPreviewIn
          * @description A cron expression and zone to check and expand before a schedule is made of them.
@@ -819,6 +901,93 @@ export interface components {
          * @enum {string}
          */
         InitialKind: "lhs" | "factorial";
+        /** KeyCreated */
+        KeyCreated: {
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /**
+             * Current
+             * @description the key this request came with
+             */
+            current: boolean;
+            /**
+             * Key
+             * @description the full key: shown in this answer only, store it now
+             */
+            key: string;
+            /** Label */
+            label: string | null;
+            /**
+             * Last Used At
+             * @description last authenticated request, to 60 s
+             */
+            last_used_at: string | null;
+            /** Owner */
+            owner: string;
+            /**
+             * Prefix
+             * @description names the key; the secret is never shown again
+             */
+            prefix: string;
+            /** Revoked At */
+            revoked_at: string | null;
+            /** Role */
+            role: string;
+        };
+        /** KeyIn */
+        KeyIn: {
+            /**
+             * Label
+             * @description what the key is for, e.g. 'CI'
+             */
+            label?: string | null;
+            /**
+             * Owner
+             * @description whose key (admin only; default: the caller)
+             */
+            owner?: string | null;
+            /**
+             * Role
+             * @description admin keys: admin only
+             * @default user
+             * @enum {string}
+             */
+            role: "user" | "admin";
+        };
+        /** KeyOut */
+        KeyOut: {
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /**
+             * Current
+             * @description the key this request came with
+             */
+            current: boolean;
+            /** Label */
+            label: string | null;
+            /**
+             * Last Used At
+             * @description last authenticated request, to 60 s
+             */
+            last_used_at: string | null;
+            /** Owner */
+            owner: string;
+            /**
+             * Prefix
+             * @description names the key; the secret is never shown again
+             */
+            prefix: string;
+            /** Revoked At */
+            revoked_at: string | null;
+            /** Role */
+            role: string;
+        };
         /**
          * LinearConstraint
          * @description ``sum(coefficients[f] * f) <= upper`` and/or ``>= lower``, factors in actual units.
@@ -1758,6 +1927,206 @@ export interface operations {
                     "application/json": {
                         [key: string]: string;
                     };
+                };
+            };
+        };
+    };
+    list_keys_keys_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["KeyOut"][];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+        };
+    };
+    create_key_keys_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["KeyIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["KeyCreated"];
+                };
+            };
+            /** @description The body could not be read */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The caller's role does not allow this */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The request body (or the zip asked for) is larger than the limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+        };
+    };
+    revoke_key_keys__prefix__delete: {
+        parameters: {
+            query?: {
+                /** @description needed to revoke the key this request came with */
+                confirm_current?: boolean;
+            };
+            header?: never;
+            path: {
+                /** @description the key's prefix (after 'ddk_') */
+                prefix: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
                 };
             };
         };
@@ -2860,6 +3229,98 @@ export interface operations {
                 headers: {
                     /** @description seconds */
                     "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+        };
+    };
+    reoptimise_studies__study_id__criteria_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description the study's id */
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["CriteriaIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyOut"];
+                };
+            };
+            /** @description The body could not be read */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The request body (or the zip asked for) is larger than the limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
+            422: {
+                headers: {
                     [name: string]: unknown;
                 };
                 content: {

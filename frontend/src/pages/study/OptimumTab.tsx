@@ -1,10 +1,10 @@
 // The optimum: the chosen setting with its prediction intervals, the top solutions, the
 // Pareto front when the study used NSGA-II (any point pickable), and the criteria, editable.
-// The API re-optimises a study's document, not a request's criteria, so new criteria run
-// as a clone of the study with them (the runs are repeated; a surrogate takes seconds).
+// New criteria re-optimise the study in place (POST /studies/{id}/criteria): the API stores
+// them in the study's document and analyses it again from the runs it has (no runs repeated).
+import { useMutation, useQueryClient } from "@tanstack/react-query";
 import { useMemo, useState } from "react";
-import type { StudyOut } from "../../api/client";
-import { useStudyActions } from "../../api/studies";
+import { type StudyOut, api, unwrap } from "../../api/client";
 import { type Column, DataTable } from "../../components/DataTable";
 import { ErrorText } from "../../components/ErrorText";
 import { num } from "../../format";
@@ -13,7 +13,6 @@ import { individual, overall } from "../../model/desirability";
 import { grid, modelOf, toActual } from "../../model/surface";
 import { GOALS } from "../../model/studyForm";
 import { Plot } from "../../plots/Plot";
-import { navigate } from "../../router";
 import { AnalysisState } from "./AnalysisTab";
 import type { AnalysisQuery } from "./useAnalysis";
 
@@ -43,7 +42,32 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
   const original = (study.document.responses ?? []) as Resp[];
   const [criteria, setCriteria] = useState<Resp[]>(() => structuredClone(original));
   const [picked, setPicked] = useState<number | null>(null);
-  const { clone } = useStudyActions();
+  const qc = useQueryClient();
+  const reoptimise = useMutation({
+    mutationFn: async (rs: Resp[]) =>
+      unwrap(
+        await api.POST("/studies/{study_id}/criteria", {
+          params: { path: { study_id: study.id } },
+          body: {
+            // a cleared limit is sent as null (cleared); weight and importance are kept when blank
+            responses: rs.map((c) => ({
+              name: c.name,
+              goal: (c.goal ?? "none") as "none",
+              lower: c.lower ?? null,
+              upper: c.upper ?? null,
+              target: c.target ?? null,
+              weight: c.weight ?? null,
+              importance: c.importance ?? null,
+            })),
+          },
+        }),
+      ),
+    onSuccess: (s) => {
+      qc.setQueryData(["study", study.id], s);
+      qc.invalidateQueries({ queryKey: ["analysis", study.id] });
+      qc.invalidateQueries({ queryKey: ["studies"] });
+    },
+  });
   const changed = JSON.stringify(criteria) !== JSON.stringify(original);
   const opt = doc.optimum;
   const names = Object.keys(doc.responses);
@@ -172,11 +196,14 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
         </>
       )}
       <h2>Criteria</h2>
-      <p className="muted">Change the goals and limits, then re-optimise: the study is cloned with these criteria and analysed again.</p>
+      <p className="muted">
+        Change the goals and limits, then re-optimise: the study keeps these criteria and is analysed again from its runs
+        (none is repeated). To keep the old criteria too, clone the study instead.
+      </p>
       <form
         onSubmit={(e) => {
           e.preventDefault();
-          clone.mutate({ id: study.id, changes: { responses: criteria } }, { onSuccess: (n) => navigate({ page: "study", id: n.id, tab: "optimum" }) });
+          reoptimise.mutate(criteria);
         }}
       >
         {criteria.map((c, i) => (
@@ -197,8 +224,9 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
             </div>
           </fieldset>
         ))}
-        <ErrorText error={clone.error} />
-        <button type="submit" disabled={!changed || clone.isPending}>
+        <ErrorText error={reoptimise.error} />
+        {study.state === "analysing" && <p role="status">Re-optimising…</p>}
+        <button type="submit" disabled={!changed || reoptimise.isPending || study.state === "analysing"}>
           Re-optimise with these criteria
         </button>
       </form>
