@@ -52,4 +52,26 @@ describe("the API client", () => {
     expect(err.field).toMatch(/^simulation/);
     expect(err.message).toMatch(/noise_sd/);
   });
+
+  it("re-optimises only a finished study, and names an unknown response", async () => {
+    setKey(inject("apiKey"));
+    const { doc } = toDocument(surrogateForm());
+    const study = unwrap(await api.POST("/studies", { body: doc as never }));
+    const post = (name: string) =>
+      api
+        .POST("/studies/{study_id}/criteria", {
+          params: { path: { study_id: study.id } },
+          body: { responses: [{ name, goal: "minimize", lower: null, upper: null, target: null, weight: null, importance: null }] },
+        })
+        .then(unwrap)
+        .catch((e) => e);
+    // no worker runs in this test server: the study stays running
+    const busy = await post("y1");
+    expect(busy).toBeInstanceOf(ApiError);
+    expect([busy.status, busy.field]).toEqual([409, "state"]);
+    const unknown = await post("torque");
+    expect([unknown.status, unknown.field]).toEqual([422, "responses.0.name"]);
+    expect(unknown.hint).toContain("y1");
+    unwrap(await api.DELETE("/studies/{study_id}", { params: { path: { study_id: study.id } } }));
+  });
 });

@@ -14,6 +14,13 @@ import named from "./fixtures/discrepancy.json";
 import agree from "./fixtures/discrepancy_agree.json";
 import synthetic from "./fixtures/synthetic_study.json";
 
+// plotly.js itself draws nothing in jsdom (no canvas) and takes seconds to load there; the
+// chart's figure is read from what the page hands it
+const plotted = vi.hoisted(() => [] as { data: { name: string; y: (number | null)[] }[] }[]);
+vi.mock("plotly.js-dist-min", () => ({
+  default: { react: (_node: unknown, data: { name: string; y: (number | null)[] }[]) => plotted.push({ data }), purge: () => {} },
+}));
+
 vi.mock("../src/api/client", async (orig) => {
   const real = await orig<typeof import("../src/api/client")>();
   return { ...real, api: real.makeClient(inject("apiUrl")) };
@@ -51,7 +58,7 @@ describe("the discrepancy model", () => {
 });
 
 describe("the discrepancy result", () => {
-  it("shows the detect step, the named verdict with its candidates and the gap", () => {
+  it("shows the detect step, the named verdict with its candidates and the gap", async () => {
     wrap(<DiscrepancyResult doc={namedDoc} />);
     const detect = cells(screen.getByRole("table", { name: "Disagreement per response" }));
     expect(detect[0].slice(0, 3)).toEqual(["chopping_rate", "✱ yes", "0.0002"]);
@@ -75,6 +82,12 @@ describe("the discrepancy result", () => {
       num(before.noise_floor),
     ]);
     expect(screen.getByText(/On the 4 held-out settings/)).toBeInTheDocument();
+    // the gap chart: RMSE before and after per response, and the noise floor
+    await vi.waitFor(() => expect(plotted.length).toBeGreaterThan(0), { timeout: 10_000 });
+    const fig = Object.fromEntries(plotted.at(-1)!.data.map((t) => [t.name, t.y]));
+    expect(fig.before).toEqual([before.rmse, namedDoc.gap_before.throwing_cv.rmse]);
+    expect(fig.after).toEqual([after.rmse, namedDoc.gap_after!.throwing_cv.rmse]);
+    expect(fig["noise floor"]).toEqual([before.noise_floor, namedDoc.gap_before.throwing_cv.noise_floor]);
   });
 
   it("says so when the simulation agrees: verdict none, no gap after", () => {
