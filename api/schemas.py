@@ -13,6 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from api.estimates import ScheduleCost
 from solver.study.text import Cron, Label, Name
+from store import schedules
 from store.states import shown_state
 from store.tables import Run, Schedule
 from store.tables import Study as StudyRow
@@ -192,6 +193,26 @@ class ScheduleEstimateOut(BaseModel):
         )
 
 
+FIRINGS_SHOWN = 5
+"""Fire times a schedule's read model lists (the dashboard shows them)."""
+MAX_PREVIEW_FIRINGS = 50
+
+
+class CronPreviewIn(BaseModel):
+    """A cron expression and zone to check and expand before a schedule is made of them."""
+
+    model_config = ConfigDict(extra="forbid")
+    cron: Cron = Field(description="five-field cron expression, e.g. '0 1 * * *'")
+    timezone: Label = Field(default="UTC", description="IANA time zone the cron is read in")
+    count: int = Field(default=FIRINGS_SHOWN, ge=1, le=MAX_PREVIEW_FIRINGS)
+
+
+class CronPreviewOut(BaseModel):
+    cron: str
+    timezone: str
+    next_firings: list[datetime] = Field(description="fire times strictly after now, UTC")
+
+
 class ScheduleOut(BaseModel):
     id: int
     name: str
@@ -212,10 +233,21 @@ class ScheduleOut(BaseModel):
         description="predicted cost per firing and at the cron's rate, where the backend "
         "has a cost model (answered by create, get and patch; null in the listing)",
     )
+    next_firings: list[datetime] = Field(
+        default_factory=list,
+        description=f"the next {FIRINGS_SHOWN} fire times (UTC), the stored next one first; "
+        "empty while disabled",
+    )
 
     @classmethod
     def of(cls, s: Schedule, cost: ScheduleCost | None = None) -> ScheduleOut:
+        firings: list[datetime] = []
+        if s.enabled and s.next_fire_at is not None:
+            firings = [s.next_fire_at, *schedules.fire_times(
+                s.cron, s.timezone, s.next_fire_at, FIRINGS_SHOWN - 1
+            )]
         return cls(
+            next_firings=firings,
             id=s.id,
             name=s.name,
             owner=s.owner,
