@@ -10,6 +10,16 @@ queue's Redis lists (every priority) or among the messages a worker holds unackn
 (reserved, running, or waiting for redelivery after its worker died). Only work with no live
 message is sent again.
 
+For a run, a message a worker has held for longer than the grace does not count: a live
+worker claims a run the moment it takes its message (prefetch 1, ``acks_late``), so a run
+still ``queued`` (or ``failed`` past its retry's countdown) whose message was handed out
+that long ago was taken by a worker that died before its claim. Redis would hand that
+message out again only after the visibility timeout (7.5 h by default), so the run would
+wait that long; the sweeper sends it again and drops the dead holder's entry (as it does
+for a run whose lease it took back), so Redis does not hand out a stale copy later. A
+holder that was only slow finds its entry gone when it acknowledges (a no-op) and its
+delivery is one more duplicate, which the claim makes harmless.
+
 The check and the send are not atomic: a message a worker is taking off the list at that
 instant is in neither place, and a second sweeper would race the first. A duplicate is
 harmless: the run's claim (a conditional UPDATE) lets one delivery write the result, a
@@ -21,9 +31,10 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
-from datetime import datetime, timedelta
+from datetime import UTC, datetime, timedelta
 from typing import Any
 
 import redis
@@ -45,6 +56,7 @@ log = logging.getLogger("demdoe.sweeper")
 _PRIORITY_SEP = "\x06\x16"
 _PRIORITY_STEPS = (0, 3, 6, 9)
 _UNACKED_KEY = "unacked"
+_UNACKED_INDEX_KEY = "unacked_index"  # delivery tag -> when it was handed out (unix s)
 
 
 @dataclass
@@ -61,7 +73,11 @@ class Swept:
 def expire_leases(app: Celery, settings: Settings, now: datetime) -> Swept:
     """Runs whose lease expired: re-queued and sent at once, or abandoned when the attempt
     that went silent was their last (``attempts > max_retries``); each in its own
-    transaction, so one that fails does not hold back the others."""
+    transaction, so one that fails does not hold back the others.
+
+    Before a run is sent again, the silent holder's unacknowledged message is dropped from
+    Redis: handed out again after the visibility timeout it would take the claim from the
+    attempt then running (see :func:`drop_held`)."""
     swept = Swept()
     with session_scope(settings.database_url, readonly=True) as session:
         expired = waiting.expired_leases(session, now)
@@ -91,6 +107,8 @@ def expire_leases(app: Celery, settings: Settings, now: datetime) -> Swept:
             if settled is run_store.Settled.analyse:
                 enqueue_analysis(app, settings, run.study_id)
             continue
+        task_id = run_task_id(settings.queue_prefix, run.study_id, run.run_no, run.nonce)
+        _drop_held_of(settings, {task_id})
         enqueue_runs(app, settings, run.study_id, [(run.run_id, run.run_no)], run.document,
                      nonce=run.nonce)
         swept.requeued.append(key)
@@ -116,23 +134,79 @@ def _queue_keys(queues: Iterable[str]) -> Iterator[str]:
             yield q if pri == 0 else f"{q}{_PRIORITY_SEP}{pri}"
 
 
-def live_task_ids(client: redis.Redis, queues: Iterable[str], prefix: str) -> set[str]:
-    """Task ids of this deployment that a message on the broker still carries.
+@dataclass
+class Messages:
+    """This deployment's messages on the broker, by task id: waiting in a queue, or held
+    unacknowledged by a worker (each delivery tag with the time it was handed out)."""
 
-    Only ids starting with ``prefix`` are kept (the unacked hash is shared by every
-    deployment on the Redis).
-    """
-    found: set[str] = set()
+    waiting: set[str] = field(default_factory=set)
+    held: dict[str, list[tuple[bytes, float]]] = field(default_factory=dict)
+
+    def all_ids(self) -> set[str]:
+        return self.waiting | set(self.held)
+
+    def live(self, task_id: str, held_since: float | None = None) -> bool:
+        """Whether a message may still start the task: one waits in a queue, or a worker
+        took one (with ``held_since``: at or after that time)."""
+        if task_id in self.waiting:
+            return True
+        return any(held_since is None or at >= held_since for _, at in self.held.get(task_id, ()))
+
+    def stale_tags(self, task_id: str, before: float) -> list[bytes]:
+        return [tag for tag, at in self.held.get(task_id, ()) if at < before]
+
+
+def broker_messages(client: redis.Redis, queues: Iterable[str], prefix: str) -> Messages:
+    """This deployment's messages on the broker (only task ids starting with ``prefix``:
+    the unacked hash is shared by every deployment on the Redis). A held message whose
+    delivery time is missing from the index counts as handed out now (never stale)."""
+    wanted = f"{prefix}-"
+    found = Messages()
     for key in _queue_keys(queues):
         for raw in client.lrange(key, 0, -1):
             tid = _task_id(raw)
-            if tid:
-                found.add(tid)
-    for _tag, raw in client.hscan_iter(_UNACKED_KEY):
+            if tid and tid.startswith(wanted):
+                found.waiting.add(tid)
+    scored: Any = client.zrange(_UNACKED_INDEX_KEY, 0, -1, withscores=True)
+    since = {_tag(tag): float(at) for tag, at in scored}
+    for tag, raw in client.hscan_iter(_UNACKED_KEY):
         tid = _task_id(raw)
-        if tid:
-            found.add(tid)
-    return {t for t in found if t.startswith(f"{prefix}-")}
+        if tid and tid.startswith(wanted):
+            found.held.setdefault(tid, []).append((_tag(tag), since.get(_tag(tag), math.inf)))
+    return found
+
+
+def _tag(tag: bytes | str) -> bytes:
+    return tag.encode() if isinstance(tag, str) else bytes(tag)
+
+
+def live_task_ids(client: redis.Redis, queues: Iterable[str], prefix: str) -> set[str]:
+    """Task ids of this deployment that a message on the broker still carries."""
+    return broker_messages(client, queues, prefix).all_ids()
+
+
+def drop_held(client: redis.Redis, tags: Iterable[bytes]) -> None:
+    """Remove unacknowledged messages whose holder is presumed dead, as kombu's ack would.
+
+    Left in place, Redis hands each out again after the visibility timeout, and a copy of
+    a run delivered then takes the claim from the attempt running at that time. A holder
+    that was alive after all acknowledges a missing entry: nothing happens."""
+    pipe = client.pipeline()
+    for tag in tags:
+        pipe.zrem(_UNACKED_INDEX_KEY, tag)
+        pipe.hdel(_UNACKED_KEY, tag)
+    pipe.execute()
+
+
+def _drop_held_of(settings: Settings, task_ids: set[str]) -> None:
+    client = redis.Redis.from_url(settings.redis_url)
+    try:
+        held = broker_messages(client, (), settings.queue_prefix).held
+        drop_held(client, [tag for tid in task_ids for tag, _ in held.get(tid, ())])
+    except redis.RedisError:  # the copy stays; the claim still makes it harmless
+        log.warning("could not drop the unacknowledged messages of %s", sorted(task_ids))
+    finally:
+        client.close()
 
 
 def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept:
@@ -153,15 +227,26 @@ def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept
         return swept
     client = redis.Redis.from_url(settings.redis_url)
     try:
-        live = live_task_ids(
+        found = broker_messages(
             client, (settings.simulation_queue, settings.analysis_queue), settings.queue_prefix
         )
+        # A run's message held since before this was taken by a worker that never claimed
+        # it: that worker died (see the module's docstring).
+        held_since = cutoff.replace(tzinfo=cutoff.tzinfo or UTC).timestamp()
+        by_study: dict[int, list[waiting.WaitingRun]] = {}
+        stale: list[bytes] = []
+        for r in runs:
+            tid = run_task_id(settings.queue_prefix, r.study_id, r.run_no, r.nonce)
+            if not found.live(tid, held_since):
+                by_study.setdefault(r.study_id, []).append(r)
+                stale += found.stale_tags(tid, held_since)
+        if stale:
+            drop_held(client, stale)
+            log.warning("dropped %d message(s) held by workers that never claimed them",
+                        len(stale))
     finally:
         client.close()
-    by_study: dict[int, list[waiting.WaitingRun]] = {}
-    for r in runs:
-        if run_task_id(settings.queue_prefix, r.study_id, r.run_no, r.nonce) not in live:
-            by_study.setdefault(r.study_id, []).append(r)
+    live = found.all_ids()
     for study_id, lost in by_study.items():
         try:
             enqueue_runs(

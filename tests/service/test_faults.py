@@ -36,13 +36,15 @@ from sqlalchemy import func, select
 
 from api.app import create_app
 from store.db import dispose_all, session_scope
+from store.dispatch import run_task_id
 from store.keys import create_key
 from store.migrate import upgrade
 from store.rundirs import run_dir
-from store.tables import Event, Run
+from store.tables import Event, Run, Study
 from tests.service.conftest import Service, make_settings
 from tests.service.helpers import ROOT, surrogate_document, wait_for
 from worker.procgroup import PROCESS
+from worker.sweeper import broker_messages
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -283,3 +285,48 @@ def test_worker_and_a_beat_killed(stack: Stack) -> None:
     stack.beats[0].wait()
     svc.workers.remove(victim)
     _check_recovered(svc, sid, "kill -9 a worker and a beat", since)
+
+
+def _children(pid: int) -> list[int]:
+    return [int(p) for p in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+
+
+def _taken_not_claimed(svc: Service, sid: int, held_s: float) -> list[int]:
+    """Runs still queued whose message a worker has held unacknowledged for ``held_s``."""
+    import redis
+
+    client = redis.Redis.from_url(svc.settings.redis_url)
+    try:
+        held = broker_messages(client, (), svc.settings.queue_prefix).held
+    finally:
+        client.close()
+    with session_scope(svc.settings.database_url) as s:
+        nonce = s.scalar(select(Study.task_nonce).where(Study.id == sid))
+        queued = s.scalars(select(Run.run_no).where(Run.study_id == sid,
+                                                    Run.state == "queued")).all()
+    now = time.time()
+    prefix = svc.settings.queue_prefix
+    return [n for n in queued
+            if any(at < now - held_s for _, at in held.get(run_task_id(prefix, sid, n, nonce),
+                                                          ()))]
+
+
+def test_worker_killed_between_taking_a_run_and_claiming_it(stack: Stack) -> None:
+    """The worker took a run's message (it is unacknowledged in Redis) and died before its
+    claim: the run is still queued, with no lease, and its message is held by nobody. Redis
+    would hand it out again only after the visibility timeout (150 s here, 7.5 h by default);
+    the sweeper must send it again after its grace. (This is the window the loaded CI
+    machine hit in ``test_worker_and_a_beat_killed``: killed while taking its next run.)"""
+    svc = stack.svc
+    victim = svc.start_worker("simulation", 1, "simC")
+    (child,) = _children(victim.pid)
+    os.kill(child, signal.SIGSTOP)  # the pool process takes the run and never claims it
+    try:
+        sid = _submit(svc)
+        wait_for(lambda: _taken_not_claimed(svc, sid, 2.0), 60, "the victim to take a run")
+    finally:
+        os.killpg(victim.pid, signal.SIGKILL)
+    since = time.monotonic()
+    victim.wait()
+    svc.workers.remove(victim)
+    _check_recovered(svc, sid, "kill -9 a worker before a claim", since)
