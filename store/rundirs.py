@@ -1,6 +1,13 @@
-"""Where a run's files live: ``<runs_root>/study-<id>/run-<no>``, one directory per run.
+"""Where a run's files live: ``<runs_root>/study-<id>/run-<no>/attempt-<k>``.
 
-The name is built from integers only, so no user text ever becomes a path.
+Each claim of a run (``runs.tries``, counted for good) works in a directory of its own, so
+a retried attempt never sees, nor overwrites, the files of an earlier one that was killed
+or superseded while writing. The run's files are those of its latest attempt
+(:func:`files_dir`); the earlier attempts stay beside it for a post-mortem. Runs stored
+before attempt directories existed have their files in ``run-<no>`` itself, which
+:func:`files_dir` still finds.
+
+Names are built from integers only, so no user text ever becomes a path.
 """
 
 from __future__ import annotations
@@ -11,11 +18,42 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from solver.backends.base import ATTEMPT_PREFIX  # the backends read the layout too
+
 REPORT_FILE = "report.html"  # the study's HTML report, in the study directory
 
 
 def run_dir(root: Path, study_id: int, run_no: int) -> Path:
+    """The run's directory: its attempts' directories (or, stored before them, its files)."""
     return Path(root) / f"study-{int(study_id):06d}" / f"run-{int(run_no):04d}"
+
+
+def attempt_dir(root: Path, study_id: int, run_no: int, attempt: int) -> Path:
+    """Where the run's ``attempt``-th claim works (``attempt`` counts from 1)."""
+    return run_dir(root, study_id, run_no) / f"{ATTEMPT_PREFIX}{int(attempt)}"
+
+
+def attempts_on_disk(directory: Path) -> list[tuple[int, Path]]:
+    """The attempt directories in a run directory, by attempt number."""
+    found: list[tuple[int, Path]] = []
+    if not directory.is_dir():
+        return found
+    for path in directory.iterdir():
+        tail = path.name.removeprefix(ATTEMPT_PREFIX)
+        if path.name != tail and tail.isdigit() and path.is_dir() and not path.is_symlink():
+            found.append((int(tail), path))
+    return sorted(found)
+
+
+def files_dir(root: Path, study_id: int, run_no: int) -> Path | None:
+    """The directory holding the run's files: its latest attempt's (the one that won, as a
+    completed run is never claimed again), or the run directory itself for a run stored
+    before attempt directories; ``None`` when no attempt has started."""
+    directory = run_dir(root, study_id, run_no)
+    attempts = attempts_on_disk(directory)
+    if attempts:
+        return attempts[-1][1]
+    return directory if directory.is_dir() else None
 
 
 def study_dir(root: Path, study_id: int) -> Path:

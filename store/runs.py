@@ -40,6 +40,7 @@ class Claim:
     attempt: int
     factors: dict[str, float]
     document: dict[str, Any]
+    tries: int = 0  # every claim of the run so far, this one included: its attempt directory
 
 
 class Settled(StrEnum):
@@ -87,6 +88,7 @@ def claim(
             state=RunState.running.value,
             claim_token=token,
             attempts=Run.attempts + 1,
+            tries=Run.tries + 1,
             worker=worker[:200],
             started_at=utcnow(),
             reason=None,
@@ -109,6 +111,7 @@ def claim(
         attempt=run.attempts,
         factors={k: float(v) for k, v in run.factors.items()},
         document=study.document,
+        tries=run.tries,
     )
 
 

@@ -121,7 +121,8 @@ class Run(Base):
     factors: Mapped[dict[str, Any]] = mapped_column(JSON)  # name -> actual value
     coded: Mapped[dict[str, Any]] = mapped_column(JSON)  # name -> coded value
     state: Mapped[str] = mapped_column(String(16), index=True)
-    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    attempts: Mapped[int] = mapped_column(Integer, default=0)  # since the last manual retry
+    tries: Mapped[int] = mapped_column(Integer, default=0)  # every claim; names attempt-<k>
     claim_token: Mapped[str | None] = mapped_column(String(64), default=None)
     worker: Mapped[str | None] = mapped_column(String(200), default=None)
     cancel_requested: Mapped[bool] = mapped_column(Boolean, default=False)

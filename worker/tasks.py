@@ -30,7 +30,7 @@ from store import discrepancies
 from store import runs as run_store
 from store.db import session_scope
 from store.dispatch import ANALYSE_TASK, SIMULATE_TASK, enqueue_analysis, time_limits
-from store.rundirs import REPORT_FILE, run_dir, study_dir
+from store.rundirs import REPORT_FILE, attempt_dir, study_dir
 from store.settings import Settings
 from store.states import StudyState
 from store.tables import Analysis, Run
@@ -108,7 +108,9 @@ def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int
         )
     if claim is None:
         return "skipped"
-    directory = run_dir(settings.runs_root, claim.study_id, claim.run_no)
+    # A directory of this claim's own: an earlier attempt, killed or superseded, may still
+    # be writing into its own (store/rundirs.py).
+    directory = attempt_dir(settings.runs_root, claim.study_id, claim.run_no, claim.tries)
     should_stop = Holder(settings, claim)
 
     run_limit = settings.max_time_limit_s

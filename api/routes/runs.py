@@ -15,7 +15,7 @@ from api.routing import AuthFirstRoute
 from api.schemas import RunOut
 from store import runs as run_store
 from store.dispatch import enqueue_analysis, enqueue_runs, revoke_runs
-from store.rundirs import run_dir, zip_members, zip_stream
+from store.rundirs import files_dir, zip_members, zip_stream
 from store.tables import Run
 
 router = APIRouter(prefix="/studies/{study_id}/runs", tags=["runs"], route_class=AuthFirstRoute)
@@ -123,8 +123,10 @@ def run_files(
 ) -> StreamingResponse:
     owned_study(session, who, study_id)
     _run(session, study_id, run_no)
-    directory = run_dir(settings.runs_root, study_id, run_no)
-    if not directory.is_dir():
+    # The latest attempt's files (the one that completed, for a completed run); the earlier
+    # attempts' directories stay on the server (store/rundirs.py).
+    directory = files_dir(settings.runs_root, study_id, run_no)
+    if directory is None:
         raise not_found("run directory")
     size = sum(p.stat().st_size for p in zip_members(directory))
     if size > settings.max_zip_bytes:

@@ -26,6 +26,24 @@ class SimulationBackend(Protocol):
 
         Returns each response by name. Raises :class:`solver.errors.SimulationError` with the
         log tail and ``retryable`` when the run cannot finish. The run directory's name
-        identifies the run: replicates of the same point get independent noise from it.
+        identifies the run (see :func:`run_identity`): replicates of the same point get
+        independent noise from it.
         """
         ...
+
+
+ATTEMPT_PREFIX = "attempt-"
+
+
+def run_identity(run_dir: Path) -> tuple[str, int | None]:
+    """(the run's name, the attempt number or ``None``) of a run directory.
+
+    The service gives each attempt of a run a directory of its own inside the run's,
+    ``run-0003/attempt-2``; the CLI and the tests give a run one directory, ``run-0003``.
+    Noise seeded by the run's name, not the attempt's, keeps a retried run's result what
+    its first attempt would have reported, and the same in both layouts.
+    """
+    tail = run_dir.name.removeprefix(ATTEMPT_PREFIX)
+    if tail != run_dir.name and tail.isdigit():
+        return run_dir.parent.name, int(tail)
+    return run_dir.name, None

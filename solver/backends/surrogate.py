@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from solver.backends.base import run_identity
 from solver.data.results import read_results
 from solver.design.coding import to_coded
 from solver.errors import InputError, SimulationError
@@ -124,13 +125,14 @@ class SurrogateBackend:
     ) -> dict[str, float]:
         run_dir.mkdir(parents=True, exist_ok=True)
         log = run_dir / "surrogate.log"
-        attempt = _next_attempt(run_dir)
-        run_key = zlib.crc32(run_dir.name.encode())
+        name, numbered = run_identity(run_dir)
+        attempt = numbered if numbered is not None else _next_attempt(run_dir)
+        run_key = zlib.crc32(name.encode())
         # Failures are drawn per attempt (a transient crash may pass on retry); the noise per
         # run only, so a retried run reports what its first attempt would have.
         fails = np.random.default_rng([self.spec.seed, run_key, attempt]).random()
         rng = np.random.default_rng([self.spec.seed, run_key])
-        lines = [f"surrogate run {run_dir.name} attempt {attempt}: " + _fmt(point)]
+        lines = [f"surrogate run {name} attempt {attempt}: " + _fmt(point)]
         _spend(self.spec.cost_s, self.spec.cost_mode, cancel)
         if fails < self.spec.fail_probability:
             lines.append("simulated solver failure (fail_probability)")
@@ -156,7 +158,8 @@ class SurrogateBackend:
 
 
 def _next_attempt(run_dir: Path) -> int:
-    """Count this call in the run directory: the attempt number seeds the failure draw."""
+    """Count this call in the run directory: the attempt number seeds the failure draw (a
+    directory per attempt carries its number in its name instead)."""
     counter = run_dir / "surrogate.attempts"
     try:
         n = int(counter.read_text(encoding="utf-8").strip() or 0) + 1

@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from solver.backends.base import run_identity
 from solver.design.coding import to_coded
 from solver.discrepancy.simulator import Candidate, Runs
 from solver.errors import InputError, SimulationError
@@ -190,8 +191,9 @@ class SyntheticBackend:
         if missing:
             raise SimulationError(f"the point has no value for {missing}", retryable=False)
         x = np.array([[float(point[f.name]) for f in self.study.factors]])
-        seed = zlib.crc32(run_dir.name.encode())
+        name, _ = run_identity(run_dir)
+        seed = zlib.crc32(name.encode())
         out = {n: float(v[0, 0]) for n, v in self.simulate(x, {}, [seed]).items()}
         (run_dir / "synthetic.log").write_text(
-            f"synthetic run {run_dir.name}: {point} -> {out}\n", encoding="utf-8")
+            f"synthetic run {name}: {point} -> {out}\n", encoding="utf-8")
         return out

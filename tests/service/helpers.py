@@ -10,6 +10,8 @@ from typing import Any
 
 import yaml
 
+from store.rundirs import files_dir, run_dir
+
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
 
@@ -59,6 +61,11 @@ def surrogate_document(**simulation: Any) -> dict[str, Any]:
     sim.update(simulation)
     doc["simulation"] = sim
     return doc
+
+
+def current_dir(root: Path, study_id: int, run_no: int) -> Path:
+    """The directory of the run's latest attempt (its run directory before one started)."""
+    return files_dir(root, study_id, run_no) or run_dir(root, study_id, run_no)
 
 
 def wait_for(check: Callable[[], Any], timeout: float, what: str, step: float = 0.1) -> Any:

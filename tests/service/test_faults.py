@@ -39,10 +39,9 @@ from store.db import dispose_all, session_scope
 from store.dispatch import run_task_id
 from store.keys import create_key
 from store.migrate import upgrade
-from store.rundirs import run_dir
 from store.tables import Event, Run, Study
 from tests.service.conftest import Service, make_settings
-from tests.service.helpers import ROOT, surrogate_document, wait_for
+from tests.service.helpers import ROOT, current_dir, surrogate_document, wait_for
 from worker.procgroup import PROCESS
 from worker.sweeper import broker_messages
 
@@ -267,8 +266,9 @@ def test_pool_child_killed(stack: Stack) -> None:
     svc = stack.svc
     sid = _submit(svc)
     (victim, *_) = wait_for(lambda: _running(svc, sid), 60, "a run to start")
-    path = run_dir(svc.settings.runs_root, sid, victim.run_no) / PROCESS
-    info = wait_for(lambda: path.is_file() and json.loads(path.read_text()), 30, "its process")
+    info = wait_for(
+        lambda: (p := current_dir(svc.settings.runs_root, sid, victim.run_no) / PROCESS)
+        .is_file() and json.loads(p.read_text()), 30, "its process")
     os.kill(info["supervisor_pid"], signal.SIGKILL)
     _check_recovered(svc, sid, "kill -9 a pool child", time.monotonic())
 
@@ -330,3 +330,5 @@ def test_worker_killed_between_taking_a_run_and_claiming_it(stack: Stack) -> Non
     victim.wait()
     svc.workers.remove(victim)
     _check_recovered(svc, sid, "kill -9 a worker before a claim", since)
+
+

@@ -30,11 +30,10 @@ from store.db import session_scope
 from store.dispatch import client, time_limits
 from store.keys import create_key
 from store.migrate import upgrade
-from store.rundirs import run_dir
 from store.studies import create_study
 from store.tables import Event, Run, utcnow
 from tests.service.conftest import BACKENDS, PG_ADMIN, Service, make_settings
-from tests.service.helpers import ROOT, surrogate_document, wait_for
+from tests.service.helpers import ROOT, current_dir, surrogate_document, wait_for
 from worker.holder import Holder
 from worker.procgroup import PROCESS, Outcome, group_alive
 from worker.sweeper import expire_leases
@@ -149,10 +148,9 @@ def _completed_once(svc: Service, sid: int) -> dict[int, int]:
 def test_a_superseded_holder_stops_and_its_late_return_writes_nothing(leased: Service) -> None:
     svc = leased
     sid = _submit(svc, cost_s=20.0)
-    directory = run_dir(svc.settings.runs_root, sid, 1)
     first = wait_for(
-        lambda: (directory / PROCESS).is_file()
-        and (i := json.loads((directory / PROCESS).read_text()))
+        lambda: (p := current_dir(svc.settings.runs_root, sid, 1) / PROCESS).is_file()
+        and (i := json.loads(p.read_text()))
         and group_alive(i["pgid"]) and i,
         60,
         "run 1 to be running",
@@ -214,9 +212,9 @@ def test_a_run_killed_by_the_hard_time_limit_is_abandoned_with_the_reason(
     svc = leased
     _, _, hard = time_limits(svc.settings, surrogate_document(time_limit_s=1.0))
     sid = _submit(svc, cost_s=30.0, time_limit_s=1.0)
-    directory = run_dir(svc.settings.runs_root, sid, 1)
     info = wait_for(
-        lambda: (directory / PROCESS).is_file() and json.loads((directory / PROCESS).read_text()),
+        lambda: (p := current_dir(svc.settings.runs_root, sid, 1) / PROCESS).is_file()
+        and json.loads(p.read_text()),
         60,
         "run 1 to start",
     )
@@ -250,8 +248,9 @@ def test_a_killed_workers_run_is_queued_again_when_its_lease_expires(leased: Ser
         60,
         "a run held by simA",
     )
-    path = run_dir(svc.settings.runs_root, sid, held.run_no) / PROCESS
-    info = wait_for(lambda: path.is_file() and json.loads(path.read_text()), 30, "process.json")
+    info = wait_for(
+        lambda: (p := current_dir(svc.settings.runs_root, sid, held.run_no) / PROCESS)
+        .is_file() and json.loads(p.read_text()), 30, "process.json")
     os.killpg(victim_worker.pid, signal.SIGKILL)  # the worker, its pool and its run: gone
     victim_worker.wait()
     killed_at = time.monotonic()

@@ -17,9 +17,8 @@ from typing import Any
 
 import pytest
 
-from store.rundirs import run_dir
 from tests.service.conftest import Service
-from tests.service.helpers import wait_for
+from tests.service.helpers import current_dir, wait_for
 
 pytestmark = [pytest.mark.liggghts, pytest.mark.slow, pytest.mark.timeout(400)]
 
@@ -87,7 +86,7 @@ def _study_pids(svc: Service, sid: int, runs: int) -> list[int]:
     return [
         pid
         for n in range(1, runs + 1)
-        for pid in _liggghts_pids(run_dir(svc.settings.runs_root, sid, n))
+        for pid in _liggghts_pids(current_dir(svc.settings.runs_root, sid, n))
     ]
 
 
@@ -104,7 +103,7 @@ def test_a_liggghts_study_runs_to_its_analysis(sqlite_live: Service) -> None:
     assert len(runs) == 5 and all(r["state"] == "completed" for r in runs)
     assert all(r["result"]["power_mean"] > 0 for r in runs)
     for r in runs:  # each run left its own directory with the solver's log and result
-        d = run_dir(svc.settings.runs_root, sid, r["run_no"])
+        d = current_dir(svc.settings.runs_root, sid, r["run_no"])
         doc = json.loads((d / "result.json").read_text())  # the DEM model's own record
         assert doc["status"] == "completed" and doc["spec"]["fidelity"] == "smoke"
         assert (d / "log.liggghts").is_file()
@@ -138,14 +137,13 @@ def test_a_crashing_solver_fails_its_run_and_the_study_still_analyses(
 ) -> None:
     svc = sqlite_live
     sid = _submit(svc, _document("dem-crash"))
-    victim_dir = run_dir(svc.settings.runs_root, sid, 1)
-
     def run1_final() -> dict[str, Any] | None:
         run1 = _get(svc, f"/studies/{sid}/runs/1")
         if run1["state"] == "abandoned":  # failed is retried; abandoned is final
             return dict(run1)
         # crash every attempt of run 1 mid-run: once its thermo output has begun, so there
         # is a log for the failure to carry
+        victim_dir = current_dir(svc.settings.runs_root, sid, 1)  # each attempt its own
         log = victim_dir / "log.liggghts"
         pids = _liggghts_pids(victim_dir)
         if pids and log.is_file() and "Step" in log.read_text(errors="replace"):

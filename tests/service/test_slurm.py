@@ -25,9 +25,8 @@ from api.app import create_app
 from store.db import session_scope
 from store.keys import create_key
 from store.migrate import upgrade
-from store.rundirs import run_dir
 from tests.service.conftest import Service, make_settings
-from tests.service.helpers import ROOT, surrogate_document, wait_for
+from tests.service.helpers import ROOT, current_dir, surrogate_document, wait_for
 from worker import slurm
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(420)]
@@ -80,7 +79,7 @@ def _get(svc: Service, path: str) -> Any:
 
 
 def _process(svc: Service, sid: int, run_no: int) -> dict[str, Any]:
-    path = run_dir(svc.settings.runs_root, sid, run_no) / "process.json"
+    path = current_dir(svc.settings.runs_root, sid, run_no) / "process.json"
     try:
         data: dict[str, Any] = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError):
@@ -105,7 +104,7 @@ def test_a_study_runs_through_slurm_to_its_analysis(slurm_svc: Service) -> None:
         proc = _process(svc, sid, r["run_no"])
         assert proc["executor"] == "slurm" and proc["state"] == "COMPLETED", proc
         jobs.add(proc["job_id"])
-        d = run_dir(svc.settings.runs_root, sid, r["run_no"])
+        d = current_dir(svc.settings.runs_root, sid, r["run_no"])
         script = (d / slurm.JOB_SCRIPT).read_text()
         assert "#SBATCH --partition=demdoe" in script and "#SBATCH --ntasks=1" in script
     assert len(jobs) == 17  # one sbatch job per run
@@ -137,9 +136,9 @@ def test_a_killed_job_is_retried_and_a_cancel_scancels(slurm_svc: Service) -> No
     doc["model"] = {"order": "linear"}
     sid = _submit(svc, doc)
     first = wait_for(lambda: (p := _process(svc, sid, 1)) and p.get("state") == "RUNNING"
-                     and _job_python(run_dir(svc.settings.runs_root, sid, 1)) and p,
+                     and _job_python(current_dir(svc.settings.runs_root, sid, 1)) and p,
                      90, "run 1's job to run")
-    os.kill(_job_python(run_dir(svc.settings.runs_root, sid, 1)) or 0, signal.SIGKILL)
+    os.kill(_job_python(current_dir(svc.settings.runs_root, sid, 1)) or 0, signal.SIGKILL)
     wait_for(lambda: _squeue_state(first["job_id"]) == "FAILED", 30, "Slurm to see it FAILED")
     # the worker maps FAILED to a retry: a new job for the same run
     second = wait_for(lambda: (p := _process(svc, sid, 1)) and p.get("job_id") != first["job_id"]
@@ -154,7 +153,7 @@ def test_a_killed_job_is_retried_and_a_cancel_scancels(slurm_svc: Service) -> No
     wait_for(lambda: all(x["state"] == "cancelled" for x in _get(svc, f"/studies/{sid}/runs")),
              30, "every run cancelled")
     for n in (1, 2):
-        assert _job_python(run_dir(svc.settings.runs_root, sid, n)) is None
+        assert _job_python(current_dir(svc.settings.runs_root, sid, n)) is None
 
 
 def test_an_unknown_partition_is_refused_before_anything_is_submitted(slurm_conf: str) -> None:

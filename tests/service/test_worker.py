@@ -24,7 +24,7 @@ from store.db import session_scope
 from store.rundirs import run_dir
 from store.tables import Event
 from tests.service.conftest import Service
-from tests.service.helpers import surrogate_document, wait_for
+from tests.service.helpers import current_dir, surrogate_document, wait_for
 from worker.procgroup import PROCESS, group_alive
 
 # A hung service must fail the test, not the CI job (the events stream of a study that
@@ -60,9 +60,9 @@ def _wait_state(svc: Service, sid: int, states: set[str], timeout: float = 90) -
 
 
 def _process_of(svc: Service, sid: int, run_no: int) -> dict[str, Any]:
-    path = run_dir(svc.settings.runs_root, sid, run_no) / PROCESS
     info: dict[str, Any] = wait_for(
-        lambda: path.is_file() and json.loads(path.read_text()), 60, f"run {run_no} to start"
+        lambda: (p := current_dir(svc.settings.runs_root, sid, run_no) / PROCESS).is_file()
+        and json.loads(p.read_text()), 60, f"run {run_no} to start"
     )
     return info
 
@@ -109,9 +109,8 @@ def test_kill_9_of_the_worker_process_mid_run_completes_the_run_once(live: Servi
 
 def test_cancel_mid_run_kills_the_process_group(live: Service) -> None:
     sid = _submit(live, surrogate_document(cost_s=30.0))
-    path = run_dir(live.settings.runs_root, sid, 1) / PROCESS
     info = wait_for(
-        lambda: path.is_file()
+        lambda: (path := current_dir(live.settings.runs_root, sid, 1) / PROCESS).is_file()
         and (i := json.loads(path.read_text()))
         and group_alive(i["pgid"])
         and i,
