@@ -241,9 +241,13 @@ def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept
                 by_study.setdefault(r.study_id, []).append(r)
                 stale += found.stale_tags(tid, held_since)
         if stale:
-            drop_held(client, stale)
-            log.warning("dropped %d message(s) held by workers that never claimed them",
-                        len(stale))
+            try:
+                drop_held(client, stale)
+            except redis.RedisError:  # the copies stay; the claim makes them harmless
+                log.warning("could not drop %d stale unacknowledged message(s)", len(stale))
+            else:
+                log.warning("dropped %d message(s) held by workers that never claimed them",
+                            len(stale))
     finally:
         client.close()
     live = found.all_ids()

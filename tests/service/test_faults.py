@@ -6,7 +6,10 @@ stops and restarts them), two simulation workers, an analysis worker and two bea
 with a 3 s lease and a 4 s sweep grace. For each fault a 17-run surrogate study runs; after
 it the study must reach ``done`` within a bound (lease + grace + margin), every run must be
 completed exactly once (one ``completed`` event), and, during an outage, ``/ready`` says
-503 with a short reason naming no host and a GET is 503, not 500.
+503 with a short reason naming no host and a GET is 503, not 500. The faults: Redis
+restarted empty, PostgreSQL stopped 20 s, kill -9 of a pool process, of a whole worker and a
+beat, of a worker that took a run before claiming it, and of the API mid-POST (before and
+after its commit). The races between deliveries are in ``test_races.py``.
 
 ``python -m pytest tests/service/test_faults.py -s -q`` prints each fault's recovery time
 (fault to study done); docs/reliability.md has the figures.
@@ -39,6 +42,7 @@ from store.db import dispose_all, session_scope
 from store.dispatch import run_task_id
 from store.keys import create_key
 from store.migrate import upgrade
+from store.settings import Settings
 from store.tables import Event, Run, Study
 from tests.service.conftest import Service, make_settings
 from tests.service.helpers import ROOT, current_dir, surrogate_document, wait_for
@@ -56,6 +60,20 @@ PG_DOWN_S = 20.0
 # rounds, backoffs, and a loaded CI machine's slack.
 BOUND_S = 17 * COST_S + LEASE_S + GRACE_S + 45.0
 RECOVERY: dict[str, float] = {}
+REFERENCE = "no fault (reference)"
+
+
+def _bound(settings: Settings) -> float:
+    """BOUND_S, or more on a machine so loaded that the undisturbed study itself took long:
+    a fault's recovery includes the runs still to do, and they take there what they took
+    in the reference (twice it, plus lease, grace and the backoffs after an outage). Kept
+    well below the broker's visibility timeout, past which Redis hands a held message out
+    again and would hide a run the service stranded."""
+    ref = RECOVERY.get(REFERENCE)
+    if ref is None:
+        return BOUND_S
+    return min(max(BOUND_S, 2 * ref + LEASE_S + GRACE_S + 30.0),
+               0.8 * settings.broker_visibility_timeout_s)
 
 
 def _free_port() -> int:
@@ -208,7 +226,7 @@ def _check_recovered(svc: Service, sid: int, fault: str, since: float) -> None:
     study = wait_for(
         lambda: (b := svc.client.get(f"/studies/{sid}", headers=h)).status_code == 200
         and b.json()["state"] in ("done", "stopped", "cancelled") and b.json(),
-        BOUND_S,
+        _bound(svc.settings),
         f"the study to finish after: {fault}",
         step=0.2,
     )
@@ -228,7 +246,7 @@ def test_no_fault(stack: Stack) -> None:
     svc = stack.svc
     sid = _submit(svc)
     wait_for(lambda: _running(svc, sid), 60, "a run to start")
-    _check_recovered(svc, sid, "no fault (reference)", time.monotonic())
+    _check_recovered(svc, sid, REFERENCE, time.monotonic())
 
 
 def test_redis_restarted_empty(stack: Stack) -> None:
@@ -285,6 +303,23 @@ def test_worker_and_a_beat_killed(stack: Stack) -> None:
     stack.beats[0].wait()
     svc.workers.remove(victim)
     _check_recovered(svc, sid, "kill -9 a worker and a beat", since)
+    _no_stale_copy(svc, sid)
+
+
+def _no_stale_copy(svc: Service, sid: int) -> None:
+    """No message of the study is left in Redis's unacknowledged set: the dead worker's was
+    dropped by the sweeper, so Redis never hands a copy out after its visibility timeout."""
+    import redis
+
+    def held() -> set[str]:
+        client = redis.Redis.from_url(svc.settings.redis_url)
+        try:
+            found = broker_messages(client, (), svc.settings.queue_prefix).held
+        finally:
+            client.close()
+        return {t for t in found if f"-study-{sid}-" in t}
+
+    wait_for(lambda: not held(), 15, "the study's messages to leave the unacknowledged set")
 
 
 def _children(pid: int) -> list[int]:
@@ -330,5 +365,104 @@ def test_worker_killed_between_taking_a_run_and_claiming_it(stack: Stack) -> Non
     victim.wait()
     svc.workers.remove(victim)
     _check_recovered(svc, sid, "kill -9 a worker before a claim", since)
+    _no_stale_copy(svc, sid)
 
 
+
+def _start_api(svc: Service) -> tuple[str, subprocess.Popen[bytes]]:
+    """``demdoe serve`` as a real process on the suite's database and Redis."""
+    import httpx
+
+    port = _free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "api.cli", "serve", "--port", str(port), "--log-level",
+         "warning"],
+        env=svc.env, stdout=(svc.log_dir / "api.log").open("ab"), stderr=subprocess.STDOUT,
+        cwd=ROOT, start_new_session=True,
+    )
+    url = f"http://127.0.0.1:{port}"
+
+    def up() -> bool:
+        try:
+            return httpx.get(f"{url}/health", timeout=1).status_code == 200
+        except httpx.HTTPError:
+            return proc.poll() is not None
+
+    wait_for(up, 60, "the API process")
+    assert proc.poll() is None, (svc.log_dir / "api.log").read_text()[-2000:]
+    return url, proc
+
+
+def _kill(proc: subprocess.Popen[bytes]) -> None:
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+
+
+def _post_in_background(url: str, svc: Service, doc: dict[str, Any]) -> None:
+    """POST the study from a thread (its answer never comes: the API is killed)."""
+    import contextlib
+    import threading
+
+    import httpx
+
+    def post() -> None:
+        with contextlib.suppress(httpx.HTTPError):
+            httpx.post(f"{url}/studies", json=doc, headers=svc.headers("alice"), timeout=60)
+
+    threading.Thread(target=post, daemon=True).start()
+
+
+def _stored(svc: Service, name: str) -> tuple[int, int] | None:
+    """(study id, its runs) of the study named ``name``, or ``None`` when absent."""
+    with session_scope(svc.settings.database_url) as s:
+        sid = s.scalar(select(Study.id).where(Study.name == name))
+        if sid is None:
+            return None
+        runs = s.scalar(select(func.count()).select_from(Run).where(Run.study_id == sid))
+    return int(sid), int(runs or 0)
+
+
+def test_the_api_killed_mid_post_stores_all_or_nothing(stack: Stack) -> None:
+    """Killed while its transaction waits (a lock held on ``runs``: the study row is in,
+    its runs are not): nothing is stored. Killed after its commit, while it sends the runs'
+    messages (Redis stopped under it): the whole study is stored and beat's sweeper sends
+    its runs. There is no Idempotency-Key: a client that lost the answer looks for its
+    study (by name) before posting again."""
+    import psycopg
+
+    svc = stack.svc
+    doc = surrogate_document(cost_s=COST_S)
+    doc["name"] = first = f"killed-before-commit-{uuid.uuid4().hex[:6]}"
+    url, api = _start_api(svc)
+    try:
+        with psycopg.connect(stack.pg.url.replace("+psycopg", "")) as lock, \
+                psycopg.connect(stack.pg.url.replace("+psycopg", ""), autocommit=True) as look:
+            lock.execute("LOCK TABLE runs IN EXCLUSIVE MODE")
+            _post_in_background(url, svc, doc)
+            wait_for(lambda: look.execute(
+                "SELECT count(*) FROM pg_stat_activity WHERE wait_event_type = 'Lock' "
+                "AND query ILIKE 'INSERT INTO runs%'").fetchone() == (1,), 30,
+                "the API's insert of the runs to wait for the lock")
+            _kill(api)
+            lock.rollback()
+    finally:
+        if api.poll() is None:
+            _kill(api)
+    assert _stored(svc, first) is None
+
+    doc["name"] = second = f"killed-after-commit-{uuid.uuid4().hex[:6]}"
+    url, api = _start_api(svc)
+    assert stack.redis.proc is not None
+    os.kill(stack.redis.proc.pid, signal.SIGSTOP)
+    try:
+        _post_in_background(url, svc, doc)
+        stored = wait_for(lambda: _stored(svc, second), 30, "the study to be committed")
+        _kill(api)
+    finally:
+        os.kill(stack.redis.proc.pid, signal.SIGCONT)
+        if api.poll() is None:
+            _kill(api)
+    since = time.monotonic()
+    sid, runs = stored
+    assert runs == 17  # the study and every run, committed together
+    _check_recovered(svc, sid, "kill -9 the API after its commit", since)
