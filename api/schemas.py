@@ -78,6 +78,11 @@ class RunOut(BaseModel):
     result: dict[str, float] | None
     reason: str | None
     log_tail: str | None
+    discrepancy_id: int | None = Field(
+        default=None, description="the discrepancy investigation the run simulates for "
+        "(point_type 'discrepancy', block its batch); null for a run of the design")
+    variant: dict[str, Any] | None = Field(
+        default=None, description="an investigation's run: the effects on and the seed")
 
     @classmethod
     def of(cls, r: Run) -> RunOut:
@@ -98,6 +103,8 @@ class RunOut(BaseModel):
             result=r.result,
             reason=r.reason,
             log_tail=r.log_tail,
+            discrepancy_id=r.discrepancy_id,
+            variant=r.variant,
         )
 
 

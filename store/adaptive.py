@@ -35,9 +35,10 @@ def add_batch(
     )
     if study is None or study.state != StudyState.analysing.value or study.cancel_requested:
         return None
-    last_no, last_block = session.execute(
-        select(func.max(Run.run_no), func.max(Run.block)).where(Run.study_id == study_id)
-    ).one()
+    last_no = session.scalar(select(func.max(Run.run_no)).where(Run.study_id == study_id))
+    last_block = session.scalar(  # the design's blocks (an investigation's runs have own)
+        select(func.max(Run.block)).where(Run.study_id == study_id,
+                                          Run.discrepancy_id.is_(None)))
     first, block = int(last_no or 0) + 1, int(last_block or 0) + 1
     rows = []
     for i, (actual, coded) in enumerate(points):
@@ -46,7 +47,9 @@ def add_batch(
                   state=RunState.queued.value)
         session.add(run)
         rows.append(run)
-    study.n_runs = first - 1 + len(points)
+    study.n_runs = int(session.scalar(  # the design's runs (an investigation's are apart)
+        select(func.count()).select_from(Run).where(
+            Run.study_id == study_id, Run.discrepancy_id.is_(None))) or 0) + len(points)
     study.state = StudyState.running.value
     events.record(session, study_id, "study", StudyState.running.value)
     session.flush()

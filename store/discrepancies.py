@@ -4,20 +4,33 @@ Like a run (store/runs.py) an investigation is claimed by a conditional UPDATE
 (``queued -> running``), so a re-delivered message does not investigate twice, and only the
 delivery that holds it (``running``) stores the result. The API sends the task by name
 (:data:`DISCREPANCY_TASK`), never importing the worker.
+
+Its simulations are runs of the study (``runs.discrepancy_id``): the task replays the
+workflow on the runs stored so far and, when it needs more, adds them here
+(:func:`add_runs`: ``running -> waiting``) and ends. The last of them to settle moves the
+investigation back to ``queued`` (store/runs.py, in the transaction that settles the run)
+and its sender sends the task again.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
 from celery import Celery
-from sqlalchemy import select, update
+from sqlalchemy import func, select, update
 from sqlalchemy.engine import CursorResult
 from sqlalchemy.orm import Session
 
+from store import events
+from store.runs import open_investigation_runs
 from store.settings import Settings
-from store.tables import Discrepancy, utcnow
+from store.states import TERMINAL, DiscrepancyState, RunState
+from store.tables import Discrepancy, Run, Study, utcnow
+
+DISCREPANCY_POINT = "discrepancy"  # the point_type of an investigation's runs
 
 DISCREPANCY_TASK = "demdoe.investigate_discrepancy"
 
@@ -50,12 +63,100 @@ def claim(session: Session, discrepancy_id: int) -> Discrepancy | None:
 
 def finish(session: Session, discrepancy_id: int, *, result: dict[str, Any] | None,
            error: dict[str, Any] | None) -> bool:
-    """``running -> done | failed`` with the document or the error."""
+    """``running -> done | failed`` with the document or the error; runs of the
+    investigation still open (a failed one's, or a replay that took another path) are
+    cancelled, queued ones at once and running ones through their holders."""
     res = session.execute(update(Discrepancy).where(
         Discrepancy.id == discrepancy_id, Discrepancy.state == "running").values(
         state="done" if error is None else "failed", result=result, error=error,
         finished_at=utcnow()))
-    return isinstance(res, CursorResult) and res.rowcount == 1
+    if not (isinstance(res, CursorResult) and res.rowcount == 1):
+        return False
+    open_runs = list(session.scalars(select(Run).where(
+        Run.discrepancy_id == discrepancy_id,
+        Run.state.not_in([s.value for s in TERMINAL]))))
+    for run in open_runs:
+        if run.state == RunState.running.value:
+            run.cancel_requested = True
+            continue
+        run.state = (RunState.cancelled if run.state == RunState.queued.value
+                     else RunState.abandoned).value
+        run.reason, run.finished_at = "the investigation has finished", utcnow()
+        events.record(session, run.study_id, "run", run.state, run.run_no)
+    return True
+
+
+@dataclass(frozen=True)
+class StoredRun:
+    factors: dict[str, float]
+    variant: dict[str, Any]
+    state: str
+    result: dict[str, float] | None
+    reason: str | None
+
+
+def stored_runs(session: Session, discrepancy_id: int) -> list[StoredRun]:
+    """The investigation's runs so far, in run order."""
+    rows = session.scalars(select(Run).where(Run.discrepancy_id == discrepancy_id)
+                           .order_by(Run.run_no))
+    return [StoredRun(dict(r.factors), dict(r.variant or {}), r.state,
+                      dict(r.result) if r.result is not None else None, r.reason)
+            for r in rows]
+
+
+@dataclass(frozen=True)
+class Added:
+    runs: list[tuple[int, int]]  # (run id, run no) to send
+    resend: bool  # no run of it is open (all settled meanwhile): send the task again
+    study_id: int
+    document: dict[str, Any]
+    nonce: str | None
+
+
+Point = tuple[dict[str, float], dict[str, float], dict[str, Any]]
+"""A run to add: actual factors, coded factors, variant."""
+
+
+def add_runs(session: Session, discrepancy_id: int, points: Sequence[Point]) -> Added | None:
+    """Queue the points the replay lacks as the investigation's next batch of runs and
+    move it ``running -> waiting``; ``None`` when this delivery no longer holds it.
+
+    The study row is locked first, as every settling run does, so the count of open runs
+    made here sees each of them: if none is open (the replay only found points already
+    queued, and they finished meanwhile), the investigation goes straight back to
+    ``queued`` and ``resend`` says so."""
+    row = session.get(Discrepancy, discrepancy_id)
+    if row is None:
+        return None
+    study = session.scalar(select(Study).where(Study.id == row.study_id).with_for_update()
+                           .execution_options(populate_existing=True))
+    if study is None or study.cancel_requested:
+        return None
+    res = session.execute(update(Discrepancy).where(
+        Discrepancy.id == discrepancy_id,
+        Discrepancy.state == DiscrepancyState.running.value).values(
+        state=DiscrepancyState.waiting.value))
+    if not (isinstance(res, CursorResult) and res.rowcount == 1):
+        return None
+    last_no = session.scalar(select(func.max(Run.run_no)).where(Run.study_id == study.id))
+    last_block = session.scalar(select(func.max(Run.block)).where(
+        Run.discrepancy_id == discrepancy_id))
+    first, block = int(last_no or 0) + 1, int(last_block or 0) + 1
+    runs = [Run(study_id=study.id, run_no=first + i, std_order=first + i, block=block,
+                point_type=DISCREPANCY_POINT, factors=dict(actual), coded=dict(coded),
+                state=RunState.queued.value, discrepancy_id=discrepancy_id,
+                variant=dict(variant))
+            for i, (actual, coded, variant) in enumerate(points)]
+    session.add_all(runs)
+    session.flush()
+    for run in runs:
+        events.record(session, study.id, "run", RunState.queued.value, run.run_no)
+    resend = open_investigation_runs(session, discrepancy_id) == 0
+    if resend:
+        session.execute(update(Discrepancy).where(Discrepancy.id == discrepancy_id).values(
+            state=DiscrepancyState.queued.value, started_at=None))
+    return Added([(r.id, r.run_no) for r in runs], resend, study.id, study.document,
+                 study.task_nonce)
 
 
 def waiting_before(session: Session, queued_before: datetime, running_before: datetime
@@ -68,6 +169,20 @@ def waiting_before(session: Session, queued_before: datetime, running_before: da
         | ((Discrepancy.state == "running") & (Discrepancy.started_at < running_before)))
         .order_by(Discrepancy.id)).all()
     return [(int(i), t) for i, t in rows]
+
+
+def wake_settled(session: Session) -> int:
+    """Waiting investigations none of whose runs is open any more go to ``queued`` (a
+    guard: the run that settles the last one does this in its own transaction, so only a
+    run closed by some path that forgot it leaves one waiting); how many."""
+    open_runs = (select(Run.id).where(Run.discrepancy_id == Discrepancy.id,
+                                      Run.state.not_in([s.value for s in TERMINAL]))
+                 .exists())
+    res = session.execute(update(Discrepancy).where(
+        Discrepancy.state == DiscrepancyState.waiting.value, ~open_runs).values(
+        state=DiscrepancyState.queued.value, started_at=None)
+        .execution_options(synchronize_session=False))
+    return int(res.rowcount) if isinstance(res, CursorResult) else 0
 
 
 def requeue(session: Session, discrepancy_id: int, started_at: datetime | None) -> bool:
@@ -83,8 +198,8 @@ def requeue(session: Session, discrepancy_id: int, started_at: datetime | None) 
 
 
 def enqueue(app: Celery, settings: Settings, discrepancy_id: int) -> None:
-    """On the analysis queue: the investigation's simulations run inside the task (the
-    synthetic backend's take milliseconds)."""
+    """On the analysis queue: the task only replays the workflow on stored runs (its
+    simulations are runs on the simulation queue)."""
     app.send_task(DISCREPANCY_TASK, args=[discrepancy_id],
                   task_id=task_id(settings.queue_prefix, discrepancy_id),
                   queue=settings.analysis_queue)

@@ -10,6 +10,11 @@ The broker delivers a task at least once; these functions make the *effects* hap
 - Each terminal change locks the study row first and then counts the runs that are still
   open, so the last run to finish sees every other run's commit and exactly one caller learns
   that the study is ready for analysis (no Celery chord: the count lives in the database).
+- A run of a discrepancy investigation (``discrepancy_id`` set) is the same run with its
+  own settlement: it may run while its investigation is live, whatever the study's state
+  (investigations are usually of finished studies), it counts neither towards closing the
+  study nor towards its failure-rate limit, and the last of an investigation's open runs
+  to settle queues the investigation again (``Settled.investigate``).
 """
 
 from __future__ import annotations
@@ -20,13 +25,20 @@ from datetime import datetime, timedelta
 from enum import StrEnum
 from typing import Any
 
-from sqlalchemy import func, select, update
+from sqlalchemy import and_, func, or_, select, update
 from sqlalchemy.engine import CursorResult
 from sqlalchemy.orm import Session
 
 from store import events
-from store.states import CLAIMABLE, TERMINAL, RunState, StudyState
-from store.tables import Run, Study, utcnow
+from store.states import (
+    CLAIMABLE,
+    LIVE_DISCREPANCY,
+    TERMINAL,
+    DiscrepancyState,
+    RunState,
+    StudyState,
+)
+from store.tables import Discrepancy, Run, Study, utcnow
 
 LOG_TAIL_CHARS = 4000
 
@@ -40,6 +52,8 @@ class Claim:
     attempt: int
     factors: dict[str, float]
     document: dict[str, Any]
+    discrepancy_id: int | None = None  # the investigation the run belongs to
+    variant: dict[str, Any] | None = None  # its effects and seed
 
 
 class Settled(StrEnum):
@@ -49,6 +63,7 @@ class Settled(StrEnum):
     analyse = "analyse"  # this call closed the study: enqueue the analysis
     stopped = "stopped"  # the failure-rate limit stopped the study
     ignored = "ignored"  # the change did not apply (claim lost, already final)
+    investigate = "investigate"  # this call settled an investigation's last run: send it
 
 
 def _rowcount(result: Any) -> int:
@@ -75,13 +90,18 @@ def claim(
     live_study = select(Study.id).where(
         Study.state == StudyState.running.value, Study.cancel_requested.is_(False)
     )
+    kept_study = select(Study.id).where(Study.cancel_requested.is_(False))
     res = session.execute(
         update(Run)
         .where(
             Run.id == run_id,
             Run.state.in_([s.value for s in CLAIMABLE]),
             Run.cancel_requested.is_(False),
-            Run.study_id.in_(live_study),
+            or_(
+                and_(Run.discrepancy_id.is_(None), Run.study_id.in_(live_study)),
+                and_(Run.discrepancy_id.in_(_live_investigations()),
+                     Run.study_id.in_(kept_study)),
+            ),
         )
         .values(
             state=RunState.running.value,
@@ -109,7 +129,19 @@ def claim(
         attempt=run.attempts,
         factors={k: float(v) for k, v in run.factors.items()},
         document=study.document,
+        discrepancy_id=run.discrepancy_id,
+        variant=dict(run.variant) if run.variant is not None else None,
     )
+
+
+def _live_investigations() -> Any:
+    return select(Discrepancy.id).where(
+        Discrepancy.state.in_([s.value for s in LIVE_DISCREPANCY]))
+
+
+def _investigation_live(session: Session, discrepancy_id: int) -> bool:
+    state = session.scalar(select(Discrepancy.state).where(Discrepancy.id == discrepancy_id))
+    return state in [s.value for s in LIVE_DISCREPANCY]
 
 
 def _lease_end(lease_s: float | None) -> datetime | None:
@@ -144,18 +176,20 @@ def poll(session: Session, claim: Claim) -> Poll:
     """The holder's check, every poll: still ours, and still wanted?"""
     row = session.execute(
         select(Run.state, Run.claim_token, Run.cancel_requested, Study.cancel_requested,
-               Study.state)
+               Study.state, Run.discrepancy_id)
         .join(Study, Study.id == Run.study_id)
         .where(Run.id == claim.run_id)
     ).one_or_none()
     if row is None:
         return Poll.lost
-    state, token, run_flag, study_flag, study_state = row
+    state, token, run_flag, study_flag, study_state, discrepancy_id = row
     if state != RunState.running.value or token != claim.token:
         return Poll.lost
-    if run_flag or study_flag or study_state != StudyState.running.value:
+    if run_flag or study_flag:
         return Poll.cancel
-    return Poll.go
+    if discrepancy_id is not None:
+        return Poll.go if _investigation_live(session, discrepancy_id) else Poll.cancel
+    return Poll.go if study_state == StudyState.running.value else Poll.cancel
 
 
 def expire_lease(
@@ -183,7 +217,8 @@ def expire_lease(
     )
     if study is None:
         return Settled.ignored
-    final = final or study.state != StudyState.running.value
+    discrepancy_id = session.scalar(select(Run.discrepancy_id).where(Run.id == run_id))
+    final = final or not _can_run(session, study, discrepancy_id)
     values: dict[str, Any] = {"reason": reason[:2000], "lease_expires_at": None}
     if final:
         values.update(state=RunState.abandoned.value, finished_at=now)
@@ -207,10 +242,24 @@ def expire_lease(
     events.record(session, study.id, "run", state.value, run_no)
     if not final:
         return Settled.open
-    if _hopeless(session, study, max_failure_rate, min_failures_to_stop):
+    return _after_abandoned(session, study, discrepancy_id, max_failure_rate,
+                            min_failures_to_stop)
+
+
+def _can_run(session: Session, study: Study, discrepancy_id: int | None) -> bool:
+    """Whether a run may be tried again: its study still running, or, for an
+    investigation's run, its investigation still live."""
+    if discrepancy_id is not None:
+        return not study.cancel_requested and _investigation_live(session, discrepancy_id)
+    return study.state == StudyState.running.value
+
+
+def _after_abandoned(session: Session, study: Study, discrepancy_id: int | None,
+                     rate: float, min_failures: int) -> Settled:
+    if discrepancy_id is None and _hopeless(session, study, rate, min_failures):
         stop_study(session, study, "failure-rate limit: too many runs failed")
         return Settled.stopped
-    return _settle(session, study)
+    return _settle(session, study, discrepancy_id)
 
 
 def abandon_running(
@@ -247,12 +296,11 @@ def abandon_running(
     )
     if _rowcount(res) != 1:
         return Settled.ignored
-    run_no = session.scalar(select(Run.run_no).where(Run.id == run_id))
+    run_no, discrepancy_id = session.execute(
+        select(Run.run_no, Run.discrepancy_id).where(Run.id == run_id)).one()
     events.record(session, study.id, "run", RunState.abandoned.value, run_no)
-    if _hopeless(session, study, max_failure_rate, min_failures_to_stop):
-        stop_study(session, study, "failure-rate limit: too many runs failed")
-        return Settled.stopped
-    return _settle(session, study)
+    return _after_abandoned(session, study, discrepancy_id, max_failure_rate,
+                            min_failures_to_stop)
 
 
 def _lock_study(session: Session, study_id: int) -> Study | None:
@@ -295,7 +343,7 @@ def complete(
         session, claim, RunState.completed, result=clean, duration_s=duration_s, log_tail=None
     ):
         return Settled.ignored
-    return _settle(session, study)
+    return _settle(session, study, claim.discrepancy_id)
 
 
 def fail(
@@ -314,7 +362,7 @@ def fail(
     if study is None:
         return Settled.ignored
     # A retry of a study that is no longer running would be refused: the run is final now.
-    final = final or study.state != StudyState.running.value
+    final = final or not _can_run(session, study, claim.discrepancy_id)
     state = RunState.abandoned if final else RunState.failed
     if not _finish(
         session,
@@ -325,10 +373,10 @@ def fail(
         duration_s=duration_s,
     ):
         return Settled.ignored
-    if _hopeless(session, study, max_failure_rate, min_failures_to_stop):
-        stop_study(session, study, "failure-rate limit: too many runs failed")
-        return Settled.stopped
-    return _settle(session, study) if final else Settled.open
+    if not final:
+        return Settled.open
+    return _after_abandoned(session, study, claim.discrepancy_id, max_failure_rate,
+                            min_failures_to_stop)
 
 
 def cancelled(session: Session, claim: Claim, duration_s: float) -> Settled:
@@ -338,7 +386,7 @@ def cancelled(session: Session, claim: Claim, duration_s: float) -> Settled:
         return Settled.ignored
     if not _finish(session, claim, RunState.cancelled, duration_s=duration_s, reason="cancelled"):
         return Settled.ignored
-    return _settle(session, study)
+    return _settle(session, study, claim.discrepancy_id)
 
 
 def _hopeless(session: Session, study: Study, rate: float, min_failures: int) -> bool:
@@ -347,18 +395,25 @@ def _hopeless(session: Session, study: Study, rate: float, min_failures: int) ->
     failed = session.scalar(
         select(func.count())
         .select_from(Run)
-        .where(Run.study_id == study.id, Run.state == RunState.abandoned.value)
+        .where(Run.study_id == study.id, Run.state == RunState.abandoned.value,
+               Run.discrepancy_id.is_(None))
     )
     limit = max(min_failures, math.ceil(rate * study.n_runs))
     return int(failed or 0) >= limit
 
 
-def _settle(session: Session, study: Study) -> Settled:
-    """Close the study when no run can change any more; exactly one caller gets ``analyse``."""
+def _settle(session: Session, study: Study, discrepancy_id: int | None = None) -> Settled:
+    """Close the study when no run of its design can change any more; exactly one caller
+    gets ``analyse``. For an investigation's run: queue the investigation again when none
+    of its runs can, exactly one caller getting ``investigate`` (the callers hold the
+    study's row lock, so each count sees every other settled run)."""
+    if discrepancy_id is not None:
+        return _settle_investigation(session, discrepancy_id)
     open_runs = session.scalar(
         select(func.count())
         .select_from(Run)
-        .where(Run.study_id == study.id, Run.state.not_in([s.value for s in TERMINAL]))
+        .where(Run.study_id == study.id, Run.state.not_in([s.value for s in TERMINAL]),
+               Run.discrepancy_id.is_(None))
     )
     if open_runs:
         return Settled.open
@@ -372,6 +427,38 @@ def _settle(session: Session, study: Study) -> Settled:
         return Settled.ignored
     events.record(session, study.id, "study", StudyState.analysing.value)
     return Settled.analyse
+
+
+def open_investigation_runs(session: Session, discrepancy_id: int) -> int:
+    return int(session.scalar(
+        select(func.count()).select_from(Run).where(
+            Run.discrepancy_id == discrepancy_id,
+            Run.state.not_in([s.value for s in TERMINAL]))) or 0)
+
+
+def _settle_investigation(session: Session, discrepancy_id: int) -> Settled:
+    if open_investigation_runs(session, discrepancy_id):
+        return Settled.open
+    res = session.execute(
+        update(Discrepancy)
+        .where(Discrepancy.id == discrepancy_id,
+               Discrepancy.state == DiscrepancyState.waiting.value)
+        .values(state=DiscrepancyState.queued.value, started_at=None)
+        .execution_options(synchronize_session=False)
+    )
+    return Settled.investigate if _rowcount(res) == 1 else Settled.ignored
+
+
+def fail_investigations(session: Session, study_id: int, message: str) -> None:
+    """The study's live investigations fail with ``message`` (their runs were closed)."""
+    session.execute(
+        update(Discrepancy)
+        .where(Discrepancy.study_id == study_id,
+               Discrepancy.state.in_([s.value for s in LIVE_DISCREPANCY]))
+        .values(state=DiscrepancyState.failed.value, finished_at=utcnow(),
+                error={"type": "Cancelled", "field": None, "message": message, "hint": None})
+        .execution_options(synchronize_session=False)
+    )
 
 
 def _close_open_runs(session: Session, study_id: int, reason: str) -> None:
@@ -409,6 +496,7 @@ def stop_study(session: Session, study: Study, reason: str) -> None:
     )
     if _rowcount(res) == 1:
         _close_open_runs(session, study.id, f"study stopped: {reason}")
+        fail_investigations(session, study.id, f"the study was stopped: {reason}")
         events.record(session, study.id, "study", StudyState.stopped.value)
 
 
@@ -434,6 +522,7 @@ def cancel_study(session: Session, study_id: int) -> bool:
     if _rowcount(res) != 1:
         return False
     _close_open_runs(session, study_id, "cancelled")
+    fail_investigations(session, study_id, "the study was cancelled")
     events.record(session, study_id, "study", StudyState.cancelled.value)
     return True
 
@@ -460,7 +549,7 @@ def cancel_run(session: Session, study_id: int, run_no: int) -> Settled | None:
     run.finished_at = utcnow()
     events.record(session, study_id, "run", RunState.cancelled.value, run_no)
     session.flush()
-    return _settle(session, study)
+    return _settle(session, study, run.discrepancy_id)
 
 
 def finish_analysis(session: Session, study_id: int, *, ok: bool) -> bool:
@@ -542,9 +631,17 @@ def retry_run(session: Session, study_id: int, run_no: int) -> Requeued | None:
         return None
     if run.state not in [s.value for s in RETRYABLE_BY_HAND]:
         raise RetryRefused(f"the run is {run.state}; only a failed or abandoned run is retried")
-    if study.state not in [s.value for s in REOPENABLE] or study.cancel_requested:
+    if run.discrepancy_id is not None:
+        # an investigation's run: its investigation must still wait for it; the study's
+        # own state is not the run's business
+        if study.cancel_requested or session.scalar(
+                select(Discrepancy.state).where(Discrepancy.id == run.discrepancy_id)
+        ) != DiscrepancyState.waiting.value:
+            raise RetryRefused("the run's discrepancy investigation no longer waits for it; "
+                               "post a new investigation")
+    elif study.state not in [s.value for s in REOPENABLE] or study.cancel_requested:
         raise RetryRefused(f"the study is {study.state}; its runs cannot be retried now")
-    if study.state != StudyState.running.value:
+    elif study.state != StudyState.running.value:
         study.state = StudyState.running.value
         study.stop_reason = None
         study.finished_at = None

@@ -38,3 +38,19 @@ CLAIMABLE = (RunState.queued, RunState.running, RunState.failed)
 # ``failed`` is not among them while retries remain; the worker turns it into ``abandoned``.
 TERMINAL = (RunState.completed, RunState.abandoned, RunState.cancelled)
 FINAL_STUDY = (StudyState.done, StudyState.stopped, StudyState.cancelled)
+
+
+class DiscrepancyState(StrEnum):
+    """An investigation is ``queued`` for its task, ``running`` while the task replays the
+    workflow, ``waiting`` while the runs the replay asked for are simulated (their last one
+    to settle queues it again), and ``done`` or ``failed``."""
+
+    queued = "queued"
+    running = "running"
+    waiting = "waiting"
+    done = "done"
+    failed = "failed"
+
+
+# An investigation in one of these states wants its runs simulated.
+LIVE_DISCREPANCY = (DiscrepancyState.queued, DiscrepancyState.running, DiscrepancyState.waiting)

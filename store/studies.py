@@ -92,6 +92,7 @@ class Progress:
 def progress(session: Session, study: StudyRow, now: datetime | None = None) -> Progress:
     """Counts per run state, share finished, elapsed and an estimate of the time left.
 
+    Only the design's runs count (a discrepancy investigation's runs are its own work).
     The estimate divides the work left (runs not finished x mean duration of completed
     runs) by how many run at once now, which is what the workers are doing at the moment.
     """
@@ -107,7 +108,7 @@ def progress_many(
         return {}
     rows = session.execute(
         select(Run.study_id, Run.state, func.count(), func.avg(Run.duration_s))
-        .where(Run.study_id.in_([s.id for s in studies]))
+        .where(Run.study_id.in_([s.id for s in studies]), Run.discrepancy_id.is_(None))
         .group_by(Run.study_id, Run.state)
     ).all()
     per_study: dict[int, list[tuple[str, int, float | None]]] = {s.id: [] for s in studies}

@@ -18,8 +18,8 @@ from typing import Any
 from sqlalchemy import and_, func, or_, select
 from sqlalchemy.orm import Session
 
-from store.states import RunState, StudyState
-from store.tables import Event, Run, Study
+from store.states import LIVE_DISCREPANCY, RunState, StudyState
+from store.tables import Discrepancy, Event, Run, Study
 
 
 @dataclass(frozen=True)
@@ -38,8 +38,11 @@ def queued_runs_before(
     ``failed_cutoff``, also runs that failed before it and wait for their automatic retry
     (whose message, a Celery retry, a restarted Redis may have lost too).
 
-    A cancelled or finished study's queued runs are not work (the claim would refuse them).
+    A cancelled or finished study's queued runs are not work (the claim would refuse them);
+    an investigation's are while the investigation is live, whatever the study's state.
     """
+    live = select(Discrepancy.id).where(
+        Discrepancy.state.in_([s.value for s in LIVE_DISCREPANCY]))
     waiting = and_(Run.state == RunState.queued.value, Run.queued_at < cutoff)
     if failed_cutoff is not None:
         waiting = or_(
@@ -51,7 +54,8 @@ def queued_runs_before(
         .where(
             waiting,
             Run.cancel_requested.is_(False),
-            Study.state == StudyState.running.value,
+            or_(and_(Run.discrepancy_id.is_(None), Study.state == StudyState.running.value),
+                Run.discrepancy_id.in_(live)),
             Study.cancel_requested.is_(False),
         )
         .order_by(Run.study_id, Run.run_no)
@@ -90,6 +94,7 @@ class ExpiredRun:
     attempts: int
     document: dict[str, Any]
     nonce: str | None
+    discrepancy_id: int | None = None
 
 
 def expired_leases(session: Session, now: datetime) -> list[ExpiredRun]:
@@ -100,7 +105,7 @@ def expired_leases(session: Session, now: datetime) -> list[ExpiredRun]:
     restarted Redis while the worker was cancelled) or cut off from the database."""
     rows = session.execute(
         select(Run.study_id, Run.id, Run.run_no, Run.claim_token, Run.attempts,
-               Study.document, Study.task_nonce)
+               Study.document, Study.task_nonce, Run.discrepancy_id)
         .join(Study, Study.id == Run.study_id)
         .where(
             Run.state == RunState.running.value,
@@ -110,6 +115,6 @@ def expired_leases(session: Session, now: datetime) -> list[ExpiredRun]:
         .order_by(Run.study_id, Run.run_no)
     ).all()
     return [
-        ExpiredRun(int(s), int(r), int(n), str(t), int(a), dict(d), c)
-        for s, r, n, t, a, d, c in rows
+        ExpiredRun(int(s), int(r), int(n), str(t), int(a), dict(d), c, i)
+        for s, r, n, t, a, d, c, i in rows
     ]

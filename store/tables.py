@@ -133,6 +133,11 @@ class Run(Base):
     reason: Mapped[str | None] = mapped_column(Text, default=None)
     log_tail: Mapped[str | None] = mapped_column(Text, default=None)
     lease_expires_at: Mapped[datetime | None] = mapped_column(default=None)
+    # A run of a discrepancy investigation (migration 0004): the investigation's id, and
+    # what it simulates besides its factors, {"effects": {name: strength}, "seed": n}.
+    # None for the runs of the study's design, the only ones its analysis reads.
+    discrepancy_id: Mapped[int | None] = mapped_column(Integer, default=None, index=True)
+    variant: Mapped[dict[str, Any] | None] = mapped_column(JSON, default=None)
 
     __table_args__ = (
         UniqueConstraint("study_id", "run_no", name="uq_runs_study_run"),
@@ -197,7 +202,8 @@ class Discrepancy(Base):
     study_id: Mapped[int] = mapped_column(
         ForeignKey("studies.id", ondelete="CASCADE"), index=True
     )
-    state: Mapped[str] = mapped_column(String(16))  # queued | running | done | failed
+    # queued | running | waiting (for its runs) | done | failed
+    state: Mapped[str] = mapped_column(String(16))
     request: Mapped[dict[str, Any]] = mapped_column(JSON)
     result: Mapped[dict[str, Any] | None] = mapped_column(JSON, default=None)
     error: Mapped[dict[str, Any] | None] = mapped_column(JSON, default=None)

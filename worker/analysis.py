@@ -22,7 +22,8 @@ def results_table(study: Study, runs: Sequence[Run]) -> ResultsTable:
     header += [f.results_column for f in study.factors]
     header += [r.results_column for r in study.responses]
     rows: list[dict[str, str]] = []
-    for run in sorted(runs, key=lambda r: r.run_no):
+    # only the design's runs: an investigation's simulate effects the study does not have
+    for run in sorted((r for r in runs if r.discrepancy_id is None), key=lambda r: r.run_no):
         row = {"run": str(run.run_no), "block": str(run.block)}
         for f in study.factors:
             row[f.results_column] = repr(float(run.factors[f.name]))

@@ -131,12 +131,14 @@ def job_script(cfg: SlurmSettings, run_dir: Path, *, cores: int, time_limit_s: f
 
 
 def submit(cfg: SlurmSettings, run_dir: Path, document: dict[str, Any],
-           point: dict[str, float], *, cores: int, time_limit_s: float, name: str) -> str:
+           point: dict[str, float], *, cores: int, time_limit_s: float, name: str,
+           variant: dict[str, Any] | None = None) -> str:
     """Write the job's inputs and script into the run directory and sbatch it; the job id."""
     run_dir.mkdir(parents=True, exist_ok=True)
     for stale in (procgroup.RESULT, procgroup.ERROR, JOB_OUTPUT):
         (run_dir / stale).unlink(missing_ok=True)
-    (run_dir / JOB_INPUT).write_text(json.dumps({"document": document, "point": point}))
+    (run_dir / JOB_INPUT).write_text(json.dumps({"document": document, "point": point,
+                                                     "variant": variant}))
     script = run_dir / JOB_SCRIPT
     script.write_text(job_script(cfg, run_dir, cores=cores, time_limit_s=time_limit_s,
                                  name=name))
@@ -186,6 +188,7 @@ def execute(
     should_stop: Callable[[], bool],
     name: str = "demdoe-run",
     cfg: SlurmSettings | None = None,
+    variant: dict[str, Any] | None = None,
 ) -> procgroup.Outcome:
     """Run one point as a Slurm job and wait for it; the same contract as
     :func:`worker.procgroup.execute` (cancel and time limit end the job with scancel)."""
@@ -193,7 +196,7 @@ def execute(
     start = time.monotonic()
     try:
         job_id = submit(cfg, run_dir, document, point, cores=cores,
-                        time_limit_s=time_limit_s, name=name)
+                        time_limit_s=time_limit_s, name=name, variant=variant)
     except SlurmError as err:
         return procgroup.Outcome("crashed", 0.0, message=str(err), retryable=True)
     procgroup._write_json_atomic(run_dir / procgroup.PROCESS,

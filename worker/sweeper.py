@@ -90,6 +90,8 @@ def expire_leases(app: Celery, settings: Settings, now: datetime) -> Swept:
             log.warning("study %s run %s: %s", run.study_id, run.run_no, reason)
             if settled is run_store.Settled.analyse:
                 enqueue_analysis(app, settings, run.study_id)
+            if settled is run_store.Settled.investigate and run.discrepancy_id is not None:
+                investigations.enqueue(app, settings, run.discrepancy_id)
             continue
         enqueue_runs(app, settings, run.study_id, [(run.run_id, run.run_no)], run.document,
                      nonce=run.nonce)
@@ -140,6 +142,8 @@ def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept
     now = now or utcnow()
     swept = expire_leases(app, settings, now)
     cutoff = now - timedelta(seconds=settings.sweep_grace_s)
+    with session_scope(settings.database_url) as session:
+        investigations.wake_settled(session)
     with session_scope(settings.database_url, readonly=True) as session:
         # A failed run's retry waits up to the longest backoff before its message is due.
         longest_retry = settings.retry_backoff_s * 2 ** settings.max_retries

@@ -22,8 +22,8 @@ from sqlalchemy.exc import DBAPIError, OperationalError, SQLAlchemyError
 from sqlalchemy.orm import Session
 
 from solver import pipeline
-from solver.backends import get_backend
 from solver.data.results import ResultsTable
+from solver.discrepancy.variant import point_backend
 from solver.errors import DemdoeError
 from solver.study import Study, study_from_mapping
 from store import discrepancies
@@ -113,7 +113,8 @@ def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int
 
     run_limit = settings.max_time_limit_s
     try:
-        backend = get_backend(study_from_mapping(claim.document))
+        # a discrepancy investigation's run: the study's effect simulator, effects and seed
+        backend = point_backend(study_from_mapping(claim.document), claim.variant)
         run_limit, _, _ = time_limits(settings, claim.document)
 
         def job(d: Any) -> dict[str, float]:
@@ -129,6 +130,7 @@ def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int
                 should_stop=should_stop,
                 name=f"demdoe-{claim.study_id}-{claim.run_no}",
                 cfg=slurm_cfg,
+                variant=claim.variant,
             )
         else:
             outcome = procgroup.execute(
@@ -156,6 +158,8 @@ def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int
         return "unrecorded"
     if settled is run_store.Settled.analyse:
         enqueue_analysis(app, settings, claim.study_id)
+    if settled is run_store.Settled.investigate and claim.discrepancy_id is not None:
+        discrepancies.enqueue(app, settings, claim.discrepancy_id)
     if outcome.kind in ("error", "crashed", "timeout") and settled is run_store.Settled.open:
         final = not outcome.retryable or claim.attempt > settings.max_retries
         if not final:
@@ -182,13 +186,16 @@ def _abandon_after_hard_limit(
                 max_failure_rate=settings.max_failure_rate,
                 min_failures_to_stop=settings.min_failures_to_stop,
             )
-            study_id = session.scalar(select(Run.study_id).where(Run.id == run_id))
+            study_id, discrepancy_id = session.execute(
+                select(Run.study_id, Run.discrepancy_id).where(Run.id == run_id)).one()
     except Exception:  # the lease still ends the run
         log.exception("run id %s: could not abandon it after the hard time limit", run_id)
         return
     log.error("run id %s: %s (%s)", run_id, reason, settled)
     if settled is run_store.Settled.analyse and study_id is not None:
         enqueue_analysis(app, settings, int(study_id))
+    if settled is run_store.Settled.investigate and discrepancy_id is not None:
+        discrepancies.enqueue(app, settings, int(discrepancy_id))
 
 
 def _refuse_non_finite(outcome: procgroup.Outcome) -> procgroup.Outcome:
@@ -295,7 +302,8 @@ def analyse(url: str, runs_root: Path, study_id: int, *, app: Celery | None = No
         if row.state != StudyState.analysing.value:  # a duplicate of a finished analysis
             return "skipped"
         document = row.document
-        runs = list(session.scalars(select(Run).where(Run.study_id == study_id)))
+        runs = list(session.scalars(select(Run).where(Run.study_id == study_id,
+                                                      Run.discrepancy_id.is_(None))))
         found = discrepancies.latest(session, study_id)
         investigation = found.result if found is not None else None
         session.expunge_all()

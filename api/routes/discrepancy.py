@@ -5,6 +5,10 @@ stated noise, effect names, held-out settings, a backend with effects) before an
 stored: a bad request is 422 naming the field and leaves no row. The measured data are
 the body's CSV text, or else the study's uploaded measurements (the latest, or the one
 named by ``measurement_id``).
+
+The investigation's simulations are runs of the study on its own backend (synthetic or
+the DEM model), listed with its other runs (``discrepancy_id`` set); ``runs`` here counts
+them by state while it goes on.
 """
 
 from __future__ import annotations
@@ -15,7 +19,8 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Body, status
 from fastapi.responses import HTMLResponse
 from pydantic import BaseModel, ConfigDict, Field
-from sqlalchemy import select
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
 
 from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
@@ -29,7 +34,7 @@ from solver.study import study_from_mapping
 from solver.study.text import Label, Storable
 from store import discrepancies
 from store.rundirs import study_dir
-from store.tables import Discrepancy, Measurement
+from store.tables import Discrepancy, Measurement, Run
 
 router = APIRouter(prefix="/studies/{study_id}", tags=["discrepancy"],
                    route_class=AuthFirstRoute)
@@ -61,12 +66,20 @@ class DiscrepancyOut(BaseModel):
     finished_at: datetime | None
     result: dict[str, Any] | None = Field(description="the demdoe.discrepancy/1 document")
     error: dict[str, Any] | None
+    runs: dict[str, int] = Field(
+        default_factory=dict, description="the investigation's runs (runs of the study with "
+        "its discrepancy_id) by state; state 'waiting' while they are simulated")
 
     @classmethod
-    def of(cls, row: Discrepancy) -> DiscrepancyOut:
+    def of(cls, row: Discrepancy, session: Session | None = None) -> DiscrepancyOut:
+        counts: dict[str, int] = {}
+        if session is not None:
+            counts = {str(state): int(n) for state, n in session.execute(
+                select(Run.state, func.count()).where(Run.discrepancy_id == row.id)
+                .group_by(Run.state)).all()}
         return cls(id=row.id, state=row.state, created_at=row.created_at,
                    started_at=row.started_at, finished_at=row.finished_at, result=row.result,
-                   error=row.error)
+                   error=row.error, runs=counts)
 
 
 def _measured_text(session: SessionDep, study_id: int, body: DiscrepancyIn) -> str:
@@ -92,10 +105,6 @@ def post_discrepancy(study_id: StudyId, who: PrincipalDep, session: SessionDep,
     row = owned_study(session, who, study_id)
     body = body or DiscrepancyIn()
     study = study_from_mapping(row.document)
-    if (study.simulation or {}).get("backend") != "synthetic":
-        raise InputError("the service investigates studies on the synthetic backend only",
-                         field="simulation.backend",
-                         hint="the DEM model: demdoe discrepancy on the command line")
     text = _measured_text(session, study_id, body)
     measured = measured_from_text(text, study)
     options = Options(effects=body.effects, seeds=body.seeds, holdout=body.holdout,
@@ -115,7 +124,7 @@ def get_discrepancy(study_id: StudyId, who: PrincipalDep, session: SessionDep) -
     item = discrepancies.latest(session, study_id)
     if item is None:
         raise not_found("discrepancy")
-    return DiscrepancyOut.of(item)
+    return DiscrepancyOut.of(item, session)
 
 
 @router.get("/discrepancy/report.html", response_class=HTMLResponse,

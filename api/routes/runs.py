@@ -13,6 +13,7 @@ from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
 from api.params import RunNo, StudyId
 from api.routing import AuthFirstRoute
 from api.schemas import RunOut
+from store import discrepancies
 from store import runs as run_store
 from store.dispatch import enqueue_analysis, enqueue_runs, revoke_runs
 from store.rundirs import run_dir, zip_members, zip_stream
@@ -54,7 +55,7 @@ def cancel_run(
     tasks: TasksDep,
 ) -> RunOut:
     nonce = owned_study(session, who, study_id).task_nonce
-    _run(session, study_id, run_no)
+    discrepancy_id = _run(session, study_id, run_no).discrepancy_id
     settled = run_store.cancel_run(session, study_id, run_no)
     if settled is None:
         raise HTTPException(
@@ -65,6 +66,8 @@ def cancel_run(
     revoke_runs(tasks, settings, study_id, [run_no], nonce=nonce)
     if settled is run_store.Settled.analyse:
         enqueue_analysis(tasks, settings, study_id)
+    if settled is run_store.Settled.investigate and discrepancy_id is not None:
+        discrepancies.enqueue(tasks, settings, discrepancy_id)
     session.expire_all()
     return RunOut.of(_run(session, study_id, run_no))
 

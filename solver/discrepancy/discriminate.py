@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from solver.design.coding import to_actual
 from solver.discrepancy.noise import Noise
-from solver.discrepancy.simulator import EffectSimulator
+from solver.discrepancy.simulator import EffectSimulator, simulate_many
 from solver.study.schema import Study
 
 
@@ -39,8 +39,9 @@ def discriminating_experiment(study: Study, sim: EffectSimulator,
     explanations' predictions (name -> effects with their fitted strengths), with each
     one's predicted change there."""
     grid = box_grid(study)
-    base = sim.simulate(grid, {}, seeds)
-    pred = {name: sim.simulate(grid, effects, seeds) for name, effects in explanations.items()}
+    base, *preds = simulate_many(sim, [(grid, {}, seeds)] + [
+        (grid, effects, seeds) for effects in explanations.values()])
+    pred = dict(zip(explanations, preds, strict=True))
     names = list(explanations)
     best: tuple[float, int, str, str] = (-1.0, 0, names[0], names[-1])
     for a, b in itertools.combinations(names, 2):

@@ -44,6 +44,9 @@ class Candidate:
 Runs = dict[str, NDArray[np.float64]]
 """Response name -> (settings, seeds) array of simulated values."""
 
+Request = tuple[NDArray[np.float64], Mapping[str, float], Sequence[int]]
+"""The arguments of one ``simulate`` call: settings, effects, seeds."""
+
 
 class EffectSimulator(Protocol):
     """A simulator the discrepancy workflow can switch effects on in."""
@@ -64,6 +67,16 @@ class EffectSimulator(Protocol):
         has them. A seed is the same random stream whatever the effects (common random
         numbers), so differences between strengths are not swamped by seed scatter."""
         ...
+
+
+def simulate_many(sim: EffectSimulator, requests: Sequence[Request]) -> list[Runs]:
+    """Several ``simulate`` calls that do not depend on each other's values, so a simulator
+    that can (the service's replay, :mod:`solver.discrepancy.replay`) takes them as one
+    batch; any other answers them one by one."""
+    many = getattr(sim, "simulate_many", None)
+    if many is not None:
+        return list(many(requests))
+    return [sim.simulate(*req) for req in requests]
 
 
 def choose_candidates(all_candidates: Sequence[Candidate], names: Sequence[str] | None

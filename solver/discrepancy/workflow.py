@@ -25,7 +25,14 @@ from solver.discrepancy.noise import Noise, measurement_noise, seed_scatter
 from solver.discrepancy.residuals import response_residuals, stack, stack_runs
 from solver.discrepancy.signature import Signature
 from solver.discrepancy.significance import misfit_p
-from solver.discrepancy.simulator import Candidate, EffectSimulator, Runs, choose_candidates
+from solver.discrepancy.simulator import (
+    Candidate,
+    EffectSimulator,
+    Request,
+    Runs,
+    choose_candidates,
+    simulate_many,
+)
 from solver.errors import InputError
 from solver.study.schema import Study
 
@@ -123,10 +130,11 @@ def investigate(study: Study, measured: Measured, sim: EffectSimulator,
     if is_significant:
         sigs = {}
         b0 = stack_runs(res_train, base_train)
+        trials = [(c, s) for c in candidates for s in c.trial_strengths]
+        sims = iter(counter.simulate_many([(train_data.settings, {c.name: s}, seeds)
+                                           for c, s in trials]))
         for c in candidates:
-            deltas = [stack_runs(res_train, counter.simulate(train_data.settings, {c.name: s},
-                                                              seeds)) - b0
-                      for s in c.trial_strengths]
+            deltas = [stack_runs(res_train, next(sims)) - b0 for _ in c.trial_strengths]
             sigs[c.name] = Signature.from_runs(list(c.trial_strengths), deltas)
         naming = decide(True, score(candidates, sigs, e, var, df), sigs, e, var, df)
     else:
@@ -225,6 +233,11 @@ class _Counter:
                  ) -> Runs:
         self.runs += int(np.atleast_2d(settings).shape[0]) * len(seeds)
         return self._sim.simulate(settings, effects, seeds)
+
+    def simulate_many(self, requests: Sequence[Request]) -> list[Runs]:
+        out = simulate_many(self._sim, requests)
+        self.runs += sum(int(np.atleast_2d(r[0]).shape[0]) * len(r[2]) for r in requests)
+        return out
 
 
 __all__ = ["SCHEMA", "Options", "Plan", "holdout_groups", "investigate", "plan"]
