@@ -75,8 +75,53 @@ def test_bad_requests_are_422_naming_the_field_and_store_nothing(svc: Service) -
     assert r.status_code == 404
 
 
-@pytest.mark.timeout(180)
-def test_the_investigation_runs_on_the_workers(live: Service) -> None:
+OPTIONS: dict[str, Any] = {"seeds": 2, "holdout": 4, "effects": ["straw_ground", "air_drag"]}
+
+
+def _local(doc: dict[str, Any], text: str) -> dict[str, Any]:
+    """The CLI's workflow, in process, on the same input."""
+    study = study_from_mapping(doc)
+    return investigate(study, measured_from_text(text, study),
+                       SyntheticBackend.from_study(study),
+                       Options(effects=OPTIONS["effects"], seeds=OPTIONS["seeds"],
+                               holdout=OPTIONS["holdout"]))
+
+
+def _finished(svc: Service, sid: int, timeout: float = 150) -> dict[str, Any]:
+    h = svc.headers("alice")
+    seen: set[str] = set()
+
+    def done() -> dict[str, Any] | None:
+        got: dict[str, Any] = svc.client.get(f"/studies/{sid}/discrepancy", headers=h).json()
+        seen.add(got["state"])
+        return got if got["state"] in ("done", "failed") else None
+
+    got = wait_for(done, timeout, "the discrepancy investigation", step=0.2)
+    got["seen"] = seen
+    return got
+
+
+def _investigation_runs(svc: Service, sid: int, did: int) -> list[dict[str, Any]]:
+    runs = svc.client.get(f"/studies/{sid}/runs", headers=svc.headers("alice")).json()
+    return [r for r in runs if r["discrepancy_id"] == did]
+
+
+def _same_document(result: dict[str, Any], local: dict[str, Any]) -> None:
+    assert result["schema"] == "demdoe.discrepancy/1"
+    assert (result["verdict"], result["effect"]) == (local["verdict"], local["effect"])
+    assert [c["name"] for c in result["candidates"]] == [c["name"] for c in local["candidates"]]
+    assert [c["score"] for c in result["candidates"]] == pytest.approx(
+        [c["score"] for c in local["candidates"]])
+    assert result["calibrated"] == pytest.approx(local["calibrated"])
+    assert result["heldout"] == local["heldout"]
+    for gap in ("gap_before", "gap_after"):
+        assert {k: v["rmse"] for k, v in result[gap].items()} == pytest.approx(
+            {k: v["rmse"] for k, v in local[gap].items()})
+    assert result["simulations"] == local["simulations"]
+
+
+@pytest.mark.timeout(240)
+def test_the_investigation_runs_on_the_workers_as_runs_of_the_study(live: Service) -> None:
     h = live.headers("alice")
     doc = _document()
     sid = _create(live, doc)
@@ -86,29 +131,35 @@ def test_the_investigation_runs_on_the_workers(live: Service) -> None:
     assert r.status_code == 201, r.text
     wait_for(lambda: live.client.get(f"/studies/{sid}", headers=h).json()["state"] == "done",
              120, "the study's runs and analysis")
-    r = live.client.post(f"/studies/{sid}/discrepancy", json={"seeds": 3, "holdout": 4},
-                         headers=h)
+    before = live.client.get(f"/studies/{sid}", headers=h).json()
+    analyses = live.client.get(f"/studies/{sid}/analysis", headers=h).json()
+    r = live.client.post(f"/studies/{sid}/discrepancy", json=OPTIONS, headers=h)
     assert r.status_code == 202, r.text
     assert r.json()["state"] == "queued"
-
-    def done() -> dict[str, Any] | None:
-        got = live.client.get(f"/studies/{sid}/discrepancy", headers=h).json()
-        return got if got["state"] in ("done", "failed") else None
-
-    got = wait_for(done, 120, "the discrepancy investigation", step=0.2)
+    did = r.json()["id"]
+    got = _finished(live, sid)
     assert got["state"] == "done", got["error"]
+    assert "waiting" in got["seen"]  # it waited for its runs between batches
     result = got["result"]
-    assert result["schema"] == "demdoe.discrepancy/1"
+    _same_document(result, _local(doc, text))
     assert (result["verdict"], result["effect"]) == ("named", "straw_ground")
-    # the same document the CLI's workflow makes from the same input
-    study = study_from_mapping(doc)
-    local = investigate(study, measured_from_text(text, study),
-                        SyntheticBackend.from_study(study), Options(seeds=3, holdout=4))
-    assert [c["name"] for c in result["candidates"]] == [c["name"] for c in local["candidates"]]
-    assert [c["score"] for c in result["candidates"]] == pytest.approx(
-        [c["score"] for c in local["candidates"]])
-    assert result["calibrated"] == pytest.approx(local["calibrated"])
-    assert result["heldout"] == local["heldout"]
+    # its simulations are runs of the study, tagged, each completed once, in batches
+    mine = _investigation_runs(live, sid, did)
+    assert len(mine) == result["runs"] == got["runs"]["completed"]
+    assert set(got["runs"]) == {"completed"}
+    assert all(r["point_type"] == "discrepancy" and r["state"] == "completed"
+               and r["attempts"] == 1 and r["result"] for r in mine)
+    assert {r["variant"]["seed"] for r in mine} == {1, 2}
+    assert {n for r in mine for n in r["variant"]["effects"]} == {"straw_ground", "air_drag"}
+    keys = [(tuple(sorted(r["factors"].items())), tuple(sorted(r["variant"]["effects"].items())),
+             r["variant"]["seed"]) for r in mine]
+    assert len(set(keys)) == len(keys)  # no simulation made twice
+    batches = sorted({r["block"] for r in mine})
+    assert batches == list(range(1, len(batches) + 1)) and len(batches) >= 4
+    # the study is untouched: same state, progress and analysis (its runs are the design's)
+    after = live.client.get(f"/studies/{sid}", headers=h).json()
+    assert (after["state"], after["progress"]["total"], after["progress"]["counts"]) == (
+        before["state"], before["progress"]["total"], before["progress"]["counts"])
     page = live.client.get(f"/studies/{sid}/discrepancy/report.html", headers=h)
     assert page.status_code == 200 and 'data-plot="gap"' in page.text
     # the study's own report gains the section (its analysis was done before; the task
@@ -120,6 +171,7 @@ def test_the_investigation_runs_on_the_workers(live: Service) -> None:
     report = wait_for(with_section, 60, "the study's report with the discrepancy section")
     assert 'data-plot="gap"' in report and 'href="#discrepancy"' in report
     assert 'id="response-1"' in report  # still the whole study's report
+    assert live.client.get(f"/studies/{sid}/analysis", headers=h).json() == analyses
 
 
 def test_an_investigation_is_claimed_and_finished_once(svc: Service) -> None:
