@@ -3,6 +3,8 @@ SQLite and PostgreSQL), on the synthetic backend."""
 
 from __future__ import annotations
 
+import os
+import signal
 from typing import Any
 
 import numpy as np
@@ -15,6 +17,7 @@ from solver.discrepancy.hidden import random_settings, trials_csv
 from solver.study import study_from_mapping
 from tests.service.conftest import Service
 from tests.service.helpers import EXAMPLES, surrogate_document, wait_for
+from tests.service.test_leases import leased  # noqa: F401  (short leases, a beat process)
 
 NOISE = {"chopping_rate": 0.5, "throwing_cv": 0.1}
 
@@ -194,3 +197,40 @@ def test_an_investigation_is_claimed_and_finished_once(svc: Service) -> None:
         assert not discrepancies.finish(s, did, result=None, error={"message": "late"})
         row = discrepancies.latest(s, sid)
         assert row is not None and row.state == "done" and row.error is None
+
+
+@pytest.mark.timeout(300)
+def test_a_worker_killed_mid_investigation_loses_nothing(leased: Service) -> None:  # noqa: F811
+    """The simulation worker holding one of the investigation's runs is killed: the run's
+    lease runs out, the sweeper queues it again, the other worker simulates it, and the
+    investigation ends with the document it would have had, each simulation made once."""
+    svc = leased
+    h = svc.headers("alice")
+    doc = _document()
+    sid = _create(svc, doc)
+    text = _measured(doc)
+    r = svc.client.post(f"/studies/{sid}/discrepancy", json={"measured": text, **OPTIONS},
+                        headers=h)
+    assert r.status_code == 202, r.text
+    did = r.json()["id"]
+    victim = svc.workers[0]  # simA
+
+    def held_by_victim() -> dict[str, Any] | None:
+        return next((r for r in _investigation_runs(svc, sid, did)
+                     if r["state"] == "running" and (r["worker"] or "").startswith("simA@")),
+                    None)
+
+    held = wait_for(held_by_victim, 90, "an investigation's run held by simA", step=0.05)
+    os.killpg(victim.pid, signal.SIGKILL)  # the worker, its pool and its run: gone
+    victim.wait()
+    svc.workers.remove(victim)
+    got = _finished(svc, sid, timeout=240)
+    assert got["state"] == "done", got["error"]
+    _same_document(got["result"], _local(doc, text))
+    mine = _investigation_runs(svc, sid, did)
+    assert all(r["state"] == "completed" for r in mine)
+    (again,) = [r for r in mine if r["run_no"] == held["run_no"]]
+    assert again["attempts"] == 2 and not again["worker"].startswith("simA@")
+    keys = [(tuple(sorted(r["factors"].items())), tuple(sorted(r["variant"]["effects"].items())),
+             r["variant"]["seed"]) for r in mine]
+    assert len(set(keys)) == len(keys)
