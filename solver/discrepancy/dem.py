@@ -12,6 +12,7 @@ held-out settings, a calibration step at a strength already simulated) reuses it
 from __future__ import annotations
 
 import json
+import threading
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -124,6 +125,25 @@ class DemEffects:
             if s != 0.0:
                 data = _merge(data, CANDIDATES[name][1](float(s), self._base_params))
         return data
+
+    def run_point(self, actual: Mapping[str, float], effects: Mapping[str, float], seed: int,
+                  run_dir: Path, cancel: threading.Event | None = None) -> dict[str, float]:
+        """One simulation in ``run_dir`` (a service run's directory): the responses by the
+        study's names, as :meth:`simulate` would have them for this setting and seed."""
+        from solver.dem.model.spec import parse_spec
+        from solver.dem.simulate import simulate
+
+        spec = parse_spec(self.spec_data(actual, effects, seed))
+        result = simulate(spec, run_dir, cancel=cancel)
+        out: dict[str, float] = {}
+        for response, output in self.block.responses.items():
+            value = result.responses.get(output)
+            if not isinstance(value, int | float):
+                raise SimulationError(f"the run produced no number for {output}",
+                                      field=f"simulation.responses.{response}",
+                                      retryable=False)
+            out[response] = float(value)
+        return out
 
     def simulate(self, settings: NDArray[np.float64], effects: Mapping[str, float],
                  seeds: Sequence[int]) -> Runs:

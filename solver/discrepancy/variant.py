@@ -15,7 +15,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,6 +23,9 @@ from solver.backends.base import SimulationBackend
 from solver.backends.select import get_backend
 from solver.errors import InputError, SimulationError
 from solver.study.schema import Study
+
+if TYPE_CHECKING:
+    from solver.discrepancy.dem import DemEffects
 
 
 class _Variant:
@@ -64,24 +67,15 @@ class SyntheticVariant(_Variant):
 
 
 class DemVariant(_Variant):
-    def run(self, point: dict[str, float], run_dir: Path,
-            cancel: threading.Event | None = None) -> dict[str, float]:
-        from solver.dem.model.spec import parse_spec
-        from solver.dem.simulate import simulate
+    def simulator(self, run_dir: Path) -> DemEffects:
         from solver.discrepancy.dem import DemEffects
 
-        sim = DemEffects(self.study, run_dir)
-        spec = parse_spec(sim.spec_data(self._row(point), self.effects, self.seed))
-        result = simulate(spec, run_dir, cancel=cancel)
-        out: dict[str, float] = {}
-        for response, output in sim.block.responses.items():
-            value = result.responses.get(output)
-            if not isinstance(value, int | float):
-                raise SimulationError(f"the run produced no number for {output}",
-                                      field=f"simulation.responses.{response}",
-                                      retryable=False)
-            out[response] = float(value)
-        return out
+        return DemEffects(self.study, run_dir)
+
+    def run(self, point: dict[str, float], run_dir: Path,
+            cancel: threading.Event | None = None) -> dict[str, float]:
+        return self.simulator(run_dir).run_point(self._row(point), self.effects, self.seed,
+                                                 run_dir, cancel)
 
 
 def point_backend(study: Study, variant: Mapping[str, Any] | None) -> SimulationBackend:
