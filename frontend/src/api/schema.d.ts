@@ -652,6 +652,13 @@ export interface components {
             result: {
                 [key: string]: unknown;
             } | null;
+            /**
+             * Runs
+             * @description the investigation's runs (runs of the study with its discrepancy_id) by state; state 'waiting' while they are simulated
+             */
+            runs?: {
+                [key: string]: number;
+            };
             /** Started At */
             started_at: string | null;
             /** State */
@@ -1111,6 +1118,11 @@ export interface components {
             coded: {
                 [key: string]: number;
             };
+            /**
+             * Discrepancy Id
+             * @description the discrepancy investigation the run simulates for (point_type 'discrepancy', block its batch); null for a run of the design
+             */
+            discrepancy_id?: number | null;
             /** Duration S */
             duration_s: number | null;
             /** Factors */
@@ -1142,6 +1154,13 @@ export interface components {
             state: string;
             /** Std Order */
             std_order: number;
+            /**
+             * Variant
+             * @description an investigation's run: the effects on and the seed
+             */
+            variant?: {
+                [key: string]: unknown;
+            } | null;
             /** Worker */
             worker: string | null;
         };
