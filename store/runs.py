@@ -373,10 +373,11 @@ def fail(
         duration_s=duration_s,
     ):
         return Settled.ignored
-    if not final:
-        return Settled.open
-    return _after_abandoned(session, study, claim.discrepancy_id, max_failure_rate,
-                            min_failures_to_stop)
+    if claim.discrepancy_id is None and _hopeless(session, study, max_failure_rate,
+                                                  min_failures_to_stop):
+        stop_study(session, study, "failure-rate limit: too many runs failed")
+        return Settled.stopped
+    return _settle(session, study, claim.discrepancy_id) if final else Settled.open
 
 
 def cancelled(session: Session, claim: Claim, duration_s: float) -> Settled:

@@ -69,3 +69,23 @@ def test_a_signature_is_a_real_run(study: Study, tmp_path: Path, binary: Path) -
                   for d in docs) == [False, True]
     again = sim.simulate(x, {"blade_wear": 30.0}, [1])  # reused, not re-run
     assert again["chopping_rate"][0, 0] == worn["chopping_rate"][0, 0]
+
+
+def test_a_service_run_of_an_investigation_is_the_in_process_simulation(
+        study: Study, tmp_path: Path, binary: Path) -> None:
+    """The worker's run of an investigation's point (solver/discrepancy/variant.py) is a
+    real LIGGGHTS run of the very specification the in-process workflow simulates (same
+    key, so DemEffects would reuse it), with the effect on, in the run's own directory."""
+    from solver.discrepancy.variant import DemVariant, point_backend
+
+    variant = point_backend(study, {"effects": {"blade_wear": 30.0}, "seed": 1})
+    assert isinstance(variant, DemVariant)
+    point = {"rotor_speed": 2000.0, "forward_speed": 1.0, "clearance": 10.0}
+    run = tmp_path / "run-1"
+    out = variant.run(point, run)
+    done = load_result(run)
+    assert done is not None and done["status"] == "completed"
+    sim = DemEffects(study, tmp_path / "work")
+    assert done["key"] == parse_spec(sim.spec_data(point, {"blade_wear": 30.0}, 1)).key()
+    assert done["physics"]["switches"]["blade_wear"]["enabled"]
+    assert out == {r: float(done["responses"][o]) for r, o in sim.block.responses.items()}

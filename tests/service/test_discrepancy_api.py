@@ -220,7 +220,21 @@ def test_a_worker_killed_mid_investigation_loses_nothing(leased: Service) -> Non
                      if r["state"] == "running" and (r["worker"] or "").startswith("simA@")),
                     None)
 
-    held = wait_for(held_by_victim, 90, "an investigation's run held by simA", step=0.05)
+    def frozen_holding() -> dict[str, Any] | None:
+        """simA stopped (its whole process group) while it holds a run: synthetic runs take
+        milliseconds, so the kill must not land between two of them (the next message
+        taken and not yet claimed waits for the broker's visibility timeout instead)."""
+        seen = held_by_victim()
+        if seen is None:
+            return None
+        os.killpg(victim.pid, signal.SIGSTOP)
+        (now,) = [r for r in _investigation_runs(svc, sid, did) if r["run_no"] == seen["run_no"]]
+        if now["state"] == "running" and (now["worker"] or "").startswith("simA@"):
+            return now
+        os.killpg(victim.pid, signal.SIGCONT)
+        return None
+
+    held = wait_for(frozen_holding, 90, "an investigation's run held by simA", step=0.05)
     os.killpg(victim.pid, signal.SIGKILL)  # the worker, its pool and its run: gone
     victim.wait()
     svc.workers.remove(victim)

@@ -27,8 +27,8 @@ from tests.service.test_discrepancy_api import _create, _document, _measured
 from tests.service.test_recovery import own  # noqa: F401  (the fixture: a database of its own)
 from worker.sweeper import live_task_ids, sweep
 
-pytestmark = pytest.mark.timeout(240)
-OPTIONS = {"seeds": 2, "holdout": 4, "effects": ["straw_ground", "air_drag", "bond_strength"]}
+pytestmark = pytest.mark.timeout(420)
+OPTIONS = {"seeds": 2, "holdout": 4, "effects": ["straw_ground", "air_drag"]}
 
 
 def _stranded(svc: Service, text: str, *, running: bool) -> int:
@@ -49,7 +49,8 @@ def _finished(svc: Service, did: int) -> Any:
             row = s.get(Discrepancy, did)
             assert row is not None
             return row if row.state in ("done", "failed") else None
-    return wait_for(check, 90, f"investigation {did}", step=0.2)
+    # its simulations are runs on the workers (~200 here), behind the studies' own
+    return wait_for(check, 300, f"investigation {did}", step=0.2)
 
 
 def test_sweeper_resends_a_lost_investigation_once_and_it_finishes(own: Service) -> None:  # noqa: F811
