@@ -90,6 +90,11 @@ class RunOut(BaseModel):
     scheduler_reason: str | None = Field(
         default=None, description="why the scheduler holds the job (e.g. Resources, JobHeldUser)"
     )
+    discrepancy_id: int | None = Field(
+        default=None, description="the discrepancy investigation the run simulates for "
+        "(point_type 'discrepancy', block its batch); null for a run of the design")
+    variant: dict[str, Any] | None = Field(
+        default=None, description="an investigation's run: the effects on and the seed")
 
     @classmethod
     def of(cls, r: Run) -> RunOut:
@@ -112,6 +117,8 @@ class RunOut(BaseModel):
             log_tail=r.log_tail,
             scheduler_state=r.scheduler_state,
             scheduler_reason=r.scheduler_reason,
+            discrepancy_id=r.discrepancy_id,
+            variant=r.variant,
         )
 
 

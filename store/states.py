@@ -56,3 +56,18 @@ def shown_state(state: str, scheduler_state: str | None) -> str:
     if state == RunState.running.value and scheduler_state in SCHEDULER_WAITING:
         return RunState.queued.value
     return state
+
+class DiscrepancyState(StrEnum):
+    """An investigation is ``queued`` for its task, ``running`` while the task replays the
+    workflow, ``waiting`` while the runs the replay asked for are simulated (their last one
+    to settle queues it again), and ``done`` or ``failed``."""
+
+    queued = "queued"
+    running = "running"
+    waiting = "waiting"
+    done = "done"
+    failed = "failed"
+
+
+# An investigation in one of these states wants its runs simulated.
+LIVE_DISCREPANCY = (DiscrepancyState.queued, DiscrepancyState.running, DiscrepancyState.waiting)
