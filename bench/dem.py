@@ -26,10 +26,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from solver.dem.model.fidelity import PRESETS  # noqa: E402
-from solver.dem.model.plan import plan_run  # noqa: E402
+from solver.dem.model.plan import RunPlan, plan_run  # noqa: E402
 from solver.dem.model.prepare import prepare_run  # noqa: E402
 from solver.dem.model.spec import RunSpec, parse_spec  # noqa: E402
 from solver.dem.runner import run_liggghts  # noqa: E402
@@ -239,14 +241,18 @@ def _r1_through_strikes(runs: list[dict[str, Any]]) -> dict[str, Any] | None:
 
 def _active_particle_steps(spec: RunSpec, run_dir: Path) -> tuple[int, Any]:
     prep = prepare_run(spec, run_dir)
+    return _active_particle_steps_of(prep), prep
+
+
+def _active_particle_steps_of(prep: Any) -> int:
+    """Sphere-steps of released straw: what a run integrates (parked straw not counted)."""
     n = prep.plan.chain.sphere_count
     total, active, last = 0, 0, 0
     for b in prep.feed.batches:
         total += active * (b.step - last)
         active += b.count * n
         last = b.step
-    total += active * (prep.plan.steps - last)
-    return total, prep
+    return total + active * (prep.plan.steps - last)
 
 
 BARE = """units si
@@ -322,6 +328,236 @@ def cost(work: Path) -> dict[str, Any]:
     return out
 
 
+STUDY_POINT = {"rotor_speed_rpm": 2000.0, "forward_speed_m_s": 1.0, "clearance_cm": 10.0}
+TODAY: dict[str, dict[str, Any]] = {
+    "smoke": {"feed_insertion": "parked", "neighbor_bin_m": None, "neighbor_skin_m": 0.012},
+    "bench": {"feed_insertion": "parked", "neighbor_bin_m": None, "neighbor_skin_m": 0.012},
+    "study": {"feed_insertion": "parked", "neighbor_bin_m": 0.005, "neighbor_skin_m": 0.0015},
+}
+"""Each preset's settings before issue 26 (every stem parked in the first data file)."""
+BINS: dict[str, dict[str, Any]] = {
+    "smoke": {"neighbor_bin_m": 0.025}, "bench": {"neighbor_bin_m": 0.025},
+    "study": {"neighbor_bin_m": 0.010, "neighbor_skin_m": 0.003},
+}
+"""The bin lever per preset (issue 26: 25-30 mm bins 1.35-1.45x at smoke and bench; 10 mm
+bins with a 3 mm skin 1.37x on a study slice)."""
+LEVERS = ("today", "staged", "staged+bins")
+"""Today's deck, then each lever on top of the previous one."""
+
+
+def lever_settings(name: str, fidelity: str) -> dict[str, Any]:
+    """The preset settings of lever ``name`` at ``fidelity`` ("preset": as it is now)."""
+    if name == "preset":
+        return {}
+    today = TODAY[fidelity]
+    staged = {**today, "feed_insertion": "staged"}
+    return {"today": today, "staged": staged, "staged+bins": {**staged, **BINS[fidelity]}}[name]
+
+
+_LOOP_RE = re.compile(r"^Loop time of ([-+\d.eE]+) on (\d+) procs for (\d+) steps with (\d+) "
+                      r"atoms", re.MULTILINE)
+_TASK_RE = re.compile(r"^(Pair|Bond|Kspce|Neigh|Comm|Outpt|Modfy|Modify|Other)\s+time \(%\) = "
+                      r"([-+\d.eE]+)", re.MULTILINE)
+_FIX_RE = re.compile(r"^Fix (\S+) (\S+) time \(%\) = ([-+\d.eE]+)", re.MULTILINE)
+
+
+def with_fidelity(plan: RunPlan, **changes: Any) -> RunPlan:
+    """The plan with its preset's settings changed (a lever under test), all else kept."""
+    return replace(plan, fidelity=plan.fidelity.model_copy(update=changes))
+
+
+def truncate_deck(text: str, steps: int) -> tuple[str, int]:
+    """The deck cut after its first ``steps`` steps (the rest of the release loop and the
+    final dump dropped), every ``run`` printing LIGGGHTS' breakdown and the fixes timed
+    (``modify_timing on``). Returns the deck and the steps it runs."""
+    out: list[str] = []
+    done = 0
+    for line in text.splitlines():
+        if line.startswith("run "):
+            if not done and "modify_timing on" not in out:
+                out.append("modify_timing on")
+            n = min(int(line.split()[1]), steps - done)
+            out.append(f"run {n} pre yes post yes")
+            done += n
+            if done >= steps:
+                break
+            continue
+        out.append(line)
+    return "\n".join(out) + "\n", done
+
+
+def log_timing(log_text: str) -> dict[str, Any]:
+    """Per ``run`` segment (loop seconds, steps, atoms), and seconds per LIGGGHTS task and
+    per fix summed over the segments (``Modfy`` is the fixes' total with modify_timing)."""
+    segments = [(float(t), int(s), int(a)) for t, _, s, a in _LOOP_RE.findall(log_text)]
+    tasks: dict[str, float] = {}
+    for name, sec in _TASK_RE.findall(log_text):
+        key = "modify" if name.startswith("Mod") else name.lower()
+        tasks[key] = tasks.get(key, 0.0) + float(sec)
+    fixes: dict[str, float] = {}
+    for fid, style, sec in _FIX_RE.findall(log_text):
+        key = f"{fid} ({style})"
+        fixes[key] = fixes.get(key, 0.0) + float(sec)
+    return {"segments": segments, "tasks_s": tasks, "fixes_s": fixes}
+
+
+def _released_spheres(prep: Any) -> list[tuple[int, int]]:
+    """(step, spheres released by then) at each batch."""
+    n = prep.plan.chain.sphere_count
+    out, total = [], 0
+    for b in prep.feed.batches:
+        total += b.count * n
+        out.append((b.step, total))
+    return out
+
+
+def _predict(plan: RunPlan, prep: Any, lever: dict[str, Any],
+             segments: list[tuple[float, int, int]]) -> dict[str, Any]:
+    """Core-hours of the whole point from the truncated window.
+
+    Per-step time is modelled as t0 + c N (N the spheres in the run); t0 and c are the
+    least-squares fit over the window's segments when N varies there (staged insertion),
+    else the window's mean per-step time is taken for every step (parked: N is all of the
+    run's straw from step 0). Either way it is the cost of straw *waiting or falling in
+    the inlet*: straw under the rotor costs more per sphere, in both decks alike, so the
+    prediction is the floor of the point's cost and the ratio is the overhead removed."""
+    per_step = np.array([t / s for t, s, _ in segments if s > 0])
+    atoms = np.array([a for t, s, a in segments if s > 0], dtype=float)
+    steps, total = plan.steps, prep.feed.straw_count * plan.chain.sphere_count
+    active_ps = float(_active_particle_steps_of(prep))
+    resident_ps = float(total * steps) if lever.get("feed_insertion") == "parked" else active_ps
+    if len(set(atoms.tolist())) >= 2:
+        c, t0 = np.polyfit(atoms, per_step, 1, w=np.array([s for _, s, _ in segments if s > 0],
+                                                            dtype=float) ** 0.5)
+        seconds = steps * t0 + c * resident_ps
+        model = {"t0_s_per_step": float(t0), "s_per_sphere_step": float(c)}
+    else:
+        mean = float(sum(t for t, _, _ in segments) / max(1, sum(s for _, s, _ in segments)))
+        seconds = steps * mean
+        model = {"s_per_step": mean}
+    return {"resident_particle_steps": resident_ps, "active_particle_steps": active_ps,
+            "predicted_core_hours": seconds / 3600.0, "model": model}
+
+
+def study_cost(work: Path, windows: dict[str, int]) -> dict[str, Any]:
+    """The study preset at full width on one core, each lever's deck run for its first
+    ``windows[lever]`` steps, side by side in this one process (one after the other)."""
+    spec = parse_spec({**STUDY_POINT, "fidelity": "study", "cores": 1, "dumps": "none"})
+    base = plan_run(spec)
+    out: dict[str, Any] = {"point": STUDY_POINT, "steps_full": base.steps,
+                           "time_step_s": base.time_step_s, "levers": {}}
+    feed = None
+    for name in LEVERS:
+        if name not in windows:
+            continue
+        lever = lever_settings(name, "study")
+        plan = with_fidelity(base, **lever)
+        run_dir = work / f"study-cost-{name}"
+        t0 = time.monotonic()
+        prep = prepare_run(spec, run_dir, plan=plan, feed=feed)
+        feed = prep.feed  # the levers change neither the schedule nor the poses
+        prepare_s = time.monotonic() - t0
+        text, ran = truncate_deck(prep.deck.read_text(), windows[name])
+        deck = run_dir / "in.window"
+        deck.write_text(text)
+        outcome = run_liggghts(deck, run_dir, timeout_s=7200, log_name="log.window")
+        timing = log_timing(outcome.log_path.read_text(errors="replace"))
+        loop = sum(t for t, _, _ in timing["segments"])
+        window_ps = sum(s * a for _, s, a in timing["segments"])
+        row = {"lever": lever, "window_steps": ran, "window_simulated_s": ran * plan.time_step_s,
+               "spheres_total": prep.feed.straw_count * plan.chain.sphere_count,
+               "prepare_s": prepare_s, "wall_s": outcome.wall_time_s, "loop_s": loop,
+               "ms_per_step": 1000.0 * loop / max(1, ran),
+               "window_particle_steps": window_ps,
+               "particle_steps_per_s": window_ps / loop if loop > 0 else None,
+               "tasks_s": timing["tasks_s"],
+               "fixes_s": dict(sorted(timing["fixes_s"].items(), key=lambda kv: -kv[1])[:8]),
+               "segments": len(timing["segments"]),
+               **_predict(plan, prep, lever, timing["segments"])}
+        out["levers"][name] = row
+        shown = ("window_steps", "ms_per_step", "particle_steps_per_s", "predicted_core_hours",
+                 "model")
+        print(f"study-cost {name}: {json.dumps({k: row[k] for k in shown})}", flush=True)
+    today = out["levers"].get("today")
+    if today:
+        for row in out["levers"].values():
+            row["factor_vs_today"] = today["predicted_core_hours"] / row["predicted_core_hours"]
+    return out
+
+
+RESPONSE_KEYS = ("chopping_rate_pct", "throwing_cv_pct", "torque_mean_nm", "torque_peak_nm",
+                 "power_mean_w", "power_peak_w", "bonds_broken", "straws_entered",
+                 "straw_mass_in_kg", "strikes_per_straw", "residence_time_mean_s")
+
+
+def _lever_run(args: tuple[str, dict[str, Any], str]) -> dict[str, Any]:
+    """One run as simulate() makes it, with the lever's preset settings."""
+    name, data, out = args
+    from solver.dem.post.analyse import analyse
+
+    spec = parse_spec(data)
+    plan = with_fidelity(plan_run(spec), **lever_settings(name, spec.fidelity))
+    t0 = time.monotonic()
+    row: dict[str, Any] = {"lever": name, "seed": spec.seed}
+    try:
+        prep = prepare_run(spec, Path(out), plan=plan)
+        outcome = run_liggghts(prep.deck, Path(out), timeout_s=7200)
+        r = analyse(prep)
+        row.update({k: r.get(k) for k in RESPONSE_KEYS}, status="completed",
+                   liggghts_s=outcome.wall_time_s)
+    except SimulationError as err:
+        row.update(status="failed", reason=err.message)
+    row["wall_s"] = time.monotonic() - t0
+    return row
+
+
+def lever_responses(work: Path, levers: list[str], fidelity: str, seeds: int,
+                    first_seed: int, jobs: int) -> dict[str, Any]:
+    """Each lever's deck against today's on the same seeds (the same field), at the sweep's
+    centre point: per response the mean and seed-to-seed SD per lever, and the mean of the
+    paired differences (same seed) with its standard error. A lever keeps the physics if
+    no response moves beyond twice that error."""
+    tasks = [(name, {**{k: v for k, v in CENTRE.items()}, "fidelity": fidelity,
+                     "dumps": "none", "seed": seed},
+              str(work / f"lever-{name}-{fidelity}-s{seed}"))
+             for seed in range(first_seed, first_seed + seeds) for name in ["today", *levers]]
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        rows = list(pool.map(_lever_run, tasks))
+    done = [r for r in rows if r["status"] == "completed"]
+    summary: dict[str, Any] = {}
+    for name in levers:
+        for key in RESPONSE_KEYS:
+            pairs = [(a[key], b[key]) for a in done for b in done
+                     if a["lever"] == "today" and b["lever"] == name and a["seed"] == b["seed"]
+                     and a.get(key) is not None and b.get(key) is not None]
+            if len(pairs) < 2:
+                continue
+            x = np.array(pairs, dtype=float)
+            d = x[:, 1] - x[:, 0]
+            se = float(d.std(ddof=1) / np.sqrt(len(d)))
+            summary[f"{name}: {key}"] = {
+                "today_mean": float(x[:, 0].mean()), "today_sd": float(x[:, 0].std(ddof=1)),
+                "lever_mean": float(x[:, 1].mean()), "lever_sd": float(x[:, 1].std(ddof=1)),
+                "paired_diff": float(d.mean()), "paired_diff_se": se, "pairs": len(d),
+                "beyond_scatter": bool(abs(d.mean()) > 2.0 * se) if se > 0 else None}
+    return {"fidelity": fidelity, "rows": rows, "summary": summary}
+
+
+def _study_cost_table(doc: dict[str, Any]) -> str:
+    rows = ["lever\twindow steps\tms/step\tparticle-steps/s\tpair/bond/neigh/modify/other s"
+            "\tresident particle-steps per point\tpredicted core-h per point\tfactor"]
+    for name, r in doc["levers"].items():
+        t = r["tasks_s"]
+        rows.append("\t".join([name, str(r["window_steps"]), _fmt(r["ms_per_step"]),
+                               _fmt(r["particle_steps_per_s"]),
+                               "/".join(_fmt(t.get(k, 0.0)) for k in ("pair", "bond", "neigh",
+                                                                      "modify", "other")),
+                               _fmt(r["resident_particle_steps"]),
+                               _fmt(r["predicted_core_hours"]),
+                               _fmt(r.get("factor_vs_today"))]))
+    return "\n".join(rows)
+
+
 def _fmt(v: Any) -> str:
     if isinstance(v, float):
         return f"{v:.4g}"
@@ -354,12 +590,36 @@ def main() -> int:
                          "nothing is run")
     ap.add_argument("--dumps", default="none", choices=("none", "final", "keep"),
                     help="dump policy of the sweep's runs (keep: re-analysable)")
+    ap.add_argument("--study-cost", action="store_true",
+                    help="the study preset at full width, one core: each lever's deck "
+                         "(today: parked straw; staged insertion; + 10 mm bins / 3 mm skin) "
+                         "for a truncated window, its particle-steps/s, LIGGGHTS' breakdown "
+                         "and the predicted core-hours of the whole point")
+    ap.add_argument("--window", type=int, action="append", default=[], metavar="STEPS",
+                    help="steps of the study-cost window, one per lever in order (default "
+                         "3000 for today, 30000 for the others)")
+    ap.add_argument("--levers", nargs="*", default=None,
+                    help="run today's deck and these levers' (staged, staged+bins, preset; "
+                         "default the first two) on --seeds seeds at the centre point "
+                         "(--fidelity) and compare the responses seed by seed")
     ap.add_argument("--work", type=Path)
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "dem.json")
     args = ap.parse_args()
     work = args.work or Path(tempfile.mkdtemp(prefix="demdoe-bench-"))
     doc: dict[str, Any] = {"fidelity": args.fidelity, "weak_factor": args.weak}
-    if args.sweep or args.collect or not args.cost:
+    lever_mode = args.study_cost or args.levers is not None
+    if args.study_cost:
+        defaults = [3000] + [30000] * (len(LEVERS) - 1)
+        sizes = args.window + defaults[len(args.window):]
+        doc["study_cost"] = study_cost(work, dict(zip(LEVERS, sizes, strict=True)))
+        print(_study_cost_table(doc["study_cost"]))
+    if args.levers is not None:
+        doc["levers"] = lever_responses(work, args.levers or ["staged", "staged+bins"],
+                                        args.fidelity,
+                                        args.seeds, args.first_seed, args.jobs)
+        for name, t in doc["levers"]["summary"].items():
+            print(f"{name}: " + json.dumps(t))
+    if not lever_mode and (args.sweep or args.collect or not args.cost):
         rows = [r for f in args.also for r in json.loads(f.read_text()).get("sweep", [])]
         rows += [r for d in args.collect for r in collect(d)]
         if args.sweep or not args.collect:

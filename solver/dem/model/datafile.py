@@ -1,4 +1,4 @@
-"""The LIGGGHTS data file: every stem of the run, parked, with its bonds.
+"""The LIGGGHTS data files: the stems of the run with their bonds, parked or by batch.
 
 Format of ``atom_style hybrid granular bond`` (docs/liggghts-build.md): ``id type x y z
 diameter density molecule``; the molecule id is the stem number, which is how dumps and
@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from solver.dem.geometry import Box
-from solver.dem.model.feed import FeedPlan
+from solver.dem.model.feed import Batch, FeedPlan
 from solver.dem.model.plan import RunPlan
 
 STRAW_TYPE = 1
@@ -55,21 +55,23 @@ def atom_id(plan: RunPlan, straw: int, sphere: int) -> int:
     return (straw - 1) * plan.chain.sphere_count + sphere + 1
 
 
-def write_data_file(path: Path, plan: RunPlan, feed: FeedPlan, box: SimulationBox) -> Path:
-    """Write the data file; coordinates wrapped into a periodic slice."""
-    n = plan.chain.sphere_count
-    count = feed.straw_count
-    diameter = 2.0 * plan.chain.contact_radius
-    density = plan.chain.density()
-    periodic = plan.geometry.ends == "periodic"
-    width = plan.geometry.width_m
-    lines = [
-        "demdoe straw chopper: stems parked upstream of the inlet, released by the deck",
-        "",
-        f"{count * n} atoms",
-        f"{ATOM_TYPES} atom types",
-        f"{count * (n - 1)} bonds",
-        "1 bond types",
+FEED_DIR = "feed"
+"""Staged insertion: one data file per release batch, read into the run at its step."""
+
+
+def batch_file(batch: Batch) -> str:
+    """The data file of ``batch`` (relative to the run directory) under staged insertion."""
+    return f"{FEED_DIR}/batch_{batch.index:04d}.data"
+
+
+def _header(title: str, atoms: int, bonds: int, box: SimulationBox,
+            extra_bonds: int = 0) -> list[str]:
+    lines = [title, "", f"{atoms} atoms", f"{ATOM_TYPES} atom types", f"{bonds} bonds",
+             "1 bond types"]
+    if extra_bonds:
+        lines.append(f"{extra_bonds} extra bond per atom")
+    return [
+        *lines,
         "",
         f"{box.lo[0]:.9g} {box.hi[0]:.9g} xlo xhi",
         f"{box.lo[1]:.9g} {box.hi[1]:.9g} ylo yhi",
@@ -78,20 +80,58 @@ def write_data_file(path: Path, plan: RunPlan, feed: FeedPlan, box: SimulationBo
         "Atoms",
         "",
     ]
-    for s in range(count):
-        pos = feed.parked_positions(s)
+
+
+def _body(plan: RunPlan, feed: FeedPlan, straws: range, parked: bool) -> list[str]:
+    """Atoms and Bonds of 1-based stems ``straws``: parked (upstream and lifted) or at
+    their release pose; coordinates wrapped into a periodic slice."""
+    n = plan.chain.sphere_count
+    diameter = 2.0 * plan.chain.contact_radius
+    density = plan.chain.density()
+    periodic = plan.geometry.ends == "periodic"
+    width = plan.geometry.width_m
+    lines: list[str] = []
+    for s in straws:
+        pos = feed.parked_positions(s - 1) if parked else feed.release_positions[s - 1]
         if periodic:
             pos = pos.copy()
             pos[:, 1] = np.mod(pos[:, 1], width)
         for i, (x, y, z) in enumerate(pos):
-            lines.append(f"{atom_id(plan, s + 1, i)} {STRAW_TYPE} {x:.9g} {y:.9g} {z:.9g} "
-                         f"{diameter:.9g} {density:.9g} {s + 1}")
+            lines.append(f"{atom_id(plan, s, i)} {STRAW_TYPE} {x:.9g} {y:.9g} {z:.9g} "
+                         f"{diameter:.9g} {density:.9g} {s}")
     lines += ["", "Bonds", ""]
-    b = 1
-    for s in range(1, count + 1):
+    for s in straws:
         for i in range(n - 1):
-            lines.append(f"{b} 1 {atom_id(plan, s, i)} {atom_id(plan, s, i + 1)}")
-            b += 1
+            lines.append(f"{(s - 1) * (n - 1) + i + 1} 1 {atom_id(plan, s, i)} "
+                         f"{atom_id(plan, s, i + 1)}")
+    return lines
+
+
+def _write(path: Path, lines: list[str]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n", encoding="ascii")
+
+
+def write_data_file(path: Path, plan: RunPlan, feed: FeedPlan, box: SimulationBox) -> Path:
+    """Write the run's data file(s); returns the one the deck reads first.
+
+    Parked (``feed_insertion: parked``): every stem in ``path``, at its parked pose. Staged:
+    ``path`` holds only the box (and room for one bond per atom: with newton_bond on a
+    chain's bond lives on its first atom), and each batch's stems are in their own file
+    (:func:`batch_file`) at their release pose, which the deck reads with ``read_data add``
+    at the batch's step (our patch 0006 lets an added file carry bonds)."""
+    n = plan.chain.sphere_count
+    if plan.fidelity.feed_insertion == "parked":
+        count = feed.straw_count
+        _write(path, _header("demdoe straw chopper: stems parked upstream of the inlet, "
+                             "released by the deck", count * n, count * (n - 1), box)
+               + _body(plan, feed, range(1, count + 1), parked=True))
+        return path
+    _write(path, _header("demdoe straw chopper: the box; each release batch is added by the "
+                         "deck", 0, 0, box, extra_bonds=1))
+    for batch in feed.batches:
+        _write(path.parent / batch_file(batch),
+               _header(f"demdoe straw chopper: release batch {batch.index} at t = "
+                       f"{batch.time_s:.9g} s", batch.count * n, batch.count * (n - 1), box)
+               + _body(plan, feed, batch.straw_ids, parked=False))
     return path

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from solver.dem.deckfmt import bond_coeff, g
 from solver.dem.geometry import GeometryFiles
 from solver.dem.geometry.layout import Layout
-from solver.dem.model.datafile import SimulationBox, atom_id
+from solver.dem.model.datafile import SimulationBox, atom_id, batch_file
 from solver.dem.model.feed import FeedPlan
 from solver.dem.model.plan import RunPlan
 from solver.dem.parallel import decompose
@@ -175,7 +175,9 @@ def _catch_walls(plan: RunPlan, box: SimulationBox) -> list[str]:
 
 def _groups(plan: RunPlan) -> list[str]:
     lines = [
-        "# parked stems are in no group but all: not integrated until released",
+        ("# stems not yet released are not in the run: each batch is read in at its step"
+         if plan.fidelity.feed_insertion == "staged" else
+         "# parked stems are in no group but all: not integrated until released"),
         "group active initialize",
         "fix integr active nve/sphere",
         f"fix grav active gravity {g(GRAVITY)} vector 0 0 -1",
@@ -284,7 +286,9 @@ def _release(plan: RunPlan, feed: FeedPlan, inputs: DeckInputs) -> list[str]:
     """The release loop: one block per batch, then the rest of the run."""
     v = plan.spec.forward_speed_m_s
     rooted = _rooted(plan)
-    lines = ["# release loop: park -> inlet, field velocity, integrate"]
+    staged = plan.fidelity.feed_insertion == "staged"
+    lines = ["# release loop: " + ("read the batch in at its release pose" if staged
+                                   else "park -> inlet") + ", field velocity, integrate"]
     done = 0
     for batch in feed.batches:
         if batch.step > done:
@@ -292,11 +296,15 @@ def _release(plan: RunPlan, feed: FeedPlan, inputs: DeckInputs) -> list[str]:
             done = batch.step
         ids = batch.straw_ids
         mol = f"{ids.start}:{ids.stop - 1}" if batch.count > 1 else f"{ids.start}"
-        dx = -v * batch.time_s
+        lines.append(f"# batch {batch.index}: stems {mol} at t = {g(batch.time_s)} s")
+        if staged:
+            lines += [f"read_data {batch_file(batch)} add",
+                      f"group rel molecule {mol}"]
+        else:
+            lines += [f"group rel molecule {mol}",
+                      f"displace_atoms rel move {g(-v * batch.time_s)} 0 {g(-feed.lift_m)} "
+                      "units box"]
         lines += [
-            f"# batch {batch.index}: stems {mol} at t = {g(batch.time_s)} s",
-            f"group rel molecule {mol}",
-            f"displace_atoms rel move {g(dx)} 0 {g(-feed.lift_m)} units box",
             f"velocity rel set {g(-v)} 0 0 units box",
             f"group active molecule {mol}",
         ]

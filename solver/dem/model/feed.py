@@ -1,14 +1,19 @@
 """Straw feed: which stems enter when, and where each one starts.
 
 In the machine frame the field moves backwards at the forward speed, so stems arrive at
-stems/s = stem density x simulated width x forward speed. LIGGGHTS 3.8 can create bonds only
-through ``read_data``, so every stem of the run is in the first data file. We lay them out
-as the *field itself*: a stem released at time t into the inlet at pose P sits at time zero
-at P + (v t, 0, 0), upstream, and is parked there lifted clear above the machine, not
-integrated and touching nothing. At its release time the deck moves its batch down by
-(-v t, 0, -lift), gives it the field's velocity and adds it to the integrated group.
-Placing stems without overlap in field coordinates is what makes successive batches not
-overlap each other in the inlet either. Poses are random (seeded) inside the inlet box.
+stems/s = stem density x simulated width x forward speed. We lay them out as the *field
+itself*: a stem released at time t into the inlet at pose P sits at time zero at
+P + (v t, 0, 0), upstream. Placing stems without overlap in field coordinates is what makes
+successive batches not overlap each other in the inlet either. Poses are random (seeded)
+inside the inlet box.
+
+LIGGGHTS 3.8 creates bonds only through ``read_data``. Staged (the presets' default,
+``feed_insertion``), each batch is its own data file read in at its release step at pose P
+(``read_data add``, with bonds by our patch 0006). Parked (the deck before), every stem is in
+the first data file at its field pose lifted clear above the machine, not integrated and
+touching nothing, and at its release time the deck moves its batch down by (-v t, 0, -lift).
+Either way the deck then gives the batch the field's velocity and adds it to the integrated
+group.
 """
 
 from __future__ import annotations

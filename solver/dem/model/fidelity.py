@@ -12,6 +12,8 @@ not press a sphere through the blade, 2e-6 s leaves fewer than 10 steps per stri
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field
 
 from solver.errors import InputError
@@ -56,6 +58,14 @@ class Fidelity(BaseModel):
         "straw sphere in, as a fraction of its contact radius; the straw's contact modulus "
         "is raised as far as that needs (solver/dem/contact_stiffening.py); None = the "
         "study's modulus whatever the overlap")
+    feed_insertion: Literal["staged", "parked"] = Field(
+        default="staged", description="how straw waits for its release: staged = each "
+        "batch is read into the run (with its bonds, `read_data add`) at its release step, "
+        "at its release pose; parked = every stem is in the first data file, lifted above "
+        "the machine, and moved down at its release step. The same field either way. Why "
+        "staged: a parked sphere costs about what an active one does (binning, pair and "
+        "bond loops, wall loops) while doing nothing, 86 % of a study step "
+        "(docs/device-record.md, \"Parked straw\")")
     cores: int = Field(default=1, ge=1, description="MPI ranks of a run unless its spec "
                        "says (cores)")
     inlet: dict[str, float] = Field(

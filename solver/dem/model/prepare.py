@@ -47,8 +47,11 @@ class PreparedRun:
         return out
 
 
-def prepare_run(spec: RunSpec, run_dir: Path, *, plan: RunPlan | None = None) -> PreparedRun:
-    """Plan (validating everything), then write meshes, data file and deck."""
+def prepare_run(spec: RunSpec, run_dir: Path, *, plan: RunPlan | None = None,
+                feed: FeedPlan | None = None) -> PreparedRun:
+    """Plan (validating everything), then write meshes, data file and deck. ``feed``: a
+    feed planned before for the same plan (placing a study's 1440 stems takes minutes; a
+    benchmark comparing decks of one point places them once)."""
     plan = plan or plan_run(spec)
     run_dir = Path(run_dir)
     geo = build_geometry(plan.geometry, run_dir / MESH_DIR)
@@ -66,7 +69,7 @@ def prepare_run(spec: RunSpec, run_dir: Path, *, plan: RunPlan | None = None) ->
                     geo.rotor_axis, theta)
         files["rotor"] = f"{MESH_DIR}/rotor_swung.stl"
         trailing = theta * 180.0 / 3.141592653589793
-    feed = plan_feed(plan, geo.inlet, geo.domain.hi[2])
+    feed = feed or plan_feed(plan, geo.inlet, geo.domain.hi[2])
     box = simulation_box(plan, feed, geo.domain, geo.inlet)
     write_data_file(run_dir / DATA_FILE, plan, feed, box)
     (run_dir / "dump").mkdir(parents=True, exist_ok=True)
