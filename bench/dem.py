@@ -508,6 +508,8 @@ def _lever_run(args: tuple[str, dict[str, Any], str]) -> dict[str, Any]:
     except SimulationError as err:
         row.update(status="failed", reason=err.message)
     row["wall_s"] = time.monotonic() - t0
+    # each run's row next to it, so that a comparison stopped early still has its runs
+    (Path(out) / "lever_row.json").write_text(json.dumps(row, indent=2) + "\n")
     return row
 
 

@@ -163,4 +163,4 @@ def test_the_study_preset_deck_takes_its_bins_and_its_stiffened_contact(
                                                       rel=1e-8)
     assert plan.contact.factor > 10.0
     smoke = _deck(tmp_path, "smoke")
-    assert "binsize" not in smoke
+    assert "binsize 0.025" in smoke  # the coarse presets' own bins

@@ -85,6 +85,9 @@ PRESETS: dict[str, Fidelity] = {
             sphere_radius_mm=3.3, width_m=0.1, simulated_time_s=0.45,
             release_interval_s=0.02, sample_interval_s=5e-4, dump_interval_s=2e-3,
             bond_damping=0.1, neighbor_skin_m=0.012,
+            # 25 mm bins instead of LIGGGHTS' ~9 mm: fewer bins for the rotor's mesh
+            # lists to visit; bit-identical output at smoke (docs/device-record.md)
+            neighbor_bin_m=0.025,
             # close to the rotor (clear of the housing up to C = 14 cm) so that the first
             # stems meet the blades after ~0.2 s instead of ~0.4 s
             inlet={"inlet_start_m": 0.41, "inlet_length_m": 0.06},
@@ -94,7 +97,7 @@ PRESETS: dict[str, Fidelity] = {
             "straw and time for the responses to react to the factors",
             sphere_radius_mm=3.3, width_m=0.2, simulated_time_s=1.6,
             release_interval_s=0.01, sample_interval_s=5e-4, dump_interval_s=2e-3,
-            bond_damping=0.1, neighbor_skin_m=0.012,
+            bond_damping=0.1, neighbor_skin_m=0.012, neighbor_bin_m=0.025,
             inlet={"inlet_start_m": 0.41, "inlet_length_m": 0.2},
         ),
         Fidelity(
