@@ -411,37 +411,38 @@ def _released_spheres(prep: Any) -> list[tuple[int, int]]:
     return out
 
 
-def _predict(plan: RunPlan, prep: Any, lever: dict[str, Any],
-             segments: list[tuple[float, int, int]]) -> dict[str, Any]:
-    """Core-hours of the whole point from the truncated window.
+def _predict(rows: dict[str, dict[str, Any]], steps: int) -> float | None:
+    """Core-hours of each lever's whole point from the truncated windows (in place).
 
-    Per-step time is modelled as t0 + c N (N the spheres in the run); t0 and c are the
-    least-squares fit over the window's segments when N varies there (staged insertion),
-    else the window's mean per-step time is taken for every step (parked: N is all of the
-    run's straw from step 0). Either way it is the cost of straw *waiting or falling in
-    the inlet*: straw under the rotor costs more per sphere, in both decks alike, so the
-    prediction is the floor of the point's cost and the ratio is the overhead removed."""
-    per_step = np.array([t / s for t, s, _ in segments if s > 0])
-    atoms = np.array([a for t, s, a in segments if s > 0], dtype=float)
-    steps, total = plan.steps, prep.feed.straw_count * plan.chain.sphere_count
-    active_ps = float(_active_particle_steps_of(prep))
-    resident_ps = float(total * steps) if lever.get("feed_insertion") == "parked" else active_ps
-    if len(set(atoms.tolist())) >= 2:
-        c, t0 = np.polyfit(atoms, per_step, 1, w=np.array([s for _, s, _ in segments if s > 0],
-                                                            dtype=float) ** 0.5)
-        seconds = steps * t0 + c * resident_ps
-        model = {"t0_s_per_step": float(t0), "s_per_sphere_step": float(c)}
-    else:
-        mean = float(sum(t for t, _, _ in segments) / max(1, sum(s for _, s, _ in segments)))
-        seconds = steps * mean
-        model = {"s_per_step": mean}
-    return {"resident_particle_steps": resident_ps, "active_particle_steps": active_ps,
-            "predicted_core_hours": seconds / 3600.0, "model": model}
+    Per-step time is modelled as t0 + c N, N the spheres in the run. c, what one sphere in
+    the run costs a step, is what today's window (all of the run's straw resident) costs
+    beyond the staged window (only the first batches), per sphere: (tau_today -
+    tau_staged) / (N_today - N_staged). Each lever's t0 is then its window's per-step time
+    less c times its mean N, and the point costs steps t0 + c x its resident particle-steps
+    (today: every sphere from step 0; staged: released straw only). c is the cost of straw
+    *waiting or falling in the inlet*; straw under the rotor costs more per sphere, in both
+    decks alike, so these are floors and the factor is the overhead removed. Returns c."""
+    today, staged = rows.get("today"), rows.get("staged")
+    c = None
+    if today and staged:
+        dn = today["window_mean_spheres"] - staged["window_mean_spheres"]
+        c = (today["s_per_step"] - staged["s_per_step"]) / dn if dn > 0 else None
+    for r in rows.values():
+        if c is None:
+            seconds = steps * r["s_per_step"]
+            r["model"] = {"s_per_step": r["s_per_step"]}
+        else:
+            t0 = r["s_per_step"] - c * r["window_mean_spheres"]
+            seconds = steps * t0 + c * r["resident_particle_steps"]
+            r["model"] = {"t0_s_per_step": t0, "s_per_sphere_step": c}
+        r["predicted_core_hours"] = seconds / 3600.0
+    return c
 
 
-def study_cost(work: Path, windows: dict[str, int]) -> dict[str, Any]:
+def study_cost(work: Path, windows: dict[str, int], reuse: bool = False) -> dict[str, Any]:
     """The study preset at full width on one core, each lever's deck run for its first
-    ``windows[lever]`` steps, side by side in this one process (one after the other)."""
+    ``windows[lever]`` steps, side by side in this one process (one after the other).
+    ``reuse``: take a window's log from an earlier run in ``work`` instead of running it."""
     spec = parse_spec({**STUDY_POINT, "fidelity": "study", "cores": 1, "dumps": "none"})
     base = plan_run(spec)
     out: dict[str, Any] = {"point": STUDY_POINT, "steps_full": base.steps,
@@ -460,24 +461,31 @@ def study_cost(work: Path, windows: dict[str, int]) -> dict[str, Any]:
         text, ran = truncate_deck(prep.deck.read_text(), windows[name])
         deck = run_dir / "in.window"
         deck.write_text(text)
-        outcome = run_liggghts(deck, run_dir, timeout_s=7200, log_name="log.window")
-        timing = log_timing(outcome.log_path.read_text(errors="replace"))
-        loop = sum(t for t, _, _ in timing["segments"])
-        window_ps = sum(s * a for _, s, a in timing["segments"])
+        log = run_dir / "log.window"
+        if not (reuse and log.is_file()):
+            run_liggghts(deck, run_dir, timeout_s=7200, log_name="log.window")
+        timing = log_timing(log.read_text(errors="replace"))
+        segs = [sg for sg in timing["segments"] if sg[1] > 0]
+        loop = sum(t for t, _, _ in segs)
+        window_ps = sum(st * a for _, st, a in segs)
+        total = prep.feed.straw_count * plan.chain.sphere_count
+        active_ps = float(_active_particle_steps_of(prep))
         row = {"lever": lever, "window_steps": ran, "window_simulated_s": ran * plan.time_step_s,
-               "spheres_total": prep.feed.straw_count * plan.chain.sphere_count,
-               "prepare_s": prepare_s, "wall_s": outcome.wall_time_s, "loop_s": loop,
-               "ms_per_step": 1000.0 * loop / max(1, ran),
+               "spheres_total": total, "prepare_s": prepare_s, "loop_s": loop,
+               "s_per_step": loop / max(1, ran), "ms_per_step": 1000.0 * loop / max(1, ran),
+               "window_mean_spheres": window_ps / max(1, ran),
                "window_particle_steps": window_ps,
                "particle_steps_per_s": window_ps / loop if loop > 0 else None,
+               "active_particle_steps": active_ps,
+               "resident_particle_steps": (float(total * plan.steps)
+                                           if lever["feed_insertion"] == "parked" else active_ps),
                "tasks_s": timing["tasks_s"],
                "fixes_s": dict(sorted(timing["fixes_s"].items(), key=lambda kv: -kv[1])[:8]),
-               "segments": len(timing["segments"]),
-               **_predict(plan, prep, lever, timing["segments"])}
+               "segments": segs}
         out["levers"][name] = row
-        shown = ("window_steps", "ms_per_step", "particle_steps_per_s", "predicted_core_hours",
-                 "model")
+        shown = ("window_steps", "ms_per_step", "particle_steps_per_s")
         print(f"study-cost {name}: {json.dumps({k: row[k] for k in shown})}", flush=True)
+    out["s_per_sphere_step"] = _predict(out["levers"], base.steps)
     today = out["levers"].get("today")
     if today:
         for row in out["levers"].values():
@@ -600,6 +608,8 @@ def main() -> int:
     ap.add_argument("--window", type=int, action="append", default=[], metavar="STEPS",
                     help="steps of the study-cost window, one per lever in order (default "
                          "3000 for today, 30000 for the others)")
+    ap.add_argument("--reuse", action="store_true",
+                    help="--study-cost: a window whose log is in --work is not run again")
     ap.add_argument("--levers", nargs="*", default=None,
                     help="run today's deck and these levers' (staged, staged+bins, preset; "
                          "default the first two) on --seeds seeds at the centre point "
@@ -613,7 +623,8 @@ def main() -> int:
     if args.study_cost:
         defaults = [3000] + [30000] * (len(LEVERS) - 1)
         sizes = args.window + defaults[len(args.window):]
-        doc["study_cost"] = study_cost(work, dict(zip(LEVERS, sizes, strict=True)))
+        doc["study_cost"] = study_cost(work, dict(zip(LEVERS, sizes, strict=True)),
+                                       reuse=args.reuse)
         print(_study_cost_table(doc["study_cost"]))
     if args.levers is not None:
         doc["levers"] = lever_responses(work, args.levers or ["staged", "staged+bins"],
