@@ -58,15 +58,15 @@ def _pair(tmp_path: Path) -> tuple[PreparedRun, PreparedRun]:
 
 def test_staged_batches_are_the_parked_field_at_its_release_poses(tmp_path: Path) -> None:
     staged, parked = _pair(tmp_path)
-    assert _atoms(staged.run_dir / DATA_FILE) == {}  # the first file is only the box
     field = _atoms(parked.run_dir / DATA_FILE)
     deck = staged.deck.read_text()
-    assert "displace_atoms" not in deck
+    assert staged.feed.batches[0].step == 0 and "displace_atoms" not in deck
     n = staged.plan.chain.sphere_count
     seen: dict[int, tuple[float, float, float]] = {}
     for batch in staged.feed.batches:
-        path = f"feed/batch_{batch.index:04d}.data"
-        assert f"read_data {path} add" in deck
+        path = f"feed/batch_{batch.index:04d}.data" if batch.index else DATA_FILE
+        if batch.index:
+            assert f"read_data {path} add" in deck
         atoms = _atoms(staged.run_dir / path)
         assert sorted(atoms) == list(range((batch.first_straw - 1) * n + 1,
                                            (batch.first_straw - 1 + batch.count) * n + 1))
@@ -94,6 +94,19 @@ def _expected(prep: PreparedRun) -> list[int]:
     if prep.plan.steps > done:
         out.append(count)
     return out
+
+
+def test_a_first_batch_due_after_step_zero_waits_parked(tmp_path: Path) -> None:
+    # LIGGGHTS cannot run a granular system without atoms: the first batch stays in the
+    # first data file, parked, and moves down at its step
+    spec = parse_spec({**SPEC, "forward_speed_m_s": 0.8})
+    prep = prepare_run(spec, tmp_path / "slow")
+    first = prep.feed.batches[0]
+    assert first.step > 0
+    deck = prep.deck.read_text()
+    assert deck.count("displace_atoms") == 1
+    assert deck.index("displace_atoms") < deck.index("read_data feed/batch_0001.data add")
+    assert len(_atoms(prep.run_dir / DATA_FILE)) == first.count * prep.plan.chain.sphere_count
 
 
 @pytest.mark.liggghts

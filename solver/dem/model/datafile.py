@@ -64,6 +64,14 @@ def batch_file(batch: Batch) -> str:
     return f"{FEED_DIR}/batch_{batch.index:04d}.data"
 
 
+def first_parked(feed: FeedPlan) -> bool:
+    """Staged insertion keeps the first batch in the first data file (LIGGGHTS 3.8 cannot
+    run a granular system without atoms, and the first batch may be due after step 0, e.g.
+    at a low forward speed): at its release pose when it is due at step 0, else parked and
+    moved down at its step as the parked deck does."""
+    return feed.batches[0].step > 0
+
+
 def _header(title: str, atoms: int, bonds: int, box: SimulationBox,
             extra_bonds: int = 0) -> list[str]:
     lines = [title, "", f"{atoms} atoms", f"{ATOM_TYPES} atom types", f"{bonds} bonds",
@@ -116,10 +124,9 @@ def write_data_file(path: Path, plan: RunPlan, feed: FeedPlan, box: SimulationBo
     """Write the run's data file(s); returns the one the deck reads first.
 
     Parked (``feed_insertion: parked``): every stem in ``path``, at its parked pose. Staged:
-    ``path`` holds only the box (and room for one bond per atom: with newton_bond on a
-    chain's bond lives on its first atom), and each batch's stems are in their own file
-    (:func:`batch_file`) at their release pose, which the deck reads with ``read_data add``
-    at the batch's step (our patch 0006 lets an added file carry bonds)."""
+    ``path`` holds the first batch (:func:`first_parked`), and each later batch's stems are
+    in their own file (:func:`batch_file`) at their release pose, which the deck reads with
+    ``read_data add`` at the batch's step (our patch 0006 lets an added file carry bonds)."""
     n = plan.chain.sphere_count
     if plan.fidelity.feed_insertion == "parked":
         count = feed.straw_count
@@ -127,9 +134,11 @@ def write_data_file(path: Path, plan: RunPlan, feed: FeedPlan, box: SimulationBo
                              "released by the deck", count * n, count * (n - 1), box)
                + _body(plan, feed, range(1, count + 1), parked=True))
         return path
-    _write(path, _header("demdoe straw chopper: the box; each release batch is added by the "
-                         "deck", 0, 0, box, extra_bonds=1))
-    for batch in feed.batches:
+    first = feed.batches[0]
+    _write(path, _header("demdoe straw chopper: the first release batch; the others are added "
+                         "by the deck", first.count * n, first.count * (n - 1), box)
+           + _body(plan, feed, first.straw_ids, parked=first_parked(feed)))
+    for batch in feed.batches[1:]:
         _write(path.parent / batch_file(batch),
                _header(f"demdoe straw chopper: release batch {batch.index} at t = "
                        f"{batch.time_s:.9g} s", batch.count * n, batch.count * (n - 1), box)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from solver.dem.deckfmt import bond_coeff, g
 from solver.dem.geometry import GeometryFiles
 from solver.dem.geometry.layout import Layout
-from solver.dem.model.datafile import SimulationBox, atom_id, batch_file
+from solver.dem.model.datafile import SimulationBox, atom_id, batch_file, first_parked
 from solver.dem.model.feed import FeedPlan
 from solver.dem.model.plan import RunPlan
 from solver.dem.parallel import decompose
@@ -297,9 +297,11 @@ def _release(plan: RunPlan, feed: FeedPlan, inputs: DeckInputs) -> list[str]:
         ids = batch.straw_ids
         mol = f"{ids.start}:{ids.stop - 1}" if batch.count > 1 else f"{ids.start}"
         lines.append(f"# batch {batch.index}: stems {mol} at t = {g(batch.time_s)} s")
-        if staged:
+        if staged and batch.index > 0:
             lines += [f"read_data {batch_file(batch)} add",
                       f"group rel molecule {mol}"]
+        elif staged and not first_parked(feed):
+            lines.append(f"group rel molecule {mol}")  # in the first data file, in place
         else:
             lines += [f"group rel molecule {mol}",
                       f"displace_atoms rel move {g(-v * batch.time_s)} 0 {g(-feed.lift_m)} "
