@@ -12,6 +12,8 @@ not press a sphere through the blade, 2e-6 s leaves fewer than 10 steps per stri
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field
 
 from solver.errors import InputError
@@ -56,6 +58,14 @@ class Fidelity(BaseModel):
         "straw sphere in, as a fraction of its contact radius; the straw's contact modulus "
         "is raised as far as that needs (solver/dem/contact_stiffening.py); None = the "
         "study's modulus whatever the overlap")
+    feed_insertion: Literal["staged", "parked"] = Field(
+        default="staged", description="how straw waits for its release: staged = each "
+        "batch is read into the run (with its bonds, `read_data add`) at its release step, "
+        "at its release pose; parked = every stem is in the first data file, lifted above "
+        "the machine, and moved down at its release step. The same field either way. Why "
+        "staged: a parked sphere costs about what an active one does (binning, pair and "
+        "bond loops, wall loops) while doing nothing, 86 % of a study step "
+        "(docs/device-record.md, \"Parked straw\")")
     cores: int = Field(default=1, ge=1, description="MPI ranks of a run unless its spec "
                        "says (cores)")
     inlet: dict[str, float] = Field(
@@ -75,6 +85,9 @@ PRESETS: dict[str, Fidelity] = {
             sphere_radius_mm=3.3, width_m=0.1, simulated_time_s=0.45,
             release_interval_s=0.02, sample_interval_s=5e-4, dump_interval_s=2e-3,
             bond_damping=0.1, neighbor_skin_m=0.012,
+            # 25 mm bins instead of LIGGGHTS' ~9 mm: fewer bins for the rotor's mesh
+            # lists to visit; bit-identical output at smoke (docs/device-record.md)
+            neighbor_bin_m=0.025,
             # close to the rotor (clear of the housing up to C = 14 cm) so that the first
             # stems meet the blades after ~0.2 s instead of ~0.4 s
             inlet={"inlet_start_m": 0.41, "inlet_length_m": 0.06},
@@ -84,7 +97,7 @@ PRESETS: dict[str, Fidelity] = {
             "straw and time for the responses to react to the factors",
             sphere_radius_mm=3.3, width_m=0.2, simulated_time_s=1.6,
             release_interval_s=0.01, sample_interval_s=5e-4, dump_interval_s=2e-3,
-            bond_damping=0.1, neighbor_skin_m=0.012,
+            bond_damping=0.1, neighbor_skin_m=0.012, neighbor_bin_m=0.025,
             inlet={"inlet_start_m": 0.41, "inlet_length_m": 0.2},
         ),
         Fidelity(
