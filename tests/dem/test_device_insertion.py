@@ -29,9 +29,9 @@ _LOOP = re.compile(r"^Loop time of \S+ on \d+ procs for (\d+) steps with (\d+) a
                    re.MULTILINE)
 
 
-def _parked(plan: RunPlan) -> RunPlan:
+def _as(plan: RunPlan, insertion: str) -> RunPlan:
     return replace(plan, fidelity=plan.fidelity.model_copy(update={"feed_insertion":
-                                                                    "parked"}))
+                                                                    insertion}))
 
 
 def _atoms(path: Path) -> dict[int, tuple[float, float, float]]:
@@ -50,9 +50,9 @@ def _atoms(path: Path) -> dict[int, tuple[float, float, float]]:
 def _pair(tmp_path: Path) -> tuple[PreparedRun, PreparedRun]:
     spec = parse_spec(SPEC)
     plan = plan_run(spec)
-    assert plan.fidelity.feed_insertion == "staged"  # the default
-    staged = prepare_run(spec, tmp_path / "staged", plan=plan)
-    parked = prepare_run(spec, tmp_path / "parked", plan=_parked(plan), feed=staged.feed)
+    assert plan.fidelity.feed_insertion == "parked"  # the default until R2 is understood
+    staged = prepare_run(spec, tmp_path / "staged", plan=_as(plan, "staged"))
+    parked = prepare_run(spec, tmp_path / "parked", plan=_as(plan, "parked"), feed=staged.feed)
     return staged, parked
 
 
@@ -100,7 +100,7 @@ def test_a_first_batch_due_after_step_zero_waits_parked(tmp_path: Path) -> None:
     # LIGGGHTS cannot run a granular system without atoms: the first batch stays in the
     # first data file, parked, and moves down at its step
     spec = parse_spec({**SPEC, "forward_speed_m_s": 0.8})
-    prep = prepare_run(spec, tmp_path / "slow")
+    prep = prepare_run(spec, tmp_path / "slow", plan=_as(plan_run(spec), "staged"))
     first = prep.feed.batches[0]
     assert first.step > 0
     deck = prep.deck.read_text()

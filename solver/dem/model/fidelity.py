@@ -59,13 +59,15 @@ class Fidelity(BaseModel):
         "is raised as far as that needs (solver/dem/contact_stiffening.py); None = the "
         "study's modulus whatever the overlap")
     feed_insertion: Literal["staged", "parked"] = Field(
-        default="staged", description="how straw waits for its release: staged = each "
+        default="parked", description="how straw waits for its release: staged = each "
         "batch is read into the run (with its bonds, `read_data add`) at its release step, "
         "at its release pose; parked = every stem is in the first data file, lifted above "
         "the machine, and moved down at its release step. The same field either way. Why "
         "staged: a parked sphere costs about what an active one does (binning, pair and "
         "bond loops, wall loops) while doing nothing, 86 % of a study step "
-        "(docs/device-record.md, \"Parked straw\")")
+        "(docs/device-record.md, \"Parked straw\"). Why parked is still the default: at "
+        "smoke over 4 seeds staged moved R2 (throwing CV) 49.7 -> 60.1 %, beyond twice its "
+        "paired error, not yet explained; staged is opt-in until it is")
     cores: int = Field(default=1, ge=1, description="MPI ranks of a run unless its spec "
                        "says (cores)")
     inlet: dict[str, float] = Field(
