@@ -35,25 +35,26 @@ def too_many(field: str, message: str, hint: str, retry_after_s: int = RETRY_AFT
 
 def check_new_runs(session: Session, settings: Settings, owner: str, new_runs: int,
                    *, new_study: bool) -> None:
-    """Refuse a new study (or a run queued again) past the owner's quotas."""
-    if new_study:
-        running = session.scalar(
-            select(func.count()).select_from(StudyRow).where(
-                StudyRow.owner == owner,
-                StudyRow.state.in_([StudyState.running.value, StudyState.analysing.value]),
-            )
-        ) or 0
-        if running >= settings.max_running_studies:
-            raise too_many(
-                "studies",
-                f"{running} studies of yours are running, the most allowed at once",
-                "wait for one to finish or cancel one (DEMDOE_MAX_RUNNING_STUDIES)",
-            )
-    queued = session.scalar(
-        select(func.count()).select_from(Run).join(StudyRow, StudyRow.id == Run.study_id).where(
-            StudyRow.owner == owner, Run.state == RunState.queued.value
+    """Refuse a new study (or a run queued again) past the owner's quotas.
+
+    Both counts come from one statement (one round trip on every creation)."""
+    running_q = select(func.count()).select_from(StudyRow).where(
+        StudyRow.owner == owner,
+        StudyRow.state.in_([StudyState.running.value, StudyState.analysing.value]),
+    )
+    queued_q = select(func.count()).select_from(Run).join(
+        StudyRow, StudyRow.id == Run.study_id
+    ).where(StudyRow.owner == owner, Run.state == RunState.queued.value)
+    counts = session.execute(
+        select(running_q.scalar_subquery(), queued_q.scalar_subquery())
+    ).one()
+    running, queued = int(counts[0] or 0), int(counts[1] or 0)
+    if new_study and running >= settings.max_running_studies:
+        raise too_many(
+            "studies",
+            f"{running} studies of yours are running, the most allowed at once",
+            "wait for one to finish or cancel one (DEMDOE_MAX_RUNNING_STUDIES)",
         )
-    ) or 0
     if queued + new_runs > settings.max_queued_runs:
         raise too_many(
             "runs",

@@ -73,9 +73,10 @@ def _database(kind: str, tmp: Path) -> Iterator[str]:
             conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
 
 
-def _start(args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen[bytes]:
+def _start(args: list[str], env: dict[str, str], log: Path,
+           cwd: Path = ROOT) -> subprocess.Popen[bytes]:
     return subprocess.Popen(
-        [sys.executable, "-m", *args], env=env, cwd=ROOT, stdout=log.open("ab"),
+        [sys.executable, "-m", *args], env=env, cwd=cwd, stdout=log.open("ab"),
         stderr=subprocess.STDOUT, start_new_session=True,
     )
 
@@ -153,25 +154,44 @@ def _pct(values: list[float], q: float) -> float | None:
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
 
 
+def _key(env: dict[str, str], owner: str, code: str) -> str:
+    """Migrate and create a key with the code under test (its own migrations)."""
+    done = subprocess.run(
+        [sys.executable, "-m", "api.cli", "apikey", "create", "--owner", owner],
+        env=env, cwd=code.split(os.pathsep)[0], capture_output=True, text=True, timeout=120,
+    )
+    if done.returncode != 0:
+        raise RuntimeError(done.stderr[-2000:])
+    return done.stdout.strip()
+
+
 def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: int,
-            tmp: Path, api_workers: int = 1) -> dict[str, Any]:
+            tmp: Path, api_workers: int | None = 1, code: tuple[str, str] = ("this", str(ROOT)),
+            ) -> dict[str, Any]:
+    """One database, one version of the code (``code``: label and PYTHONPATH)."""
+    label, pythonpath = code
     with _database(kind, tmp) as url:
-        upgrade(url)
-        with session_scope(url) as s:
-            key = create_key(s, f"load-{kind}", "user")
         prefix = f"load-{uuid.uuid4().hex[:6]}"
-        env = dict(os.environ, PYTHONPATH=str(ROOT), DEMDOE_DATABASE_URL=url,
-                   DEMDOE_RUNS_ROOT=str(tmp / f"runs-{kind}"), DEMDOE_QUEUE_PREFIX=prefix,
+        env = dict(os.environ, PYTHONPATH=pythonpath, DEMDOE_DATABASE_URL=url,
+                   DEMDOE_RUNS_ROOT=str(tmp / f"runs-{kind}-{label}"), DEMDOE_QUEUE_PREFIX=prefix,
                    DEMDOE_REQUIRE_SOLVER="0", DEMDOE_MAX_RUNNING_STUDIES="100000",
                    DEMDOE_MAX_QUEUED_RUNS="10000000")
+        if label == "this":
+            upgrade(url)
+            with session_scope(url) as s:
+                key = create_key(s, f"load-{kind}", "user")
+        else:
+            key = _key(env, f"load-{kind}", pythonpath)
+        cwd = Path(pythonpath.split(os.pathsep)[0])
+        workers = [] if api_workers is None else ["--workers", str(api_workers)]
         port = _free_port()
         base = f"http://127.0.0.1:{port}"
         procs = [
             _start(["api.cli", "serve", "--port", str(port), "--log-level", "warning",
-                    "--workers", str(api_workers)], env, tmp / f"api-{kind}.log"),
+                    *workers], env, tmp / f"api-{kind}-{label}.log", cwd),
             _start(["worker.cli", "worker", "--queues", "simulation", "--concurrency", "2",
                     "--name", f"{prefix}-sim", "--loglevel", "WARNING"], env,
-                   tmp / f"sim-{kind}.log"),
+                   tmp / f"sim-{kind}-{label}.log", cwd),
         ]
         try:
             deadline = time.monotonic() + 60
@@ -182,7 +202,7 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
                 except httpx.HTTPError:
                     pass
                 if time.monotonic() > deadline:
-                    raise RuntimeError((tmp / f"api-{kind}.log").read_text()[-2000:])
+                    raise RuntimeError((tmp / f"api-{kind}-{label}.log").read_text()[-2000:])
                 time.sleep(0.2)
             with httpx.Client(base_url=base, headers={"X-API-Key": key}, timeout=30) as c:
                 studies = []
@@ -227,6 +247,7 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
         for k, _ in MIX
     }
     return {
+        "code": label,
         "database": kind,
         "clients": clients,
         "api_workers": api_workers,
@@ -250,19 +271,69 @@ def _ms(v: float | None) -> float | None:
 
 
 def _table(results: list[dict[str, Any]]) -> str:
-    lines = [f"{'db':<11}{'request':<14}{'n':>7}{'p50 ms':>9}{'p99 ms':>9}  statuses"]
+    lines = [f"{'code':<8}{'db':<11}{'request':<14}{'n':>7}{'p50 ms':>9}{'p99 ms':>9}  statuses"]
     for res in results:
+        head = f"{res['code']:<8}{res['database']:<11}"
         for k, row in res["by_request"].items():
-            lines.append(f"{res['database']:<11}{k:<14}{row['n']:>7}{row['p50_ms'] or 0:>9}"
+            lines.append(f"{head}{k:<14}{row['n']:>7}{row['p50_ms'] or 0:>9}"
                          f"{row['p99_ms'] or 0:>9}  {row['statuses']}")
         lines.append(
-            f"{res['database']:<11}{'ALL':<14}{res['requests']:>7}  {res['requests_per_s']} "
+            f"{head}{'ALL':<14}{res['requests']:>7}  {res['requests_per_s']} "
             f"req/s, GET p50 {res['get_p50_ms']} ms p99 {res['get_p99_ms']} ms, "
             f"errors {res['errors']}, 503 {res['refused_503']}, "
             f"API CPU {res['api_cpu_ms_per_request']} ms/request, "
             f"studies running at end {res['studies_running_at_end']}"
         )
     return "\n".join(lines)
+
+
+def _ratios(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each code against the first one, per database: medians over the rounds."""
+    def med(rows: list[dict[str, Any]], get: Any) -> float | None:
+        vals = [v for v in (get(r) for r in rows) if v is not None]
+        return statistics.median(vals) if vals else None
+
+    out = []
+    for db in dict.fromkeys(r["database"] for r in results):
+        codes = list(dict.fromkeys(r["code"] for r in results if r["database"] == db))
+        by = {c: [r for r in results if r["database"] == db and r["code"] == c] for c in codes}
+        metrics = {
+            "requests_per_s": lambda r: r["requests_per_s"],
+            "get_p50_ms": lambda r: r["get_p50_ms"],
+            "get_p99_ms": lambda r: r["get_p99_ms"],
+            "create_p50_ms": lambda r: r["by_request"]["create"]["p50_ms"],
+            "api_cpu_ms_per_request": lambda r: r["api_cpu_ms_per_request"],
+        }
+        for c in codes:
+            row: dict[str, Any] = {"database": db, "code": c, "rounds": len(by[c])}
+            for name, get in metrics.items():
+                mine, first = med(by[c], get), med(by[codes[0]], get)
+                row[name] = mine
+                row[f"{name}_vs_{codes[0]}"] = (
+                    round(mine / first, 2) if mine is not None and first else None
+                )
+            out.append(row)
+    return out
+
+
+def _ratio_table(rows: list[dict[str, Any]]) -> str:
+    names = ("requests_per_s", "get_p50_ms", "get_p99_ms", "create_p50_ms",
+             "api_cpu_ms_per_request")
+    lines = [f"{'db':<11}{'code':<8}" + "".join(f"{n:>26}" for n in names)]
+    for row in rows:
+        first = next(k for k in row if k.startswith("requests_per_s_vs_")).split("_vs_")[1]
+        cells = "".join(
+            "{:>26}".format(f"{row[n]} (x{row[n + '_vs_' + first]})") for n in names
+        )
+        lines.append(f"{row['database']:<11}{row['code']:<8}{cells}")
+    return "\n".join(lines)
+
+
+def _code(spec: str) -> tuple[str, str]:
+    label, sep, path = spec.partition("=")
+    if not sep or not label or not path:
+        raise argparse.ArgumentTypeError("give LABEL=PYTHONPATH")
+    return label, path
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -272,18 +343,32 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--studies", type=int, default=20)
     p.add_argument("--cost", type=float, default=2.0, help="seconds per surrogate run")
     p.add_argument("--databases", default="postgresql,sqlite")
-    p.add_argument("--api-workers", type=int, default=1, help="uvicorn worker processes")
+    p.add_argument("--api-workers", type=int, default=None,
+                   help="uvicorn worker processes (default: demdoe serve's own default)")
+    p.add_argument("--code", type=_code, action="append", default=None,
+                   help="LABEL=PYTHONPATH: a version of the code to measure (a checkout of "
+                   "another commit, optionally with more path entries); repeat to compare "
+                   "versions in one run, interleaved. Default: this tree")
+    p.add_argument("--rounds", type=int, default=1, help="runs of each (database, code)")
     p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "service_load.json")
     args = p.parse_args(argv)
+    codes = args.code or [("this", str(ROOT))]
     results = []
     with tempfile.TemporaryDirectory(prefix="demdoe-load-") as tmp:
         for kind in args.databases.split(","):
-            results.append(run_one(kind, args.clients, args.seconds, args.cost, args.studies,
-                                   Path(tmp), args.api_workers))
+            for _ in range(args.rounds):
+                for code in codes:
+                    results.append(run_one(kind, args.clients, args.seconds, args.cost,
+                                           args.studies, Path(tmp), args.api_workers, code))
+                    print(_table(results[-1:]), flush=True)
     print(_table(results))
+    ratios = _ratios(results)
+    if len(codes) > 1 or args.rounds > 1:
+        print(_ratio_table(ratios))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     doc = {"command": "python -m bench.service_load " + " ".join(argv or sys.argv[1:]),
-           "cpus": os.cpu_count(), "load_average_at_end": os.getloadavg(), "results": results}
+           "cpus": os.cpu_count(), "load_average_at_end": os.getloadavg(),
+           "codes": dict(codes), "results": results, "medians": ratios}
     args.out.write_text(json.dumps(doc, indent=2) + "\n")
     print(f"wrote {args.out}")
     return 0

@@ -3,16 +3,18 @@
 SQLite is the embedded default: WAL so readers (the API) never block the writer (a worker
 finishing a run), a busy timeout so concurrent writers from several worker processes wait
 instead of failing, and foreign keys on (SQLite leaves them off). PostgreSQL needs nothing
-special; ``pool_pre_ping`` survives a database restart.
+special; a connection idle for a second is pinged before use, so a database restart is
+survived.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Engine, create_engine, event, exc
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -58,22 +60,66 @@ def make_engine(url: str, *, readonly: bool = False) -> Engine:
             conn.exec_driver_sql("BEGIN" if readonly else "BEGIN IMMEDIATE")
 
         return engine
-    return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20)
+    engine = create_engine(url, pool_size=PG_POOL_SIZE, max_overflow=PG_MAX_OVERFLOW)
 
+    @event.listens_for(engine, "connect")
+    @event.listens_for(engine, "checkin")
+    def _checked_in(_dbapi_conn: Any, record: Any) -> None:
+        record.info["checked_in"] = time.monotonic()
+
+    @event.listens_for(engine, "checkout")
+    def _ping_if_idle(dbapi_conn: Any, record: Any, _proxy: Any) -> None:
+        # A connection idle for a while may have been closed by a database restart: ping it
+        # first (a failed ping makes the pool open a new one). One used a moment ago is
+        # not pinged: ``pool_pre_ping`` pinged on every checkout, a round trip per request.
+        if time.monotonic() - record.info.get("checked_in", 0.0) < PING_IDLE_S:
+            return
+        try:
+            engine.dialect.do_ping(dbapi_conn)  # in autocommit: leaves no transaction open
+        except Exception as err:
+            raise exc.DisconnectionError(f"the connection did not answer: {err}") from err
+
+    return engine
+
+
+PG_POOL_SIZE = 40
+"""Connections a PostgreSQL pool keeps open: as many as the API's thread pool (anyio's 40)
+runs requests at once. With 10 kept and the rest overflow, 64 clients made the pool open
+and close a connection (a PostgreSQL backend process) on most requests."""
+PG_MAX_OVERFLOW = 10
+PING_IDLE_S = 1.0
+"""A PostgreSQL connection idle longer than this is pinged before use."""
 
 _ENGINES: dict[tuple[str, bool], Engine] = {}
+_FACTORIES: dict[tuple[str, bool], sessionmaker[Session]] = {}
 
 
 def engine_for(url: str, *, readonly: bool = False) -> Engine:
-    """One engine (and pool) per URL, kind and process."""
+    """One engine (and pool) per URL, kind and process.
+
+    On PostgreSQL the read-only kind shares the pool and runs in autocommit: under READ
+    COMMITTED every statement takes its own snapshot anyway, and a read then costs no
+    BEGIN and no COMMIT round trip. Sessions of this kind must only read.
+    """
     engine = _ENGINES.get((url, readonly))
     if engine is None:
-        engine = _ENGINES[(url, readonly)] = make_engine(url, readonly=readonly)
+        if readonly and not url.startswith("sqlite"):
+            engine = engine_for(url).execution_options(isolation_level="AUTOCOMMIT")
+        else:
+            engine = make_engine(url, readonly=readonly)
+        _ENGINES[(url, readonly)] = engine
     return engine
 
 
 def session_factory(url: str, *, readonly: bool = False) -> sessionmaker[Session]:
-    return sessionmaker(bind=engine_for(url, readonly=readonly), expire_on_commit=False)
+    """One session factory per engine: a ``sessionmaker`` builds a Session subclass with its
+    own event registry, which cost more CPU than a small read itself when made per request."""
+    factory = _FACTORIES.get((url, readonly))
+    if factory is None:
+        factory = _FACTORIES[(url, readonly)] = sessionmaker(
+            bind=engine_for(url, readonly=readonly), expire_on_commit=False
+        )
+    return factory
 
 
 @contextmanager
@@ -96,5 +142,8 @@ def dispose_all() -> None:
     ``dispose(close=False)`` drops the inherited pool without closing sockets the parent
     still uses; new engines are made on first use.
     """
-    for key in list(_ENGINES):
-        _ENGINES.pop(key).dispose(close=False)
+    _FACTORIES.clear()
+    engines = list(_ENGINES.values())
+    _ENGINES.clear()
+    for engine in engines:
+        engine.dispose(close=False)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import func, select
+from sqlalchemy import func, insert, select
 from sqlalchemy.orm import Session
 
 from solver.design import build_design
@@ -53,19 +53,26 @@ def create_study(
     session.add(row)
     session.flush()
     names = [f.name for f in study.factors]
-    for i in sorted(range(n), key=lambda i: int(design.run_order[i])):
-        session.add(
-            Run(
-                study_id=row.id,
-                run_no=int(design.run_order[i]),
-                std_order=int(design.std_order[i]),
-                block=int(design.block[i]),
-                point_type=str(design.point_type[i]),
-                factors={nm: float(design.actual[i, j]) for j, nm in enumerate(names)},
-                coded={nm: float(design.coded[i, j]) for j, nm in enumerate(names)},
-                state=RunState.queued.value,
-            )
-        )
+    now = utcnow()
+    # One executemany of plain rows: ORM objects made the flush build one INSERT with a
+    # VALUES group per run, which psycopg parsed anew on every study (too long to cache).
+    session.execute(
+        insert(Run),
+        [
+            {
+                "study_id": row.id,
+                "run_no": int(design.run_order[i]),
+                "std_order": int(design.std_order[i]),
+                "block": int(design.block[i]),
+                "point_type": str(design.point_type[i]),
+                "factors": {nm: float(design.actual[i, j]) for j, nm in enumerate(names)},
+                "coded": {nm: float(design.coded[i, j]) for j, nm in enumerate(names)},
+                "state": RunState.queued.value,
+                "queued_at": now,
+            }
+            for i in sorted(range(n), key=lambda i: int(design.run_order[i]))
+        ],
+    )
     events.record(session, row.id, "study", StudyState.running.value)
     session.flush()
     return row
