@@ -10,12 +10,14 @@ package still never imports the worker package.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import shutil
 import signal
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from urllib.parse import urlparse
 
 import redis
@@ -41,7 +43,8 @@ def serve(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="demdoe serve", description=serve.__doc__)
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
-    p.add_argument("--workers", type=int, default=1, help="uvicorn worker processes")
+    p.add_argument("--workers", type=int, default=None,
+                   help="uvicorn worker processes (default: one per usable core)")
     p.add_argument("--log-level", default="info")
     args = p.parse_args(argv)
     settings = _settings()
@@ -55,10 +58,25 @@ def serve(argv: list[str]) -> int:
         factory=True,
         host=args.host,
         port=args.port,
-        workers=args.workers,
+        workers=args.workers or usable_cores(),
         log_level=args.log_level,
     )
     return 0
+
+
+def usable_cores() -> int:
+    """Cores this process may use: its CPU affinity, capped by a cgroup v2 CPU quota (what a
+    container's CPU limit sets), so a pod limited to one CPU on a large node runs one
+    process. One API process used one core at most, and was the bottleneck under load."""
+    n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    n = n or 1
+    try:
+        quota, period = Path("/sys/fs/cgroup/cpu.max").read_text().split()[:2]
+        if quota != "max":
+            n = min(n, max(1, math.ceil(int(quota) / int(period))))
+    except (OSError, ValueError):
+        pass
+    return max(1, n)
 
 
 def apikey(argv: list[str]) -> int:

@@ -82,10 +82,10 @@ def make_engine(url: str, *, readonly: bool = False) -> Engine:
     return engine
 
 
-PG_POOL_SIZE = 40
-"""Connections a PostgreSQL pool keeps open: as many as the API's thread pool (anyio's 40)
-runs requests at once. With 10 kept and the rest overflow, 64 clients made the pool open
-and close a connection (a PostgreSQL backend process) on most requests."""
+PG_POOL_SIZE = 30
+"""Connections a PostgreSQL pool keeps open: about as many as requests an API process has
+in its thread pool at once under load. With 10 kept and the rest overflow, 64 clients made
+the pool open and close a connection (a PostgreSQL backend process) on most requests."""
 PG_MAX_OVERFLOW = 10
 PING_IDLE_S = 1.0
 """A PostgreSQL connection idle longer than this is pinged before use."""
