@@ -43,8 +43,10 @@ def serve(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="demdoe serve", description=serve.__doc__)
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
-    p.add_argument("--workers", type=int, default=None,
-                   help="uvicorn worker processes (default: one per usable core)")
+    p.add_argument("--workers", type=int, default=1,
+                   help=f"uvicorn worker processes (this machine has {usable_cores()} usable "
+                   "cores; quotas of event streams, write slots and the key cache are per "
+                   "process)")
     p.add_argument("--log-level", default="info")
     args = p.parse_args(argv)
     settings = _settings()
@@ -58,7 +60,7 @@ def serve(argv: list[str]) -> int:
         factory=True,
         host=args.host,
         port=args.port,
-        workers=args.workers or usable_cores(),
+        workers=args.workers,
         log_level=args.log_level,
     )
     return 0
@@ -66,8 +68,9 @@ def serve(argv: list[str]) -> int:
 
 def usable_cores() -> int:
     """Cores this process may use: its CPU affinity, capped by a cgroup v2 CPU quota (what a
-    container's CPU limit sets), so a pod limited to one CPU on a large node runs one
-    process. One API process used one core at most, and was the bottleneck under load."""
+    container's CPU limit sets). Shown in ``serve --help`` as a guide for ``--workers``: one
+    process is the default because a second one measured no gain on the shared 2-core
+    build machine (docs/service.md, Load), where its start-up alone took seconds of CPU."""
     n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     n = n or 1
     try:
