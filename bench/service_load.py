@@ -9,6 +9,9 @@ runs, preview a document, create a study. Each request has a 10 s timeout; a tim
 5xx counts as an error, a 503 with Retry-After as a refusal (SQLite may shed load that way).
 The API process's CPU time per request is reported too: on a shared machine it says what
 the API costs when the wall-clock figures mostly say how busy the machine was.
+``--code LABEL=PYTHONPATH`` (repeatable) runs other versions of the code (a ``git archive``
+of another commit) in the same run, interleaved ``--rounds`` times, and prints medians and
+ratios to the first: a before/after measured at the same moment of a shared machine.
 Prints a table and writes JSON (``--out``). Usage: python -m bench.service_load
 """
 
@@ -256,6 +259,7 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
         "requests": total,
         "requests_per_s": round(total / wall, 1),
         "api_cpu_s": round(api_cpu, 2),
+        "load_average": os.getloadavg()[0],
         "api_cpu_ms_per_request": round(1000 * api_cpu / max(total, 1), 2),
         "get_p50_ms": _ms(_pct(gets, 0.5)),
         "get_p99_ms": _ms(_pct(gets, 0.99)),
@@ -291,7 +295,7 @@ def _ratios(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Each code against the first one, per database: medians over the rounds."""
     def med(rows: list[dict[str, Any]], get: Any) -> float | None:
         vals = [v for v in (get(r) for r in rows) if v is not None]
-        return statistics.median(vals) if vals else None
+        return round(statistics.median(vals), 2) if vals else None
 
     out = []
     for db in dict.fromkeys(r["database"] for r in results):
