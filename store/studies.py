@@ -56,23 +56,22 @@ def create_study(
     now = utcnow()
     # One executemany of plain rows: ORM objects made the flush build one INSERT with a
     # VALUES group per run, which psycopg parsed anew on every study (too long to cache).
-    session.execute(
-        insert(Run),
-        [
-            {
-                "study_id": row.id,
-                "run_no": int(design.run_order[i]),
-                "std_order": int(design.std_order[i]),
-                "block": int(design.block[i]),
-                "point_type": str(design.point_type[i]),
-                "factors": {nm: float(design.actual[i, j]) for j, nm in enumerate(names)},
-                "coded": {nm: float(design.coded[i, j]) for j, nm in enumerate(names)},
-                "state": RunState.queued.value,
-                "queued_at": now,
-            }
-            for i in sorted(range(n), key=lambda i: int(design.run_order[i]))
-        ],
-    )
+    run_rows = [
+        {
+            "study_id": row.id,
+            "run_no": int(design.run_order[i]),
+            "std_order": int(design.std_order[i]),
+            "block": int(design.block[i]),
+            "point_type": str(design.point_type[i]),
+            "factors": {nm: float(design.actual[i, j]) for j, nm in enumerate(names)},
+            "coded": {nm: float(design.coded[i, j]) for j, nm in enumerate(names)},
+            "state": RunState.queued.value,
+            "queued_at": now,
+        }
+        for i in sorted(range(n), key=lambda i: int(design.run_order[i]))
+    ]
+    if run_rows:
+        session.execute(insert(Run), run_rows)
     events.record(session, row.id, "study", StudyState.running.value)
     session.flush()
     return row
