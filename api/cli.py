@@ -10,12 +10,14 @@ package still never imports the worker package.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import shutil
 import signal
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from urllib.parse import urlparse
 
 import redis
@@ -41,7 +43,10 @@ def serve(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="demdoe serve", description=serve.__doc__)
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
-    p.add_argument("--workers", type=int, default=1, help="uvicorn worker processes")
+    p.add_argument("--workers", type=int, default=1,
+                   help=f"uvicorn worker processes (this machine has {usable_cores()} usable "
+                   "cores; quotas of event streams, write slots and the key cache are per "
+                   "process)")
     p.add_argument("--log-level", default="info")
     args = p.parse_args(argv)
     settings = _settings()
@@ -59,6 +64,22 @@ def serve(argv: list[str]) -> int:
         log_level=args.log_level,
     )
     return 0
+
+
+def usable_cores() -> int:
+    """Cores this process may use: its CPU affinity, capped by a cgroup v2 CPU quota (what a
+    container's CPU limit sets). Shown in ``serve --help`` as a guide for ``--workers``: one
+    process is the default because a second one measured no gain on the shared 2-core
+    build machine (docs/service.md, Load), where its start-up alone took seconds of CPU."""
+    n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    n = n or 1
+    try:
+        quota, period = Path("/sys/fs/cgroup/cpu.max").read_text().split()[:2]
+        if quota != "max":
+            n = min(n, max(1, math.ceil(int(quota) / int(period))))
+    except (OSError, ValueError):
+        pass
+    return max(1, n)
 
 
 def apikey(argv: list[str]) -> int:
