@@ -34,6 +34,11 @@ class WriteGate:
         self.wait_s = wait_s
         self._slots = asyncio.Semaphore(slots)
 
+    @property
+    def full(self) -> bool:
+        """Every slot is taken: the next writing request waits (what a test waits for)."""
+        return self._slots.locked()
+
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if (
             scope["type"] != "http"

@@ -17,6 +17,7 @@ import uvicorn
 from fastapi.testclient import TestClient
 
 from api.app import create_app
+from api.writegate import WriteGate
 from store.db import session_scope
 from store.keys import create_key
 from store.rundirs import run_dir
@@ -132,6 +133,15 @@ def test_files_zip_is_streamed_and_capped(svc: Service, tmp_path: Path) -> None:
     client.close()
 
 
+def _write_gate(app: Any) -> WriteGate:
+    """The app's write gate: the middleware chain is walked from the outermost layer."""
+    node = app
+    while node is not None and not isinstance(node, WriteGate):
+        node = getattr(node, "middleware_stack", None) or getattr(node, "app", None)
+    assert isinstance(node, WriteGate), "no write gate in the app"
+    return node
+
+
 def test_writes_past_the_slots_are_503_while_reads_go_on(
     services: Any, tmp_path: Path
 ) -> None:
@@ -167,7 +177,10 @@ def test_writes_past_the_slots_are_503_while_reads_go_on(
 
         first = threading.Thread(target=create)
         first.start()
-        time.sleep(0.5)  # the first create holds the only slot, waiting for the lock
+        # the first create holds the only slot, waiting for the lock (a fixed sleep was too
+        # short on a loaded machine: the second request then took the slot itself)
+        gate = _write_gate(srv.config.loaded_app)
+        wait_for(lambda: gate.full, 20, "the first create to take the write slot")
         t0 = time.monotonic()
         r = httpx.post(f"{url}/studies", json=surrogate_document(), headers=h, timeout=30)
         assert r.status_code == 503, r.text
