@@ -51,6 +51,18 @@ CONFLICTS = {
     ("post", "/studies/{study_id}/analysis"),
     ("post", "/studies/{study_id}/criteria"),
     ("delete", "/keys/{prefix}"),
+    # an Idempotency-Key whose study was deleted
+    ("post", "/studies"),
+    ("post", "/studies/{study_id}/clone"),
+}
+# Creating operations that take an Idempotency-Key (a retry answers the first study).
+IDEMPOTENT = {("post", "/studies"), ("post", "/studies/{study_id}/clone")}
+REPLAYED_HEADER = {
+    "Idempotent-Replayed": {
+        "schema": {"type": "string", "enum": ["true"]},
+        "description": "present when the answer replays the request that first used the "
+        "Idempotency-Key (nothing was created)",
+    }
 }
 # Operations an admin key may do more of (403 for a user key).
 ROLES = {("post", "/keys")}
@@ -115,6 +127,10 @@ def _operation(path: str, method: str, op: dict[str, Any]) -> None:
         for status, ok in responses.items():
             if status.startswith("2"):
                 ok["content"] = {media: {"schema": {"type": "string"}}}
+    if (method, path) in IDEMPOTENT:
+        for status, ok in responses.items():
+            if status.startswith("2"):
+                ok["headers"] = REPLAYED_HEADER
     codes = set()
     if path not in PUBLIC:
         op["security"] = [{"ApiKey": []}, {"Bearer": []}]

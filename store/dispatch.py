@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import secrets
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 from celery import Celery
 from kombu.exceptions import KombuError
@@ -163,8 +163,12 @@ def submit_study(
     schedule_id: int | None = None,
     name: str | None = None,
     session: Session | None = None,
+    before_commit: Callable[[Session, int], None] | None = None,
 ) -> int:
     """Store the study and its runs, commit, then enqueue one task per run.
+
+    ``before_commit(session, study_id)`` writes what must be stored in the study's own
+    transaction (an API request's idempotency key): both or neither survive a crash.
 
     ``session``, when given (an API request's), is committed here. The commit comes first so
     that a worker never receives a run it cannot find. A crash between the two leaves runs
@@ -197,6 +201,8 @@ def submit_study(
                 select(Run.id, Run.run_no).where(Run.study_id == study_id).order_by(Run.run_no)
             )
         ]
+        if before_commit is not None:
+            before_commit(session, study_id)
         session.commit()
     try:
         enqueue_runs(app, settings, study_id, runs, document, nonce=nonce)

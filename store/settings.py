@@ -103,6 +103,12 @@ class Settings(BaseSettings):
     write_wait_s: float = Field(
         default=5.0, gt=0, description="how long a writing request waits for a slot (then 503)"
     )
+    idempotency_ttl_s: float = Field(
+        default=24 * 3600.0,
+        gt=0,
+        description="how long an Idempotency-Key of POST /studies is remembered (a retry "
+        "after it creates anew); beat's sweeper deletes expired keys",
+    )
 
     @model_validator(mode="after")
     def _visibility_above_hard_limit(self) -> Self:

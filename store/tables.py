@@ -219,3 +219,30 @@ class Discrepancy(Base):
     finished_at: Mapped[datetime | None] = mapped_column(default=None)
 
     __table_args__ = (NO_REUSE,)
+
+
+class IdempotencyKey(Base):
+    """A creating request's ``Idempotency-Key`` (``POST /studies``, ``.../clone``), stored in
+    the transaction that stores the study, so a client that lost the answer can send the
+    request again and get the same study back instead of a second one.
+
+    Unique per (owner, key): one owner's key never meets another's, and two requests with
+    one key at once cannot both commit a study (the loser's IntegrityError is its replay).
+    """
+
+    __tablename__ = "idempotency_keys"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    owner: Mapped[str] = mapped_column(String(128))
+    key: Mapped[str] = mapped_column(String(255))
+    request_hash: Mapped[str] = mapped_column(String(64))  # sha256 of path + canonical body
+    study_id: Mapped[int | None] = mapped_column(
+        ForeignKey("studies.id", ondelete="SET NULL"), default=None
+    )
+    status_code: Mapped[int] = mapped_column(Integer)  # the first answer's, replayed
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    expires_at: Mapped[datetime] = mapped_column(index=True)
+
+    __table_args__ = (
+        UniqueConstraint("owner", "key", name="uq_idempotency_owner_key"),
+        NO_REUSE,
+    )

@@ -42,6 +42,7 @@ from celery import Celery
 
 from solver.errors import DemdoeError
 from store import discrepancies as investigations
+from store import idempotency
 from store import runs as run_store
 from store import sweep as waiting
 from store.db import session_scope
@@ -218,6 +219,7 @@ def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept
     cutoff = now - timedelta(seconds=settings.sweep_grace_s)
     with session_scope(settings.database_url) as session:
         investigations.wake_settled(session)
+        idempotency.purge(session, now)  # expired Idempotency-Keys (one indexed DELETE)
     with session_scope(settings.database_url, readonly=True) as session:
         # A failed run's retry waits up to the longest backoff before its message is due.
         longest_retry = settings.retry_backoff_s * 2 ** settings.max_retries

@@ -6,8 +6,9 @@ import shutil
 from collections.abc import Sequence
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Body, HTTPException, Query, Response, status
+from fastapi import APIRouter, Body, Header, HTTPException, Query, Response, status
 from sqlalchemy import func, select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from api import documents, quotas, reads
@@ -19,6 +20,7 @@ from api.routing import AuthFirstRoute
 from api.schemas import CloneIn, PreviewOut, StudyOut, StudyPage
 from solver.design import build_design, runsheet_columns, runsheet_rows
 from solver.study import Study
+from store import idempotency
 from store import runs as run_store
 from store.dispatch import BrokerUnavailable, enqueue_analysis, revoke_runs, submit_study
 from store.rundirs import study_dir
@@ -35,6 +37,21 @@ BROKER_DOWN = (
 router = APIRouter(prefix="/studies", tags=["studies"], route_class=AuthFirstRoute)
 
 DocumentBody = Annotated[dict[str, Any], Body(description="the study document, as for the CLI")]
+IdempotencyHeader = Annotated[
+    str | None,
+    Header(
+        alias=idempotency.HEADER,
+        description=(
+            "Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the "
+            "same key and the same body answers the study the first request created (same "
+            "id, the first answer's status, header Idempotent-Replayed: true) and creates "
+            "nothing; the same key with another body is 422. Keys are per owner and expire "
+            "after DEMDOE_IDEMPOTENCY_TTL_S (24 h)."
+        ),
+        json_schema_extra={"minLength": 1, "maxLength": idempotency.MAX_KEY_CHARS,
+                           "pattern": "^[ -~]+$"},
+    ),
+]
 
 
 def study_out(session: SessionDep, row: StudyRow) -> StudyOut:
@@ -61,13 +78,14 @@ def create_study(
     settings: SettingsDep,
     tasks: TasksDep,
     response: Response,
+    idempotency_key: IdempotencyHeader = None,
 ) -> StudyOut:
+    claim = _claim(who.owner, idempotency_key, "/studies", document)
+    if claim is not None and (done := _replay(session, claim, response)) is not None:
+        return done
     study = documents.parse(document, settings)
     quotas.check_new_runs(session, settings, who.owner, build_design(study).n_runs, new_study=True)
-    sid = _submit(tasks, settings, who.owner, study, session, response)
-    row = session.get(StudyRow, sid)
-    assert row is not None
-    return study_out(session, row)
+    return _create(tasks, settings, who.owner, study, session, response, claim)
 
 
 @router.post(
@@ -175,17 +193,19 @@ def clone_study(
     settings: SettingsDep,
     tasks: TasksDep,
     response: Response,
+    idempotency_key: IdempotencyHeader = None,
 ) -> StudyOut:
     row = owned_study(session, who, study_id)
+    claim = _claim(who.owner, idempotency_key, f"/studies/{study_id}/clone",
+                   body.model_dump(mode="json"))
+    if claim is not None and (done := _replay(session, claim, response)) is not None:
+        return done
     doc = documents.merge(row.document, body.changes)
     if body.name:
         doc["name"] = body.name
     study = documents.parse(doc, settings)
     quotas.check_new_runs(session, settings, who.owner, build_design(study).n_runs, new_study=True)
-    sid = _submit(tasks, settings, who.owner, study, session, response)
-    new = session.get(StudyRow, sid)
-    assert new is not None
-    return study_out(session, new)
+    return _create(tasks, settings, who.owner, study, session, response, claim)
 
 
 @router.post(
@@ -210,6 +230,74 @@ def reanalyse(
     return study_out(session, row)
 
 
+def _claim(owner: str, key: str | None, path: str, body: Any) -> idempotency.Claim | None:
+    if key is None:
+        return None
+    key = idempotency.check_key(key)
+    return idempotency.Claim(owner, key, idempotency.request_hash(path, body))
+
+
+def _replay(
+    session: Session, claim: idempotency.Claim, response: Response
+) -> StudyOut | None:
+    """The answer of the request that first used this key, or None if the key is new."""
+    row = idempotency.previous(session, claim)
+    if row is None:
+        return None
+    if row.request_hash != claim.hash:
+        raise HTTPException(
+            status.HTTP_422_UNPROCESSABLE_CONTENT,
+            detail={
+                "field": idempotency.HEADER,
+                "message": "the key was used for a different request",
+                "hint": "a retry sends the same body; a new request needs a new key",
+            },
+        )
+    study = session.get(StudyRow, row.study_id) if row.study_id is not None else None
+    if study is None:
+        raise HTTPException(
+            status.HTTP_409_CONFLICT,
+            detail={
+                "field": idempotency.HEADER,
+                "message": "the study this key created has been deleted",
+                "hint": "send the request with a new key to create it again",
+            },
+        )
+    response.status_code = row.status_code
+    response.headers["Idempotent-Replayed"] = "true"
+    return study_out(session, study)
+
+
+def _create(
+    tasks: TasksDep,
+    settings: SettingsDep,
+    owner: str,
+    study: Study,
+    session: SessionDep,
+    response: Response,
+    claim: idempotency.Claim | None,
+) -> StudyOut:
+    """Store and send the study (with its key, in one transaction) and answer it.
+
+    Two requests with one key at once both find the key new; the unique (owner, key)
+    constraint lets one commit, and the other's IntegrityError (its study rolled back with
+    it) becomes the replay of the winner's answer.
+    """
+    try:
+        sid = _submit(tasks, settings, owner, study, session, response, claim)
+    except IntegrityError:
+        if claim is None:
+            raise
+        session.rollback()
+        done = _replay(session, claim, response)
+        if done is None:
+            raise
+        return done
+    row = session.get(StudyRow, sid)
+    assert row is not None
+    return study_out(session, row)
+
+
 def _submit(
     tasks: TasksDep,
     settings: SettingsDep,
@@ -217,13 +305,24 @@ def _submit(
     study: Study,
     session: SessionDep,
     response: Response,
+    claim: idempotency.Claim | None = None,
 ) -> int:
     """Store and send; when the broker is down the study is stored and answered 202: beat's
     sweeper sends its runs once the broker is back (docs/service.md, Recovery)."""
+
+    def remember(s: Session, study_id: int) -> None:
+        if claim is not None:
+            idempotency.remember(s, claim, study_id, status.HTTP_201_CREATED,
+                                 settings.idempotency_ttl_s)
+
     try:
-        return submit_study(tasks, settings, owner, study, session=session)
+        return submit_study(tasks, settings, owner, study, session=session,
+                            before_commit=remember)
     except BrokerUnavailable as err:
         response.status_code = status.HTTP_202_ACCEPTED
+        if claim is not None:  # a replay answers what the first request was answered
+            idempotency.set_status(session, claim, status.HTTP_202_ACCEPTED)
+            session.commit()
         return err.study_id
 
 

@@ -1,0 +1,156 @@
+"""Idempotency-Key on POST /studies and POST /studies/{id}/clone, on SQLite and PostgreSQL.
+
+A client that lost an answer sends the same request again with the same key and gets the
+first study back (same id, the first status, ``Idempotent-Replayed: true``) while nothing
+new is stored; the key is per owner, bound to the request's body, checked at the door, and
+forgotten after ``idempotency_ttl_s``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import uuid
+from datetime import timedelta
+from typing import Any
+
+import httpx
+from sqlalchemy import func, select, update
+
+from store import idempotency
+from store.db import session_scope
+from store.tables import IdempotencyKey, Run, Study, utcnow
+from tests.service.conftest import Service
+from tests.service.helpers import surrogate_document
+
+
+def _doc() -> dict[str, Any]:
+    doc = surrogate_document()
+    doc["name"] = f"idem-{uuid.uuid4().hex[:12]}"  # counts the studies one test stored
+    return doc
+
+
+def _post(svc: Service, doc: dict[str, Any], key: str | bytes, who: str = "alice",
+          path: str = "/studies") -> httpx.Response:
+    return svc.client.post(path, json=doc, headers={**svc.headers(who), "Idempotency-Key": key})
+
+
+def _studies_named(svc: Service, name: str) -> list[int]:
+    with session_scope(svc.settings.database_url) as s:
+        return list(s.scalars(select(Study.id).where(Study.name == name)).all())
+
+
+def _runs_of(svc: Service, study_id: int) -> int:
+    with session_scope(svc.settings.database_url) as s:
+        return int(s.scalar(select(func.count()).where(Run.study_id == study_id)) or 0)
+
+
+def test_a_retry_with_the_same_key_and_body_answers_the_first_study(svc: Service) -> None:
+    doc, key = _doc(), str(uuid.uuid4())
+    first = _post(svc, doc, key)
+    assert first.status_code == 201, first.text
+    assert "Idempotent-Replayed" not in first.headers
+    # the same document serialised otherwise (key order) is the same request
+    again = _post(svc, dict(reversed(list(doc.items()))), key)
+    assert again.status_code == 201, again.text
+    assert again.headers["Idempotent-Replayed"] == "true"
+    assert again.json()["id"] == first.json()["id"]
+    assert _studies_named(svc, doc["name"]) == [first.json()["id"]]
+    assert _runs_of(svc, first.json()["id"]) == 17  # its runs stored once
+
+
+def test_the_same_key_with_another_body_is_refused_naming_the_header(svc: Service) -> None:
+    doc, key = _doc(), str(uuid.uuid4())
+    assert _post(svc, doc, key).status_code == 201
+    other = {**doc, "name": doc["name"] + "-b"}
+    r = _post(svc, other, key)
+    assert r.status_code == 422, r.text
+    detail = r.json()["detail"]
+    assert detail["field"] == "Idempotency-Key"
+    assert "different request" in detail["message"] and detail["hint"]
+    assert _studies_named(svc, other["name"]) == []
+    # the same body on another endpoint is another request too
+    sid = _studies_named(svc, doc["name"])[0]
+    r = _post(svc, {"changes": {}}, key, path=f"/studies/{sid}/clone")
+    assert r.status_code == 422 and r.json()["detail"]["field"] == "Idempotency-Key"
+
+
+def test_keys_are_per_owner(svc: Service) -> None:
+    doc, key = _doc(), str(uuid.uuid4())
+    a = _post(svc, doc, key, "alice")
+    b = _post(svc, doc, key, "bob")
+    assert a.status_code == b.status_code == 201, (a.text, b.text)
+    assert a.json()["id"] != b.json()["id"] and "Idempotent-Replayed" not in b.headers
+    assert b.json()["owner"] != a.json()["owner"]
+    assert sorted(_studies_named(svc, doc["name"])) == sorted([a.json()["id"], b.json()["id"]])
+
+
+def test_a_bad_key_is_422_with_field_and_hint(svc: Service) -> None:
+    for key in ("", "k" * 256, "clé".encode("latin-1")):
+        doc = _doc()
+        r = _post(svc, doc, key)
+        assert r.status_code == 422, (key, r.text)
+        detail = r.json()["detail"]
+        assert detail["field"] == "Idempotency-Key" and detail["message"] and detail["hint"]
+        assert _studies_named(svc, doc["name"]) == []
+    assert _post(svc, _doc(), "k" * 255).status_code == 201
+
+
+def test_concurrent_duplicates_create_one_study(svc: Service) -> None:
+    doc, key = _doc(), str(uuid.uuid4())
+    # On one event loop (the app's write gate is bound to one), handlers in its thread pool:
+    # six requests with one key in flight at once, each in its own database transaction.
+    headers = {**svc.headers("alice"), "Idempotency-Key": key}
+
+    async def six() -> list[httpx.Response]:
+        transport = httpx.ASGITransport(app=svc.client.app)
+        async with httpx.AsyncClient(transport=transport, base_url="http://t") as http:
+            return list(await asyncio.gather(
+                *(http.post("/studies", json=doc, headers=headers) for _ in range(6))))
+
+    answers = asyncio.run(six())
+    assert all(r.status_code == 201 for r in answers), [r.text for r in answers]
+    ids = {r.json()["id"] for r in answers}
+    assert len(ids) == 1
+    assert _studies_named(svc, doc["name"]) == list(ids)
+    assert sum("Idempotent-Replayed" not in r.headers for r in answers) == 1
+    assert _runs_of(svc, ids.pop()) == 17
+
+
+def test_clone_takes_a_key(svc: Service) -> None:
+    sid = _post(svc, _doc(), str(uuid.uuid4())).json()["id"]
+    key, body = str(uuid.uuid4()), {"changes": {"design": {"center_points": 3}},
+                                    "name": f"clone-{uuid.uuid4().hex[:8]}"}
+    first = _post(svc, body, key, path=f"/studies/{sid}/clone")
+    again = _post(svc, body, key, path=f"/studies/{sid}/clone")
+    assert first.status_code == again.status_code == 201, (first.text, again.text)
+    assert again.json()["id"] == first.json()["id"] and again.headers["Idempotent-Replayed"]
+    assert _studies_named(svc, body["name"]) == [first.json()["id"]]
+
+
+def test_an_expired_key_is_new_again_and_purged(svc: Service) -> None:
+    doc, key = _doc(), str(uuid.uuid4())
+    first = _post(svc, doc, key).json()["id"]
+    with session_scope(svc.settings.database_url) as s:
+        s.execute(update(IdempotencyKey).where(IdempotencyKey.key == key)
+                  .values(expires_at=utcnow() - timedelta(seconds=1)))
+    second = _post(svc, doc, key)
+    assert second.status_code == 201 and "Idempotent-Replayed" not in second.headers
+    assert second.json()["id"] != first
+    assert sorted(_studies_named(svc, doc["name"])) == sorted([first, second.json()["id"]])
+    with session_scope(svc.settings.database_url) as s:
+        s.execute(update(IdempotencyKey).where(IdempotencyKey.key == key)
+                  .values(expires_at=utcnow() - timedelta(seconds=1)))
+    with session_scope(svc.settings.database_url) as s:
+        assert idempotency.purge(s) >= 1
+    with session_scope(svc.settings.database_url) as s:
+        assert s.scalar(select(IdempotencyKey).where(IdempotencyKey.key == key)) is None
+
+
+def test_a_key_whose_study_was_deleted_is_409(svc: Service) -> None:
+    doc, key = _doc(), str(uuid.uuid4())
+    sid = _post(svc, doc, key).json()["id"]
+    assert svc.client.delete(f"/studies/{sid}", headers=svc.headers("alice")).status_code == 204
+    r = _post(svc, doc, key)
+    assert r.status_code == 409, r.text
+    assert r.json()["detail"]["field"] == "Idempotency-Key"
+    assert _studies_named(svc, doc["name"]) == []
