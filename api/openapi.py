@@ -13,6 +13,7 @@ from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
 from solver.backends.document import document_schema
+from store.idempotency import MAX_KEY_CHARS as MAX_IDEMPOTENCY_KEY
 
 ERROR = "Error"
 ERROR_SCHEMA: dict[str, Any] = {
@@ -131,6 +132,10 @@ def _operation(path: str, method: str, op: dict[str, Any]) -> None:
         for status, ok in responses.items():
             if status.startswith("2"):
                 ok["headers"] = REPLAYED_HEADER
+        for param in op.get("parameters", []):
+            if param["name"] == "Idempotency-Key":  # the bounds the route checks
+                param["schema"] = {"type": "string", "minLength": 1,
+                                   "maxLength": MAX_IDEMPOTENCY_KEY, "pattern": "^[ -~]+$"}
     codes = set()
     if path not in PUBLIC:
         op["security"] = [{"ApiKey": []}, {"Bearer": []}]

@@ -48,8 +48,6 @@ IdempotencyHeader = Annotated[
             "nothing; the same key with another body is 422. Keys are per owner and expire "
             "after DEMDOE_IDEMPOTENCY_TTL_S (24 h)."
         ),
-        json_schema_extra={"minLength": 1, "maxLength": idempotency.MAX_KEY_CHARS,
-                           "pattern": "^[ -~]+$"},
     ),
 ]
 

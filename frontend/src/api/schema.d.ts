@@ -2735,7 +2735,10 @@ export interface operations {
     create_study_studies_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers the study the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
+                "Idempotency-Key"?: string;
+            };
             path?: never;
             cookie?: never;
         };
@@ -2748,6 +2751,8 @@ export interface operations {
             /** @description Successful Response */
             201: {
                 headers: {
+                    /** @description present when the answer replays the request that first used the Idempotency-Key (nothing was created) */
+                    "Idempotent-Replayed"?: "true";
                     [name: string]: unknown;
                 };
                 content: {
@@ -2757,6 +2762,8 @@ export interface operations {
             /** @description stored while the task broker (Redis) is unreachable: beat's sweeper sends its runs when the broker is back */
             202: {
                 headers: {
+                    /** @description present when the answer replays the request that first used the Idempotency-Key (nothing was created) */
+                    "Idempotent-Replayed"?: "true";
                     [name: string]: unknown;
                 };
                 content: {
@@ -2774,6 +2781,15 @@ export interface operations {
             };
             /** @description No valid API key */
             401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3209,7 +3225,10 @@ export interface operations {
     clone_study_studies__study_id__clone_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers the study the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
+                "Idempotency-Key"?: string;
+            };
             path: {
                 /** @description the study's id */
                 study_id: number;
@@ -3225,6 +3244,8 @@ export interface operations {
             /** @description Successful Response */
             201: {
                 headers: {
+                    /** @description present when the answer replays the request that first used the Idempotency-Key (nothing was created) */
+                    "Idempotent-Replayed"?: "true";
                     [name: string]: unknown;
                 };
                 content: {
@@ -3234,6 +3255,8 @@ export interface operations {
             /** @description stored while the task broker (Redis) is unreachable: beat's sweeper sends its runs when the broker is back */
             202: {
                 headers: {
+                    /** @description present when the answer replays the request that first used the Idempotency-Key (nothing was created) */
+                    "Idempotent-Replayed"?: "true";
                     [name: string]: unknown;
                 };
                 content: {
@@ -3260,6 +3283,15 @@ export interface operations {
             };
             /** @description No such resource (or another owner's) */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
