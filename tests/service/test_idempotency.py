@@ -11,16 +11,25 @@ from __future__ import annotations
 import asyncio
 import uuid
 from datetime import timedelta
+from pathlib import Path
 from typing import Any
 
 import httpx
+import redis
+from fastapi.testclient import TestClient
 from sqlalchemy import func, select, update
 
+from api.app import create_app
 from store import idempotency
 from store.db import session_scope
+from store.dispatch import client
+from store.keys import create_key
+from store.migrate import upgrade
 from store.tables import IdempotencyKey, Run, Study, utcnow
-from tests.service.conftest import Service
+from tests.service.conftest import Service, make_settings
 from tests.service.helpers import surrogate_document
+from tests.service.test_outages import DEAD_REDIS, fresh_url  # noqa: F401 (a fixture)
+from worker.sweeper import sweep
 
 
 def _doc() -> dict[str, Any]:
@@ -154,3 +163,33 @@ def test_a_key_whose_study_was_deleted_is_409(svc: Service) -> None:
     assert r.status_code == 409, r.text
     assert r.json()["detail"]["field"] == "Idempotency-Key"
     assert _studies_named(svc, doc["name"]) == []
+
+
+def test_a_202_is_replayed_as_202_and_beat_purges_expired_keys(
+    fresh_url: str, tmp_path: Path, redis_client: redis.Redis  # noqa: F811
+) -> None:
+    """Redis down: the first answer is 202 (stored, sent later), and so is its replay; the
+    sweeper that sends the runs once Redis is back also deletes the key once expired."""
+    prefix = f"demdoe-test-idem-{uuid.uuid4().hex[:8]}"
+    up = make_settings(fresh_url, tmp_path / "runs", prefix, sweep_grace_s=30.0,
+                       idempotency_ttl_s=10.0)
+    upgrade(fresh_url)
+    with session_scope(fresh_url) as s:
+        headers = {"X-API-Key": create_key(s, "alice-idem"), "Idempotency-Key": "k-202"}
+    api = TestClient(create_app(up.model_copy(update={"redis_url": DEAD_REDIS}), migrate=False))
+    first = api.post("/studies", json=surrogate_document(), headers=headers)
+    again = api.post("/studies", json=surrogate_document(), headers=headers)
+    api.close()
+    assert first.status_code == again.status_code == 202, (first.text, again.text)
+    assert again.json()["id"] == first.json()["id"] and again.headers["Idempotent-Replayed"]
+    try:
+        assert sweep(client(up), up).runs == []  # within grace and ttl: the key stays
+        with session_scope(fresh_url) as s:
+            assert s.scalar(select(func.count()).select_from(IdempotencyKey)) == 1
+        swept = sweep(client(up), up, now=utcnow() + timedelta(seconds=31))
+        assert len(swept.runs) == 17
+        with session_scope(fresh_url) as s:
+            assert s.scalar(select(func.count()).select_from(IdempotencyKey)) == 0
+            assert s.scalar(select(func.count()).select_from(Study)) == 1
+    finally:
+        redis_client.delete(up.simulation_queue, up.analysis_queue)
