@@ -193,11 +193,13 @@ def clone_study(
     response: Response,
     idempotency_key: IdempotencyHeader = None,
 ) -> StudyOut:
-    row = owned_study(session, who, study_id)
+    # The replay first: a retried clone gets its study even if the source was deleted since
+    # (the key is the caller's own, so this reveals nothing of another owner's).
     claim = _claim(who.owner, idempotency_key, f"/studies/{study_id}/clone",
                    body.model_dump(mode="json"))
     if claim is not None and (done := _replay(session, claim, response)) is not None:
         return done
+    row = owned_study(session, who, study_id)
     doc = documents.merge(row.document, body.changes)
     if body.name:
         doc["name"] = body.name

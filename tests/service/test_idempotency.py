@@ -134,6 +134,11 @@ def test_clone_takes_a_key(svc: Service) -> None:
     assert first.status_code == again.status_code == 201, (first.text, again.text)
     assert again.json()["id"] == first.json()["id"] and again.headers["Idempotent-Replayed"]
     assert _studies_named(svc, body["name"]) == [first.json()["id"]]
+    # the source deleted since: the retry still answers the clone it made
+    assert svc.client.delete(f"/studies/{sid}", headers=svc.headers("alice")).status_code == 204
+    late = _post(svc, body, key, path=f"/studies/{sid}/clone")
+    assert late.status_code == 201 and late.json()["id"] == first.json()["id"], late.text
+    assert _post(svc, body, str(uuid.uuid4()), path=f"/studies/{sid}/clone").status_code == 404
 
 
 def test_an_expired_key_is_new_again_and_purged(svc: Service) -> None:
