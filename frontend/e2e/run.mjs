@@ -259,7 +259,11 @@ try {
   await page.locator("#disc-seeds").fill("3");
   await page.locator("#disc-holdout").fill("4");
   await page.getByRole("button", { name: "Start investigation" }).click();
-  await page.getByTestId("verdict").waitFor({ timeout: 90_000 });
+  // its simulations are runs of the study (about 200 synthetic ones, in batches) on the workers
+  await page.getByTestId("verdict").waitFor({ timeout: 300_000 });
+  const state = (await page.getByTestId("discrepancy-state").textContent()).trim();
+  check(/done/.test(state) && /its runs: \d+ completed/.test(state), `investigation: ${state}`);
+  log(`investigation: ${state}`);
   const verdict = await page.getByTestId("verdict").textContent();
   check(/Verdict: Named/.test(verdict) && verdict.includes("straw_ground"), `verdict: ${verdict}`);
   const detect = await page.getByRole("table", { name: "Disagreement per response" }).locator("tbody tr").allTextContents();

@@ -28,6 +28,10 @@ from tests.frontend.conftest import FRONTEND, ROOT
 from tests.service.helpers import wait_for
 
 SHOTS = ROOT / "out" / "dashboard-e2e"
+BROWSER_RUN_S = 720
+"""The whole browser run's limit: the discrepancy investigation alone simulates about 200
+synthetic runs on the two workers (under a minute on a quiet 2-core machine, minutes when
+loaded)."""
 
 
 def _free_port() -> int:
@@ -83,6 +87,7 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, str,
         log.close()
 
 
+@pytest.mark.timeout(BROWSER_RUN_S + 180)
 def test_dashboard_end_to_end(server: tuple[str, str, dict[str, str]], node: str) -> None:
     url, key, env = server
     chromium = shutil.which("chromium")
@@ -100,10 +105,10 @@ def test_dashboard_end_to_end(server: tuple[str, str, dict[str, str]], node: str
                 cwd=FRONTEND,
                 env={**env, "E2E_URL": url, "E2E_KEY": key, "E2E_SHOTS": str(SHOTS),
                      "E2E_CHROMIUM": chromium},
-                stdout=out, stderr=subprocess.STDOUT, timeout=420,
+                stdout=out, stderr=subprocess.STDOUT, timeout=BROWSER_RUN_S,
             )
         except subprocess.TimeoutExpired:
-            pytest.fail(f"the browser run took over 420 s:\n{log.read_text()[-4000:]}")
+            pytest.fail(f"the browser run took over {BROWSER_RUN_S} s:\n{log.read_text()[-4000:]}")
     print(log.read_text())
     assert r.returncode == 0, log.read_text()[-6000:]
     pages = {p.stem for p in SHOTS.glob("*.png")}

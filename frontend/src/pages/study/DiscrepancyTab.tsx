@@ -14,7 +14,16 @@ import {
 } from "../../model/discrepancy";
 import { Plot } from "../../plots/Plot";
 
-const ACTIVE = ["queued", "running"];
+// waiting: the investigation's own runs are being simulated (it is queued again when they are in)
+const ACTIVE = ["queued", "running", "waiting"];
+
+/** The investigation's runs by state, e.g. "12 completed, 4 queued". */
+function runsText(runs: Record<string, number>): string {
+  return Object.entries(runs)
+    .filter(([, n]) => n > 0)
+    .map(([state, n]) => `${n} ${state}`)
+    .join(", ");
+}
 
 export function DiscrepancyTab({ study }: { study: StudyOut }) {
   const qc = useQueryClient();
@@ -67,8 +76,8 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
       <h2>Start an investigation</h2>
       <p className="muted">
         Simulates the study's model at every measured setting, tests the disagreement, names the missing effect (if one
-        explains it), calibrates it and measures the gap before and after. The service runs it for studies on the
-        synthetic backend.
+        explains it), calibrates it and measures the gap before and after. Its simulations are runs of this study on
+        the study's own backend (listed on the Runs tab), in batches.
       </p>
       <form
         className="row"
@@ -118,6 +127,7 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
         <p role="status" data-testid="discrepancy-state">
           #{row.id}: <span className={`state ${row.state}`}>{row.state}</span>, started {when(row.started_at ?? row.created_at)}
           {row.finished_at ? `, finished ${when(row.finished_at)}` : ""}
+          {row.runs && Object.keys(row.runs).length > 0 ? `; its runs: ${runsText(row.runs)}` : ""}
         </p>
       )}
       {row?.state === "failed" && row.error && (
