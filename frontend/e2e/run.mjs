@@ -256,10 +256,12 @@ try {
   await page.getByText("No investigation yet.").waitFor();
   await page.locator("#disc-measurement option", { hasText: "discrepancy_measured.csv (36 rows)" }).waitFor({ state: "attached" });
   await page.locator("#disc-measurement").selectOption({ index: 1 });
-  await page.locator("#disc-seeds").fill("3");
+  // two candidates and two seeds keep the investigation's runs few (about 200, not 650)
+  await page.locator("#disc-seeds").fill("2");
   await page.locator("#disc-holdout").fill("4");
+  await page.locator("#disc-effects").fill("straw_ground, air_drag");
   await page.getByRole("button", { name: "Start investigation" }).click();
-  // its simulations are runs of the study (about 200 synthetic ones, in batches) on the workers
+  // its simulations are runs of the study, in batches, on the workers
   await page.getByTestId("verdict").waitFor({ timeout: 300_000 });
   const state = (await page.getByTestId("discrepancy-state").textContent()).trim();
   check(/done/.test(state) && /its runs: \d+ completed/.test(state), `investigation: ${state}`);

@@ -29,9 +29,8 @@ from tests.service.helpers import wait_for
 
 SHOTS = ROOT / "out" / "dashboard-e2e"
 BROWSER_RUN_S = 720
-"""The whole browser run's limit: the discrepancy investigation alone simulates about 200
-synthetic runs on the two workers (under a minute on a quiet 2-core machine, minutes when
-loaded)."""
+"""The whole browser run's limit: the discrepancy investigation alone simulates a few hundred
+synthetic runs on the two workers (a minute or two, more on a loaded machine)."""
 
 
 def _free_port() -> int:
