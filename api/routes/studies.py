@@ -14,6 +14,7 @@ from sqlalchemy.orm import Session
 from api import documents, quotas, reads
 from api.access import owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
+from api.errors import error_body
 from api.estimates import study_cost
 from api.params import Offset, StudyId
 from api.routing import AuthFirstRoute
@@ -237,6 +238,11 @@ def _claim(owner: str, key: str | None, path: str, body: Any) -> idempotency.Cla
     return idempotency.Claim(owner, key, idempotency.request_hash(path, body))
 
 
+def _key_refused(code: int, message: str, hint: str) -> HTTPException:
+    """A refusal that names the Idempotency-Key header (the API's error body)."""
+    return HTTPException(code, detail=error_body(idempotency.HEADER, message, hint)["detail"])
+
+
 def _replay(
     session: Session, claim: idempotency.Claim, response: Response
 ) -> StudyOut | None:
@@ -245,24 +251,14 @@ def _replay(
     if row is None:
         return None
     if row.request_hash != claim.hash:
-        raise HTTPException(
-            status.HTTP_422_UNPROCESSABLE_CONTENT,
-            detail={
-                "field": idempotency.HEADER,
-                "message": "the key was used for a different request",
-                "hint": "a retry sends the same body; a new request needs a new key",
-            },
-        )
+        raise _key_refused(status.HTTP_422_UNPROCESSABLE_CONTENT,
+                           "the key was used for a different request",
+                           "a retry sends the same body; a new request needs a new key")
     study = session.get(StudyRow, row.study_id) if row.study_id is not None else None
     if study is None:
-        raise HTTPException(
-            status.HTTP_409_CONFLICT,
-            detail={
-                "field": idempotency.HEADER,
-                "message": "the study this key created has been deleted",
-                "hint": "send the request with a new key to create it again",
-            },
-        )
+        raise _key_refused(status.HTTP_409_CONFLICT,
+                           "the study this key created has been deleted",
+                           "send the request with a new key to create it again")
     response.status_code = row.status_code
     response.headers["Idempotent-Replayed"] = "true"
     return study_out(session, study)
