@@ -17,10 +17,11 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from api.estimates import ScheduleCost
+from solver.discrepancy.budget import Batch
 from solver.errors import InputError
+from store.quotas import queued_runs_query
 from store.settings import Settings
-from store.states import RunState, StudyState
-from store.tables import Run
+from store.states import StudyState
 from store.tables import Study as StudyRow
 
 RETRY_AFTER_S = 30
@@ -44,9 +45,7 @@ def check_new_runs(session: Session, settings: Settings, owner: str, new_runs: i
         StudyRow.owner == owner,
         StudyRow.state.in_([StudyState.running.value, StudyState.analysing.value]),
     )
-    queued_q = select(func.count()).select_from(Run).join(
-        StudyRow, StudyRow.id == Run.study_id
-    ).where(StudyRow.owner == owner, Run.state == RunState.queued.value)
+    queued_q = queued_runs_query(owner)
     counts = session.execute(
         select(running_q.scalar_subquery(), queued_q.scalar_subquery())
     ).one()
@@ -64,6 +63,31 @@ def check_new_runs(session: Session, settings: Settings, owner: str, new_runs: i
             f"{settings.max_queued_runs} allowed",
             "wait for queued runs to start (DEMDOE_MAX_QUEUED_RUNS)",
         )
+
+
+BATCH_FIELD = {"baseline": "seeds", "gap_after": "seeds", "calibration": "seeds",
+               "signatures": "effects", "discriminating": "effects"}
+"""The request field that makes each of an investigation's batches large."""
+
+
+def check_investigation(session: Session, settings: Settings, owner: str,
+                        batch: Batch) -> None:
+    """Refuse an investigation whose largest batch of runs (``batch``, counted from the
+    request by solver/discrepancy/budget.py) cannot be queued within the owner's quota.
+
+    An investigation queues one batch at a time, so the batch is what must fit: larger
+    than the quota itself it never fits (422 naming the field that makes it large); past
+    what the owner's queued runs leave free it fits later (429, as for a new study)."""
+    cap = settings.max_queued_runs
+    if batch.runs > cap:
+        field = BATCH_FIELD[batch.step]
+        raise InputError(
+            f"the investigation's {batch.step} step may queue {batch.runs} runs at once, "
+            f"more than the {cap} an owner may have queued (DEMDOE_MAX_QUEUED_RUNS)",
+            field=field,
+            hint="fewer candidate effects or seeds (or fewer measured settings)",
+        )
+    check_new_runs(session, settings, owner, batch.runs, new_study=False)
 
 
 def check_schedule_cost(settings: Settings, cost: ScheduleCost | None) -> None:

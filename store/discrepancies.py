@@ -25,7 +25,8 @@ from sqlalchemy.engine import CursorResult
 from sqlalchemy.orm import Session
 
 from store import events
-from store.runs import open_investigation_runs
+from store.quotas import queued_runs
+from store.runs import close_investigation_runs, open_investigation_runs
 from store.settings import Settings
 from store.states import TERMINAL, DiscrepancyState, RunState
 from store.tables import Discrepancy, Run, Study, utcnow
@@ -69,20 +70,10 @@ def finish(session: Session, discrepancy_id: int, *, result: dict[str, Any] | No
     res = session.execute(update(Discrepancy).where(
         Discrepancy.id == discrepancy_id, Discrepancy.state == "running").values(
         state="done" if error is None else "failed", result=result, error=error,
-        finished_at=utcnow()))
+        finished_at=utcnow(), wait_reason=None))
     if not (isinstance(res, CursorResult) and res.rowcount == 1):
         return False
-    open_runs = list(session.scalars(select(Run).where(
-        Run.discrepancy_id == discrepancy_id,
-        Run.state.not_in([s.value for s in TERMINAL]))))
-    for run in open_runs:
-        if run.state == RunState.running.value:
-            run.cancel_requested = True
-            continue
-        run.state = (RunState.cancelled if run.state == RunState.queued.value
-                     else RunState.abandoned).value
-        run.reason, run.finished_at = "the investigation has finished", utcnow()
-        events.record(session, run.study_id, "run", run.state, run.run_no)
+    close_investigation_runs(session, discrepancy_id, "the investigation has finished")
     return True
 
 
@@ -117,14 +108,22 @@ Point = tuple[dict[str, float], dict[str, float], dict[str, Any]]
 """A run to add: actual factors, coded factors, variant."""
 
 
-def add_runs(session: Session, discrepancy_id: int, points: Sequence[Point]) -> Added | None:
+def add_runs(session: Session, discrepancy_id: int, points: Sequence[Point], *,
+             max_queued: int | None = None) -> Added | None:
     """Queue the points the replay lacks as the investigation's next batch of runs and
     move it ``running -> waiting``; ``None`` when this delivery no longer holds it.
 
     The study row is locked first, as every settling run does, so the count of open runs
     made here sees each of them: if none is open (the replay only found points already
     queued, and they finished meanwhile), the investigation goes straight back to
-    ``queued`` and ``resend`` says so."""
+    ``queued`` and ``resend`` says so.
+
+    A batch that would take the owner's queued runs past ``max_queued`` (the queue quota
+    the API checks) is not queued: the investigation waits with ``wait_reason`` saying
+    why and nothing open, and beat's sweeper wakes it (:func:`wake_settled`) to replay and
+    try again, so it goes on once the owner's other runs have started. Why wait and not
+    fail: its runs so far are kept for the next try, and the API let it in only when its
+    largest batch fitted the quota (api/routes/discrepancy.py)."""
     row = session.get(Discrepancy, discrepancy_id)
     if row is None:
         return None
@@ -138,6 +137,15 @@ def add_runs(session: Session, discrepancy_id: int, points: Sequence[Point]) -> 
         state=DiscrepancyState.waiting.value))
     if not (isinstance(res, CursorResult) and res.rowcount == 1):
         return None
+    if max_queued is not None and points:
+        queued = queued_runs(session, study.owner)
+        if queued + len(points) > max_queued:
+            row.wait_reason = (
+                f"its next batch of {len(points)} runs waits for the owner's queue quota: "
+                f"{queued} runs of theirs are queued and {max_queued} are allowed at once "
+                "(DEMDOE_MAX_QUEUED_RUNS); it is tried again as runs start")
+            return Added([], False, study.id, study.document, study.task_nonce)
+    row.wait_reason = None
     last_no = session.scalar(select(func.max(Run.run_no)).where(Run.study_id == study.id))
     last_block = session.scalar(select(func.max(Run.block)).where(
         Run.discrepancy_id == discrepancy_id))

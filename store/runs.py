@@ -63,7 +63,8 @@ class Settled(StrEnum):
 
     open = "open"  # runs remain
     analyse = "analyse"  # this call closed the study: enqueue the analysis
-    stopped = "stopped"  # the failure-rate limit stopped the study
+    stopped = "stopped"  # the failure-rate limit stopped the study, or a lost run its
+    # investigation
     ignored = "ignored"  # the change did not apply (claim lost, already final)
     investigate = "investigate"  # this call settled an investigation's last run: send it
 
@@ -479,6 +480,8 @@ def open_investigation_runs(session: Session, discrepancy_id: int) -> int:
 
 
 def _settle_investigation(session: Session, discrepancy_id: int) -> Settled:
+    if _fail_on_lost_run(session, discrepancy_id):
+        return Settled.stopped
     if open_investigation_runs(session, discrepancy_id):
         return Settled.open
     res = session.execute(
@@ -489,6 +492,61 @@ def _settle_investigation(session: Session, discrepancy_id: int) -> Settled:
         .execution_options(synchronize_session=False)
     )
     return Settled.investigate if _rowcount(res) == 1 else Settled.ignored
+
+
+LOST = (RunState.abandoned, RunState.cancelled)
+"""Run states that end a run without a result, for good."""
+
+
+def _fail_on_lost_run(session: Session, discrepancy_id: int) -> bool:
+    """A live investigation one of whose runs ended without a result for good (attempts
+    spent, or cancelled) fails at once, with that run's number and reason; its other open
+    runs are closed. Why at once and not when the batch has settled: the workflow cannot
+    go on without the lost simulation, so the rest of the batch (minutes each on DEM) would
+    be computed for nothing. True when this call failed it."""
+    lost = session.execute(
+        select(Run.run_no, Run.state, Run.reason)
+        .where(Run.discrepancy_id == discrepancy_id, Run.state.in_([s.value for s in LOST]))
+        .order_by(Run.finished_at, Run.run_no).limit(1)
+    ).first()
+    if lost is None:
+        return False
+    run_no, state, reason = lost
+    error = {"type": "RunFailed", "field": "runs", "run_no": int(run_no),
+             "message": f"run {run_no} of the investigation was {state}: "
+                        f"{reason or 'no reason given'}",
+             "hint": f"GET /studies/{{id}}/runs/{run_no} has its log tail; fix the cause "
+                     "and post the investigation again"}
+    res = session.execute(
+        update(Discrepancy)
+        .where(Discrepancy.id == discrepancy_id,
+               Discrepancy.state.in_([s.value for s in LIVE_DISCREPANCY]))
+        .values(state=DiscrepancyState.failed.value, finished_at=utcnow(), error=error)
+        .execution_options(synchronize_session=False)
+    )
+    if _rowcount(res) != 1:
+        return False
+    close_investigation_runs(session, discrepancy_id,
+                             f"the investigation failed: run {run_no} was {state}")
+    return True
+
+
+def close_investigation_runs(session: Session, discrepancy_id: int, reason: str) -> None:
+    """An investigation that finished (done or failed) needs none of its open runs: queued
+    ones are cancelled at once, failed ones (waiting for their retry) abandoned, running
+    ones told to stop (their holders end them cancelled)."""
+    open_runs = list(session.scalars(select(Run).where(
+        Run.discrepancy_id == discrepancy_id,
+        Run.state.not_in([s.value for s in TERMINAL]))))
+    for run in open_runs:
+        if run.state == RunState.running.value:
+            run.cancel_requested = True
+            continue
+        run.state = (RunState.cancelled if run.state == RunState.queued.value
+                     else RunState.abandoned).value
+        run.reason, run.finished_at = reason, utcnow()
+        events.record(session, run.study_id, "run", run.state, run.run_no)
+    session.flush()
 
 
 def fail_investigations(session: Session, study_id: int, message: str) -> None:

@@ -217,6 +217,8 @@ class Discrepancy(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     started_at: Mapped[datetime | None] = mapped_column(default=None)
     finished_at: Mapped[datetime | None] = mapped_column(default=None)
+    # why it waits with nothing queued: its next batch would pass the owner's queue quota
+    wait_reason: Mapped[str | None] = mapped_column(Text, default=None)
 
     __table_args__ = (NO_REUSE,)
 

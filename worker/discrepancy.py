@@ -135,7 +135,8 @@ def queue_batch(app: Celery, settings: Settings, discrepancy_id: int, study: Stu
         rows.append((dict(zip(names, p.settings, strict=True)),
                      {n: float(c) for n, c in zip(names, coded, strict=True)}, p.variant()))
     with session_scope(settings.database_url) as session:
-        added = discrepancies.add_runs(session, discrepancy_id, rows)
+        added = discrepancies.add_runs(session, discrepancy_id, rows,
+                                       max_queued=settings.max_queued_runs)
     if added is None:  # another delivery holds it, or the study was cancelled
         return "skipped"
     if added.runs:
@@ -143,6 +144,10 @@ def queue_batch(app: Celery, settings: Settings, discrepancy_id: int, study: Stu
                      nonce=added.nonce)
     if added.resend:
         discrepancies.enqueue(app, settings, discrepancy_id)
+    if points and not added.runs:
+        log.info("discrepancy %s: %d run(s) wait for the owner's queue quota",
+                 discrepancy_id, len(points))
+        return "quota"
     log.info("discrepancy %s: %d run(s) queued", discrepancy_id, len(added.runs))
     return f"waiting:{len(added.runs)}"
 

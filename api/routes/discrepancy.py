@@ -22,11 +22,13 @@ from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from api import quotas
 from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
 from api.params import MAX_ID, StudyId
 from api.routing import AuthFirstRoute
 from solver.discrepancy import Options, measured_from_text
+from solver.discrepancy.budget import batches, largest
 from solver.discrepancy.simulators import effect_simulator
 from solver.discrepancy.workflow import plan
 from solver.errors import InputError
@@ -66,6 +68,9 @@ class DiscrepancyOut(BaseModel):
     finished_at: datetime | None
     result: dict[str, Any] | None = Field(description="the demdoe.discrepancy/1 document")
     error: dict[str, Any] | None
+    wait_reason: str | None = Field(
+        default=None, description="why it waits with none of its runs queued: its next "
+        "batch would pass the owner's queue quota (it is tried again as runs start)")
     runs: dict[str, int] = Field(
         default_factory=dict, description="the investigation's runs (runs of the study with "
         "its discrepancy_id) by state; state 'waiting' while they are simulated")
@@ -79,7 +84,7 @@ class DiscrepancyOut(BaseModel):
                 .group_by(Run.state)).all()}
         return cls(id=row.id, state=row.state, created_at=row.created_at,
                    started_at=row.started_at, finished_at=row.finished_at, result=row.result,
-                   error=row.error, runs=counts)
+                   error=row.error, wait_reason=row.wait_reason, runs=counts)
 
 
 def _measured_text(session: SessionDep, study_id: int, body: DiscrepancyIn) -> str:
@@ -109,7 +114,9 @@ def post_discrepancy(study_id: StudyId, who: PrincipalDep, session: SessionDep,
     measured = measured_from_text(text, study)
     options = Options(effects=body.effects, seeds=body.seeds, holdout=body.holdout,
                       noise=body.noise)
-    plan(measured, effect_simulator(study), options)
+    checked = plan(measured, effect_simulator(study), options)
+    quotas.check_investigation(session, settings, who.owner,
+                               largest(batches(study, measured, checked, options)))
     request = {"measured": text, **body.model_dump(exclude={"measured", "measurement_id"})}
     item = discrepancies.create(session, study_id, request)
     session.commit()  # a worker must find the row its message names

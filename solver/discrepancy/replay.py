@@ -42,6 +42,14 @@ class Point:
         return {"effects": dict(self.effects), "seed": self.seed}
 
 
+def points(settings: NDArray[np.float64], effects: Mapping[str, float],
+           seeds: Sequence[int]) -> list[Point]:
+    """The simulations of one ``simulate`` call, settings by seeds (what is stored as runs;
+    equal points are one run)."""
+    rows = np.atleast_2d(np.asarray(settings, dtype=float))
+    return [Point.of(row, effects, s) for row in rows for s in seeds]
+
+
 class Pending(Exception):
     """The replay needs these simulations before it can go on (none of them stored)."""
 
@@ -67,11 +75,6 @@ class Replay:
     def candidates(self) -> list[Candidate]:
         return self._sim.candidates()
 
-    def _points(self, settings: NDArray[np.float64], effects: Mapping[str, float],
-                seeds: Sequence[int]) -> list[Point]:
-        rows = np.atleast_2d(np.asarray(settings, dtype=float))
-        return [Point.of(row, effects, s) for row in rows for s in seeds]
-
     def _check(self, points: Sequence[Point]) -> None:
         for p in points:
             if p in self._failed:
@@ -88,16 +91,16 @@ class Replay:
 
     def simulate(self, settings: NDArray[np.float64], effects: Mapping[str, float],
                  seeds: Sequence[int]) -> Runs:
-        points = self._points(settings, effects, seeds)
-        self._check(points)
-        return self._runs(points, len(points) // max(1, len(seeds)), len(seeds))
+        pts = points(settings, effects, seeds)
+        self._check(pts)
+        return self._runs(pts, len(pts) // max(1, len(seeds)), len(seeds))
 
     def simulate_many(self, requests: Sequence[Request]) -> list[Runs]:
         """Every request's points checked at once: one batch for all that are missing."""
-        per = [self._points(*req) for req in requests]
+        per = [points(*req) for req in requests]
         self._check([p for pts in per for p in pts])
         return [self._runs(pts, len(pts) // max(1, len(req[2])), len(req[2]))
                 for pts, req in zip(per, requests, strict=True)]
 
 
-__all__ = ["Pending", "Point", "Replay"]
+__all__ = ["Pending", "Point", "Replay", "points"]
