@@ -800,6 +800,11 @@ export interface components {
             started_at: string | null;
             /** State */
             state: string;
+            /**
+             * Wait Reason
+             * @description why it waits with none of its runs queued: its next batch would pass the owner's queue quota (it is tried again as runs start)
+             */
+            wait_reason?: string | null;
         };
         /** Error */
         Error: {
