@@ -2,7 +2,9 @@
 
 The request is checked as the CLI checks its options (measured data against the study,
 stated noise, effect names, held-out settings, a backend with effects) before anything is
-stored: a bad request is 422 naming the field and leaves no row. The measured data are
+stored: a bad request is 422 naming the field and leaves no row. Its largest batch of runs
+(solver/discrepancy/budget.py) must fit the owner's queue quota: 422 when it is larger
+than the quota, 429 when the owner's queued runs leave too little of it. The measured data are
 the body's CSV text, or else the study's uploaded measurements (the latest, or the one
 named by ``measurement_id``).
 
