@@ -52,8 +52,11 @@ REPORT = "discrepancy.html"
 
 def options_from_request(request: dict[str, Any]) -> Options:
     """The workflow's options from a stored request (keys as the REST body's)."""
+    # a request stored before ``calibration`` existed was started with Brent's search: its
+    # replays must go on asking for the same runs
     return Options(effects=request.get("effects"), seeds=int(request.get("seeds", 2)),
-                   holdout=request.get("holdout"), noise=request.get("noise"))
+                   holdout=request.get("holdout"), noise=request.get("noise"),
+                   calibration=request.get("calibration", "brent"))
 
 
 def register(app: Celery, settings: Settings) -> None:

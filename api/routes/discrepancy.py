@@ -16,7 +16,7 @@ them by state while it goes on.
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Body, status
 from fastapi.responses import HTMLResponse
@@ -60,6 +60,10 @@ class DiscrepancyIn(BaseModel):
                                 description="settings held out")
     noise: dict[Label, float] | None = Field(default=None, max_length=64,
                                              description="stated measurement SD per response")
+    calibration: Literal["batched", "brent"] = Field(
+        default="batched", description="how step 3 searches the named effect's strength: "
+        "batched = a grid then its parabola's vertex (two batches of runs), brent = one run "
+        "batch per step of a bounded Brent search")
 
 
 class DiscrepancyOut(BaseModel):
@@ -115,7 +119,7 @@ def post_discrepancy(study_id: StudyId, who: PrincipalDep, session: SessionDep,
     text = _measured_text(session, study_id, body)
     measured = measured_from_text(text, study)
     options = Options(effects=body.effects, seeds=body.seeds, holdout=body.holdout,
-                      noise=body.noise)
+                      noise=body.noise, calibration=body.calibration)
     checked = plan(measured, effect_simulator(study), options)
     quotas.check_investigation(session, settings, who.owner,
                                largest(batches(study, measured, checked, options)))

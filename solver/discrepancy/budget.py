@@ -57,7 +57,11 @@ def batches(study: Study, measured: Measured, plan: Plan, options: Options) -> l
     grid = box_grid(study)
     out = [Batch("baseline", len(base), certain=True),
            Batch("signatures", len(signatures))]
-    out += [Batch("calibration", step) for _ in range(members * options.calibration_runs)]
+    if options.calibration == "brent":  # a batch a step
+        out += [Batch("calibration", step) for _ in range(members * options.calibration_runs)]
+    else:  # a grid, then its parabola's vertex, per member
+        rounds = [max(1, options.calibration_runs - 1), 1]
+        out += [Batch("calibration", n * step) for _ in range(members) for n in rounds]
     out.append(Batch("gap_after", len(set(points(held, {"_": 1.0}, seeds)))
                      if held.size else 0))
     explanations = len(plan.candidates) + pairs

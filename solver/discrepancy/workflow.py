@@ -11,11 +11,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
-from solver.discrepancy.calibrate import calibrate_strength
+from solver.discrepancy.calibrate import calibrate_strength, calibrate_strength_batched
 from solver.discrepancy.detect import detect, significant
 from solver.discrepancy.discriminate import discriminating_experiment
 from solver.discrepancy.gap import gap, rmse_ratio, standardised
@@ -51,6 +51,9 @@ class Options:
     noise: Mapping[str, float] | None = None  # stated measurement SD per response
     holdout_seed: int = 0
     calibration_runs: int = 8
+    # "batched": the calibration's simulations in two rounds (a grid, then the parabola's
+    # vertex); "brent": one simulation per step of a bounded Brent search
+    calibration: Literal["batched", "brent"] = "batched"
 
 
 def holdout_groups(n_settings: int, k: int | None, seed: int) -> tuple[list[int], list[int]]:
@@ -171,18 +174,26 @@ def investigate(study: Study, measured: Measured, sim: EffectSimulator,
     if naming.verdict == "named" and best is not None:
         effects = _effects(best)
 
-        def misfit(trial: dict[str, float]) -> float:
-            runs = counter.simulate(train_data.settings, trial, seeds)
+        def chi2(runs: Runs) -> float:
             ee, vv, _ = stack(response_residuals(train_data, runs, noise, scatter))
             return float(np.sum(ee ** 2 / vv))
 
         cals = []
         for c in best.members:  # one pass per member, the others held at their values
             def member_misfit(s: float, name: str = c.name) -> float:
-                return misfit({**effects, name: s})
+                return chi2(counter.simulate(train_data.settings, {**effects, name: s},
+                                             seeds))
 
-            cal = calibrate_strength(c, effects[c.name], member_misfit,
-                                     max_evals=options.calibration_runs)
+            def member_misfits(strengths: list[float], name: str = c.name) -> list[float]:
+                return [chi2(r) for r in counter.simulate_many(
+                    [(train_data.settings, {**effects, name: s}, seeds) for s in strengths])]
+
+            if options.calibration == "brent":
+                cal = calibrate_strength(c, effects[c.name], member_misfit,
+                                         max_evals=options.calibration_runs)
+            else:
+                cal = calibrate_strength_batched(c, effects[c.name], member_misfits,
+                                                 max_evals=options.calibration_runs)
             effects[c.name] = cal.strength
             cals.append(cal)
         doc["calibrated"] = {c.parameter: effects[c.name] for c in best.members}

@@ -734,6 +734,13 @@ export interface components {
         /** DiscrepancyIn */
         DiscrepancyIn: {
             /**
+             * Calibration
+             * @description how step 3 searches the named effect's strength: batched = a grid then its parabola's vertex (two batches of runs), brent = one run batch per step of a bounded Brent search
+             * @default batched
+             * @enum {string}
+             */
+            calibration: "batched" | "brent";
+            /**
              * Effects
              * @description candidates (default all)
              */

@@ -42,6 +42,7 @@ def _check(study: Study, sim: SyntheticBackend, text: str, options: Options) -> 
     assert sizes[0] == found[0].runs and found[0].step == "baseline" and found[0].certain
     assert max(sizes) <= largest(found).runs
     by_step = {b.step: b.runs for b in found}
+    by_step["calibration"] = max(b.runs for b in found if b.step == "calibration")
     if doc["significant"]:
         assert sizes[1] == by_step["signatures"]  # every candidate's trials at once
     if doc["verdict"] == "named":
@@ -63,10 +64,11 @@ def test_every_batch_fits_its_count(synthetic_study: Study, synthetic: Synthetic
     rng = np.random.default_rng(seed)
     text = trials_csv(synthetic_study, synthetic, random_settings(synthetic_study, 12, rng),
                       hidden, NOISE, 3, rng)
-    options = Options(effects=["straw_ground", "air_drag", "bond_strength"], seeds=2,
-                      holdout=4)
-    verdict = _check(synthetic_study, synthetic, text, options)
-    assert verdict == ("named" if hidden else "none")
+    for calibration in ("batched", "brent"):
+        options = Options(effects=["straw_ground", "air_drag", "bond_strength"], seeds=2,
+                          holdout=4, calibration=calibration)
+        verdict = _check(synthetic_study, synthetic, text, options)
+        assert verdict == ("named" if hidden else "none")
 
 
 def test_a_tie_fits_the_discriminating_count(synthetic_study: Study, tmp_path: Path) -> None:
@@ -94,11 +96,13 @@ def test_the_counts_follow_the_request(synthetic_study: Study,
         options = Options(**kw)
         found = batches(synthetic_study, measured, plan(measured, synthetic, options),
                         options)
-        return {b.step: b.runs for b in found}
+        return {b.step: b.runs for b in found}  # the last of a step's batches
 
     one = count(effects=["straw_ground"], seeds=1, holdout=3)
     assert one["baseline"] == 9 and one["signatures"] == 6 * 1 * 2  # two trial strengths
-    assert one["gap_after"] == 3 and one["calibration"] == 6
+    assert one["gap_after"] == 3 and one["calibration"] == 6  # the vertex: one strength
+    brent = count(effects=["straw_ground"], seeds=1, holdout=3, calibration="brent")
+    assert brent["calibration"] == 6  # every step one strength
     three = count(effects=["straw_ground", "air_drag"], seeds=3, holdout=3)
     assert three["baseline"] == 27 and three["signatures"] == 6 * 3 * (2 + 2)
     assert three["discriminating"] == 27 * 3 * (1 + 2 + 1)  # grid x seeds x (1 + 2 + pair)
