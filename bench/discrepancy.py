@@ -87,8 +87,8 @@ def _effect_size(truth: SyntheticBackend, x: Any, effects: dict[str, float], sca
     return float(np.sqrt(np.mean(z ** 2)))
 
 
-def run_trial(study: Study, sim: SyntheticBackend, t: dict[str, Any], seed: int
-              ) -> dict[str, Any]:
+def run_trial(study: Study, sim: SyntheticBackend, t: dict[str, Any], seed: int,
+              calibration: str = "batched") -> dict[str, Any]:
     rng = np.random.default_rng(seed)
     truth = with_effects(study, t["extra"]) if t["extra"] else sim
     n, reps = POINTS[t["points"]]
@@ -96,7 +96,8 @@ def run_trial(study: Study, sim: SyntheticBackend, t: dict[str, Any], seed: int
     noise = {r: t["scale"] * sd for r, sd in NOISE.items()}
     text = trials_csv(study, truth, x, t["effects"], noise, reps, rng)
     doc = investigate(study, measured_from_text(text, study), sim,
-                      Options(seeds=SEEDS, holdout=4 if n >= 10 else 1))
+                      Options(seeds=SEEDS, holdout=4 if n >= 10 else 1,
+                              calibration=calibration))  # type: ignore[arg-type]
     g = doc.get("gap_standardised") or {}
     return {**{k: t[k] for k in ("case", "scale", "points")}, "truth": sorted(t["effects"]),
             "size": _effect_size(truth, x, t["effects"], t["scale"], reps, SEEDS),
@@ -181,13 +182,16 @@ def main() -> None:
                     help="trials of each single effect per noise level and point count")
     ap.add_argument("--seed", type=int, default=20261221)
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "discrepancy.json")
+    ap.add_argument("--calibration", choices=("batched", "brent"), default="batched",
+                    help="step 3's search (solver/discrepancy/calibrate.py)")
     args = ap.parse_args()
     study = load_study(ROOT / "examples" / "synthetic_chopper_study.yaml")
     sim = SyntheticBackend.from_study(study)
     rng = np.random.default_rng(args.seed)
     truths = _truths(study, sim, args.per_cell, rng)
     t0 = time.perf_counter()
-    rows = [run_trial(study, sim, t, args.seed + i) for i, t in enumerate(truths)]
+    rows = [run_trial(study, sim, t, args.seed + i, args.calibration)
+            for i, t in enumerate(truths)]
     wall = time.perf_counter() - t0
     summary = summarise(rows)
     print(f"discrepancy workflow on the synthetic backend: {len(rows)} trials, {wall:.1f} s")

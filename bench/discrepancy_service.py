@@ -54,7 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--concurrency", type=int, default=2)
     ap.add_argument("--calibration", default="brent,batched",
                     help="calibration searches to compare, one investigation each on the "
-                    "same study and workers, in this order")
+                    "same study and workers, in this order (a name may repeat: "
+                    "brent,batched,batched,brent interleaves them)")
     ap.add_argument("--out", type=Path,
                     default=ROOT / "bench" / "results" / "discrepancy_service.json")
     args = ap.parse_args(argv)
@@ -81,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     client = TestClient(create_app(settings, migrate=False))
     procs = [_worker(env, 1, "analysis", tmp / "ana.log"),
              _worker(env, args.concurrency, "simulation", tmp / "sim.log")]
-    served: dict[str, tuple[dict[str, Any], float, list[dict[str, Any]]]] = {}
+    served: list[tuple[str, dict[str, Any], float, list[dict[str, Any]]]] = []
     try:
         sid = client.post("/studies", json=doc, headers=h).json()["id"]
         _wait_done(client, h, [sid], 600)
@@ -100,11 +101,11 @@ def main(argv: list[str] | None = None) -> int:
             assert got["state"] == "done", got["error"]
             runs = [x for x in client.get(f"/studies/{sid}/runs", headers=h).json()
                     if x["discrepancy_id"] == got["id"]]
-            served[method] = (got, wall, runs)
+            served.append((method, got, wall, runs))
     finally:
         _stop(procs)
     rows = []
-    for method, (got, wall, runs) in served.items():
+    for method, got, wall, runs in served:
         t0 = time.perf_counter()
         local = investigate(study, measured_from_text(text, study), sim,
                             Options(effects=effects, seeds=args.seeds, holdout=4,
@@ -129,9 +130,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'quantity':<28} " + " ".join(f"{r['calibration']:>24}" for r in rows))
     for k in rows[0]:
         print(f"{k:<28} " + " ".join(f"{_short(r[k]):>24}" for r in rows))
-    if len(rows) > 1:
-        print(f"{'wall ratio (last / first)':<28} "
-              f"{rows[-1]['service_wall_s'] / rows[0]['service_wall_s']:.3f}")
+    walls: dict[str, list[float]] = {}
+    for r in rows:
+        walls.setdefault(str(r["calibration"]), []).append(float(r["service_wall_s"]))
+    if len(walls) > 1:
+        first, *rest = walls
+        for other in rest:
+            print(f"wall, mean {other} / mean {first}: "
+                  f"{np.mean(walls[other]) / np.mean(walls[first]):.3f}")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"bench": "discrepancy_service", "machine":
                                     platform.node(), "loadavg": os.getloadavg(),

@@ -180,9 +180,11 @@ def waiting_before(session: Session, queued_before: datetime, running_before: da
 
 
 def wake_settled(session: Session) -> int:
-    """Waiting investigations none of whose runs is open any more go to ``queued`` (a
-    guard: the run that settles the last one does this in its own transaction, so only a
-    run closed by some path that forgot it leaves one waiting); how many."""
+    """Waiting investigations none of whose runs is open any more go to ``queued``; how
+    many. Two kinds: one whose next batch waits for the owner's queue quota (nothing was
+    queued: woken at every sweep, its replay tries again), and, as a guard, one whose
+    runs were closed by some path that forgot to queue it (the run that settles the last
+    one does that in its own transaction)."""
     open_runs = (select(Run.id).where(Run.discrepancy_id == Discrepancy.id,
                                       Run.state.not_in([s.value for s in TERMINAL]))
                  .exists())
