@@ -2,7 +2,9 @@
 
 The request is checked as the CLI checks its options (measured data against the study,
 stated noise, effect names, held-out settings, a backend with effects) before anything is
-stored: a bad request is 422 naming the field and leaves no row. The measured data are
+stored: a bad request is 422 naming the field and leaves no row. Its largest batch of runs
+(solver/discrepancy/budget.py) must fit the owner's queue quota: 422 when it is larger
+than the quota, 429 when the owner's queued runs leave too little of it. The measured data are
 the body's CSV text, or else the study's uploaded measurements (the latest, or the one
 named by ``measurement_id``).
 
@@ -14,7 +16,7 @@ them by state while it goes on.
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Body, status
 from fastapi.responses import HTMLResponse
@@ -22,11 +24,13 @@ from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from api import quotas
 from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
 from api.params import MAX_ID, StudyId
 from api.routing import AuthFirstRoute
 from solver.discrepancy import Options, measured_from_text
+from solver.discrepancy.budget import batches, largest
 from solver.discrepancy.simulators import effect_simulator
 from solver.discrepancy.workflow import plan
 from solver.errors import InputError
@@ -56,6 +60,10 @@ class DiscrepancyIn(BaseModel):
                                 description="settings held out")
     noise: dict[Label, float] | None = Field(default=None, max_length=64,
                                              description="stated measurement SD per response")
+    calibration: Literal["batched", "brent"] = Field(
+        default="batched", description="how step 3 searches the named effect's strength: "
+        "batched = a grid then its parabola's vertex (two batches of runs), brent = one run "
+        "batch per step of a bounded Brent search")
 
 
 class DiscrepancyOut(BaseModel):
@@ -66,6 +74,9 @@ class DiscrepancyOut(BaseModel):
     finished_at: datetime | None
     result: dict[str, Any] | None = Field(description="the demdoe.discrepancy/1 document")
     error: dict[str, Any] | None
+    wait_reason: str | None = Field(
+        default=None, description="why it waits with none of its runs queued: its next "
+        "batch would pass the owner's queue quota (it is tried again as runs start)")
     runs: dict[str, int] = Field(
         default_factory=dict, description="the investigation's runs (runs of the study with "
         "its discrepancy_id) by state; state 'waiting' while they are simulated")
@@ -79,7 +90,7 @@ class DiscrepancyOut(BaseModel):
                 .group_by(Run.state)).all()}
         return cls(id=row.id, state=row.state, created_at=row.created_at,
                    started_at=row.started_at, finished_at=row.finished_at, result=row.result,
-                   error=row.error, runs=counts)
+                   error=row.error, wait_reason=row.wait_reason, runs=counts)
 
 
 def _measured_text(session: SessionDep, study_id: int, body: DiscrepancyIn) -> str:
@@ -108,8 +119,10 @@ def post_discrepancy(study_id: StudyId, who: PrincipalDep, session: SessionDep,
     text = _measured_text(session, study_id, body)
     measured = measured_from_text(text, study)
     options = Options(effects=body.effects, seeds=body.seeds, holdout=body.holdout,
-                      noise=body.noise)
-    plan(measured, effect_simulator(study), options)
+                      noise=body.noise, calibration=body.calibration)
+    checked = plan(measured, effect_simulator(study), options)
+    quotas.check_investigation(session, settings, who.owner,
+                               largest(batches(study, measured, checked, options)))
     request = {"measured": text, **body.model_dump(exclude={"measured", "measurement_id"})}
     item = discrepancies.create(session, study_id, request)
     session.commit()  # a worker must find the row its message names

@@ -734,6 +734,13 @@ export interface components {
         /** DiscrepancyIn */
         DiscrepancyIn: {
             /**
+             * Calibration
+             * @description how step 3 searches the named effect's strength: batched = a grid then its parabola's vertex (two batches of runs), brent = one run batch per step of a bounded Brent search
+             * @default batched
+             * @enum {string}
+             */
+            calibration: "batched" | "brent";
+            /**
              * Effects
              * @description candidates (default all)
              */
@@ -800,6 +807,11 @@ export interface components {
             started_at: string | null;
             /** State */
             state: string;
+            /**
+             * Wait Reason
+             * @description why it waits with none of its runs queued: its next batch would pass the owner's queue quota (it is tried again as runs start)
+             */
+            wait_reason?: string | null;
         };
         /** Error */
         Error: {
