@@ -32,18 +32,22 @@ import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from solver.dem.model.deck import DUMP_FILE  # noqa: E402
 from solver.dem.model.fidelity import PRESETS  # noqa: E402
 from solver.dem.model.plan import RunPlan, plan_run  # noqa: E402
 from solver.dem.model.prepare import prepare_run  # noqa: E402
 from solver.dem.model.spec import RunSpec, parse_spec  # noqa: E402
+from solver.dem.post.readers import read_dump  # noqa: E402
 from solver.dem.runner import run_liggghts  # noqa: E402
 from solver.dem.simulate import simulate  # noqa: E402
 from solver.errors import SimulationError  # noqa: E402
@@ -330,9 +334,12 @@ def cost(work: Path) -> dict[str, Any]:
 
 STUDY_POINT = {"rotor_speed_rpm": 2000.0, "forward_speed_m_s": 1.0, "clearance_cm": 10.0}
 TODAY: dict[str, dict[str, Any]] = {
-    "smoke": {"feed_insertion": "parked", "neighbor_bin_m": None, "neighbor_skin_m": 0.012},
-    "bench": {"feed_insertion": "parked", "neighbor_bin_m": None, "neighbor_skin_m": 0.012},
-    "study": {"feed_insertion": "parked", "neighbor_bin_m": 0.005, "neighbor_skin_m": 0.0015},
+    "smoke": {"feed_insertion": "parked", "neighbor_bin_m": None, "neighbor_skin_m": 0.012,
+              "discharged_straw": "kept"},
+    "bench": {"feed_insertion": "parked", "neighbor_bin_m": None, "neighbor_skin_m": 0.012,
+              "discharged_straw": "kept"},
+    "study": {"feed_insertion": "parked", "neighbor_bin_m": 0.005, "neighbor_skin_m": 0.0015,
+              "discharged_straw": "kept"},
 }
 """Each preset's settings before issue 26 (every stem parked in the first data file)."""
 BINS: dict[str, dict[str, Any]] = {
@@ -341,8 +348,10 @@ BINS: dict[str, dict[str, Any]] = {
 }
 """The bin lever per preset (issue 26: 25-30 mm bins 1.35-1.45x at smoke and bench; 10 mm
 bins with a 3 mm skin 1.37x on a study slice)."""
-LEVERS = ("today", "staged", "staged+bins")
+LEVERS = ("today", "staged", "staged+bins", "staged+bins+removal")
 """Today's deck, then each lever on top of the previous one."""
+REMOVED = {"discharged_straw": "removed"}
+"""The removal lever: landed straw a chain length behind the outlet plane leaves the run."""
 
 
 def lever_settings(name: str, fidelity: str) -> dict[str, Any]:
@@ -351,7 +360,9 @@ def lever_settings(name: str, fidelity: str) -> dict[str, Any]:
         return {}
     today = TODAY[fidelity]
     staged = {**today, "feed_insertion": "staged"}
-    return {"today": today, "staged": staged, "staged+bins": {**staged, **BINS[fidelity]}}[name]
+    binned = {**staged, **BINS[fidelity]}
+    return {"today": today, "staged": staged, "staged+bins": binned,
+            "removal": {**today, **REMOVED}, "staged+bins+removal": {**binned, **REMOVED}}[name]
 
 
 _LOOP_RE = re.compile(r"^Loop time of ([-+\d.eE]+) on (\d+) procs for (\d+) steps with (\d+) "
@@ -428,6 +439,9 @@ def _predict(rows: dict[str, dict[str, Any]], steps: int) -> float | None:
         dn = today["window_mean_spheres"] - staged["window_mean_spheres"]
         c = (today["s_per_step"] - staged["s_per_step"]) / dn if dn > 0 else None
     for r in rows.values():
+        if r["resident_particle_steps"] is None:
+            r["predicted_core_hours"] = None
+            continue
         if c is None:
             seconds = steps * r["s_per_step"]
             r["model"] = {"s_per_step": r["s_per_step"]}
@@ -439,10 +453,25 @@ def _predict(rows: dict[str, dict[str, Any]], steps: int) -> float | None:
     return c
 
 
-def study_cost(work: Path, windows: dict[str, int], reuse: bool = False) -> dict[str, Any]:
+def _resident(prep: Any, lever: dict[str, Any], active_ps: float,
+              survival: list[dict[str, list[float]]] | None) -> float | None:
+    """Sphere-steps the lever's deck holds over the whole point: every sphere from step 0
+    when parked, released straw when staged, and with removal as the bench-measured
+    residence curves say (None without them: a truncated window sees no straw leave)."""
+    if lever["feed_insertion"] == "parked":
+        return float(prep.feed.straw_count * prep.plan.chain.sphere_count * prep.plan.steps)
+    if lever.get("discharged_straw") == "removed":
+        return resident_with_removal(prep, survival) if survival else None
+    return active_ps
+
+
+def study_cost(work: Path, windows: dict[str, int], reuse: bool = False,
+               survival: list[dict[str, list[float]]] | None = None) -> dict[str, Any]:
     """The study preset at full width on one core, each lever's deck run for its first
     ``windows[lever]`` steps, side by side in this one process (one after the other).
-    ``reuse``: take a window's log from an earlier run in ``work`` instead of running it."""
+    ``reuse``: take a window's log from an earlier run in ``work`` instead of running it.
+    ``survival``: residence curves of removal-lever runs (``--levers`` JSON), for the
+    removal lever's resident particle-steps (its window alone cannot show them)."""
     spec = parse_spec({**STUDY_POINT, "fidelity": "study", "cores": 1, "dumps": "none"})
     base = plan_run(spec)
     out: dict[str, Any] = {"point": STUDY_POINT, "steps_full": base.steps,
@@ -477,8 +506,7 @@ def study_cost(work: Path, windows: dict[str, int], reuse: bool = False) -> dict
                "window_particle_steps": window_ps,
                "particle_steps_per_s": window_ps / loop if loop > 0 else None,
                "active_particle_steps": active_ps,
-               "resident_particle_steps": (float(total * plan.steps)
-                                           if lever["feed_insertion"] == "parked" else active_ps),
+               "resident_particle_steps": _resident(prep, lever, active_ps, survival),
                "tasks_s": timing["tasks_s"],
                "fixes_s": dict(sorted(timing["fixes_s"].items(), key=lambda kv: -kv[1])[:8]),
                "segments": segs}
@@ -487,15 +515,76 @@ def study_cost(work: Path, windows: dict[str, int], reuse: bool = False) -> dict
         print(f"study-cost {name}: {json.dumps({k: row[k] for k in shown})}", flush=True)
     out["s_per_sphere_step"] = _predict(out["levers"], base.steps)
     today = out["levers"].get("today")
-    if today:
+    if today and today["predicted_core_hours"]:
         for row in out["levers"].values():
-            row["factor_vs_today"] = today["predicted_core_hours"] / row["predicted_core_hours"]
+            if row["predicted_core_hours"]:
+                row["factor_vs_today"] = (today["predicted_core_hours"]
+                                          / row["predicted_core_hours"])
     return out
 
 
 RESPONSE_KEYS = ("chopping_rate_pct", "throwing_cv_pct", "torque_mean_nm", "torque_peak_nm",
                  "power_mean_w", "power_peak_w", "bonds_broken", "straws_entered",
-                 "straw_mass_in_kg", "strikes_per_straw", "residence_time_mean_s")
+                 "straw_mass_in_kg", "straw_mass_discharged_kg", "fragments",
+                 "strikes_per_straw", "residence_time_mean_s", "bonds_cut_by_removal",
+                 "bonds_broken_in_removal_region")
+
+
+def _arrival_s(prep: Any) -> NDArray[np.float64]:
+    """When each stem's foremost sphere reaches the front lip, carried by the field from its
+    release pose (what the machine's own part of a straw's stay starts from)."""
+    lip = float(prep.geometry.summary["front_lip_x_m"])
+    first_x = np.array([p[:, 0].min() for p in prep.feed.release_positions])
+    wait = np.maximum(first_x - lip, 0.0) / prep.feed.field_speed_m_s
+    return np.asarray(prep.feed.release_time_s + wait)
+
+
+def residence_survival(prep: Any, frames: list[Any], step_s: float) -> dict[str, list[float]]:
+    """What share of a straw's spheres is still in the run tau seconds after it reached the
+    front lip (:func:`_arrival_s`), averaged over the straws seen at that tau (a life table:
+    a straw that arrived late is seen only as far as the run's end). The removal lever's
+    residence, to carry to a longer run of the same machine."""
+    n = prep.plan.chain.sphere_count
+    arrive = _arrival_s(prep)
+    straws = arrive.size
+    bins = int(np.ceil(prep.plan.simulated_time_s / step_s)) + 1
+    share = np.zeros(bins)
+    seen = np.zeros(bins)
+    for f in frames:
+        t = f.step * prep.plan.time_step_s
+        count = np.bincount(f.mol, minlength=straws + 1)[1:straws + 1] / n
+        tau = t - arrive
+        ok = tau >= 0.0
+        k = np.floor(tau[ok] / step_s).astype(int)
+        np.add.at(share, k, count[ok])
+        np.add.at(seen, k, 1.0)
+    keep = seen > 0
+    return {"tau_s": (np.flatnonzero(keep) * step_s).tolist(),
+            "surviving": (share[keep] / seen[keep]).tolist()}
+
+
+def resident_with_removal(prep: Any, survival: list[dict[str, list[float]]]) -> float:
+    """Resident sphere-steps of ``prep``'s point when each straw stays whole until it reaches
+    the lip and then as the mean of ``survival`` (curves of :func:`residence_survival`,
+    seed by seed) says; beyond the longest tau seen, as at its end (no later removal: an
+    upper bound on the cost)."""
+    step = min(c["tau_s"][1] - c["tau_s"][0] for c in survival if len(c["tau_s"]) > 1)
+    length = max(len(c["tau_s"]) for c in survival)
+    grid = np.arange(length) * step
+    curves = [np.interp(grid, c["tau_s"], c["surviving"]) for c in survival]
+    mean = np.mean(curves, axis=0)
+    n = prep.plan.chain.sphere_count
+    end = prep.plan.simulated_time_s
+    total = 0.0
+    for t_s, t_a in zip(prep.feed.release_time_s, _arrival_s(prep), strict=True):
+        waited = min(t_a, end) - t_s
+        span = max(end - t_a, 0.0)
+        k = int(span // step)
+        inside = float(mean[:min(k, length)].sum() * step)
+        if k > length:
+            inside += float(mean[-1]) * (span - length * step)
+        total += waited + inside
+    return n * total / prep.plan.time_step_s
 
 
 def _lever_run(args: tuple[str, dict[str, Any], str]) -> dict[str, Any]:
@@ -503,8 +592,11 @@ def _lever_run(args: tuple[str, dict[str, Any], str]) -> dict[str, Any]:
     name, data, out = args
     from solver.dem.post.analyse import analyse
 
+    base, _, factor = name.partition("@dt")
     spec = parse_spec(data)
-    plan = with_fidelity(plan_run(spec), **lever_settings(name, spec.fidelity))
+    if factor:  # the time-step lever: the chosen step times the factor (refused above critical)
+        spec = parse_spec({**data, "time_step_s": float(factor) * plan_run(spec).time_step_s})
+    plan = with_fidelity(plan_run(spec), **lever_settings(base, spec.fidelity))
     t0 = time.monotonic()
     row: dict[str, Any] = {"lever": name, "seed": spec.seed}
     try:
@@ -513,6 +605,13 @@ def _lever_run(args: tuple[str, dict[str, Any], str]) -> dict[str, Any]:
         r = analyse(prep)
         row.update({k: r.get(k) for k in RESPONSE_KEYS}, status="completed",
                    liggghts_s=outcome.wall_time_s)
+        frames = read_dump(Path(out) / DUMP_FILE)
+        # released straw still in the run (the dumps hold the active group only)
+        row["released_in_run_particle_steps"] = float(sum(
+            (b.step - a.step) * a.ids.size for a, b in pairwise(frames)))
+        if plan.fidelity.discharged_straw == "removed":
+            row["residence_survival"] = residence_survival(
+                prep, frames, plan.fidelity.dump_interval_s)
     except SimulationError as err:
         row.update(status="failed", reason=err.message)
     row["wall_s"] = time.monotonic() - t0
@@ -522,15 +621,16 @@ def _lever_run(args: tuple[str, dict[str, Any], str]) -> dict[str, Any]:
 
 
 def lever_responses(work: Path, levers: list[str], fidelity: str, seeds: int,
-                    first_seed: int, jobs: int) -> dict[str, Any]:
-    """Each lever's deck against today's on the same seeds (the same field), at the sweep's
-    centre point: per response the mean and seed-to-seed SD per lever, and the mean of the
-    paired differences (same seed) with its standard error. A lever keeps the physics if
-    no response moves beyond twice that error."""
+                    first_seed: int, jobs: int, baseline: str = "today") -> dict[str, Any]:
+    """Each lever's deck against ``baseline``'s (today's unless told) on the same seeds (the
+    same field), at the sweep's centre point: per response the mean and seed-to-seed SD per
+    lever, and the mean of the paired differences (same seed) with its standard error. A
+    lever keeps the physics if no response moves beyond twice that error. A lever
+    ``NAME@dtF`` is lever NAME with the chosen time step times F."""
     tasks = [(name, {**{k: v for k, v in CENTRE.items()}, "fidelity": fidelity,
                      "dumps": "none", "seed": seed},
               str(work / f"lever-{name}-{fidelity}-s{seed}"))
-             for seed in range(first_seed, first_seed + seeds) for name in ["today", *levers]]
+             for seed in range(first_seed, first_seed + seeds) for name in [baseline, *levers]]
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         rows = list(pool.map(_lever_run, tasks))
     done = [r for r in rows if r["status"] == "completed"]
@@ -538,7 +638,8 @@ def lever_responses(work: Path, levers: list[str], fidelity: str, seeds: int,
     for name in levers:
         for key in RESPONSE_KEYS:
             pairs = [(a[key], b[key]) for a in done for b in done
-                     if a["lever"] == "today" and b["lever"] == name and a["seed"] == b["seed"]
+                     if a["lever"] == baseline and b["lever"] == name
+                     and a["seed"] == b["seed"]
                      and a.get(key) is not None and b.get(key) is not None]
             if len(pairs) < 2:
                 continue
@@ -550,7 +651,7 @@ def lever_responses(work: Path, levers: list[str], fidelity: str, seeds: int,
                 "lever_mean": float(x[:, 1].mean()), "lever_sd": float(x[:, 1].std(ddof=1)),
                 "paired_diff": float(d.mean()), "paired_diff_se": se, "pairs": len(d),
                 "beyond_scatter": bool(abs(d.mean()) > 2.0 * se) if se > 0 else None}
-    return {"fidelity": fidelity, "rows": rows, "summary": summary}
+    return {"fidelity": fidelity, "baseline": baseline, "rows": rows, "summary": summary}
 
 
 def _study_cost_table(doc: dict[str, Any]) -> str:
@@ -608,12 +709,21 @@ def main() -> int:
     ap.add_argument("--window", type=int, action="append", default=[], metavar="STEPS",
                     help="steps of the study-cost window, one per lever in order (default "
                          "3000 for today, 30000 for the others)")
+    ap.add_argument("--residence", type=Path, default=None,
+                    help="--study-cost: a JSON of --levers runs with removal (e.g. "
+                         "staged+bins+removal at bench): their residence curves give the "
+                         "removal lever's resident particle-steps for the study point")
     ap.add_argument("--reuse", action="store_true",
                     help="--study-cost: a window whose log is in --work is not run again")
     ap.add_argument("--levers", nargs="*", default=None,
-                    help="run today's deck and these levers' (staged, staged+bins, preset; "
-                         "default the first two) on --seeds seeds at the centre point "
-                         "(--fidelity) and compare the responses seed by seed")
+                    help="run today's deck (or --baseline) and these levers' (staged, "
+                         "staged+bins, removal, staged+bins+removal, preset; NAME@dtF: NAME "
+                         "with the time step x F; default the first two) on --seeds seeds "
+                         "at the centre point (--fidelity) and compare the responses seed "
+                         "by seed")
+    ap.add_argument("--baseline", default="today",
+                    help="--levers: the deck the levers are compared with, seed by seed "
+                         "(default today's)")
     ap.add_argument("--work", type=Path)
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "dem.json")
     args = ap.parse_args()
@@ -623,13 +733,18 @@ def main() -> int:
     if args.study_cost:
         defaults = [3000] + [30000] * (len(LEVERS) - 1)
         sizes = args.window + defaults[len(args.window):]
+        survival = None
+        if args.residence is not None:
+            rows = json.loads(args.residence.read_text())["levers"]["rows"]
+            survival = [r["residence_survival"] for r in rows if r.get("residence_survival")]
         doc["study_cost"] = study_cost(work, dict(zip(LEVERS, sizes, strict=True)),
-                                       reuse=args.reuse)
+                                       reuse=args.reuse, survival=survival)
         print(_study_cost_table(doc["study_cost"]))
     if args.levers is not None:
         doc["levers"] = lever_responses(work, args.levers or ["staged", "staged+bins"],
                                         args.fidelity,
-                                        args.seeds, args.first_seed, args.jobs)
+                                        args.seeds, args.first_seed, args.jobs,
+                                        baseline=args.baseline)
         for name, t in doc["levers"]["summary"].items():
             print(f"{name}: " + json.dumps(t))
     if not lever_mode and (args.sweep or args.collect or not args.cost):

@@ -204,7 +204,8 @@ def test_unchopped_places_sort_the_long_pieces_by_where_they_end() -> None:
     reach = Reach(axis_z_m=0.3, pin_radius_m=0.12, tip_radius_m=0.25, ground_reach_z_m=0.05,
                   outlet_x_m=-0.33, lip_x_m=0.35)
     # five pieces of two spheres each: on the ground under the rotor, up in the chamber,
-    # behind the outlet, ahead of the lip, and one lost (ids 9-10 not in the frame)
+    # behind the outlet, ahead of the lip, and one taken out of the run (ids 9-10 not in
+    # the frame), which discharged_straw: removed does only behind the machine: thrown
     pos = np.array([[0.0, 0, 0.01], [0.1, 0, 0.02], [0.0, 0, 0.2], [0.1, 0, 0.3],
                     [-0.5, 0, 0.0], [-0.4, 0, 0.0], [0.5, 0, 0.0], [0.6, 0, 0.0]])
     frame = Frame(step=0, ids=np.arange(1, 9), mol=np.ones(8, dtype=np.int64), pos=pos,
@@ -212,8 +213,8 @@ def test_unchopped_places_sort_the_long_pieces_by_where_they_end() -> None:
     pieces = [(np.array([1, 2]), 4.0), (np.array([3, 4]), 3.0), (np.array([5, 6]), 2.0),
               (np.array([7, 8]), 1.0), (np.array([9, 10]), 5.0)]
     got = unchopped_places(frame, pieces, reach)
-    assert got == pytest.approx({"under_rotor": 40.0, "in_chamber": 30.0, "thrown": 20.0,
-                                 "ahead": 10.0})
+    assert got == pytest.approx({"under_rotor": 400 / 15, "in_chamber": 300 / 15,
+                                 "thrown": 700 / 15, "ahead": 100 / 15})
     # a piece straddling the tips' lowest pass counts by its centre (z 0.04: on the ground)
     frame2 = Frame(step=0, ids=np.array([1, 2]), mol=np.ones(2, dtype=np.int64),
                    pos=np.array([[0.0, 0, 0.01], [0.0, 0, 0.07]]), vel=np.zeros((2, 3)))

@@ -16,7 +16,7 @@ from solver.dem.deckfmt import bond_coeff, g
 from solver.dem.geometry import GeometryFiles
 from solver.dem.geometry.layout import Layout
 from solver.dem.model.datafile import SimulationBox, atom_id, batch_file, first_parked
-from solver.dem.model.feed import FeedPlan
+from solver.dem.model.feed import Batch, FeedPlan
 from solver.dem.model.plan import RunPlan
 from solver.dem.parallel import decompose
 
@@ -245,6 +245,44 @@ def regroup_roots() -> list[str]:
             "group roots subtract rootcand freed", "fix anchor roots freeze"]
 
 
+REMOVAL_REGION = "gone"
+
+
+def removal_bounds(plan: RunPlan, outlet_x_m: float) -> tuple[float, float]:
+    """(x, z): a sphere below both is taken out of the run (``discharged_straw: removed``).
+
+    x is the outlet plane less one chain length and one contact radius, so every piece
+    with a sphere there lies wholly behind the outlet plane: its centre has crossed it (R2
+    has its discharge), whatever its shape. z is the height within which straw counts as
+    landed (the geometry's ``landing_layer_m``): a thrown piece stays in the run until it
+    has come down, so the breaks of its landing are in the events file as with the straw
+    kept; straw fallen past the ground's end (below it) is taken out too."""
+    x = outlet_x_m - plan.chain.length - plan.chain.contact_radius
+    return x, plan.geometry.landing_layer_m
+
+
+def removal_steps(plan: RunPlan) -> list[int]:
+    """The steps at which landed straw behind the machine is deleted: dump steps (the dump
+    at that step has been written when the ``run`` before the deletion ends, so every
+    deleted sphere is in a frame first), about one release interval apart. Empty unless
+    ``discharged_straw: removed``."""
+    if plan.fidelity.discharged_straw != "removed":
+        return []
+    dump_every = plan.steps_for(plan.fidelity.dump_interval_s)
+    every = dump_every * max(1, round(plan.fidelity.release_interval_s
+                                      / plan.fidelity.dump_interval_s))
+    return list(range(every, plan.steps, every))
+
+
+def removal(plan: RunPlan, inputs: DeckInputs) -> list[str]:
+    """The region whose spheres :func:`removal_steps` delete (none when straw is kept)."""
+    if plan.fidelity.discharged_straw != "removed":
+        return []  # kept: the deck as before the lever
+    x, z = removal_bounds(plan, inputs.geometry.outlet.plane_x_m)
+    return ["# discharged straw: deleted once landed a chain length behind the outlet plane",
+            f"region {REMOVAL_REGION} block INF {g(x)} INF INF INF {g(z)} units box"]
+
+
 def _rooted(plan: RunPlan) -> bool:
     return plan.spec.feed.rooted and plan.spec.feed.mode == "standing"
 
@@ -283,17 +321,27 @@ def _output(plan: RunPlan, inputs: DeckInputs) -> list[str]:
 
 
 def _release(plan: RunPlan, feed: FeedPlan, inputs: DeckInputs) -> list[str]:
-    """The release loop: one block per batch, then the rest of the run."""
+    """The release loop: one block per batch, a deletion of landed straw behind the machine
+    at each of :func:`removal_steps` (none unless it is removed), then the rest of the
+    run."""
     v = plan.spec.forward_speed_m_s
     rooted = _rooted(plan)
     staged = plan.fidelity.feed_insertion == "staged"
     lines = ["# release loop: " + ("read the batch in at its release pose" if staged
                                    else "park -> inlet") + ", field velocity, integrate"]
     done = 0
-    for batch in feed.batches:
-        if batch.step > done:
-            lines.append(f"run {batch.step - done} pre yes post no")
-            done = batch.step
+    # deletions and releases in step order; at one step the deletion first
+    events: list[tuple[int, int, Batch | None]] = sorted(
+        [(s, 0, None) for s in removal_steps(plan)]
+        + [(b.step, 1, b) for b in feed.batches], key=lambda e: (e[0], e[1]))
+    for step, _, event in events:
+        if step > done:
+            lines.append(f"run {step - done} pre yes post no")
+            done = step
+        if event is None:
+            lines.append(f"delete_atoms region {REMOVAL_REGION}")
+            continue
+        batch = event
         ids = batch.straw_ids
         mol = f"{ids.start}:{ids.stop - 1}" if batch.count > 1 else f"{ids.start}"
         lines.append(f"# batch {batch.index}: stems {mol} at t = {g(batch.time_s)} s")
@@ -342,10 +390,11 @@ def render_deck(plan: RunPlan, feed: FeedPlan, inputs: DeckInputs) -> str:
     sections = [
         *_machine(plan, inputs),
         rooting(plan, inputs),
+        removal(plan, inputs),
         _output(plan, inputs),
         _release(plan, feed, inputs),
     ]
-    return "\n".join("\n".join(s) for s in sections) + "\n"
+    return "\n".join("\n".join(s) for s in sections if s) + "\n"
 
 
 def render_probe_deck(plan: RunPlan, inputs: DeckInputs, body: list[str]) -> str:

@@ -68,6 +68,18 @@ class Fidelity(BaseModel):
         "(docs/device-record.md, \"Parked straw\"). Why parked is still the default: at "
         "smoke over 4 seeds staged moved R2 (throwing CV) 49.7 -> 60.1 %, beyond twice its "
         "paired error, not yet explained; staged is opt-in until it is")
+    discharged_straw: Literal["kept", "removed"] = Field(
+        default="kept", description="what becomes of straw once the machine is done with it: "
+        "kept = every sphere stays in the run to the end; removed = a sphere lying on the "
+        "ground (or fallen below it) more than a chain length behind the outlet plane is "
+        "deleted from the run at a dump step, right after the dump has recorded it (the "
+        "deck's `delete_atoms region gone`, solver/dem/model/deck.py). Why: over a point "
+        "the run holds about half its straw, and each sphere in it costs about 0.4 us a "
+        "step however far behind the machine it lies (docs/device-record.md, \"A study "
+        "point's cost\"). The responses are read the same way: a piece that far behind "
+        "has crossed the outlet (R2) and landed (its landing breaks are in, R1); a bond "
+        "the deletion cuts is not a break (post-processing drops the bond style's "
+        "partner_missing events)")
     cores: int = Field(default=1, ge=1, description="MPI ranks of a run unless its spec "
                        "says (cores)")
     inlet: dict[str, float] = Field(

@@ -18,6 +18,7 @@ from solver.dem.model.deck import (
     ENERGY_FILE,
     FINAL_DUMP,
     TORQUE_FILE,
+    removal_bounds,
 )
 from solver.dem.model.prepare import PreparedRun
 from solver.dem.post.discharge import Discharge, track
@@ -34,6 +35,7 @@ from solver.dem.post.responses import (
     straw_responses,
 )
 from solver.dem.post.zones import Reach, time_shares, unchopped_places
+from solver.errors import SimulationError
 
 
 def read_series(run_dir: Path) -> Series:
@@ -53,6 +55,27 @@ def _stubble(prep: PreparedRun, frags: list[Fragment]) -> set[int]:
         return set()
     reach = prep.plan.geometry.tip_ground_gap_m + 2.0 * prep.plan.chain.spacing
     return {j for j, f in enumerate(frags) if f.first == 0 and f.length_m <= reach}
+
+
+PARTNER_REMOVED = "partner_missing"
+"""The bond style's mode for a bond whose partner is not in the run any more."""
+
+
+def _check_removed(frags: list[Fragment], disc: Discharge, final: Frame,
+                   spheres_per_straw: int, excluded: set[int]) -> None:
+    """Every piece of entered straw no longer whole in the final frame must have been seen
+    leaving first (the deck deletes only landed straw a chain length behind the outlet
+    plane, at dump steps): else the throwing response would have lost its mass."""
+    ids = final.ids
+    for j, f in enumerate(frags):
+        if j in excluded or f.straw not in disc.entry_time_s or disc.exit_time_s[j] is not None:
+            continue
+        atoms = f.atom_ids(spheres_per_straw)
+        if np.isin(atoms, ids).all():
+            continue
+        raise SimulationError(f"straw {f.straw} (spheres {f.first}..{f.first + f.spheres - 1}) "
+                              "left the run before a dump saw it leave the machine",
+                              field="post.discharge", retryable=False)
 
 
 def _how_broken(prep: PreparedRun, breaks: list[BondBreak], frags: list[Fragment],
@@ -98,7 +121,10 @@ def analyse(prep: PreparedRun) -> dict[str, Any]:
     plan = prep.plan
     n = plan.chain.sphere_count
     straws = prep.feed.straw_count
-    breaks = read_breaks(run_dir / BREAKS_FILE)
+    events = read_breaks(run_dir / BREAKS_FILE)
+    # a bond whose partner the deck deleted (discharged_straw: removed) was not broken:
+    # the piece was taken out whole, as it was
+    breaks = [b for b in events if b.mode != PARTNER_REMOVED]
     links = broken_links(((b.tag1, b.tag2) for b in breaks), n, straws)
     frags = fragments(straws, n, plan.chain.spacing, plan.chain.sphere_mass, links)
     excluded = _stubble(prep, frags)
@@ -107,6 +133,7 @@ def analyse(prep: PreparedRun) -> dict[str, Any]:
     summary = prep.geometry.summary
     disc = track(frames, frags, n, plan.time_step_s, float(summary["front_lip_x_m"]),
                  prep.geometry.outlet.plane_x_m, width, excluded)
+    _check_removed(frags, disc, frames[-1], n, excluded)
     series = read_series(run_dir)
     end = plan.simulated_time_s
     feed_mass_rate = plan.feed_rate_stems_s * plan.chain.mass
@@ -126,6 +153,12 @@ def analyse(prep: PreparedRun) -> dict[str, Any]:
     first_entry = min(disc.entry_time_s.values()) if disc.entry_time_s else None
     out.update(drive_responses(series, first_entry))
     out["bonds_broken"] = len(breaks)
+    out["bonds_cut_by_removal"] = len(events) - len(breaks)
+    gone_x, gone_z = removal_bounds(plan, prep.geometry.outlet.plane_x_m)
+    # breaks where the removal would take the straw out (those of straw removed later
+    # than they happened are in any deck): with the straw kept, what removal could miss
+    out["bonds_broken_in_removal_region"] = sum(1 for b in breaks if b.x_m < gone_x
+                                                and b.z_m < gone_z)
     # the straws R1 was taken over (straw_responses decides the basis)
     basis = sampled if out["chopping_rate_basis"] == "sampled_area" else set(disc.entry_time_s)
     out.update(_how_broken(prep, breaks, frags, frames, basis, excluded))

@@ -89,7 +89,8 @@ def track(frames: list[Frame], frags: list[Fragment], spheres_per_straw: int,
                                   _sums(lab, y, n_frag) / safe, width)
             exit_t[leaving] = times[k]
             exit_y[leaving] = ys[leaving]
-        gone = present & ~np.isnan(exit_t)
+        # once out, out: a piece taken out of the run behind the machine stays discharged
+        gone = ~np.isnan(exit_t)
         entered = np.isin(straw_of, np.fromiter(entry, dtype=np.int64, count=len(entry)))
         inside = present & np.isnan(exit_t) & entered & (x >= outlet_x)
         discharged[k] = mass[gone].sum()

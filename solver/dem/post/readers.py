@@ -83,6 +83,8 @@ class BondBreak:
     tag1: int
     tag2: int
     mode: str
+    x_m: float = 0.0  # where the bond was when it broke (its first atom)
+    z_m: float = 0.0
 
 
 def read_breaks(path: Path) -> list[BondBreak]:
@@ -102,6 +104,7 @@ def read_breaks(path: Path) -> list[BondBreak]:
             if len(w) != 10:
                 raise _bad(part, f"expected 10 fields, got {len(w)}: {line!r}")
             out.append(BondBreak(step=int(w[0]), time_s=float(w[1]), tag1=int(w[2]),
-                                 tag2=int(w[3]), mode=w[7]))
+                                 tag2=int(w[3]), mode=w[7], x_m=float(w[4]),
+                                 z_m=float(w[6])))
     out.sort(key=lambda b: (b.step, b.tag1, b.tag2))
     return out

@@ -77,16 +77,18 @@ def unchopped_places(frame: Frame, pieces: list[tuple[NDArray[np.int64], float]]
     is on the ground below the tips' lowest pass, between the outlet plane and the front
     lip: out of every blade's reach in still air, and what a rotor's updraft would lift
     (the ``air_drag`` switch's ``rotor_inflow_ratio``). ``thrown`` is behind the outlet
-    plane (left the machine in one piece), ``in_chamber`` anywhere else inside, ``ahead``
-    in front of the lip (not yet in, or thrown out of the front)."""
+    plane (left the machine in one piece; so is a piece no longer in the run, which
+    ``discharged_straw: removed`` takes out only behind it), ``in_chamber`` anywhere else
+    inside, ``ahead`` in front of the lip (not yet in, or thrown out of the front)."""
     if frame.ids.size == 0:
         return None
     mass = dict.fromkeys(PLACES, 0.0)
     for ids, m in pieces:
         at = np.searchsorted(frame.ids, ids).clip(max=frame.ids.size - 1)
         at = at[frame.ids[at] == ids]
-        if at.size == 0:
-            continue  # lost with the box (none in a completed run)
+        if at.size == 0:  # taken out of the run, which it is only behind the machine
+            mass["thrown"] += m
+            continue
         x, _, z = frame.pos[at].mean(axis=0)
         if x <= reach.outlet_x_m:
             mass["thrown"] += m
