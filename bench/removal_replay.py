@@ -75,8 +75,8 @@ def replay(run_dir: Path, work: Path) -> dict[str, Any]:
     for name, plan in (("kept", kept), ("replayed", removed)):
         target = work / f"{run_dir.name}-{name}"
         prep = prepare_run(spec, target, plan=kept)  # kept deck: the run's own files
-        for f in (TORQUE_FILE, ENERGY_FILE):
-            shutil.copy(run_dir / f, target / f)
+        for series in (TORQUE_FILE, ENERGY_FILE):
+            shutil.copy(run_dir / series, target / series)
         frames = read_dump(run_dir / DUMP_FILE)
         final = read_dump(run_dir / FINAL_DUMP)
         lines = (run_dir / BREAKS_FILE).read_text().splitlines()
@@ -85,11 +85,11 @@ def replay(run_dir: Path, work: Path) -> dict[str, Any]:
             steps = removal_steps(plan)
             gone_at: dict[int, int] = {}
             by_step = {f.step: f for f in frames}
-            for s in steps:
-                f = by_step[s]
-                take = f.ids[(f.pos[:, 0] < x) & (f.pos[:, 2] < z)]
+            for step in steps:
+                at = by_step[step]
+                take = at.ids[(at.pos[:, 0] < x) & (at.pos[:, 2] < z)]
                 for i in take.tolist():
-                    gone_at.setdefault(i, s)
+                    gone_at.setdefault(i, step)
 
             frames = [_without(f, gone_at) for f in frames]
             final = [_without(f, gone_at) for f in final]
