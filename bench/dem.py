@@ -523,6 +523,30 @@ def study_cost(work: Path, windows: dict[str, int], reuse: bool = False,
     return out
 
 
+OUTPUT_FIXES = ("tq (ave/time)", "en (ave/time)", "dtcheck (check/timestep/gran)")
+"""The deck's output fixes (solver/dem/model/deck.py, ``_output``); dumps are LIGGGHTS'
+``Outpt`` section."""
+
+
+def output_cost(work: Path, fidelity: str, seed: int = 1) -> dict[str, Any]:
+    """What a whole run of the preset's deck spends on output: the torque and energy
+    averaging, the time-step check and the dumps, against its loop time, from LIGGGHTS'
+    own breakdown (``modify_timing on``)."""
+    spec = parse_spec({**STUDY_POINT, "fidelity": fidelity, "dumps": "none", "seed": seed})
+    plan = plan_run(spec)
+    run_dir = work / f"output-cost-{fidelity}"
+    prep = prepare_run(spec, run_dir, plan=plan)
+    text, ran = truncate_deck(prep.deck.read_text(), plan.steps)
+    (run_dir / "in.timed").write_text(text)
+    run_liggghts(run_dir / "in.timed", run_dir, timeout_s=7200, log_name="log.timed")
+    timing = log_timing((run_dir / "log.timed").read_text(errors="replace"))
+    loop = sum(t for t, _, _ in timing["segments"])
+    parts = {k: timing["fixes_s"].get(k, 0.0) for k in OUTPUT_FIXES}
+    parts["dumps (Outpt)"] = timing["tasks_s"].get("outpt", 0.0)
+    return {"fidelity": fidelity, "steps": ran, "loop_s": loop, "output_s": parts,
+            "output_share_pct": 100.0 * sum(parts.values()) / loop if loop > 0 else None}
+
+
 RESPONSE_KEYS = ("chopping_rate_pct", "throwing_cv_pct", "torque_mean_nm", "torque_peak_nm",
                  "power_mean_w", "power_peak_w", "bonds_broken", "straws_entered",
                  "straw_mass_in_kg", "straw_mass_discharged_kg", "fragments",
@@ -709,6 +733,9 @@ def main() -> int:
     ap.add_argument("--window", type=int, action="append", default=[], metavar="STEPS",
                     help="steps of the study-cost window, one per lever in order (default "
                          "3000 for today, 30000 for the others)")
+    ap.add_argument("--output-cost", action="store_true",
+                    help="a whole run of the --fidelity preset's deck with LIGGGHTS' "
+                         "breakdown: the seconds its output fixes and dumps take")
     ap.add_argument("--residence", type=Path, default=None,
                     help="--study-cost: a JSON of --levers runs with removal (e.g. "
                          "staged+bins+removal at bench): their residence curves give the "
@@ -729,7 +756,7 @@ def main() -> int:
     args = ap.parse_args()
     work = args.work or Path(tempfile.mkdtemp(prefix="demdoe-bench-"))
     doc: dict[str, Any] = {"fidelity": args.fidelity, "weak_factor": args.weak}
-    lever_mode = args.study_cost or args.levers is not None
+    lever_mode = args.study_cost or args.levers is not None or args.output_cost
     if args.study_cost:
         defaults = [3000] + [30000] * (len(LEVERS) - 1)
         sizes = args.window + defaults[len(args.window):]
@@ -740,6 +767,9 @@ def main() -> int:
         doc["study_cost"] = study_cost(work, dict(zip(LEVERS, sizes, strict=True)),
                                        reuse=args.reuse, survival=survival)
         print(_study_cost_table(doc["study_cost"]))
+    if args.output_cost:
+        doc["output_cost"] = output_cost(work, args.fidelity)
+        print("output-cost " + json.dumps(doc["output_cost"]))
     if args.levers is not None:
         doc["levers"] = lever_responses(work, args.levers or ["staged", "staged+bins"],
                                         args.fidelity,
