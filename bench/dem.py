@@ -736,8 +736,8 @@ def main() -> int:
     ap.add_argument("--output-cost", action="store_true",
                     help="a whole run of the --fidelity preset's deck with LIGGGHTS' "
                          "breakdown: the seconds its output fixes and dumps take")
-    ap.add_argument("--residence", type=Path, default=None,
-                    help="--study-cost: a JSON of --levers runs with removal (e.g. "
+    ap.add_argument("--residence", type=Path, action="append", default=[],
+                    help="--study-cost: a JSON of --levers runs with removal (repeatable; e.g. "
                          "staged+bins+removal at bench): their residence curves give the "
                          "removal lever's resident particle-steps for the study point")
     ap.add_argument("--reuse", action="store_true",
@@ -761,8 +761,8 @@ def main() -> int:
         defaults = [3000] + [30000] * (len(LEVERS) - 1)
         sizes = args.window + defaults[len(args.window):]
         survival = None
-        if args.residence is not None:
-            rows = json.loads(args.residence.read_text())["levers"]["rows"]
+        if args.residence:
+            rows = [r for f in args.residence for r in json.loads(f.read_text())["levers"]["rows"]]
             survival = [r["residence_survival"] for r in rows if r.get("residence_survival")]
         doc["study_cost"] = study_cost(work, dict(zip(LEVERS, sizes, strict=True)),
                                        reuse=args.reuse, survival=survival)
