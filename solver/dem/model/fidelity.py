@@ -80,7 +80,7 @@ class Fidelity(BaseModel):
         "has crossed the outlet (R2) and landed (its landing breaks are in, R1); a bond "
         "the deletion cuts is not a break (post-processing drops the bond style's "
         "partner_missing events). Why kept is the default: it saves little (straw lies "
-        "under the rotor for most of its stay: 1.06x per study point, measured) and, run "
+        "under the rotor for most of its stay: 1.05x per study point, measured) and, run "
         "for run at bench, R2 came out higher with removal although a replay on the same "
         "trajectory reads every response the same (docs/device-record.md)")
     cores: int = Field(default=1, ge=1, description="MPI ranks of a run unless its spec "
