@@ -3,7 +3,7 @@
 # (frontend/dist) at /.
 #   bash scripts/frontend.sh           npm packages (from package-lock.json) and the build
 #   bash scripts/frontend.sh --dev     also Debian's chromium (the end-to-end tests drive it)
-#   bash scripts/frontend.sh --test    --dev, then the unit and component tests (Vitest; the
+#   bash scripts/frontend.sh --test    --dev, then eslint and the unit and component tests (Vitest; the
 #                                      client's tests start a real `demdoe serve`, with Python
 #                                      from $DEMDOE_PYTHON or .venv)
 # Needs Node.js >= 20.19 with npm. Each step is skipped when its inputs have not changed.
@@ -54,6 +54,8 @@ if [ ! -f dist/.demdoe-src ] || [ "$(cat dist/.demdoe-src)" != "$src" ]; then
 fi
 
 if [ "$test" -eq 1 ]; then
+  echo "== eslint"
+  nice -n 10 npm run lint --silent
   echo "== vitest"
   npm test --silent
 fi

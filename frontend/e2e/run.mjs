@@ -41,8 +41,7 @@ page.on("console", (m) => m.type() === "error" && !m.text().startsWith("Failed t
 async function axe(name) {
   await page.addScriptTag({ path: AXE });
   const result = await page.evaluate(async () => {
-    // eslint-disable-next-line no-undef
-    const r = await axe.run(document, { resultTypes: ["violations"] });
+    const r = await window.axe.run(document, { resultTypes: ["violations"] });
     return r.violations.map((v) => ({ id: v.id, impact: v.impact, help: v.help, nodes: v.nodes.slice(0, 3).map((n) => n.target.join(" ")) }));
   });
   const bad = result.filter((v) => v.impact === "serious" || v.impact === "critical");

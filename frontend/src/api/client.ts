@@ -82,12 +82,7 @@ export async function authFetch(path: string, init: RequestInit = {}): Promise<R
   if (key) headers.set("X-API-Key", key);
   const res = await fetch(path, { ...init, headers });
   if (!res.ok) {
-    let body: unknown = null;
-    try {
-      body = await res.json();
-    } catch {
-      body = null;
-    }
+    const body: unknown = await res.json().catch(() => null);
     throw new ApiError(res.status, errorDetail(res.status, body));
   }
   return res;

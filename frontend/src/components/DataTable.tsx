@@ -49,6 +49,8 @@ export function DataTable<T>(props: Props<T>) {
   }, [rows, columns, sort]);
 
   const scroller = useRef<HTMLDivElement>(null);
+  // TanStack Virtual returns fresh functions each render; nothing here memoises on them
+  // eslint-disable-next-line react-hooks/incompatible-library
   const virtualizer = useVirtualizer({
     count: sorted.length,
     getScrollElement: () => scroller.current,

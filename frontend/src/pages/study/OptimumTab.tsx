@@ -85,7 +85,7 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
   }, [doc, opt, names]);
 
   // D over two factors, the others at the optimum, for the criteria as edited
-  const factors = (study.document.factors ?? []) as FactorDoc[];
+  const factors = useMemo(() => (study.document.factors ?? []) as FactorDoc[], [study.document.factors]);
   const [dx, setDx] = useState(factors[0]?.name);
   const [dy, setDy] = useState(factors[1]?.name);
   const dmap = useMemo(() => {

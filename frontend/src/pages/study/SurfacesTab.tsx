@@ -16,7 +16,7 @@ export function SurfacesTab({ study, analysis }: { study: StudyOut; analysis: An
 }
 
 function Surfaces({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
-  const factors = (study.document.factors ?? []) as FactorDoc[];
+  const factors = useMemo(() => (study.document.factors ?? []) as FactorDoc[], [study.document.factors]);
   const names = Object.keys(doc.responses);
   const [response, setResponse] = useState(names[0]);
   const [x, setX] = useState(factors[0]?.name);
@@ -39,7 +39,7 @@ function Surfaces({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
     const pz = pts.map((p) => p.result![r.response]);
     // the 95 % prediction interval at every grid point, from the runs the fit used (their
     // factors coded as the analysis codes them); none when a run is missing
-    let pi: [number, number][][] | null = null;
+    let pi: [number, number][][] | null;
     let piNote = "";
     try {
       const coded = new Map((runs.data ?? []).map((run) => [String(run.run_no), Object.fromEntries(factors.map((f) => [f.name, toCoded(f, run.factors[f.name])]))]));
