@@ -1,17 +1,22 @@
 // Study queries and actions shared by the pages.
 import { useMutation, useQuery, useQueryClient } from "@tanstack/react-query";
+import { useState } from "react";
+import { isNetworkError } from "../connection";
 import { type StudyOut, api, unwrap } from "./client";
+import { IDEMPOTENCY_HEADER, Submission } from "./idempotency";
 
 const PAGE = 200; // the API's largest page
 
+type Client = typeof api;
+
 /** Every study the key may see (the API pages by 200), newest first. */
-export async function allStudies(state?: string): Promise<StudyOut[]> {
+export async function allStudies(state?: string, client: Client = api): Promise<StudyOut[]> {
   const out: StudyOut[] = [];
   for (let offset = 0; ; offset += PAGE) {
     const query: Record<string, unknown> = { limit: PAGE, offset };
     if (state) query.state = state;
     const page = unwrap(
-      await api.GET("/studies", { params: { query: query as { limit: number; offset: number } } }),
+      await client.GET("/studies", { params: { query: query as { limit: number; offset: number } } }),
     );
     out.push(...page.items);
     if (out.length >= page.total || page.items.length === 0) return out;
@@ -29,6 +34,41 @@ export function useStudies(state?: string) {
       return Math.max(3000, data.length * 15);
     },
   });
+}
+
+/** POST /studies under the submission's Idempotency-Key. */
+export function createStudy(doc: unknown, submission: Submission, client: Client = api): Promise<StudyOut> {
+  return submission.send("/studies", doc, async (key) =>
+    unwrap(await client.POST("/studies", { body: doc as never, params: { header: { [IDEMPOTENCY_HEADER]: key } } })),
+  );
+}
+
+export interface CloneArgs {
+  id: number;
+  changes?: Record<string, unknown>;
+  name?: string;
+}
+
+/** POST /studies/{id}/clone under the submission's Idempotency-Key. */
+export function cloneStudy(args: CloneArgs, submission: Submission, client: Client = api): Promise<StudyOut> {
+  const body = { changes: args.changes ?? {}, name: args.name ?? null };
+  return submission.send(`/studies/${args.id}/clone`, body, async (key) =>
+    unwrap(
+      await client.POST("/studies/{study_id}/clone", {
+        params: { path: { study_id: args.id }, header: { [IDEMPOTENCY_HEADER]: key } },
+        body,
+      }),
+    ),
+  );
+}
+
+/** A creating request is safe to send again under its key: retry when no answer came. */
+export const retryUnanswered = (count: number, err: unknown) => isNetworkError(err) && count < 5;
+export const retryDelay = (n: number) => Math.min(1000 * 2 ** n, 8000);
+
+/** The page's one Submission (kept across renders). */
+export function useSubmission(): Submission {
+  return useState(() => new Submission())[0];
 }
 
 export function useStudyActions() {
@@ -50,14 +90,11 @@ export function useStudyActions() {
     },
     onSuccess: refresh,
   });
+  const submission = useSubmission();
   const clone = useMutation({
-    mutationFn: async (args: { id: number; changes?: Record<string, unknown>; name?: string }) =>
-      unwrap(
-        await api.POST("/studies/{study_id}/clone", {
-          params: { path: { study_id: args.id } },
-          body: { changes: args.changes ?? {}, name: args.name ?? null },
-        }),
-      ),
+    mutationFn: (args: CloneArgs) => cloneStudy(args, submission),
+    retry: retryUnanswered,
+    retryDelay,
     onSuccess: refresh,
   });
   return { cancel, remove, clone };

@@ -4,6 +4,7 @@
 import { useMutation, useQuery } from "@tanstack/react-query";
 import { type ReactNode, useEffect, useMemo, useState } from "react";
 import { ApiError, type CronPreviewOut, type PreviewOut, api, unwrap } from "../api/client";
+import { createStudy, retryDelay, retryUnanswered, useSubmission } from "../api/studies";
 import { Firings } from "../components/Firings";
 import { type Column, DataTable } from "../components/DataTable";
 import { ErrorText } from "../components/ErrorText";
@@ -67,15 +68,20 @@ export function NewStudy({ from }: { from?: number }) {
     },
   });
 
+  const submission = useSubmission();
   const submit = useMutation({
     mutationFn: async () => {
       if (schedule.on) {
         const s = unwrap(await api.POST("/schedules", { body: { name: schedule.name || form.name, cron: schedule.cron, timezone: schedule.timezone, template: doc, enabled: true } }));
         return { schedule: s.id, study: null as number | null };
       }
-      const s = unwrap(await api.POST("/studies", { body: doc as never }));
+      const s = await createStudy(doc, submission);
       return { schedule: null as number | null, study: s.id };
     },
+    // a study is created under the submission's Idempotency-Key, so sending it again when
+    // no answer came cannot make a second one (a schedule has no key: not retried)
+    retry: (n, err) => !schedule.on && retryUnanswered(n, err),
+    retryDelay,
     onSuccess: (r) => (r.study ? navigate({ page: "study", id: r.study, tab: "runs" }) : navigate({ page: "schedules" })),
     onError: (e) => {
       if (e instanceof ApiError) setServerError({ field: e.field ?? "", message: e.message, hint: e.hint });
