@@ -77,6 +77,8 @@ MEDIA = {
     ("get", "/studies/{study_id}/events"): "text/event-stream",
     ("get", "/studies/{study_id}/runs/{run_no}/files.zip"): "application/zip",
     ("get", "/studies/{study_id}/report.html"): "text/html",
+    ("get", "/studies/{study_id}/discrepancy/report.html"): "text/html",
+    ("get", "/studies/{study_id}/discrepancies/{discrepancy_id}/report.html"): "text/html",
 }
 PUBLIC = {"/health", "/ready"}
 SECURITY_SCHEMES = {

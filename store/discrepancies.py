@@ -51,6 +51,35 @@ def latest(session: Session, study_id: int) -> Discrepancy | None:
                           .order_by(Discrepancy.id.desc()).limit(1))
 
 
+def of_study(session: Session, study_id: int, limit: int, offset: int
+             ) -> tuple[list[Discrepancy], int]:
+    """A page of the study's investigations, newest first, and how many it has."""
+    where = Discrepancy.study_id == study_id
+    total = session.scalar(select(func.count()).select_from(Discrepancy).where(where)) or 0
+    rows = session.scalars(select(Discrepancy).where(where).order_by(Discrepancy.id.desc())
+                           .limit(limit).offset(offset)).all()
+    return list(rows), int(total)
+
+
+def one(session: Session, study_id: int, discrepancy_id: int) -> Discrepancy | None:
+    """The study's investigation of that id (None for another study's)."""
+    row = session.get(Discrepancy, discrepancy_id)
+    return row if row is not None and row.study_id == study_id else None
+
+
+def run_counts(session: Session, ids: Sequence[int]) -> dict[int, dict[str, int]]:
+    """Each investigation's runs by state, in one query."""
+    out: dict[int, dict[str, int]] = {i: {} for i in ids}
+    if not ids:
+        return out
+    for did, state, n in session.execute(
+            select(Run.discrepancy_id, Run.state, func.count())
+            .where(Run.discrepancy_id.in_(list(ids))).group_by(Run.discrepancy_id, Run.state)):
+        if did is not None:
+            out[int(did)][str(state)] = int(n)
+    return out
+
+
 def claim(session: Session, discrepancy_id: int) -> Discrepancy | None:
     """``queued -> running``; None when another delivery has it or it is finished."""
     res = session.execute(update(Discrepancy).where(

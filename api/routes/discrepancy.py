@@ -9,6 +9,12 @@ named by ``measurement_id``).
 The investigation's simulations are runs of the study on its own backend (synthetic or
 the DEM model), listed with its other runs (``discrepancy_id`` set); ``runs`` here counts
 them by state while it goes on.
+
+Every investigation stays stored: ``GET /studies/{id}/discrepancies`` lists them (newest
+first, with state and verdict), ``.../discrepancies/{n}`` is one, and
+``.../discrepancies/{n}/report.html`` its report page, rendered from its stored document by
+the report's one discrepancy renderer (``solver/report/discrepancy_section.py``, as
+``demdoe discrepancy --report`` writes it).
 """
 
 from __future__ import annotations
@@ -16,15 +22,15 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Body, status
+from fastapi import APIRouter, Body, HTTPException, Query, status
 from fastapi.responses import HTMLResponse
 from pydantic import BaseModel, ConfigDict, Field
-from sqlalchemy import func, select
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
-from api.params import MAX_ID, StudyId
+from api.params import MAX_ID, DiscrepancyId, Offset, StudyId
 from api.routing import AuthFirstRoute
 from solver.discrepancy import Options, measured_from_text
 from solver.discrepancy.simulators import effect_simulator
@@ -33,8 +39,10 @@ from solver.errors import InputError
 from solver.study import study_from_mapping
 from solver.study.text import Label, Storable
 from store import discrepancies
+from store.keys import Principal
 from store.rundirs import study_dir
-from store.tables import Discrepancy, Measurement, Run
+from store.tables import Discrepancy, Measurement
+from store.tables import Study as StudyRow
 
 router = APIRouter(prefix="/studies/{study_id}", tags=["discrepancy"],
                    route_class=AuthFirstRoute)
@@ -72,14 +80,49 @@ class DiscrepancyOut(BaseModel):
 
     @classmethod
     def of(cls, row: Discrepancy, session: Session | None = None) -> DiscrepancyOut:
-        counts: dict[str, int] = {}
-        if session is not None:
-            counts = {str(state): int(n) for state, n in session.execute(
-                select(Run.state, func.count()).where(Run.discrepancy_id == row.id)
-                .group_by(Run.state)).all()}
+        counts = discrepancies.run_counts(session, [row.id])[row.id] if session else {}
         return cls(id=row.id, state=row.state, created_at=row.created_at,
                    started_at=row.started_at, finished_at=row.finished_at, result=row.result,
                    error=row.error, runs=counts)
+
+
+class DiscrepancySummary(BaseModel):
+    """One investigation in the study's list: what was asked and what it concluded, without
+    the document (``GET .../discrepancies/{id}`` has it)."""
+
+    id: int
+    state: str
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    verdict: str | None = Field(description="named | ambiguous | none, once done")
+    effect: str | None = Field(description="the named effect")
+    ambiguous_between: list[str] | None
+    reason: str | None
+    seeds: int | None
+    holdout: int | None
+    effects: list[str] | None = Field(description="the candidates asked for (null: all)")
+    error: dict[str, Any] | None
+    runs: dict[str, int]
+    report: bool = Field(description="whether .../report.html has a page (a done one)")
+
+    @classmethod
+    def of(cls, row: Discrepancy, runs: dict[str, int]) -> DiscrepancySummary:
+        result, request = row.result or {}, row.request or {}
+        return cls(id=row.id, state=row.state, created_at=row.created_at,
+                   started_at=row.started_at, finished_at=row.finished_at,
+                   verdict=result.get("verdict"), effect=result.get("effect"),
+                   ambiguous_between=result.get("ambiguous_between"),
+                   reason=result.get("reason"), seeds=request.get("seeds"),
+                   holdout=request.get("holdout"), effects=request.get("effects"),
+                   error=row.error, runs=runs, report=row.result is not None)
+
+
+class DiscrepancyPage(BaseModel):
+    items: list[DiscrepancySummary]
+    total: int
+    limit: int
+    offset: int
 
 
 def _measured_text(session: SessionDep, study_id: int, body: DiscrepancyIn) -> str:
@@ -136,3 +179,50 @@ def get_discrepancy_report(study_id: StudyId, who: PrincipalDep, session: Sessio
     if not path.is_file():
         raise not_found("discrepancy report")
     return HTMLResponse(path.read_text(encoding="utf-8"))
+
+
+@router.get("/discrepancies", response_model=DiscrepancyPage,
+            summary="Every discrepancy investigation of the study, newest first")
+def list_discrepancies(study_id: StudyId, who: PrincipalDep, session: SessionDep,
+                       limit: Annotated[int, Query(ge=1, le=200)] = 50,
+                       offset: Offset = 0) -> DiscrepancyPage:
+    owned_study(session, who, study_id)
+    rows, total = discrepancies.of_study(session, study_id, limit, offset)
+    counts = discrepancies.run_counts(session, [r.id for r in rows])
+    return DiscrepancyPage(items=[DiscrepancySummary.of(r, counts[r.id]) for r in rows],
+                           total=total, limit=limit, offset=offset)
+
+
+def _investigation(session: Session, who: Principal, study_id: int,
+                   discrepancy_id: int) -> tuple[StudyRow, Discrepancy]:
+    study = owned_study(session, who, study_id)
+    row = discrepancies.one(session, study_id, discrepancy_id)
+    if row is None:
+        raise not_found("discrepancy")
+    return study, row
+
+
+@router.get("/discrepancies/{discrepancy_id}", response_model=DiscrepancyOut,
+            summary="One discrepancy investigation of the study")
+def get_one_discrepancy(study_id: StudyId, discrepancy_id: DiscrepancyId, who: PrincipalDep,
+                        session: SessionDep) -> DiscrepancyOut:
+    _, row = _investigation(session, who, study_id, discrepancy_id)
+    return DiscrepancyOut.of(row, session)
+
+
+@router.get("/discrepancies/{discrepancy_id}/report.html", response_class=HTMLResponse,
+            summary="One investigation's report page (self-contained HTML)")
+def get_one_discrepancy_report(study_id: StudyId, discrepancy_id: DiscrepancyId,
+                               who: PrincipalDep, session: SessionDep) -> HTMLResponse:
+    study_row, row = _investigation(session, who, study_id, discrepancy_id)
+    if row.result is None:
+        raise HTTPException(
+            status.HTTP_409_CONFLICT,
+            detail={"field": "state", "message": f"the investigation is {row.state}; only a "
+                    "done one has a report", "hint": "wait for it to finish"})
+    # the report's renderer draws with matplotlib: imported on the first report, not with the API
+    from solver.report.discrepancy_section import discrepancy_report_html
+
+    study = study_from_mapping(study_row.document)
+    when = row.finished_at or row.created_at
+    return HTMLResponse(discrepancy_report_html(study, row.result, generated=when))
