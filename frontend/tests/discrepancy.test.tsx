@@ -9,10 +9,11 @@ import { setKey } from "../src/api/auth";
 import { makeClient, unwrap } from "../src/api/client";
 import { num } from "../src/format";
 import { type DiscrepancyDoc, detectRows, gapRows } from "../src/model/discrepancy";
-import { DiscrepancyResult, DiscrepancyTab } from "../src/pages/study/DiscrepancyTab";
+import { DiscrepancyResult, DiscrepancyTab, outcomeText } from "../src/pages/study/DiscrepancyTab";
 import named from "./fixtures/discrepancy.json";
 import agree from "./fixtures/discrepancy_agree.json";
 import synthetic from "./fixtures/synthetic_study.json";
+import measuredCsv from "./fixtures/discrepancy_measured.csv?raw";
 
 // plotly.js itself draws nothing in jsdom (no canvas) and takes seconds to load there; the
 // chart's figure is read from what the page hands it
@@ -116,5 +117,44 @@ describe("the discrepancy tab against the API", () => {
     fireEvent.click(screen.getByRole("button", { name: "Start investigation" }));
     expect(await screen.findByText(/greater than or equal to 1/, {}, { timeout: 10_000 })).toHaveAttribute("id", "disc-seeds-error");
     unwrap(await api.DELETE("/studies/{study_id}", { params: { path: { study_id: study.id } } }));
+  });
+});
+
+describe("every investigation of the study", () => {
+  it("lists them newest first with what each asked; any one can be shown", async () => {
+    setKey(inject("apiKey"));
+    const study = unwrap(await api.POST("/studies", { body: { ...synthetic, name: "vitest investigations" } as never }));
+    const up = await fetch(`${inject("apiUrl")}/studies/${study.id}/measurements`, {
+      method: "POST",
+      headers: { "X-API-Key": inject("apiKey"), "Content-Type": "text/csv" },
+      body: measuredCsv,
+    });
+    expect(up.status).toBe(201);
+    const post = async (body: Record<string, unknown>) =>
+      unwrap(await api.POST("/studies/{study_id}/discrepancy", { params: { path: { study_id: study.id } }, body: body as never }));
+    const first = await post({ seeds: 2 });
+    const second = await post({ seeds: 3, effects: ["straw_ground", "air_drag"] });
+    wrap(<DiscrepancyTab study={study} />);
+    const table = await screen.findByRole("table", { name: /Every investigation/ }, { timeout: 10_000 });
+    // no worker serves this API: both stay queued, and have no report yet
+    expect(cells(table).map((r) => [r[0], r[1], r[5], r[6]])).toEqual([
+      [String(second.id), "queued", "3", "straw_ground, air_drag"],
+      [String(first.id), "queued", "2", "all"],
+    ]);
+    expect(within(table).queryByRole("button", { name: /Report/ })).toBeNull();
+    expect(await screen.findByRole("heading", { name: `Investigation #${second.id} (the latest)` })).toBeInTheDocument();
+    fireEvent.click(within(table).getByRole("button", { name: `Show #${first.id}` }));
+    expect(await screen.findByRole("heading", { name: `Investigation #${first.id}` })).toBeInTheDocument();
+    expect(within(table).getByRole("button", { name: `Show #${first.id}` })).toHaveAttribute("aria-pressed", "true");
+    unwrap(await api.DELETE("/studies/{study_id}", { params: { path: { study_id: study.id } } }));
+  });
+
+  it("says in words what each concluded", () => {
+    const base = { id: 1, state: "done", created_at: "", started_at: null, finished_at: null, effect: null, ambiguous_between: null, reason: null, seeds: 2, holdout: null, effects: null, error: null, runs: {}, report: true };
+    expect(outcomeText({ ...base, verdict: "named", effect: "straw_ground" })).toBe("named: straw_ground");
+    expect(outcomeText({ ...base, verdict: "ambiguous", ambiguous_between: ["a", "b"] })).toBe("ambiguous: a, b");
+    expect(outcomeText({ ...base, verdict: "none", reason: "no_disagreement" })).toMatch(/^none \(.+\)$/);
+    expect(outcomeText({ ...base, state: "failed", verdict: null, error: { message: "the study is gone" } })).toBe("failed: the study is gone");
+    expect(outcomeText({ ...base, state: "queued", verdict: null, report: false })).toBe("");
   });
 });

@@ -1,11 +1,12 @@
 // Simulation against measurement (docs/discrepancy.md): start an investigation against an
 // uploaded measured data set, follow it, and read its demdoe.discrepancy/1 document: the
 // detect step per response, the verdict with its candidates, the gap before and after.
-// Everything shown is the API's (POST/GET /studies/{id}/discrepancy); nothing is computed
-// here beyond formatting.
+// Every investigation of the study is listed (GET /studies/{id}/discrepancies) with its state
+// and verdict and a link to its HTML report; the newest (or the one picked) is shown in full.
+// Everything shown is the API's; nothing is computed here beyond formatting.
 import { useMutation, useQuery, useQueryClient } from "@tanstack/react-query";
 import { useState } from "react";
-import { ApiError, type DiscrepancyOut, type StudyOut, api, unwrap } from "../../api/client";
+import { ApiError, type DiscrepancyOut, type Schemas, type StudyOut, api, download, unwrap } from "../../api/client";
 import { type Column, DataTable } from "../../components/DataTable";
 import { ErrorText } from "../../components/ErrorText";
 import { num, pValue, when } from "../../format";
@@ -25,15 +26,34 @@ function runsText(runs: Record<string, number>): string {
     .join(", ");
 }
 
+type Summary = Schemas["DiscrepancySummary"];
+
+/** What an investigation concluded, in words: "named: straw_ground", or why it failed. */
+export function outcomeText(i: Summary): string {
+  if (i.state === "failed") return `failed: ${String(i.error?.message ?? "")}`;
+  if (!i.verdict) return "";
+  if (i.effect) return `${i.verdict}: ${i.effect}`;
+  if (i.ambiguous_between?.length) return `${i.verdict}: ${i.ambiguous_between.join(", ")}`;
+  return `${i.verdict} (${reasonText(i.reason ?? "")})`;
+}
+
 export function DiscrepancyTab({ study }: { study: StudyOut }) {
   const qc = useQueryClient();
-  const latest = useQuery<DiscrepancyOut | null>({
-    queryKey: ["discrepancy", study.id],
-    queryFn: async () => {
-      const res = await api.GET("/studies/{study_id}/discrepancy", { params: { path: { study_id: study.id } } });
-      if (res.response.status === 404) return null; // none started yet
-      return unwrap(res);
-    },
+  const list = useQuery({
+    queryKey: ["discrepancies", study.id],
+    queryFn: async () =>
+      unwrap(await api.GET("/studies/{study_id}/discrepancies", { params: { path: { study_id: study.id }, query: { limit: 200 } } })),
+    refetchInterval: (q) => (q.state.data?.items.some((i) => ACTIVE.includes(i.state)) ? 1000 : false),
+  });
+  const items = list.data?.items;
+  const [chosen, setChosen] = useState<number | null>(null);
+  const shownId = chosen ?? items?.[0]?.id ?? null;
+  const latest = useQuery<DiscrepancyOut>({
+    queryKey: ["discrepancy", study.id, shownId],
+    enabled: shownId !== null,
+    queryFn: async () =>
+      unwrap(await api.GET("/studies/{study_id}/discrepancies/{discrepancy_id}", { params: { path: { study_id: study.id, discrepancy_id: shownId! } } })),
+    // followed while it goes on (the list polls itself while any is)
     refetchInterval: (q) => (q.state.data && ACTIVE.includes(q.state.data.state) ? 1000 : false),
   });
   const sets = useQuery({
@@ -54,8 +74,44 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
       };
       return unwrap(await api.POST("/studies/{study_id}/discrepancy", { params: { path: { study_id: study.id } }, body }));
     },
-    onSuccess: (row) => qc.setQueryData(["discrepancy", study.id], row),
+    onSuccess: (row) => {
+      qc.setQueryData(["discrepancy", study.id, row.id], row);
+      setChosen(row.id);
+      void qc.invalidateQueries({ queryKey: ["discrepancies", study.id] });
+    },
   });
+  const [reportError, setReportError] = useState<unknown>(null);
+  const report = (id: number) => {
+    setReportError(null);
+    download(`/studies/${study.id}/discrepancies/${id}/report.html`, `study-${study.id}-discrepancy-${id}.html`).catch(setReportError);
+  };
+  const columns: Column<Summary>[] = [
+    { key: "id", label: "#", value: (i) => i.id, numeric: true },
+    { key: "state", label: "State", value: (i) => i.state, render: (i) => <span className={`state ${i.state}`}>{i.state}</span> },
+    { key: "created", label: "Asked", value: (i) => i.created_at, render: (i) => when(i.created_at) },
+    { key: "finished", label: "Finished", value: (i) => i.finished_at ?? "", render: (i) => (i.finished_at ? when(i.finished_at) : "–") },
+    { key: "outcome", label: "Verdict", value: (i) => outcomeText(i) },
+    { key: "seeds", label: "Seeds", value: (i) => i.seeds ?? null, numeric: true },
+    { key: "effects", label: "Candidates", value: (i) => (i.effects ? i.effects.join(", ") : "all") },
+    { key: "runs", label: "Runs", value: (i) => runsText(i.runs) },
+    {
+      key: "actions",
+      label: "Actions",
+      value: () => "",
+      render: (i) => (
+        <span className="actions">
+          <button type="button" className="small" aria-pressed={i.id === shownId} onClick={() => setChosen(i.id)}>
+            Show #{i.id}
+          </button>
+          {i.report && (
+            <button type="button" className="small" onClick={() => report(i.id)}>
+              Report #{i.id} (HTML)
+            </button>
+          )}
+        </span>
+      ),
+    },
+  ];
   const err = start.error instanceof ApiError ? start.error : null;
   const errFor = (f: string) => (err && err.field?.split(".")[0] === f ? err : null);
   const fieldError = (f: string) => {
@@ -68,8 +124,8 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
     ) : null;
   };
   const placed = ["measurement_id", "measured", "seeds", "holdout", "effects"].some((f) => errFor(f));
-  const row = latest.data;
-  const busy = row ? ACTIVE.includes(row.state) : false;
+  const row = shownId === null ? (items ? null : undefined) : latest.data;
+  const busy = items?.[0] ? ACTIVE.includes(items[0].state) : false;
 
   return (
     <section>
@@ -119,10 +175,16 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
         </button>
       </form>
       {!placed && <ErrorText error={start.error} />}
-      <ErrorText error={latest.error ?? sets.error} />
+      <ErrorText error={list.error ?? latest.error ?? sets.error} />
 
-      <h2>Latest investigation</h2>
+      <h2>Investigations</h2>
       {row === null && <p className="muted">No investigation yet.</p>}
+      {items && items.length > 0 && (
+        <DataTable caption="Every investigation of this study, newest first" columns={columns} rows={items} rowKey={(i) => i.id} />
+      )}
+      <ErrorText error={reportError} />
+
+      {row && <h2>Investigation #{row.id}{row.id === items?.[0]?.id ? " (the latest)" : ""}</h2>}
       {row && (
         <p role="status" data-testid="discrepancy-state">
           #{row.id}: <span className={`state ${row.state}`}>{row.state}</span>, started {when(row.started_at ?? row.created_at)}
