@@ -212,12 +212,19 @@ class CronPreviewIn(BaseModel):
     cron: Cron = Field(description="five-field cron expression, e.g. '0 1 * * *'")
     timezone: Label = Field(default="UTC", description="IANA time zone the cron is read in")
     count: int = Field(default=FIRINGS_SHOWN, ge=1, le=MAX_PREVIEW_FIRINGS)
+    template: dict[str, Any] | None = Field(
+        default=None, description="the study document the schedule would start: the answer "
+        "then has its estimate, and a cost past the weekly cap is refused as creating is")
 
 
 class CronPreviewOut(BaseModel):
     cron: str
     timezone: str
     next_firings: list[datetime] = Field(description="fire times strictly after now, UTC")
+    estimate: ScheduleEstimateOut | None = Field(
+        default=None, description="the template's cost per firing and at the cron's rate "
+        "(null without a template, for a backend with no cost model, or for a template the "
+        "study preview refuses)")
 
 
 class ScheduleOut(BaseModel):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi import APIRouter, Response, status
 from pydantic import ValidationError
 from sqlalchemy import select
@@ -17,6 +19,7 @@ from api.routing import AuthFirstRoute
 from api.schemas import (
     CronPreviewIn,
     CronPreviewOut,
+    ScheduleEstimateOut,
     ScheduleIn,
     ScheduleOut,
     SchedulePatch,
@@ -25,6 +28,7 @@ from api.schemas import (
 from solver.errors import DemdoeError
 from solver.study import study_from_mapping
 from store import schedules
+from store.settings import Settings
 from store.tables import Schedule, utcnow
 from store.tables import Study as StudyRow
 
@@ -64,11 +68,26 @@ def preview_cron(
     """What creating a schedule of ``cron`` in ``timezone`` would check (422 naming the
     field otherwise), and the fire times it would have; nothing is stored, no database."""
     check_schedule_cron(body.cron, body.timezone, settings.min_schedule_interval_s)
+    cost = None
+    if body.template is not None:
+        cost = _template_cost(body.template, body.cron, body.timezone, settings)
+        quotas.check_schedule_cost(settings, cost)  # 422 naming cron, as creating would
     return CronPreviewOut(
         cron=body.cron,
         timezone=body.timezone,
         next_firings=schedules.fire_times(body.cron, body.timezone, utcnow(), body.count),
+        estimate=ScheduleEstimateOut.of(cost) if cost is not None else None,
     )
+
+
+def _template_cost(template: dict[str, Any], cron: str, tz: str,
+                   settings: Settings) -> ScheduleCost | None:
+    """A template's schedule estimate, None when the template does not parse: the study
+    preview names its error (POST /studies/preview); this answer is about the cron."""
+    try:
+        return schedule_cost(documents.parse(template, settings), cron, tz)
+    except (DemdoeError, ValidationError):
+        return None
 
 
 @router.get("", response_model=list[ScheduleOut])

@@ -67,6 +67,27 @@ def test_a_schedule_answers_with_its_estimated_cost(svc: Service) -> None:
     assert r.json()["estimate"]["firings_per_week"] == 7
 
 
+def test_the_cron_preview_estimates_the_template_as_creating_would(svc: Service) -> None:
+    doc = _smoke()
+    h = svc.headers("alice")
+    cron = {"cron": "30 1 * * 1-5", "timezone": "Europe/Berlin"}
+    r = svc.client.post("/schedules/preview", json={**cron, "template": doc}, headers=h)
+    assert r.status_code == 200, r.text
+    est = r.json()["estimate"]
+    made = svc.client.post("/schedules", json={**cron, "name": "preview twin", "template": doc,
+                                               "enabled": False}, headers=h)
+    assert made.status_code == 201, made.text
+    assert est == made.json()["estimate"] and est["firings_per_week"] == 5
+    # without a template, or with one the study preview refuses: firings only
+    r = svc.client.post("/schedules/preview", json=cron, headers=h)
+    assert r.status_code == 200 and r.json()["estimate"] is None
+    bad = {**doc, "factors": []}
+    assert svc.client.post("/studies/preview", json=bad, headers=h).status_code == 422
+    r = svc.client.post("/schedules/preview", json={**cron, "template": bad}, headers=h)
+    assert r.status_code == 200 and r.json()["estimate"] is None
+    assert len(r.json()["next_firings"]) == 5
+
+
 def test_a_schedule_past_the_weekly_cap_is_refused(svc: Service, tmp_path: Path) -> None:
     doc = _smoke()
     per_firing = sum(e.core_hours for e in study_run_estimates(study_from_mapping(doc)))
@@ -84,6 +105,10 @@ def test_a_schedule_past_the_weekly_cap_is_refused(svc: Service, tmp_path: Path)
         assert detail["field"] == "cron" and "core-hours a week" in detail["message"]
         assert "DEMDOE_MAX_SCHEDULE_CORE_HOURS_PER_WEEK" in detail["hint"]
         assert client.get("/schedules", headers=h).json() == []  # nothing stored
+        # the cron preview with the template refuses it alike, before anything is made
+        r = client.post("/schedules/preview", json={"cron": "0 * * * *", "template": doc},
+                        headers=h)
+        assert r.status_code == 422 and r.json()["detail"] == detail, r.text
         r = client.post("/schedules", json={**body, "cron": "0 3 * * *"}, headers=h)
         assert r.status_code == 201, r.text
         sid = r.json()["id"]

@@ -680,6 +680,13 @@ export interface components {
              */
             cron: string;
             /**
+             * Template
+             * @description the study document the schedule would start: the answer then has its estimate, and a cost past the weekly cap is refused as creating is
+             */
+            template?: {
+                [key: string]: unknown;
+            } | null;
+            /**
              * Timezone
              * @description IANA time zone the cron is read in
              * @default UTC
@@ -690,6 +697,8 @@ export interface components {
         CronPreviewOut: {
             /** Cron */
             cron: string;
+            /** @description the template's cost per firing and at the cron's rate (null without a template, for a backend with no cost model, or for a template the study preview refuses) */
+            estimate?: components["schemas"]["ScheduleEstimateOut"] | null;
             /**
              * Next Firings
              * @description fire times strictly after now, UTC
