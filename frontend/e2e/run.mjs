@@ -272,6 +272,14 @@ try {
   await page.getByRole("table", { name: "Gap before and after" }).waitFor();
   await page.locator(".plot .main-svg").first().waitFor({ timeout: 30_000 });
   log(`discrepancy investigated: ${verdict.trim()}`);
+  // listed among the study's investigations, with its report page
+  const investigations = page.getByRole("table", { name: /Every investigation/ });
+  const listed = await investigations.locator("tbody tr").allTextContents();
+  check(listed.length === 1 && listed[0].includes("named: straw_ground"), `investigations: ${listed.join(" | ")}`);
+  const [report] = await Promise.all([page.waitForEvent("download"), investigations.getByRole("button", { name: /^Report #\d+ \(HTML\)$/ }).click()]);
+  const reportHtml = readFileSync(await report.path(), "utf8");
+  check(reportHtml.includes('<section id="discrepancy">') && reportHtml.includes("straw_ground") && reportHtml.includes("<svg"), "the investigation's HTML report");
+  log(`its report downloaded: ${report.suggestedFilename()}, ${reportHtml.length} characters`);
   await visit("discrepancy");
 
   // --- cancel a study (a slow one, started through the API) --------------------------------

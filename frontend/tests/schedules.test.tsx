@@ -8,6 +8,7 @@ import { describe, expect, inject, it, vi } from "vitest";
 import { setKey } from "../src/api/auth";
 import { makeClient, unwrap } from "../src/api/client";
 import { inZone } from "../src/components/Firings";
+import { num } from "../src/format";
 import { blankForm, toDocument } from "../src/model/studyForm";
 import { NewStudy } from "../src/pages/NewStudy";
 import { Schedules } from "../src/pages/Schedules";
@@ -30,7 +31,7 @@ describe("schedules", () => {
     const f = blankForm();
     f.name = "vitest scheduled";
     f.backend = "surrogate";
-    f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 0 });
+    f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 36 });
     const { doc } = toDocument(f);
     const made = unwrap(
       await api.POST("/schedules", { body: { name: "vitest-weekly", cron: "15 6 * * 1", timezone: "America/New_York", template: doc, enabled: true } }),
@@ -44,6 +45,33 @@ describe("schedules", () => {
     // a week apart, Mondays at 06:15 in New York whatever the offset (DST included)
     const wall = fires.map((t) => new Intl.DateTimeFormat("en-GB", { weekday: "short", hour: "2-digit", minute: "2-digit", timeZone: "America/New_York" }).format(new Date(t)));
     expect(new Set(wall)).toEqual(new Set(["Mon 06:15"]));
+    // its estimated cost, as GET /schedules/{id} gives it (the listing leaves it out)
+    const est = unwrap(await api.GET("/schedules/{schedule_id}", { params: { path: { schedule_id: made.id } } })).estimate!;
+    expect(est.firings_per_week).toBe(1);
+    expect(est.core_hours_per_week).toBeGreaterThan(0);
+    const row = list.closest("tr")!;
+    const cell = await within(row).findByText(`${num(est.core_hours_per_week, 3)} core-hours a week`, {}, { timeout: 10_000 });
+    expect(cell.closest("td")).toHaveTextContent(`(${num(est.core_hours_per_firing, 3)} a firing × 1;`);
+  });
+
+  it("shows the template's estimate at the cron's rate on the form", async () => {
+    setKey(inject("apiKey"));
+    const f = blankForm();
+    f.name = "vitest costly";
+    f.backend = "surrogate";
+    f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 600 });
+    const { doc } = toDocument(f);
+    const source = unwrap(await api.POST("/studies", { body: doc as never }));
+    wrap(<NewStudy from={source.id} />);
+    await screen.findByDisplayValue("vitest costly (copy)", {}, { timeout: 10_000 });
+    fireEvent.click(screen.getByLabelText("Start on a schedule instead of now"));
+    fireEvent.change(screen.getByLabelText("Cron (five fields)"), { target: { value: "0 */6 * * *" } });
+    const preview = unwrap(await api.POST("/schedules/preview", { body: { cron: "0 */6 * * *", timezone: "UTC", count: 5, template: doc } }));
+    const est = preview.estimate!;
+    expect(est.firings_per_week).toBe(28);
+    const shown = await screen.findByText(`${num(est.core_hours_per_week, 3)} core-hours a week`, {}, { timeout: 10_000 });
+    expect(shown.closest("[data-testid=schedule-estimate]")).toHaveTextContent(`${num(est.core_hours_per_firing, 3)} a firing × 28`);
+    unwrap(await api.DELETE("/studies/{study_id}", { params: { path: { study_id: source.id } } }));
   });
 
   it("previews the cron as typed and shows the API's error beside the cron field", async () => {

@@ -6,6 +6,7 @@ import { type ReactNode, useEffect, useMemo, useState } from "react";
 import { ApiError, type CronPreviewOut, type PreviewOut, api, unwrap } from "../api/client";
 import { createStudy, retryDelay, retryUnanswered, useSubmission } from "../api/studies";
 import { Firings } from "../components/Firings";
+import { ScheduleEstimate } from "../components/ScheduleEstimate";
 import { type Column, DataTable } from "../components/DataTable";
 import { ErrorText } from "../components/ErrorText";
 import { num } from "../format";
@@ -57,14 +58,18 @@ export function NewStudy({ from }: { from?: number }) {
   });
 
   // the schedule's cron as typed, checked and expanded by the API (never parsed here)
+  // with the template (once the form is complete): its estimate at the cron's rate, and the
+  // weekly cap checked as creating the schedule checks it
   const cronKey = useDebounced(JSON.stringify([schedule.cron, schedule.timezone]), 400);
+  const template = errors.length === 0 ? docJson : null;
   const firings = useQuery<CronPreviewOut, ApiError>({
-    queryKey: ["cron-preview", cronKey],
+    queryKey: ["cron-preview", cronKey, template],
     enabled: schedule.on,
     retry: false,
     queryFn: async () => {
       const [cron, timezone] = JSON.parse(cronKey) as [string, string];
-      return unwrap(await api.POST("/schedules/preview", { body: { cron, timezone, count: 5 } }));
+      const body = { cron, timezone, count: 5, template: template ? (JSON.parse(template) as Record<string, unknown>) : null };
+      return unwrap(await api.POST("/schedules/preview", { body }));
     },
   });
 
@@ -319,6 +324,9 @@ export function NewStudy({ from }: { from?: number }) {
             <div className="field" aria-live="polite">
               <span id="firings-h">Next {firings.data.next_firings.length} firings</span>
               <Firings times={firings.data.next_firings} timeZone={firings.data.timezone} label="Next firings of the cron as typed" />
+              <p data-testid="schedule-estimate">
+                Estimated cost: {template ? <ScheduleEstimate estimate={firings.data.estimate} /> : <span className="muted">complete the form to see it</span>}
+              </p>
             </div>
           )}
         </fieldset>
