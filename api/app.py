@@ -16,6 +16,7 @@ from api.limits import BodySizeLimit
 from api.options import AllowOptions
 from api.quotas import StreamSlots
 from api.routes import (
+    confirmation,
     criteria,
     discrepancy,
     events,
@@ -48,8 +49,8 @@ def create_app(settings: Settings | None = None, *, migrate: bool = True) -> Fas
     app.state.streams = StreamSlots(settings.max_event_streams)
     errors.install(app)
     outage.install(app)
-    for module in (studies, criteria, runs, results, events, schedules, health, discrepancy,
-                   keys):
+    for module in (studies, criteria, runs, results, confirmation, events, schedules, health,
+                   discrepancy, keys):
         app.include_router(module.router)
     static.install(app)
     app.add_middleware(FiniteNumbers)  # inside the size limit: it buffers the body

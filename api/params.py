@@ -16,6 +16,7 @@ MAX_ID = 2**31 - 1
 
 StudyId = Annotated[int, Path(ge=1, le=MAX_ID, description="the study's id")]
 RunNo = Annotated[int, Path(ge=1, le=MAX_ID, description="the run's number in its study")]
+MeasurementId = Annotated[int, Path(ge=1, le=MAX_ID, description="the measured data set's id")]
 DiscrepancyId = Annotated[int, Path(ge=1, le=MAX_ID, description="the investigation's id")]
 ScheduleId = Annotated[int, Path(ge=1, le=MAX_ID, description="the schedule's id")]
 Offset = Annotated[int, Query(ge=0, le=MAX_ID, description="items to skip")]

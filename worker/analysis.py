@@ -1,35 +1,9 @@
-"""The analysis of a study from its stored runs: the same pipeline as ``demdoe optimize``.
-
-Runs that did not complete go into the table with empty responses, so the analysis says
-which runs are missing rather than silently fitting fewer points.
-"""
+"""The analysis of a study from its stored runs: the same pipeline as ``demdoe optimize``,
+on the table :func:`store.results.results_table` makes of them."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
-from solver.data.results import ResultsTable, results_from_rows
 from solver.rsm.jsonable import json_safe
-from solver.study import Study
-from store.states import RunState
-from store.tables import Run
+from store.results import results_table
 
 __all__ = ["json_safe", "results_table"]
-
-
-def results_table(study: Study, runs: Sequence[Run]) -> ResultsTable:
-    header = ["run", "block"]
-    header += [f.results_column for f in study.factors]
-    header += [r.results_column for r in study.responses]
-    rows: list[dict[str, str]] = []
-    # only the design's runs: an investigation's simulate effects the study does not have
-    for run in sorted((r for r in runs if r.discrepancy_id is None), key=lambda r: r.run_no):
-        row = {"run": str(run.run_no), "block": str(run.block)}
-        for f in study.factors:
-            row[f.results_column] = repr(float(run.factors[f.name]))
-        done = run.state == RunState.completed.value and run.result is not None
-        for r in study.responses:
-            value = run.result.get(r.name) if done and run.result else None
-            row[r.results_column] = "" if value is None else repr(float(value))
-        rows.append(row)
-    return results_from_rows(header, rows, study, source="service")

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from solver.data.results import ResultsTable
 from solver.design.coding import to_actual, to_coded
 from solver.errors import InputError
 from solver.optimize.models import check_surrogates
@@ -163,3 +164,36 @@ def confirm(
         "confidence": conf,
         "responses": responses,
     }
+
+
+def confirm_table(study: Study, surrogates: Sequence[Surrogate],
+                  table: ResultsTable) -> dict[str, Any]:
+    """A measured data set (e.g. confirmation runs near the optimum) against the models:
+    its rows pooled by setting (equal factor values), each setting checked by
+    :func:`confirm` with the runs measured there.
+
+    Returns ``{confidence, points: [...]}``, one entry per setting in the table's order:
+    :func:`confirm`'s document plus ``rows`` (the table's run ids pooled); a setting outside
+    the factor box instead has ``error`` ({field, message, hint}) and no prediction, since
+    the models' intervals say nothing there.
+    """
+    names = [f.name for f in study.factors]
+    groups: dict[tuple[float, ...], list[int]] = {}
+    for i, row in enumerate(table.actual):
+        groups.setdefault(tuple(float(v) for v in row), []).append(i)
+    points: list[dict[str, Any]] = []
+    for setting, rows in groups.items():
+        point = dict(zip(names, setting, strict=True))
+        measured = {}
+        for name, y in table.responses.items():
+            vals = [float(v) for v in y[rows] if not np.isnan(v)]
+            if vals:
+                measured[name] = vals
+        ids = [table.run_ids[i] for i in rows]
+        try:
+            doc = confirm(study, surrogates, point, len(rows), measured=measured)
+        except InputError as err:
+            points.append({"point": point, "rows": ids, "error": err.as_dict()})
+            continue
+        points.append({**doc, "rows": ids})
+    return {"confidence": study.model.confidence, "points": points}

@@ -391,6 +391,23 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/studies/{study_id}/measurements/{measurement_id}/confirmation": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** A measured data set against the models' prediction intervals */
+        get: operations["get_confirmation_studies__study_id__measurements__measurement_id__confirmation_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/studies/{study_id}/report.html": {
         parameters: {
             query?: never;
@@ -634,6 +651,27 @@ export interface components {
          * @enum {string}
          */
         Compromise: "pseudo_weights" | "asf" | "knee";
+        /** ConfirmationOut */
+        ConfirmationOut: {
+            /** Confidence */
+            confidence: number;
+            /** Filename */
+            filename: string;
+            /** Measurement Id */
+            measurement_id: number;
+            /**
+             * Points
+             * @description per measured setting: point, rows (the data set's run ids pooled), m, and per response value, pi_low, pi_high, measured_n, measured_mean, measured_std_dev, measured_pi_low, measured_pi_high (the interval for the runs measured), inside, difference, p_value, consistent; or error for a setting outside the factor box
+             */
+            points: {
+                [key: string]: unknown;
+            }[];
+            /**
+             * Runs Used
+             * @description the study's completed runs the models are fitted on
+             */
+            runs_used: number;
+        };
         /** CriteriaIn */
         CriteriaIn: {
             /** Responses */
@@ -4150,6 +4188,69 @@ export interface operations {
             };
             /** @description The request body (or the zip asked for) is larger than the limit */
             413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+        };
+    };
+    get_confirmation_studies__study_id__measurements__measurement_id__confirmation_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description the study's id */
+                study_id: number;
+                /** @description the measured data set's id */
+                measurement_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ConfirmationOut"];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
                 headers: {
                     [name: string]: unknown;
                 };
