@@ -243,6 +243,18 @@ try {
   await page.locator("#measured-file").setInputFiles(csv);
   await page.getByRole("button", { name: "Upload", exact: true }).click();
   await page.getByText("Stored field.csv: 3 rows.").waitFor();
+  // confirmed against the models on the Optimum tab: every measured setting and response,
+  // its prediction and interval (the API's, from the solver's confirmation check)
+  await page.getByRole("link", { name: "Optimum" }).click();
+  const confirmTable = page.getByRole("table", { name: "Measured against predicted" });
+  await confirmTable.waitFor({ timeout: 30_000 });
+  const confirmRowsText = await confirmTable.locator("tbody tr").allTextContents();
+  const summary = (await page.getByTestId("confirmation-summary").textContent()).trim();
+  check(confirmRowsText.length === 6 && /^\d of 6 measured means inside their interval/.test(summary), `confirmation: ${summary} | ${confirmRowsText.join(" | ")}`);
+  log(`confirmation against measured data: ${summary}`);
+  await page.getByRole("heading", { name: "Confirmation against measured data" }).scrollIntoViewIfNeeded();
+  await visit("optimum-confirmation", { keys: false });
+  await page.goto(`${URL_}/#/studies/${studyId}/measurements`);
   log("measured data uploaded");
   await visit("measurements");
 

@@ -1,5 +1,6 @@
 // The optimum: the chosen setting with its prediction intervals, the top solutions, the
-// Pareto front when the study used NSGA-II (any point pickable), and the criteria, editable.
+// Pareto front when the study used NSGA-II (any point pickable), the confirmation against a
+// measured data set (Confirmation.tsx), and the criteria, editable.
 // New criteria re-optimise the study in place (POST /studies/{id}/criteria): the API stores
 // them in the study's document and analyses it again from the runs it has (no runs repeated).
 import { useMutation, useQueryClient } from "@tanstack/react-query";
@@ -14,6 +15,7 @@ import { grid, modelOf, toActual } from "../../model/surface";
 import { GOALS } from "../../model/studyForm";
 import { Plot } from "../../plots/Plot";
 import { AnalysisState } from "./AnalysisTab";
+import { Confirmation } from "./Confirmation";
 import type { AnalysisQuery } from "./useAnalysis";
 
 export function OptimumTab({ study, analysis }: { study: StudyOut; analysis: AnalysisQuery }) {
@@ -195,6 +197,7 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
           <Plot label="Desirability contour over two factors, the others at the optimum" data={dmap.data} layout={dmap.layout} height={420} />
         </>
       )}
+      <Confirmation study={study} />
       <h2>Criteria</h2>
       <p className="muted">
         Change the goals and limits, then re-optimise: the study keeps these criteria and is analysed again from its runs
