@@ -52,6 +52,9 @@ CONFLICTS = {
     ("post", "/studies/{study_id}/analysis"),
     ("post", "/studies/{study_id}/criteria"),
     ("delete", "/keys/{prefix}"),
+    # an investigation's report before it is done; a confirmation before any analysis
+    ("get", "/studies/{study_id}/discrepancies/{discrepancy_id}/report.html"),
+    ("get", "/studies/{study_id}/measurements/{measurement_id}/confirmation"),
     # an Idempotency-Key whose study was deleted
     ("post", "/studies"),
     ("post", "/studies/{study_id}/clone"),
