@@ -41,8 +41,7 @@ page.on("console", (m) => m.type() === "error" && !m.text().startsWith("Failed t
 async function axe(name) {
   await page.addScriptTag({ path: AXE });
   const result = await page.evaluate(async () => {
-    // eslint-disable-next-line no-undef
-    const r = await axe.run(document, { resultTypes: ["violations"] });
+    const r = await window.axe.run(document, { resultTypes: ["violations"] });
     return r.violations.map((v) => ({ id: v.id, impact: v.impact, help: v.help, nodes: v.nodes.slice(0, 3).map((n) => n.target.join(" ")) }));
   });
   const bad = result.filter((v) => v.impact === "serious" || v.impact === "critical");
@@ -244,6 +243,18 @@ try {
   await page.locator("#measured-file").setInputFiles(csv);
   await page.getByRole("button", { name: "Upload", exact: true }).click();
   await page.getByText("Stored field.csv: 3 rows.").waitFor();
+  // confirmed against the models on the Optimum tab: every measured setting and response,
+  // its prediction and interval (the API's, from the solver's confirmation check)
+  await page.getByRole("link", { name: "Optimum" }).click();
+  const confirmTable = page.getByRole("table", { name: "Measured against predicted" });
+  await confirmTable.waitFor({ timeout: 30_000 });
+  const confirmRowsText = await confirmTable.locator("tbody tr").allTextContents();
+  const summary = (await page.getByTestId("confirmation-summary").textContent()).trim();
+  check(confirmRowsText.length === 6 && /^\d of 6 measured means inside their interval/.test(summary), `confirmation: ${summary} | ${confirmRowsText.join(" | ")}`);
+  log(`confirmation against measured data: ${summary}`);
+  await page.getByRole("heading", { name: "Confirmation against measured data" }).scrollIntoViewIfNeeded();
+  await visit("optimum-confirmation", { keys: false });
+  await page.goto(`${URL_}/#/studies/${studyId}/measurements`);
   log("measured data uploaded");
   await visit("measurements");
 
@@ -273,6 +284,14 @@ try {
   await page.getByRole("table", { name: "Gap before and after" }).waitFor();
   await page.locator(".plot .main-svg").first().waitFor({ timeout: 30_000 });
   log(`discrepancy investigated: ${verdict.trim()}`);
+  // listed among the study's investigations, with its report page
+  const investigations = page.getByRole("table", { name: /Every investigation/ });
+  const listed = await investigations.locator("tbody tr").allTextContents();
+  check(listed.length === 1 && listed[0].includes("named: straw_ground"), `investigations: ${listed.join(" | ")}`);
+  const [report] = await Promise.all([page.waitForEvent("download"), investigations.getByRole("button", { name: /^Report #\d+ \(HTML\)$/ }).click()]);
+  const reportHtml = readFileSync(await report.path(), "utf8");
+  check(reportHtml.includes('<section id="discrepancy">') && reportHtml.includes("straw_ground") && reportHtml.includes("<svg"), "the investigation's HTML report");
+  log(`its report downloaded: ${report.suggestedFilename()}, ${reportHtml.length} characters`);
   await visit("discrepancy");
 
   // --- cancel a study (a slow one, started through the API) --------------------------------

@@ -266,6 +266,57 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/studies/{study_id}/discrepancies": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Every discrepancy investigation of the study, newest first */
+        get: operations["list_discrepancies_studies__study_id__discrepancies_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/studies/{study_id}/discrepancies/{discrepancy_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** One discrepancy investigation of the study */
+        get: operations["get_one_discrepancy_studies__study_id__discrepancies__discrepancy_id__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/studies/{study_id}/discrepancies/{discrepancy_id}/report.html": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** One investigation's report page (self-contained HTML) */
+        get: operations["get_one_discrepancy_report_studies__study_id__discrepancies__discrepancy_id__report_html_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/studies/{study_id}/discrepancy": {
         parameters: {
             query?: never;
@@ -334,6 +385,23 @@ export interface paths {
          *     thread pool, so one upload never stalls the event loop that serves every other request.
          */
         post: operations["upload_measurements_studies__study_id__measurements_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/studies/{study_id}/measurements/{measurement_id}/confirmation": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** A measured data set against the models' prediction intervals */
+        get: operations["get_confirmation_studies__study_id__measurements__measurement_id__confirmation_get"];
+        put?: never;
+        post?: never;
         delete?: never;
         options?: never;
         head?: never;
@@ -583,6 +651,27 @@ export interface components {
          * @enum {string}
          */
         Compromise: "pseudo_weights" | "asf" | "knee";
+        /** ConfirmationOut */
+        ConfirmationOut: {
+            /** Confidence */
+            confidence: number;
+            /** Filename */
+            filename: string;
+            /** Measurement Id */
+            measurement_id: number;
+            /**
+             * Points
+             * @description per measured setting: point, rows (the data set's run ids pooled), m, and per response value, pi_low, pi_high, measured_n, measured_mean, measured_std_dev, measured_pi_low, measured_pi_high (the interval for the runs measured), inside, difference, p_value, consistent; or error for a setting outside the factor box
+             */
+            points: {
+                [key: string]: unknown;
+            }[];
+            /**
+             * Runs Used
+             * @description the study's completed runs the models are fitted on
+             */
+            runs_used: number;
+        };
         /** CriteriaIn */
         CriteriaIn: {
             /** Responses */
@@ -629,6 +718,13 @@ export interface components {
              */
             cron: string;
             /**
+             * Template
+             * @description the study document the schedule would start: the answer then has its estimate, and a cost past the weekly cap is refused as creating is
+             */
+            template?: {
+                [key: string]: unknown;
+            } | null;
+            /**
              * Timezone
              * @description IANA time zone the cron is read in
              * @default UTC
@@ -639,6 +735,8 @@ export interface components {
         CronPreviewOut: {
             /** Cron */
             cron: string;
+            /** @description the template's cost per firing and at the cron's rate (null without a template, for a backend with no cost model, or for a template the study preview refuses) */
+            estimate?: components["schemas"]["ScheduleEstimateOut"] | null;
             /**
              * Next Firings
              * @description fire times strictly after now, UTC
@@ -812,6 +910,73 @@ export interface components {
              * @description why it waits with none of its runs queued: its next batch would pass the owner's queue quota (it is tried again as runs start)
              */
             wait_reason?: string | null;
+        };
+        /** DiscrepancyPage */
+        DiscrepancyPage: {
+            /** Items */
+            items: components["schemas"]["DiscrepancySummary"][];
+            /** Limit */
+            limit: number;
+            /** Offset */
+            offset: number;
+            /** Total */
+            total: number;
+        };
+        /**
+         * DiscrepancySummary
+         * @description One investigation in the study's list: what was asked and what it concluded, without
+         *     the document (``GET .../discrepancies/{id}`` has it).
+         */
+        DiscrepancySummary: {
+            /** Ambiguous Between */
+            ambiguous_between: string[] | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /**
+             * Effect
+             * @description the named effect
+             */
+            effect: string | null;
+            /**
+             * Effects
+             * @description the candidates asked for (null: all)
+             */
+            effects: string[] | null;
+            /** Error */
+            error: {
+                [key: string]: unknown;
+            } | null;
+            /** Finished At */
+            finished_at: string | null;
+            /** Holdout */
+            holdout: number | null;
+            /** Id */
+            id: number;
+            /** Reason */
+            reason: string | null;
+            /**
+             * Report
+             * @description whether .../report.html has a page (a done one)
+             */
+            report: boolean;
+            /** Runs */
+            runs: {
+                [key: string]: number;
+            };
+            /** Seeds */
+            seeds: number | null;
+            /** Started At */
+            started_at: string | null;
+            /** State */
+            state: string;
+            /**
+             * Verdict
+             * @description named | ambiguous | none, once done
+             */
+            verdict: string | null;
         };
         /** Error */
         Error: {
@@ -3445,6 +3610,206 @@ export interface operations {
             };
         };
     };
+    list_discrepancies_studies__study_id__discrepancies_get: {
+        parameters: {
+            query?: {
+                limit?: number;
+                /** @description items to skip */
+                offset?: number;
+            };
+            header?: never;
+            path: {
+                /** @description the study's id */
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DiscrepancyPage"];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+        };
+    };
+    get_one_discrepancy_studies__study_id__discrepancies__discrepancy_id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description the study's id */
+                study_id: number;
+                /** @description the investigation's id */
+                discrepancy_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DiscrepancyOut"];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+        };
+    };
+    get_one_discrepancy_report_studies__study_id__discrepancies__discrepancy_id__report_html_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description the study's id */
+                study_id: number;
+                /** @description the investigation's id */
+                discrepancy_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/html": string;
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+        };
+    };
     get_discrepancy_studies__study_id__discrepancy_get: {
         parameters: {
             query?: never;
@@ -3844,6 +4209,78 @@ export interface operations {
             };
             /** @description The request body (or the zip asked for) is larger than the limit */
             413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description A field is invalid (named in detail.field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The database is busy or the service not ready (see Retry-After) */
+            503: {
+                headers: {
+                    /** @description seconds */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+        };
+    };
+    get_confirmation_studies__study_id__measurements__measurement_id__confirmation_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description the study's id */
+                study_id: number;
+                /** @description the measured data set's id */
+                measurement_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ConfirmationOut"];
+                };
+            };
+            /** @description No valid API key */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description No such resource (or another owner's) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
