@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from datetime import datetime, timedelta
+from datetime import datetime
 from enum import StrEnum
 from typing import Any
 
@@ -30,6 +30,8 @@ from sqlalchemy.engine import CursorResult
 from sqlalchemy.orm import Session
 
 from store import events
+from store.analyses import FRESH
+from store.leases import Poll, lease_end
 from store.states import (
     CLAIMABLE,
     LIVE_DISCREPANCY,
@@ -56,6 +58,17 @@ class Claim:
     tries: int = 0  # every claim of the run so far, this one included: its attempt directory
     discrepancy_id: int | None = None  # the investigation the run belongs to
     variant: dict[str, Any] | None = None  # its effects and seed
+
+    # What worker.holder.Holder asks of a claim (an analysis claim answers the same).
+    @property
+    def label(self) -> str:
+        return f"run {self.run_no} of study {self.study_id}"
+
+    def renew(self, session: Session, lease_s: float) -> bool:
+        return heartbeat(session, self, lease_s)
+
+    def check(self, session: Session) -> Poll:
+        return poll(session, self)
 
 
 class Settled(StrEnum):
@@ -84,7 +97,15 @@ def claim(
     PostgreSQL (seen in CI). Key share does not hold back other claims of the study.
 
     ``lease_s`` starts the claim's lease (see :func:`heartbeat`); without it the run has
-    none and only the broker's redelivery can take it from a dead holder."""
+    none and only the broker's redelivery can take it from a dead holder.
+
+    A run that is ``running`` under a live lease is not taken: its holder is alive (it
+    renewed within the lease), so this delivery is a duplicate (the sweeper's race, a
+    manual retry beside Celery's retry, a stale copy) and taking over would throw the
+    running attempt's work away. A holder that died is noticed without waiting for the
+    lease when its pool process died (the worker's main process frees the claim,
+    :func:`release_lost`), else when the lease runs out (the sweeper)."""
+    now = utcnow()
     owner = select(Run.study_id).where(Run.id == run_id).scalar_subquery()
     locked = select(Study.id).where(Study.id == owner).with_for_update(read=True, key_share=True)
     if session.scalar(locked) is None:
@@ -99,6 +120,8 @@ def claim(
             Run.id == run_id,
             Run.state.in_([s.value for s in CLAIMABLE]),
             Run.cancel_requested.is_(False),
+            or_(Run.state != RunState.running.value, Run.lease_expires_at.is_(None),
+                Run.lease_expires_at < now),
             or_(
                 and_(Run.discrepancy_id.is_(None), Run.study_id.in_(live_study)),
                 and_(Run.discrepancy_id.in_(_live_investigations()),
@@ -111,9 +134,9 @@ def claim(
             attempts=Run.attempts + 1,
             tries=Run.tries + 1,
             worker=worker[:200],
-            started_at=utcnow(),
+            started_at=now,
             reason=None,
-            lease_expires_at=_lease_end(lease_s),
+            lease_expires_at=lease_end(lease_s, now),
             scheduler_state=None,
             scheduler_reason=None,
         )
@@ -150,10 +173,6 @@ def _investigation_live(session: Session, discrepancy_id: int) -> bool:
     return state in [s.value for s in LIVE_DISCREPANCY]
 
 
-def _lease_end(lease_s: float | None) -> datetime | None:
-    return utcnow() + timedelta(seconds=lease_s) if lease_s else None
-
-
 def heartbeat(session: Session, claim: Claim, lease_s: float) -> bool:
     """Renew the claim's lease; ``False`` when the claim is no longer held (the run was
     claimed again, or it is no longer running): the holder must stop, writing nothing."""
@@ -164,7 +183,7 @@ def heartbeat(session: Session, claim: Claim, lease_s: float) -> bool:
             Run.state == RunState.running.value,
             Run.claim_token == claim.token,
         )
-        .values(lease_expires_at=_lease_end(lease_s))
+        .values(lease_expires_at=lease_end(lease_s))
         .execution_options(synchronize_session=False)
     )
     return _rowcount(res) == 1
@@ -205,14 +224,6 @@ def scheduler_update(
     return True
 
 
-class Poll(StrEnum):
-    """What the holder of a run learns from the store while the run executes."""
-
-    go = "go"
-    cancel = "cancel"  # the run or its study was asked to stop
-    lost = "lost"  # another delivery holds the claim now (or the run is gone)
-
-
 def poll(session: Session, claim: Claim) -> Poll:
     """The holder's check, every poll: still ours, and still wanted?"""
     row = session.execute(
@@ -251,6 +262,39 @@ def expire_lease(
     that came in meanwhile keeps the run, and two sweepers expire it once. The old holder,
     should it return, finds its claim gone and writes nothing."""
     now = now or utcnow()
+    held = and_(Run.claim_token == token, Run.lease_expires_at < now)
+    return _take_back(session, run_id, held, final=final, reason=reason, now=now,
+                      rate=max_failure_rate, min_failures=min_failures_to_stop)
+
+
+def release_lost(
+    session: Session,
+    run_id: int,
+    prefix: str,
+    *,
+    max_retries: int,
+    reason: str,
+    max_failure_rate: float,
+    min_failures_to_stop: int,
+) -> Settled:
+    """The worker's main process, when the pool process holding the run died (its claim
+    token starts with ``prefix``, ``store/leases.py``): the run goes back to ``queued`` now
+    (Celery's redelivery, sent right after, claims it) instead of when its lease runs out,
+    or is abandoned when that attempt was its last (``attempts > max_retries``)."""
+    held = Run.claim_token.startswith(prefix, autoescape=True)
+    attempts = session.scalar(select(Run.attempts).where(
+        Run.id == run_id, Run.state == RunState.running.value, held))
+    if attempts is None:
+        return Settled.ignored
+    return _take_back(session, run_id, held, final=int(attempts) > max_retries,
+                      reason=reason, now=utcnow(), rate=max_failure_rate,
+                      min_failures=min_failures_to_stop)
+
+
+def _take_back(session: Session, run_id: int, held: Any, *, final: bool, reason: str,
+               now: datetime, rate: float, min_failures: int) -> Settled:
+    """A running run whose claim matches ``held`` leaves its holder: ``queued`` again or
+    ``abandoned``; ``ignored`` when the claim no longer matches."""
     owner = select(Run.study_id).where(Run.id == run_id).scalar_subquery()
     study = session.scalar(
         select(Study).where(Study.id == owner).with_for_update()
@@ -267,12 +311,7 @@ def expire_lease(
         values.update(state=RunState.queued.value, claim_token=None, queued_at=now)
     res = session.execute(
         update(Run)
-        .where(
-            Run.id == run_id,
-            Run.state == RunState.running.value,
-            Run.claim_token == token,
-            Run.lease_expires_at < now,
-        )
+        .where(Run.id == run_id, Run.state == RunState.running.value, held)
         .values(**values)
         .execution_options(synchronize_session=False)
     )
@@ -283,8 +322,7 @@ def expire_lease(
     events.record(session, study.id, "run", state.value, run_no)
     if not final:
         return Settled.open
-    return _after_abandoned(session, study, discrepancy_id, max_failure_rate,
-                            min_failures_to_stop)
+    return _after_abandoned(session, study, discrepancy_id, rate, min_failures)
 
 
 def _can_run(session: Session, study: Study, discrepancy_id: int | None) -> bool:
@@ -462,7 +500,7 @@ def _settle(session: Session, study: Study, discrepancy_id: int | None = None) -
     res = session.execute(
         update(Study)
         .where(Study.id == study.id, Study.state == StudyState.running.value)
-        .values(state=StudyState.analysing.value)
+        .values(state=StudyState.analysing.value, **FRESH)
         .execution_options(synchronize_session=False)
     )
     if _rowcount(res) != 1:
@@ -594,26 +632,6 @@ def cancel_run(session: Session, study_id: int, run_no: int) -> Settled | None:
     return _settle(session, study, run.discrepancy_id)
 
 
-def finish_analysis(session: Session, study_id: int, *, ok: bool) -> bool:
-    """The analysis task is done: the study is ``done`` (a failed analysis is kept too).
-
-    ``False`` when the study was no longer ``analysing``: another delivery of the analysis
-    (a re-sent or duplicated message) finished first, or the study was cancelled. The
-    caller then stores nothing, so a duplicate analysis leaves one result and one event.
-    """
-    res = session.execute(
-        update(Study)
-        .where(Study.id == study_id, Study.state == StudyState.analysing.value)
-        .values(state=StudyState.done.value, finished_at=utcnow())
-        .execution_options(synchronize_session=False)
-    )
-    if _rowcount(res) != 1:
-        return False
-    events.record(session, study_id, "study", StudyState.done.value)
-    events.record(session, study_id, "analysis", "ok" if ok else "error")
-    return True
-
-
 def reopen_analysis(session: Session, study_id: int) -> bool:
     """A finished study goes back to ``analysing`` for a new analysis; ``False`` otherwise."""
     res = session.execute(
@@ -622,7 +640,7 @@ def reopen_analysis(session: Session, study_id: int) -> bool:
             Study.id == study_id,
             Study.state.in_([StudyState.done.value, StudyState.stopped.value]),
         )
-        .values(state=StudyState.analysing.value)
+        .values(state=StudyState.analysing.value, **FRESH)
         .execution_options(synchronize_session=False)
     )
     if _rowcount(res) != 1:

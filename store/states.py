@@ -29,10 +29,9 @@ class StudyState(StrEnum):
     cancelled = "cancelled"
 
 
-# States from which a delivery of the run's task may claim it. ``running`` is included
-# because a delivery of a run already marked running means the previous holder died (the
-# broker only re-delivers after the worker was lost or the visibility timeout, which is
-# above the hard time limit, passed).
+# States from which a delivery of the run's task may claim it. ``running`` only once the
+# holder's lease ran out (``store.runs.claim``): a delivery of a run whose holder still
+# renews its lease is a duplicate, and the holder finishes the run.
 CLAIMABLE = (RunState.queued, RunState.running, RunState.failed)
 # States that no longer change by themselves; a study is finished when all runs are here.
 # ``failed`` is not among them while retries remain; the worker turns it into ``abandoned``.

@@ -64,7 +64,8 @@ def queued_runs_before(
 
 
 def analysing_before(session: Session, cutoff: datetime) -> list[int]:
-    """Studies that entered ``analysing`` before ``cutoff`` and are still there.
+    """Studies that entered ``analysing`` before ``cutoff`` and are still there, with no
+    delivery holding their analysis (a claimed analysis has a lease: ``store/analyses.py``).
 
     The time comes from the event log (each entry into ``analysing`` is an event, written in
     the same transaction as the change), so no column is needed for it; a study re-analysed
@@ -79,7 +80,9 @@ def analysing_before(session: Session, cutoff: datetime) -> list[int]:
     ids = session.scalars(
         select(Study.id)
         .join(entered, entered.c.study_id == Study.id)
-        .where(Study.state == StudyState.analysing.value, entered.c.at < cutoff)
+        .where(Study.state == StudyState.analysing.value, entered.c.at < cutoff,
+               # a claimed one has a lease instead (unless claimed without one)
+               or_(Study.analysis_token.is_(None), Study.analysis_lease_expires_at.is_(None)))
         .order_by(Study.id)
     ).all()
     return [int(i) for i in ids]

@@ -109,6 +109,11 @@ class Study(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     finished_at: Mapped[datetime | None] = mapped_column(default=None)
     task_nonce: Mapped[str | None] = mapped_column(String(16), default=None)
+    # The analysis's claim (migration 0009, store/analyses.py): the delivery analysing the
+    # study, its lease, and the claims since the study last entered ``analysing``.
+    analysis_token: Mapped[str | None] = mapped_column(String(64), default=None)
+    analysis_lease_expires_at: Mapped[datetime | None] = mapped_column(default=None)
+    analysis_attempts: Mapped[int] = mapped_column(Integer, default=0)
 
     __table_args__ = (NO_REUSE,)
 

@@ -1,4 +1,5 @@
-"""The holder's side of a run's claim: renew its lease, learn of a cancel or a lost claim.
+"""The holder's side of a claim (a run's or an analysis's): renew its lease, learn of a
+cancel or a lost claim.
 
 ``procgroup.execute`` calls :class:`Holder` every poll. It renews the lease every
 ``heartbeat_s`` (a conditional write that also proves the claim is still ours) and reads
@@ -9,28 +10,46 @@ computing to the end beside the new one. A database that does not answer
 the holder keeps the run going and backs off, doubling up to a quarter of the lease; if
 the outage outlasts the lease, the sweeper takes the run back and the next poll that gets
 through finds the claim lost.
+
+A run polls from ``procgroup.execute``'s loop; an analysis computes in this process with
+no loop of its own, so :func:`renewing` calls the holder from a thread while it runs.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from typing import Protocol
 
 from sqlalchemy.exc import OperationalError
+from sqlalchemy.orm import Session
 
-from store import runs as run_store
 from store.db import session_scope
+from store.leases import Poll
 from store.settings import Settings
 
 log = logging.getLogger("demdoe.worker")
+
+
+class Leased(Protocol):
+    """A claim with a lease: ``store.runs.Claim`` and ``store.analyses.AnalysisClaim``."""
+
+    @property
+    def label(self) -> str: ...
+
+    def renew(self, session: Session, lease_s: float) -> bool: ...
+
+    def check(self, session: Session) -> Poll: ...
 
 
 class Holder:
     def __init__(
         self,
         settings: Settings,
-        claim: run_store.Claim,
+        claim: Leased,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.settings = settings
@@ -52,24 +71,45 @@ class Holder:
         try:
             if now >= self._next_beat:
                 with session_scope(url) as session:
-                    renewed = run_store.heartbeat(session, self.claim, self.settings.lease_s)
+                    renewed = self.claim.renew(session, self.settings.lease_s)
                 self._next_beat = now + self.settings.heartbeat_interval_s
                 if not renewed:
                     self.lost = True
                     return True
             with session_scope(url, readonly=True) as session:
-                state = run_store.poll(session, self.claim)
+                state = self.claim.check(session)
         except OperationalError as err:
             self.db_errors += 1
             log.warning(
-                "run %s: the database did not answer the poll (%s); the run goes on, "
-                "next try in %g s", self.claim.run_no, type(err).__name__, self._backoff
+                "%s: the database did not answer the poll (%s); the work goes on, "
+                "next try in %g s", self.claim.label, type(err).__name__, self._backoff
             )
             self._next_check = now + self._backoff
             self._backoff = min(2 * self._backoff, self.settings.lease_s / 4)
             return False
         self._backoff = self.settings.cancel_poll_s
-        if state is run_store.Poll.lost:
+        if state is Poll.lost:
             self.lost = True
             return True
-        return state is run_store.Poll.cancel
+        return state is Poll.cancel
+
+
+@contextlib.contextmanager
+def renewing(holder: Holder, poll_s: float) -> Iterator[Holder]:
+    """Call ``holder`` every ``poll_s`` from a thread while the block runs (work with no
+    poll loop of its own). The thread dies with the process, so a killed holder's lease
+    runs out; it stops by itself once the claim is lost."""
+    done = threading.Event()
+
+    def keep() -> None:
+        while not done.wait(poll_s):
+            if holder() and holder.lost:
+                return
+
+    thread = threading.Thread(target=keep, name="lease-holder", daemon=True)
+    thread.start()
+    try:
+        yield holder
+    finally:
+        done.set()
+        thread.join(timeout=poll_s + 1)

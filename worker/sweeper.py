@@ -1,7 +1,8 @@
 """Re-sending work that lost its message: the beat process's second periodic job.
 
-First, runs whose lease expired (their holder died or went silent, see ``store/runs.py``)
-are taken back: re-queued and sent again, or abandoned when that was their last attempt.
+First, runs and analyses whose lease expired (their holder died or went silent, see
+``store/runs.py`` and ``store/analyses.py``) are taken back: sent again, or, when that
+was their last attempt, a run is abandoned and a study's analysis ends with the reason.
 
 ``store/sweep.py`` finds runs queued, and studies analysing, for longer than
 ``sweep_grace_s``. Such work is normal while its message waits in a long queue, so before
@@ -10,10 +11,11 @@ queue's Redis lists (every priority) or among the messages a worker holds unackn
 (reserved, running, or waiting for redelivery after its worker died). Only work with no live
 message is sent again.
 
-For a run, a message a worker has held for longer than the grace does not count: a live
-worker claims a run the moment it takes its message (prefetch 1, ``acks_late``), so a run
-still ``queued`` (or ``failed`` past its retry's countdown) whose message was handed out
-that long ago was taken by a worker that died before its claim. Redis would hand that
+For a run or an unclaimed analysis, a message a worker has held for longer than the grace
+does not count: a live worker claims its work the moment it takes its message (prefetch
+1, ``acks_late``), so a run still ``queued`` (or ``failed`` past its retry's countdown), or
+an analysis nobody claimed, whose message was handed out that long ago was taken by a
+worker that died before its claim. Redis would hand that
 message out again only after the visibility timeout (7.5 h by default), so the run would
 wait that long; the sweeper sends it again and drops the dead holder's entry (as it does
 for a run whose lease it took back), so Redis does not hand out a stale copy later. A
@@ -41,6 +43,7 @@ import redis
 from celery import Celery
 
 from solver.errors import DemdoeError
+from store import analyses as analysis_claims
 from store import discrepancies as investigations
 from store import idempotency
 from store import runs as run_store
@@ -69,6 +72,8 @@ class Swept:
     requeued: list[tuple[int, int]] = field(default_factory=list)  # lease expired, sent again
     abandoned: list[tuple[int, int]] = field(default_factory=list)  # lease expired, attempts spent
     discrepancies: list[int] = field(default_factory=list)  # investigations sent again
+    analyses_requeued: list[int] = field(default_factory=list)  # analysis lease expired
+    analyses_failed: list[int] = field(default_factory=list)  # ... with its attempts spent
 
 
 def expire_leases(app: Celery, settings: Settings, now: datetime) -> Swept:
@@ -116,7 +121,31 @@ def expire_leases(app: Celery, settings: Settings, now: datetime) -> Swept:
                      nonce=run.nonce)
         swept.requeued.append(key)
         log.warning("study %s run %s: %s", run.study_id, run.run_no, reason)
+    expire_analyses(app, settings, now, swept)
     return swept
+
+
+def expire_analyses(app: Celery, settings: Settings, now: datetime, swept: Swept) -> None:
+    """Analyses whose lease expired: sent again (the silent holder's held message dropped
+    first, as for runs), or, past ``max_retries`` claims, the study ends ``done`` with an
+    analysis error saying why; each in its own transaction."""
+    with session_scope(settings.database_url, readonly=True) as session:
+        expired = analysis_claims.expired(session, now)
+    for study_id, token in expired:
+        with session_scope(settings.database_url) as session:
+            outcome = analysis_claims.expire(session, study_id, token,
+                                             max_retries=settings.max_retries, now=now)
+        if outcome is None:  # a heartbeat came in, or another sweeper took it
+            continue
+        if outcome == "failed":
+            swept.analyses_failed.append(study_id)
+            log.error("study %s: its analysis's lease expired on the last attempt; the "
+                      "study ends with the analysis failed", study_id)
+            continue
+        _drop_held_of(settings, {analysis_task_id(settings.queue_prefix, study_id)})
+        enqueue_analysis(app, settings, study_id)
+        swept.analyses_requeued.append(study_id)
+        log.warning("study %s: its analysis's lease expired; sent again", study_id)
 
 
 def _task_id(raw: bytes | str) -> str | None:
@@ -236,8 +265,8 @@ def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept
         found = broker_messages(
             client, (settings.simulation_queue, settings.analysis_queue), settings.queue_prefix
         )
-        # A run's message held since before this was taken by a worker that never claimed
-        # it: that worker died (see the module's docstring).
+        # A message held since before this was taken by a worker that never claimed its
+        # work: that worker died (see the module's docstring).
         held_since = cutoff.replace(tzinfo=cutoff.tzinfo or UTC).timestamp()
         by_study: dict[int, list[waiting.WaitingRun]] = {}
         stale: list[bytes] = []
@@ -245,6 +274,12 @@ def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept
             tid = run_task_id(settings.queue_prefix, r.study_id, r.run_no, r.nonce)
             if not found.live(tid, held_since):
                 by_study.setdefault(r.study_id, []).append(r)
+                stale += found.stale_tags(tid, held_since)
+        lost_analyses = []
+        for study_id in analyses:  # unclaimed (a claimed one has a lease: see above)
+            tid = analysis_task_id(settings.queue_prefix, study_id)
+            if not found.live(tid, held_since):
+                lost_analyses.append(study_id)
                 stale += found.stale_tags(tid, held_since)
         if stale:
             try:
@@ -268,11 +303,10 @@ def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept
             continue
         swept.runs += [(study_id, r.run_no) for r in lost]
         log.warning("study %s: re-sent %d run(s) that had no message", study_id, len(lost))
-    for study_id in analyses:
-        if analysis_task_id(settings.queue_prefix, study_id) not in live:
-            enqueue_analysis(app, settings, study_id)
-            swept.analyses.append(study_id)
-            log.warning("study %s: re-sent its analysis, stuck in analysing", study_id)
+    for study_id in lost_analyses:
+        enqueue_analysis(app, settings, study_id)
+        swept.analyses.append(study_id)
+        log.warning("study %s: re-sent its analysis, stuck in analysing", study_id)
     resend_investigations(app, settings, stuck, live, swept)
     return swept
 

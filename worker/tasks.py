@@ -7,16 +7,18 @@ runs the point again under a new claim and writes the result once.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
+import os
 import time
-import uuid
 from pathlib import Path
 from typing import Any
 
 from celery import Celery, Task
 from celery.exceptions import SoftTimeLimitExceeded, TimeLimitExceeded
 from celery.signals import celeryd_init, task_failure
+from celery.worker.request import Request
 from sqlalchemy import select
 from sqlalchemy.exc import DBAPIError, OperationalError, SQLAlchemyError
 from sqlalchemy.orm import Session
@@ -26,10 +28,11 @@ from solver.data.results import ResultsTable
 from solver.discrepancy.variant import point_backend
 from solver.errors import DemdoeError
 from solver.study import Study, study_from_mapping
-from store import discrepancies
+from store import analyses, discrepancies
 from store import runs as run_store
 from store.db import session_scope
 from store.dispatch import ANALYSE_TASK, SIMULATE_TASK, enqueue_analysis, time_limits
+from store.leases import holder_token
 from store.rundirs import REPORT_FILE, attempt_dir, study_dir
 from store.settings import Settings
 from store.states import StudyState
@@ -37,7 +40,8 @@ from store.tables import Analysis, Run
 from store.tables import Study as StudyRow
 from worker import adaptive, procgroup, slurm
 from worker.analysis import json_safe, results_table
-from worker.holder import Holder
+from worker.holder import Holder, renewing
+from worker.lost import releasing_request
 
 log = logging.getLogger("demdoe.worker")
 
@@ -53,13 +57,13 @@ def _remember_node(sender: Any = None, **_: Any) -> None:
 def register(app: Celery, settings: Settings) -> None:
     url = settings.database_url
     # with Slurm, time spent pending in the cluster's queue must not count as the run's
-    watcher = ({"Request": slurm.watcher_request(settings)} if slurm.SlurmSettings().enabled
-               else {})
+    base = slurm.watcher_request(settings) if slurm.SlurmSettings().enabled else Request
 
     @app.task(
         bind=True,
         name=SIMULATE_TASK,
-        **watcher,
+        Request=releasing_request(base, lambda run_id, prefix: _release_run(
+            app, settings, run_id, prefix)),
         acks_late=True,
         reject_on_worker_lost=True,
         max_retries=CLAIM_RETRIES,  # a claim that meets a database outage; not the run
@@ -88,6 +92,8 @@ def register(app: Celery, settings: Settings) -> None:
     @app.task(
         bind=True,
         name=ANALYSE_TASK,
+        Request=releasing_request(Request, lambda study_id, prefix: _release_analysis(
+            app, settings, study_id, prefix)),
         acks_late=True,
         reject_on_worker_lost=True,
         autoretry_for=(OperationalError,),
@@ -95,7 +101,8 @@ def register(app: Celery, settings: Settings) -> None:
         max_retries=5,
     )
     def analyse_study(self: Task, study_id: int) -> str:
-        return analyse(url, settings.runs_root, study_id, app=app, settings=settings)
+        return analyse(url, settings.runs_root, study_id, app=app, settings=settings,
+                       node=str(self.request.hostname))
 
     from worker import discrepancy
 
@@ -103,14 +110,14 @@ def register(app: Celery, settings: Settings) -> None:
 
 
 def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int) -> str:
-    token = uuid.uuid4().hex
+    token = holder_token(str(task.request.hostname), os.getpid())
     slurm_cfg = slurm.SlurmSettings()
     with session_scope(url) as session:
         claim = run_store.claim(
             session, run_id, token=token, worker=str(task.request.hostname),
             lease_s=settings.lease_s,
         )
-    if claim is None:
+    if claim is None:  # finished, not wanted, or held by a live holder (a duplicate)
         return "skipped"
     # A directory of this claim's own: an earlier attempt, killed or superseded, may still
     # be writing into its own (store/rundirs.py).
@@ -221,6 +228,37 @@ def _abandon_after_hard_limit(
         discrepancies.enqueue(app, settings, int(discrepancy_id))
 
 
+def _release_run(app: Celery, settings: Settings, run_id: int, prefix: str) -> None:
+    """The pool process holding the run died: free its claim now (``worker/lost.py``)."""
+    with session_scope(settings.database_url) as session:
+        settled = run_store.release_lost(
+            session, run_id, prefix, max_retries=settings.max_retries,
+            reason="the worker process running it died; queued again",
+            max_failure_rate=settings.max_failure_rate,
+            min_failures_to_stop=settings.min_failures_to_stop,
+        )
+        if settled is run_store.Settled.ignored:
+            return
+        study_id, discrepancy_id = session.execute(
+            select(Run.study_id, Run.discrepancy_id).where(Run.id == run_id)).one()
+    log.warning("run id %s: its worker process died; claim given up (%s)", run_id, settled)
+    if settled is run_store.Settled.analyse:
+        enqueue_analysis(app, settings, int(study_id))
+    if settled is run_store.Settled.investigate and discrepancy_id is not None:
+        discrepancies.enqueue(app, settings, int(discrepancy_id))
+
+
+def _release_analysis(app: Celery, settings: Settings, study_id: int, prefix: str) -> None:
+    """The pool process analysing the study died: free its claim now (its message is put
+    back by Celery at once; with its attempts spent the study ends with the reason)."""
+    with session_scope(settings.database_url) as session:
+        outcome = analyses.release_lost(session, study_id, prefix,
+                                        max_retries=settings.max_retries)
+    if outcome is not None:
+        log.warning("study %s: the process analysing it died; claim given up (%s)",
+                    study_id, outcome)
+
+
 def _refuse_non_finite(outcome: procgroup.Outcome) -> procgroup.Outcome:
     """A result with NaN or infinity is the simulation's failure, not a result to store."""
     if outcome.kind != "ok" or outcome.result is None:
@@ -310,13 +348,15 @@ def _analyse_and_report(study: Study, table: ResultsTable, report: Path,
 
 
 def analyse(url: str, runs_root: Path, study_id: int, *, app: Celery | None = None,
-            settings: Settings | None = None) -> str:
+            settings: Settings | None = None, node: str = "") -> str:
     """Analyse and optimise with the completed runs; the result (or the error) is stored.
 
-    Only a study in ``analysing`` is analysed, and only once per entry into that state, so
-    a re-sent analysis message (the sweeper's) cannot add a second result. An adaptive
-    study first asks its loop for the next batch (``worker.adaptive``); with ``app`` and
-    ``settings`` given, a batch is queued and the analysis waits for the loop to stop.
+    Only a study in ``analysing`` is analysed, and only by the delivery that claimed its
+    analysis (``store/analyses.py``): a re-sent message (the sweeper's) or a duplicate
+    cannot add a second result, and while the holder renews its lease a duplicate does not
+    even compute. An adaptive study first asks its loop for the next batch
+    (``worker.adaptive``); with ``app`` and ``settings`` given, a batch is queued and the
+    analysis waits for the loop to stop. Without ``settings`` the claim has no lease.
     """
     with session_scope(url) as session:
         row = session.get(StudyRow, study_id)
@@ -324,12 +364,48 @@ def analyse(url: str, runs_root: Path, study_id: int, *, app: Celery | None = No
             return "missing"
         if row.state != StudyState.analysing.value:  # a duplicate of a finished analysis
             return "skipped"
+        claim = analyses.claim(session, study_id, token=holder_token(node, os.getpid()),
+                               lease_s=settings.lease_s if settings else None)
+        if claim is None:  # another delivery holds it under a live lease
+            return "skipped"
         document = row.document
         runs = list(session.scalars(select(Run).where(Run.study_id == study_id,
                                                       Run.discrepancy_id.is_(None))))
         found = discrepancies.latest(session, study_id)
         investigation = found.result if found is not None else None
         session.expunge_all()
+    keeper = (renewing(Holder(settings, claim), settings.cancel_poll_s) if settings
+              else contextlib.nullcontext())
+    with keeper:
+        outcome = _analysis_of(study_id, document, runs, investigation, runs_root,
+                               app=app, settings=settings)
+    if outcome is None:
+        return "continued"
+    used, result, error = outcome
+    with session_scope(url) as session:
+        # Only the claim's holder stores its result: if its lease ran out meanwhile (the
+        # sweeper sent the analysis again), the delivery now holding the claim does.
+        if not analyses.finish(session, study_id, ok=error is None, token=claim.token):
+            return "skipped"
+        session.add(
+            Analysis(
+                study_id=study_id,
+                status="ok" if error is None else "error",
+                runs_used=used,
+                result=result,
+                error=error,
+            )
+        )
+    return "ok" if error is None else "error"
+
+
+def _analysis_of(
+    study_id: int, document: dict[str, Any], runs: list[Run],
+    investigation: dict[str, Any] | None, runs_root: Path, *,
+    app: Celery | None, settings: Settings | None,
+) -> tuple[int, dict[str, Any] | None, dict[str, Any] | None] | None:
+    """(runs used, result, error) of the study's analysis; ``None`` when an adaptive
+    study's loop queued another batch instead."""
     study = study_from_mapping(document)
     decision = None
     if adaptive.is_adaptive(study) and app is not None and settings is not None:
@@ -340,7 +416,7 @@ def analyse(url: str, runs_root: Path, study_id: int, *, app: Celery | None = No
             decision = None
         else:
             if decision is None:
-                return "continued"
+                return None
     report_path = study_dir(runs_root, study_id) / REPORT_FILE
     used = sum(1 for r in runs if r.state == "completed")
     result: dict[str, Any] | None = None
@@ -358,18 +434,4 @@ def analyse(url: str, runs_root: Path, study_id: int, *, app: Celery | None = No
     except Exception as err:  # a bug in the analysis must not leave the study hanging
         log.exception("analysis of study %s failed", study_id)
         error = {"type": type(err).__name__, "field": None, "message": str(err), "hint": None}
-    with session_scope(url) as session:
-        # Only the delivery that moves the study to ``done`` stores its result: two
-        # deliveries (a re-sent message) may both compute, one analysis is kept.
-        if not run_store.finish_analysis(session, study_id, ok=error is None):
-            return "skipped"
-        session.add(
-            Analysis(
-                study_id=study_id,
-                status="ok" if error is None else "error",
-                runs_used=used,
-                result=result,
-                error=error,
-            )
-        )
-    return "ok" if error is None else "error"
+    return used, result, error

@@ -14,24 +14,27 @@ import sys
 import time
 from collections.abc import Iterator
 from datetime import timedelta
+from pathlib import Path
 from typing import Any
 
 import psycopg
 import pytest
 import redis
 from fastapi.testclient import TestClient
-from sqlalchemy import func, select
+from sqlalchemy import func, select, update
 from sqlalchemy.exc import OperationalError
 
 from api.app import create_app
 from solver.study import study_from_mapping
+from store import analyses
 from store import runs as run_store
 from store.db import session_scope
 from store.dispatch import client, time_limits
 from store.keys import create_key
 from store.migrate import upgrade
 from store.studies import create_study
-from store.tables import Event, Run, utcnow
+from store.tables import Analysis, Event, Run, utcnow
+from store.tables import Study as StudyRow
 from tests.service.conftest import BACKENDS, PG_ADMIN, Service, make_settings
 from tests.service.helpers import ROOT, current_dir, surrogate_document, wait_for
 from worker.holder import Holder
@@ -156,7 +159,14 @@ def test_a_superseded_holder_stops_and_its_late_return_writes_nothing(leased: Se
         "run 1 to be running",
     )
     (run1,) = [r for r in _runs(svc, sid) if r.run_no == 1]
-    with session_scope(svc.settings.database_url) as s:  # what a second delivery does first
+    with session_scope(svc.settings.database_url) as s:  # a live holder's run is not taken
+        assert run_store.claim(s, run1.id, token="duplicate", worker="test",
+                               lease_s=LEASE_S) is None
+    # The holder cut off from the database past its lease: in one transaction (no heartbeat
+    # between) the lease runs out and a second delivery claims the run.
+    with session_scope(svc.settings.database_url) as s:
+        s.execute(update(Run).where(Run.id == run1.id)
+                  .values(lease_expires_at=utcnow() - timedelta(seconds=1)))
         stolen = run_store.claim(s, run1.id, token="second-delivery", worker="test",
                                  lease_s=LEASE_S)
     assert stolen is not None and stolen.attempt == run1.attempts + 1
@@ -290,3 +300,87 @@ def test_the_poll_survives_a_database_that_does_not_answer(tmp_path: Any) -> Non
     with pytest.raises(OperationalError):
         _record(settings, claim, Outcome("ok", 1.0, result={"chopping_rate": 1.0}))
     assert time.monotonic() - started < 10  # three tries, then up to the lease
+
+
+def _analysis_claim(svc: Service, sid: int) -> tuple[str, str | None, int]:
+    with session_scope(svc.settings.database_url) as s:
+        row = s.get(StudyRow, sid)
+        assert row is not None
+        return row.state, row.analysis_token, row.analysis_attempts
+
+
+def _analysis_worker(svc: Service) -> subprocess.Popen[bytes]:
+    return next(p for p in svc.workers if any(str(a).startswith("ana@") for a in p.args))
+
+
+def _pool_child(main_pid: int) -> int:
+    """The prefork pool's one process (concurrency 1) under the worker's main process."""
+    children = wait_for(
+        lambda: Path(f"/proc/{main_pid}/task/{main_pid}/children").read_text().split(),
+        30, "the worker's pool process")
+    return int(children[0])
+
+
+def _stopped_mid_analysis(svc: Service, sid: int, pid: int) -> str:
+    """Wait until the study's analysis is claimed, stop ``pid`` (SIGSTOP: a holder that
+    can neither finish nor renew), and check the analysis was indeed still going."""
+    token: str = wait_for(lambda: (c := _analysis_claim(svc, sid))[1] is not None and c[1],
+                          120, f"study {sid}'s analysis to be claimed", step=0.01)
+    os.kill(pid, signal.SIGSTOP)
+    state, held, _ = _analysis_claim(svc, sid)
+    assert (state, held) == ("analysing", token), "the analysis ended before the kill"
+    return token
+
+
+def _analysed_once(svc: Service, sid: int) -> None:
+    study = _done(svc, sid, 120)
+    assert study["state"] == "done"
+    with session_scope(svc.settings.database_url) as s:
+        rows = list(s.scalars(select(Analysis).where(Analysis.study_id == sid)))
+    assert [r.status for r in rows] == ["ok"], [(r.status, r.error) for r in rows]
+
+
+def test_a_killed_analysis_pool_process_is_given_up_at_once(leased: Service) -> None:
+    """kill -9 of the pool process analysing: the worker's main process frees its claim
+    before Celery puts the message back, so the redelivery analyses without waiting for
+    the lease (a live lease would make it do nothing)."""
+    svc = leased
+    ana = _analysis_worker(svc)
+    child = _pool_child(ana.pid)
+    sid = _submit(svc, cost_s=0.05)
+    _stopped_mid_analysis(svc, sid, child)
+    os.kill(child, signal.SIGKILL)
+    killed_at = time.monotonic()
+    _analysed_once(svc, sid)
+    print(f"\nanalysis pool process killed ({svc.name}): done "
+          f"{time.monotonic() - killed_at:.1f} s after the kill")
+    log = (svc.log_dir / "ana.log").read_text(errors="replace")
+    assert f"study {sid}: the process analysing it died; claim given up (requeued)" in log
+    assert f"study {sid}: its analysis's lease expired" not in (
+        svc.log_dir / "beat.log").read_text(errors="replace")
+
+
+def test_a_killed_analysis_worker_is_analysed_again_when_its_lease_expires(
+    leased: Service,
+) -> None:
+    """kill -9 of the whole analysis worker mid-analysis: nobody puts the message back;
+    the lease runs out, the sweeper drops the dead worker's message and sends the
+    analysis again, and a fresh worker analyses the study once. The old holder's late
+    result is refused."""
+    svc = leased
+    ana = _analysis_worker(svc)
+    sid = _submit(svc, cost_s=0.05)
+    token = _stopped_mid_analysis(svc, sid, _pool_child(ana.pid))
+    os.killpg(ana.pid, signal.SIGKILL)
+    ana.wait()
+    killed_at = time.monotonic()
+    svc.workers.remove(ana)
+    _start_workers(svc, [("analysis", "ana")])
+    _analysed_once(svc, sid)
+    recovered_s = time.monotonic() - killed_at
+    print(f"\nanalysis worker killed ({svc.name}): done {recovered_s:.1f} s after the kill")
+    assert f"study {sid}: its analysis's lease expired; sent again" in (
+        svc.log_dir / "beat.log").read_text(errors="replace")
+    with session_scope(svc.settings.database_url) as s:  # the killed holder's late return
+        assert not analyses.finish(s, sid, ok=True, token=token)
+    assert recovered_s < LEASE_S + 10 * BEAT_S + 60  # not the visibility timeout

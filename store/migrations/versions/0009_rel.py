@@ -1,0 +1,38 @@
+"""studies.analysis_token, analysis_lease_expires_at, analysis_attempts: an analysis claim
+
+An analysis is claimed like a run (``store/analyses.py``): the delivery that analyses the
+study writes its token and a lease, renews the lease while it computes, and only the
+holder of the token may store the result. A lease left to run out lets beat's sweeper
+send the analysis again, or, with its attempts spent, end the study with the reason. Plain
+ADD COLUMNs (no batch rebuild, which would drop SQLite's AUTOINCREMENT of 0002).
+
+Revision ID: 0009
+Revises: 0008
+"""
+
+from __future__ import annotations
+
+import sqlalchemy as sa
+from alembic import op
+
+import store.tables
+
+revision = "0009"
+down_revision = "0008"
+branch_labels = None
+depends_on = None
+
+
+def upgrade() -> None:
+    op.add_column("studies", sa.Column("analysis_token", sa.String(length=64), nullable=True))
+    op.add_column("studies", sa.Column("analysis_lease_expires_at",
+                                       store.tables.UTCDateTime(timezone=True), nullable=True))
+    op.add_column("studies", sa.Column("analysis_attempts", sa.Integer(), nullable=False,
+                                       server_default="0"))
+
+
+def downgrade() -> None:
+    with op.batch_alter_table("studies") as batch_op:
+        batch_op.drop_column("analysis_attempts")
+        batch_op.drop_column("analysis_lease_expires_at")
+        batch_op.drop_column("analysis_token")
