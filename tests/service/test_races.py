@@ -2,7 +2,12 @@
 
 - The sweeper racing a normal delivery: its check (no message in the queue, none held) and
   its send are not atomic, so a run a worker is taking at that instant is sent a second
-  time. Here every run is sent again the moment it is seen running, the worst case.
+  time. Here every run is sent again the moment it is seen running, the worst case. A copy
+  that arrives while its run executes finds the holder's lease live and does nothing: the
+  first attempt completes, and it is the only attempt directory.
+- A pool process killed mid-run: the worker's main process gives its claim up before
+  Celery puts the message back, so the redelivery runs the point at once (this service
+  has no beat, and the lease is 120 s: nothing else would recover it in time).
 - A manual retry (``POST .../retry``) while Celery's own retry of the failed run is still
   pending (its countdown is 3 s here): two messages for one run.
 
@@ -13,6 +18,8 @@ the run's files are those of the attempt whose result was stored.
 from __future__ import annotations
 
 import json
+import os
+import signal
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -33,7 +40,7 @@ from store.tables import Study as StudyRow
 from tests.service.conftest import Service, make_settings
 from tests.service.helpers import surrogate_document, wait_for
 from tests.service.test_recovery import _seed_losing_one_run_that_passes_on_retry
-from worker.procgroup import RESULT
+from worker.procgroup import PROCESS, RESULT
 from worker.sweeper import broker_messages
 
 pytestmark = pytest.mark.timeout(240)
@@ -132,6 +139,30 @@ def test_a_run_sent_again_while_it_is_delivered_is_completed_once(
     # Every duplicate was delivered and acknowledged, and none added a result.
     wait_for(lambda: not _messages_of(svc, sid), 60, "the duplicates to be consumed")
     _done_once(svc, sid)
+    # No copy took a claim from the live holder: each run's first attempt stored its
+    # result, and no second attempt directory was made.
+    with session_scope(svc.settings.database_url) as s:
+        tries = dict(s.execute(select(Run.run_no, Run.tries).where(Run.study_id == sid)).all())
+    assert tries == {n: 1 for n in tries}, tries
+    for n in tries:
+        on_disk = [k for k, _ in attempts_on_disk(run_dir(svc.settings.runs_root, sid, n))]
+        assert on_disk == [1], (n, on_disk)
+
+
+def test_a_pool_process_killed_mid_run_is_recovered_at_once(racing: Service) -> None:
+    svc = racing
+    sid = _submit(svc, _two_runs(cost_s=3.0))
+    info = wait_for(
+        lambda: (p := run_dir(svc.settings.runs_root, sid, 1) / "attempt-1" / PROCESS)
+        .is_file() and json.loads(p.read_text()), 60, "run 1 to start")
+    os.kill(info["supervisor_pid"], signal.SIGKILL)
+    _done_once(svc, sid)
+    with session_scope(svc.settings.database_url) as s:
+        run = s.scalar(select(Run).where(Run.study_id == sid, Run.run_no == 1))
+        assert run is not None
+        assert (run.state, run.attempts, run.tries) == ("completed", 2, 2)
+    log = (svc.log_dir / "sim.log").read_text(errors="replace")
+    assert f"run id {run.id}: its worker process died; claim given up (open)" in log
 
 
 def _messages_of(svc: Service, sid: int) -> set[str]:
