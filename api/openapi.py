@@ -52,12 +52,10 @@ CONFLICTS = {
     ("post", "/studies/{study_id}/analysis"),
     ("post", "/studies/{study_id}/criteria"),
     ("delete", "/keys/{prefix}"),
-    # an Idempotency-Key whose study was deleted
-    ("post", "/studies"),
-    ("post", "/studies/{study_id}/clone"),
 }
-# Creating operations that take an Idempotency-Key (a retry answers the first study).
-IDEMPOTENT = {("post", "/studies"), ("post", "/studies/{study_id}/clone")}
+# Every creating operation that takes an Idempotency-Key (api/idempotent.py) also answers
+# 409 (what the key created was deleted; for /keys, the key exists but its secret is not
+# answered again) and may carry Idempotent-Replayed.
 REPLAYED_HEADER = {
     "Idempotent-Replayed": {
         "schema": {"type": "string", "enum": ["true"]},
@@ -128,7 +126,8 @@ def _operation(path: str, method: str, op: dict[str, Any]) -> None:
         for status, ok in responses.items():
             if status.startswith("2"):
                 ok["content"] = {media: {"schema": {"type": "string"}}}
-    if (method, path) in IDEMPOTENT:
+    idempotent = any(p["name"] == "Idempotency-Key" for p in op.get("parameters", []))
+    if idempotent:
         for status, ok in responses.items():
             if status.startswith("2"):
                 ok["headers"] = REPLAYED_HEADER
@@ -146,7 +145,7 @@ def _operation(path: str, method: str, op: dict[str, Any]) -> None:
         codes.add("422")
     if "requestBody" in op:
         codes |= {"400", "413", "422"}
-    if (method, path) in CONFLICTS:
+    if (method, path) in CONFLICTS or idempotent:
         codes.add("409")
     if (method, path) in QUOTAS:
         codes.add("429")

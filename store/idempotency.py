@@ -1,12 +1,13 @@
-"""Idempotency keys of creating requests: a retry answers the first request's study.
+"""Idempotency keys of creating requests: a retry answers what the first request created.
 
-A client that lost the answer of ``POST /studies`` (the API killed after its commit, a
-dropped connection) cannot tell whether the study exists. With an ``Idempotency-Key``
-header it sends the same request again: the key row is written in the transaction that
-stores the study, so after a crash either both exist (the retry gets that study back) or
-neither (the retry creates it). The key is remembered per owner, with a hash of the
-request (path and canonical JSON body): the same key with another request is refused,
-never answered with a study that was not asked for.
+A client that lost the answer of a creating POST (the API killed after its commit, a
+dropped connection) cannot tell whether the study (schedule, upload, ...) exists. With an
+``Idempotency-Key`` header it sends the same request again: the key row is written in the
+transaction that stores what the request creates, so after a crash either both exist (the
+retry gets it back) or neither (the retry creates it); ``api/idempotent.py`` is the
+routes' one use of it. The key is remembered per owner, with a hash of the request (path
+and canonical JSON body): the same key with another request is refused, never answered
+with something that was not asked for.
 """
 
 from __future__ import annotations
@@ -36,6 +37,11 @@ def check_key(key: str) -> str:
             hint="send a random UUID, one per request you mean to make once",
         )
     return key
+
+
+def content_digest(data: bytes) -> str:
+    """sha256 of a body that is not JSON (an uploaded CSV), to put in :func:`request_hash`."""
+    return hashlib.sha256(data).hexdigest()
 
 
 def request_hash(path: str, body: Any) -> str:
@@ -72,9 +78,11 @@ def previous(session: Session, claim: Claim, now: datetime | None = None) -> Ide
 
 
 def remember(
-    session: Session, claim: Claim, study_id: int, status_code: int, ttl_s: float
+    session: Session, claim: Claim, resource: str, resource_id: int, status_code: int,
+    ttl_s: float,
 ) -> None:
-    """Store the key with the study it made, in the caller's (the study's) transaction.
+    """Store the key with what it made (``resource``: "study", "schedule", ...), in the
+    caller's transaction, the one that stores it.
 
     The flush meets the unique (owner, key) constraint: a concurrent request with the same
     key that committed first makes it raise ``IntegrityError`` (the caller's replay).
@@ -82,8 +90,9 @@ def remember(
     now = utcnow()
     session.add(
         IdempotencyKey(
-            owner=claim.owner, key=claim.key, request_hash=claim.hash, study_id=study_id,
-            status_code=status_code, created_at=now, expires_at=now + timedelta(seconds=ttl_s),
+            owner=claim.owner, key=claim.key, request_hash=claim.hash, resource=resource,
+            resource_id=resource_id, status_code=status_code, created_at=now,
+            expires_at=now + timedelta(seconds=ttl_s),
         )
     )
     session.flush()

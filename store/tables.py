@@ -227,9 +227,10 @@ class Discrepancy(Base):
 
 
 class IdempotencyKey(Base):
-    """A creating request's ``Idempotency-Key`` (``POST /studies``, ``.../clone``), stored in
-    the transaction that stores the study, so a client that lost the answer can send the
-    request again and get the same study back instead of a second one.
+    """A creating request's ``Idempotency-Key`` (studies and their clones, schedules,
+    measured data, discrepancy investigations, API keys), stored in the transaction that
+    stores what it created, so a client that lost the answer can send the request again
+    and get the same thing back instead of a second one.
 
     Unique per (owner, key): one owner's key never meets another's, and two requests with
     one key at once cannot both commit a study (the loser's IntegrityError is its replay).
@@ -240,9 +241,14 @@ class IdempotencyKey(Base):
     owner: Mapped[str] = mapped_column(String(128))
     key: Mapped[str] = mapped_column(String(255))
     request_hash: Mapped[str] = mapped_column(String(64))  # sha256 of path + canonical body
+    # Rows before migration 0009 named their study here; 0009 copied it to resource_id.
     study_id: Mapped[int | None] = mapped_column(
         ForeignKey("studies.id", ondelete="SET NULL"), default=None
     )
+    # What the request created (migration 0009): "study", "schedule", "measurement",
+    # "discrepancy" or "key", and its id (ids are never reused: a deleted one stays gone).
+    resource: Mapped[str] = mapped_column(String(32), default="study")
+    resource_id: Mapped[int | None] = mapped_column(Integer, default=None)
     status_code: Mapped[int] = mapped_column(Integer)  # the first answer's, replayed
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     expires_at: Mapped[datetime] = mapped_column(index=True)

@@ -16,7 +16,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Body, status
+from fastapi import APIRouter, Body, Response, status
 from fastapi.responses import HTMLResponse
 from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy import func, select
@@ -24,6 +24,7 @@ from sqlalchemy.orm import Session
 
 from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
+from api.idempotent import IdempotencyHeader, Keyed
 from api.params import MAX_ID, StudyId
 from api.routing import AuthFirstRoute
 from solver.discrepancy import Options, measured_from_text
@@ -100,10 +101,15 @@ def _measured_text(session: SessionDep, study_id: int, body: DiscrepancyIn) -> s
              response_model=DiscrepancyOut,
              summary="Queue a discrepancy investigation (simulation against measurement)")
 def post_discrepancy(study_id: StudyId, who: PrincipalDep, session: SessionDep,
-                     settings: SettingsDep, tasks: TasksDep,
-                     body: Annotated[DiscrepancyIn | None, Body()] = None) -> DiscrepancyOut:
-    row = owned_study(session, who, study_id)
+                     settings: SettingsDep, tasks: TasksDep, response: Response,
+                     body: Annotated[DiscrepancyIn | None, Body()] = None,
+                     idempotency_key: IdempotencyHeader = None) -> DiscrepancyOut:
     body = body or DiscrepancyIn()
+    keyed = Keyed.of(who.owner, idempotency_key, "discrepancy investigation",
+                     f"/studies/{study_id}/discrepancy", body.model_dump(mode="json"))
+    if (done := keyed.replay(session, response, _answer)) is not None:
+        return done
+    row = owned_study(session, who, study_id)
     study = study_from_mapping(row.document)
     text = _measured_text(session, study_id, body)
     measured = measured_from_text(text, study)
@@ -111,10 +117,21 @@ def post_discrepancy(study_id: StudyId, who: PrincipalDep, session: SessionDep,
                       noise=body.noise)
     plan(measured, effect_simulator(study), options)
     request = {"measured": text, **body.model_dump(exclude={"measured", "measurement_id"})}
-    item = discrepancies.create(session, study_id, request)
-    session.commit()  # a worker must find the row its message names
-    discrepancies.enqueue(tasks, settings, item.id)
-    return DiscrepancyOut.of(item)
+
+    def create() -> DiscrepancyOut:
+        item = discrepancies.create(session, study_id, request)
+        keyed.remember(session, settings, item.id, status.HTTP_202_ACCEPTED)
+        session.commit()  # a worker must find the row its message names
+        discrepancies.enqueue(tasks, settings, item.id)
+        return DiscrepancyOut.of(item)
+
+    return keyed.once(session, response, create, _answer)
+
+
+def _answer(session: Session, discrepancy_id: int) -> DiscrepancyOut | None:
+    """A replayed request's investigation as it is now, or None when deleted since."""
+    item = session.get(Discrepancy, discrepancy_id)
+    return DiscrepancyOut.of(item, session) if item is not None else None
 
 
 @router.get("/discrepancy", response_model=DiscrepancyOut,

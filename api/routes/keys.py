@@ -13,9 +13,11 @@ from typing import Annotated, Literal
 
 from fastapi import APIRouter, HTTPException, Path, Query, Response, status
 from pydantic import BaseModel, ConfigDict, Field
+from sqlalchemy.orm import Session
 
 from api.access import not_found
-from api.deps import PrincipalDep, SessionDep
+from api.deps import PrincipalDep, SessionDep, SettingsDep
+from api.idempotent import IdempotencyHeader, Keyed, refused
 from api.routing import AuthFirstRoute
 from solver.errors import InputError
 from solver.study.text import Label, Name
@@ -86,7 +88,10 @@ def list_keys(who: PrincipalDep, session: SessionDep) -> list[KeyOut]:
 
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=KeyCreated,
              summary="A new key (its secret is in this answer only)")
-def create_key(body: KeyIn, who: PrincipalDep, session: SessionDep) -> KeyCreated:
+def create_key(body: KeyIn, who: PrincipalDep, session: SessionDep, settings: SettingsDep,
+               response: Response, idempotency_key: IdempotencyHeader = None) -> KeyCreated:
+    keyed = Keyed.of(who.owner, idempotency_key, "key", "/keys", body.model_dump(mode="json"))
+    keyed.replay(session, response, _not_again)  # a known key always refuses (409)
     owner = body.owner if body.owner is not None else who.owner
     if not who.is_admin and owner != who.owner:
         raise _forbidden("owner", "only an admin makes keys for another owner")
@@ -94,8 +99,29 @@ def create_key(body: KeyIn, who: PrincipalDep, session: SessionDep) -> KeyCreate
         raise _forbidden("role", "only an admin makes admin keys")
     if not owner.strip():
         raise InputError("must not be blank", field="owner")
-    row, secret = keys.new_key(session, owner, body.role, body.label)
-    return KeyCreated(**KeyOut.of(row, who).model_dump(), key=secret)
+
+    def create() -> KeyCreated:
+        row, secret = keys.new_key(session, owner, body.role, body.label)
+        keyed.remember(session, settings, row.id, status.HTTP_201_CREATED)
+        return KeyCreated(**KeyOut.of(row, who).model_dump(), key=secret)
+
+    return keyed.once(session, response, create, _not_again)
+
+
+def _not_again(session: Session, key_id: int) -> KeyCreated | None:
+    """A retried key creation: the key exists, but its secret is stored only hashed and
+    was answered once, so the retry is told which key it made instead (409); it creates
+    no second key."""
+    row = session.get(ApiKey, key_id)
+    if row is None:
+        return None
+    raise refused(
+        status.HTTP_409_CONFLICT,
+        f"this key already created API key {row.prefix}, whose secret was in the first "
+        "answer only (it is stored hashed)",
+        f"if that answer was lost, revoke the key (DELETE /keys/{row.prefix}) and create "
+        "another with a new Idempotency-Key",
+    )
 
 
 @router.delete("/{prefix}", status_code=status.HTTP_204_NO_CONTENT, summary="Revoke a key")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 import numpy as np
-from fastapi import APIRouter, File, Request, UploadFile, status
+from fastapi import APIRouter, File, Request, Response, UploadFile, status
 from fastapi.responses import HTMLResponse
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -13,6 +13,7 @@ from starlette.concurrency import run_in_threadpool
 
 from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep
+from api.idempotent import IdempotencyHeader, Keyed
 from api.params import StudyId
 from api.routing import AuthFirstRoute
 from api.schemas import AnalysisOut, MeasurementOut
@@ -20,8 +21,10 @@ from solver.data.results import ResultsTable, results_from_rows
 from solver.errors import InputError
 from solver.study import study_from_mapping
 from solver.textfiles import csv_table, decode_text
+from store.idempotency import content_digest
 from store.keys import Principal
 from store.rundirs import REPORT_FILE, study_dir
+from store.settings import Settings
 from store.tables import Analysis, Measurement
 
 router = APIRouter(prefix="/studies/{study_id}", tags=["results"], route_class=AuthFirstRoute)
@@ -70,7 +73,10 @@ async def upload_measurements(
     request: Request,
     who: PrincipalDep,
     session: SessionDep,
+    settings: SettingsDep,
+    response: Response,
     file: Annotated[UploadFile | None, File(description="the CSV")] = None,
+    idempotency_key: IdempotencyHeader = None,
 ) -> MeasurementOut:
     """The body is read here; checking and storing it (database and CSV parsing) run in the
     thread pool, so one upload never stalls the event loop that serves every other request."""
@@ -80,12 +86,22 @@ async def upload_measurements(
         data, filename = await request.body(), "measurements.csv"
     else:
         data, filename = None, ""
-    return await run_in_threadpool(_store_measurement, session, who, study_id, data, filename)
+    # The request, for its key: the file's name and a digest of its bytes (the multipart
+    # framing differs from one send to the next).
+    keyed = Keyed.of(who.owner, idempotency_key, "measurement",
+                     f"/studies/{study_id}/measurements",
+                     {"filename": filename,
+                      "sha256": None if data is None else content_digest(data)})
+    return await run_in_threadpool(_store_measurement, session, settings, response, who,
+                                   study_id, data, filename, keyed)
 
 
 def _store_measurement(
-    session: Session, who: Principal, study_id: int, data: bytes | None, filename: str
+    session: Session, settings: Settings, response: Response, who: Principal, study_id: int,
+    data: bytes | None, filename: str, keyed: Keyed,
 ) -> MeasurementOut:
+    if (done := keyed.replay(session, response, _answer)) is not None:
+        return done
     row = owned_study(session, who, study_id)
     if data is None:
         raise InputError(
@@ -100,18 +116,33 @@ def _store_measurement(
     except InputError as err:
         field = (err.field or "results").replace("results", "measurements", 1)
         raise InputError(err.message, field=field, hint=err.hint) from None
-    m = Measurement(
-        study_id=study_id,
-        filename=filename[:255],
-        csv_text=text,
-        n_rows=len(rows),
-        summary=_summary(table),
-    )
-    session.add(m)
-    session.flush()
+
+    def create() -> MeasurementOut:
+        m = Measurement(
+            study_id=study_id,
+            filename=filename[:255],
+            csv_text=text,
+            n_rows=len(rows),
+            summary=_summary(table),
+        )
+        session.add(m)
+        session.flush()
+        keyed.remember(session, settings, m.id, status.HTTP_201_CREATED)
+        return _measurement_out(m)
+
+    return keyed.once(session, response, create, _answer)
+
+
+def _measurement_out(m: Measurement) -> MeasurementOut:
     return MeasurementOut(
         id=m.id, filename=m.filename, n_rows=m.n_rows, summary=m.summary, uploaded_at=m.uploaded_at
     )
+
+
+def _answer(session: Session, measurement_id: int) -> MeasurementOut | None:
+    """A replayed upload's data set, or None when it was deleted (with its study) since."""
+    m = session.get(Measurement, measurement_id)
+    return _measurement_out(m) if m is not None else None
 
 
 @router.get("/measurements", response_model=list[MeasurementOut], summary="Measured data sets")
@@ -122,16 +153,7 @@ def list_measurements(
     rows = session.scalars(
         select(Measurement).where(Measurement.study_id == study_id).order_by(Measurement.id)
     )
-    return [
-        MeasurementOut(
-            id=m.id,
-            filename=m.filename,
-            n_rows=m.n_rows,
-            summary=m.summary,
-            uploaded_at=m.uploaded_at,
-        )
-        for m in rows
-    ]
+    return [_measurement_out(m) for m in rows]
 
 
 def _summary(table: ResultsTable) -> dict[str, Any]:

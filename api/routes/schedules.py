@@ -5,12 +5,14 @@ from __future__ import annotations
 from fastapi import APIRouter, Response, status
 from pydantic import ValidationError
 from sqlalchemy import select
+from sqlalchemy.orm import Session
 
 from api import documents, quotas
 from api.access import owned_schedule
 from api.cron import check_schedule_cron
 from api.deps import PrincipalDep, SessionDep, SettingsDep
 from api.estimates import ScheduleCost, schedule_cost
+from api.idempotent import IdempotencyHeader, Keyed
 from api.params import ScheduleId
 from api.routes.studies import studies_out
 from api.routing import AuthFirstRoute
@@ -33,24 +35,40 @@ router = APIRouter(prefix="/schedules", tags=["schedules"], route_class=AuthFirs
 
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=ScheduleOut)
 def create_schedule(
-    body: ScheduleIn, who: PrincipalDep, session: SessionDep, settings: SettingsDep
+    body: ScheduleIn, who: PrincipalDep, session: SessionDep, settings: SettingsDep,
+    response: Response, idempotency_key: IdempotencyHeader = None,
 ) -> ScheduleOut:
+    keyed = Keyed.of(who.owner, idempotency_key, "schedule", "/schedules",
+                     body.model_dump(mode="json"))
+    if (done := keyed.replay(session, response, _answer)) is not None:
+        return done
     check_schedule_cron(body.cron, body.timezone, settings.min_schedule_interval_s)
     study = documents.parse(body.template, settings)
     cost = schedule_cost(study, body.cron, body.timezone)
     quotas.check_schedule_cost(settings, cost)
-    row = Schedule(
-        owner=who.owner,
-        name=body.name,
-        template=study.model_dump(mode="json"),
-        cron=body.cron,
-        timezone=body.timezone,
-        enabled=body.enabled,
-        next_fire_at=schedules.next_fire(body.cron, body.timezone, utcnow()),
-    )
-    session.add(row)
-    session.flush()
-    return ScheduleOut.of(row, cost)
+
+    def create() -> ScheduleOut:
+        row = Schedule(
+            owner=who.owner,
+            name=body.name,
+            template=study.model_dump(mode="json"),
+            cron=body.cron,
+            timezone=body.timezone,
+            enabled=body.enabled,
+            next_fire_at=schedules.next_fire(body.cron, body.timezone, utcnow()),
+        )
+        session.add(row)
+        session.flush()
+        keyed.remember(session, settings, row.id, status.HTTP_201_CREATED)
+        return ScheduleOut.of(row, cost)
+
+    return keyed.once(session, response, create, _answer)
+
+
+def _answer(session: Session, schedule_id: int) -> ScheduleOut | None:
+    """A replayed request's schedule as it is now, or None when it was deleted since."""
+    row = session.get(Schedule, schedule_id)
+    return ScheduleOut.of(row, _cost(row)) if row is not None else None
 
 
 @router.post(

@@ -6,22 +6,20 @@ import shutil
 from collections.abc import Sequence
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Body, Header, HTTPException, Query, Response, status
+from fastapi import APIRouter, Body, HTTPException, Query, Response, status
 from sqlalchemy import func, select
-from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from api import documents, quotas, reads
 from api.access import owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
-from api.errors import error_body
 from api.estimates import study_cost
+from api.idempotent import IdempotencyHeader, Keyed
 from api.params import Offset, StudyId
 from api.routing import AuthFirstRoute
 from api.schemas import CloneIn, PreviewOut, StudyOut, StudyPage
 from solver.design import build_design, runsheet_columns, runsheet_rows
 from solver.study import Study
-from store import idempotency
 from store import runs as run_store
 from store.dispatch import BrokerUnavailable, enqueue_analysis, revoke_runs, submit_study
 from store.rundirs import study_dir
@@ -38,21 +36,6 @@ BROKER_DOWN = (
 router = APIRouter(prefix="/studies", tags=["studies"], route_class=AuthFirstRoute)
 
 DocumentBody = Annotated[dict[str, Any], Body(description="the study document, as for the CLI")]
-IdempotencyHeader = Annotated[
-    str | None,
-    Header(
-        alias=idempotency.HEADER,
-        description=(
-            "Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the "
-            "same key and the same body answers the study the first request created (same "
-            "id, the first answer's status, header Idempotent-Replayed: true) and creates "
-            "nothing; the same key with another body is 422. Keys are per owner and expire "
-            "after DEMDOE_IDEMPOTENCY_TTL_S (24 h)."
-        ),
-    ),
-]
-
-
 def study_out(session: SessionDep, row: StudyRow) -> StudyOut:
     return StudyOut.of(row, progress(session, row).as_dict())
 
@@ -79,12 +62,12 @@ def create_study(
     response: Response,
     idempotency_key: IdempotencyHeader = None,
 ) -> StudyOut:
-    claim = _claim(who.owner, idempotency_key, "/studies", document)
-    if claim is not None and (done := _replay(session, claim, response)) is not None:
+    keyed = Keyed.of(who.owner, idempotency_key, "study", "/studies", document)
+    if (done := keyed.replay(session, response, _answer)) is not None:
         return done
     study = documents.parse(document, settings)
     quotas.check_new_runs(session, settings, who.owner, build_design(study).n_runs, new_study=True)
-    return _create(tasks, settings, who.owner, study, session, response, claim)
+    return _create(tasks, settings, who.owner, study, session, response, keyed)
 
 
 @router.post(
@@ -196,9 +179,9 @@ def clone_study(
 ) -> StudyOut:
     # The replay first: a retried clone gets its study even if the source was deleted since
     # (the key is the caller's own, so this reveals nothing of another owner's).
-    claim = _claim(who.owner, idempotency_key, f"/studies/{study_id}/clone",
-                   body.model_dump(mode="json"))
-    if claim is not None and (done := _replay(session, claim, response)) is not None:
+    keyed = Keyed.of(who.owner, idempotency_key, "study", f"/studies/{study_id}/clone",
+                     body.model_dump(mode="json"))
+    if (done := keyed.replay(session, response, _answer)) is not None:
         return done
     row = owned_study(session, who, study_id)
     doc = documents.merge(row.document, body.changes)
@@ -206,7 +189,7 @@ def clone_study(
         doc["name"] = body.name
     study = documents.parse(doc, settings)
     quotas.check_new_runs(session, settings, who.owner, build_design(study).n_runs, new_study=True)
-    return _create(tasks, settings, who.owner, study, session, response, claim)
+    return _create(tasks, settings, who.owner, study, session, response, keyed)
 
 
 @router.post(
@@ -231,37 +214,10 @@ def reanalyse(
     return study_out(session, row)
 
 
-def _claim(owner: str, key: str | None, path: str, body: Any) -> idempotency.Claim | None:
-    if key is None:
-        return None
-    key = idempotency.check_key(key)
-    return idempotency.Claim(owner, key, idempotency.request_hash(path, body))
-
-
-def _key_refused(code: int, message: str, hint: str) -> HTTPException:
-    """A refusal that names the Idempotency-Key header (the API's error body)."""
-    return HTTPException(code, detail=error_body(idempotency.HEADER, message, hint)["detail"])
-
-
-def _replay(
-    session: Session, claim: idempotency.Claim, response: Response
-) -> StudyOut | None:
-    """The answer of the request that first used this key, or None if the key is new."""
-    row = idempotency.previous(session, claim)
-    if row is None:
-        return None
-    if row.request_hash != claim.hash:
-        raise _key_refused(status.HTTP_422_UNPROCESSABLE_CONTENT,
-                           "the key was used for a different request",
-                           "a retry sends the same body; a new request needs a new key")
-    study = session.get(StudyRow, row.study_id) if row.study_id is not None else None
-    if study is None:
-        raise _key_refused(status.HTTP_409_CONFLICT,
-                           "the study this key created has been deleted",
-                           "send the request with a new key to create it again")
-    response.status_code = row.status_code
-    response.headers["Idempotent-Replayed"] = "true"
-    return study_out(session, study)
+def _answer(session: Session, study_id: int) -> StudyOut | None:
+    """A replayed request's study, or None when it was deleted since."""
+    study = session.get(StudyRow, study_id)
+    return study_out(session, study) if study is not None else None
 
 
 def _create(
@@ -271,27 +227,18 @@ def _create(
     study: Study,
     session: SessionDep,
     response: Response,
-    claim: idempotency.Claim | None,
+    keyed: Keyed,
 ) -> StudyOut:
-    """Store and send the study (with its key, in one transaction) and answer it.
+    """Store and send the study (with its key, in one transaction) and answer it; a
+    concurrent duplicate that committed first is replayed (``api/idempotent.py``)."""
 
-    Two requests with one key at once both find the key new; the unique (owner, key)
-    constraint lets one commit, and the other's IntegrityError (its study rolled back with
-    it) becomes the replay of the winner's answer.
-    """
-    try:
-        sid = _submit(tasks, settings, owner, study, session, response, claim)
-    except IntegrityError:
-        if claim is None:
-            raise
-        session.rollback()
-        done = _replay(session, claim, response)
-        if done is None:
-            raise
-        return done
-    row = session.get(StudyRow, sid)
-    assert row is not None
-    return study_out(session, row)
+    def create() -> StudyOut:
+        sid = _submit(tasks, settings, owner, study, session, response, keyed)
+        row = session.get(StudyRow, sid)
+        assert row is not None
+        return study_out(session, row)
+
+    return keyed.once(session, response, create, _answer)
 
 
 def _submit(
@@ -301,23 +248,21 @@ def _submit(
     study: Study,
     session: SessionDep,
     response: Response,
-    claim: idempotency.Claim | None = None,
+    keyed: Keyed,
 ) -> int:
     """Store and send; when the broker is down the study is stored and answered 202: beat's
     sweeper sends its runs once the broker is back (docs/service.md, Recovery)."""
 
     def remember(s: Session, study_id: int) -> None:
-        if claim is not None:
-            idempotency.remember(s, claim, study_id, status.HTTP_201_CREATED,
-                                 settings.idempotency_ttl_s)
+        keyed.remember(s, settings, study_id, status.HTTP_201_CREATED)
 
     try:
         return submit_study(tasks, settings, owner, study, session=session,
                             before_commit=remember)
     except BrokerUnavailable as err:
         response.status_code = status.HTTP_202_ACCEPTED
-        if claim is not None:  # a replay answers what the first request was answered
-            idempotency.set_status(session, claim, status.HTTP_202_ACCEPTED)
+        if keyed.claim is not None:  # a replay answers what the first request was answered
+            keyed.set_status(session, status.HTTP_202_ACCEPTED)
             session.commit()
         return err.study_id
 

@@ -1,4 +1,5 @@
-"""Idempotency-Key on POST /studies and POST /studies/{id}/clone, on SQLite and PostgreSQL.
+"""Idempotency-Key on the creating POSTs (studies and clones, schedules, measured data,
+discrepancy investigations, API keys), on SQLite and PostgreSQL.
 
 A client that lost an answer sends the same request again with the same key and gets the
 first study back (same id, the first status, ``Idempotent-Replayed: true``) while nothing
@@ -25,9 +26,20 @@ from store.db import session_scope
 from store.dispatch import client
 from store.keys import create_key
 from store.migrate import upgrade
-from store.tables import IdempotencyKey, Run, Study, utcnow
+from store.tables import (
+    ApiKey,
+    Discrepancy,
+    IdempotencyKey,
+    Measurement,
+    Run,
+    Schedule,
+    Study,
+    utcnow,
+)
 from tests.service.conftest import Service, make_settings
-from tests.service.helpers import surrogate_document
+from tests.service.helpers import ROOT, surrogate_document
+from tests.service.test_discrepancy_api import _document as _synthetic_document
+from tests.service.test_discrepancy_api import _measured
 from tests.service.test_outages import DEAD_REDIS, fresh_url  # noqa: F401 (a fixture)
 from worker.sweeper import sweep
 
@@ -198,3 +210,108 @@ def test_a_202_is_replayed_as_202_and_beat_purges_expired_keys(
             assert s.scalar(select(func.count()).select_from(Study)) == 1
     finally:
         redis_client.delete(up.simulation_queue, up.analysis_queue)
+
+
+# The other creating POSTs take the key through the same code (api/idempotent.py).
+
+def _keyed(svc: Service, key: str, who: str = "alice") -> dict[str, str]:
+    return {**svc.headers(who), "Idempotency-Key": key}
+
+
+def _count(svc: Service, table: Any, *where: Any) -> int:
+    with session_scope(svc.settings.database_url) as s:
+        return int(s.scalar(select(func.count()).select_from(table).where(*where)) or 0)
+
+
+def test_a_schedule_is_created_once_per_key(svc: Service) -> None:
+    name = f"idem-{uuid.uuid4().hex[:12]}"
+    body = {"name": name, "cron": "0 1 * * *", "timezone": "UTC",
+            "template": surrogate_document()}
+    key = str(uuid.uuid4())
+    first = svc.client.post("/schedules", json=body, headers=_keyed(svc, key))
+    again = svc.client.post("/schedules", json=body, headers=_keyed(svc, key))
+    assert first.status_code == again.status_code == 201, (first.text, again.text)
+    assert again.headers["Idempotent-Replayed"] == "true"
+    assert "Idempotent-Replayed" not in first.headers
+    assert again.json()["id"] == first.json()["id"]
+    assert _count(svc, Schedule, Schedule.name == name) == 1
+    other = svc.client.post("/schedules", json={**body, "cron": "0 2 * * *"},
+                            headers=_keyed(svc, key))
+    assert other.status_code == 422 and other.json()["detail"]["field"] == "Idempotency-Key"
+    sid = first.json()["id"]
+    assert svc.client.delete(f"/schedules/{sid}", headers=svc.headers("alice")).status_code \
+        == 204
+    gone = svc.client.post("/schedules", json=body, headers=_keyed(svc, key))
+    assert gone.status_code == 409 and "schedule" in gone.json()["detail"]["message"]
+    assert _count(svc, Schedule, Schedule.name == name) == 0
+
+
+def test_concurrent_duplicates_create_one_schedule(svc: Service) -> None:
+    name = f"idem-{uuid.uuid4().hex[:12]}"
+    body = {"name": name, "cron": "0 3 * * *", "timezone": "UTC",
+            "template": surrogate_document()}
+    headers = _keyed(svc, str(uuid.uuid4()))
+
+    async def four() -> list[httpx.Response]:
+        transport = httpx.ASGITransport(app=svc.client.app)
+        async with httpx.AsyncClient(transport=transport, base_url="http://t") as http:
+            return list(await asyncio.gather(
+                *(http.post("/schedules", json=body, headers=headers) for _ in range(4))))
+
+    answers = asyncio.run(four())
+    assert all(r.status_code == 201 for r in answers), [r.text for r in answers]
+    assert len({r.json()["id"] for r in answers}) == 1
+    assert sum("Idempotent-Replayed" not in r.headers for r in answers) == 1
+    assert _count(svc, Schedule, Schedule.name == name) == 1
+
+
+def test_a_measured_data_upload_is_stored_once_per_key(svc: Service) -> None:
+    sid = _post(svc, _doc(), str(uuid.uuid4())).json()["id"]
+    data = (ROOT / "examples" / "reference_field_validation.csv").read_bytes()
+    key, url = str(uuid.uuid4()), f"/studies/{sid}/measurements"
+    first = svc.client.post(url, files={"file": ("field.csv", data, "text/csv")},
+                            headers=_keyed(svc, key))
+    # the same file in a new multipart body (another boundary) is the same request
+    again = svc.client.post(url, files={"file": ("field.csv", data, "text/csv")},
+                            headers=_keyed(svc, key))
+    assert first.status_code == again.status_code == 201, (first.text, again.text)
+    assert again.headers["Idempotent-Replayed"] == "true"
+    assert again.json() == first.json()
+    assert _count(svc, Measurement, Measurement.study_id == sid) == 1
+    changed = data.replace(b"91.25", b"91.26")
+    other = svc.client.post(url, files={"file": ("field.csv", changed, "text/csv")},
+                            headers=_keyed(svc, key))
+    assert other.status_code == 422 and other.json()["detail"]["field"] == "Idempotency-Key"
+    assert _count(svc, Measurement, Measurement.study_id == sid) == 1
+
+
+def test_a_discrepancy_investigation_is_queued_once_per_key(svc: Service) -> None:
+    doc = _synthetic_document()
+    sid = svc.client.post("/studies", json=doc, headers=svc.headers("alice")).json()["id"]
+    body = {"measured": _measured(doc), "seeds": 2}
+    key, url = str(uuid.uuid4()), f"/studies/{sid}/discrepancy"
+    try:
+        first = svc.client.post(url, json=body, headers=_keyed(svc, key))
+        again = svc.client.post(url, json=body, headers=_keyed(svc, key))
+        assert first.status_code == again.status_code == 202, (first.text, again.text)
+        assert again.headers["Idempotent-Replayed"] == "true"
+        assert again.json()["id"] == first.json()["id"]
+        assert _count(svc, Discrepancy, Discrepancy.study_id == sid) == 1
+    finally:
+        svc.client.post(f"/studies/{sid}/cancel", headers=svc.headers("alice"))
+
+
+def test_an_api_key_is_made_once_per_key_and_its_secret_never_answered_again(
+    svc: Service,
+) -> None:
+    label = f"idem-{uuid.uuid4().hex[:8]}"
+    key = str(uuid.uuid4())
+    first = svc.client.post("/keys", json={"label": label}, headers=_keyed(svc, key))
+    assert first.status_code == 201, first.text
+    again = svc.client.post("/keys", json={"label": label}, headers=_keyed(svc, key))
+    assert again.status_code == 409, again.text
+    detail = again.json()["detail"]
+    assert detail["field"] == "Idempotency-Key"
+    assert first.json()["prefix"] in detail["message"] and "DELETE /keys/" in detail["hint"]
+    assert first.json()["key"] not in again.text
+    assert _count(svc, ApiKey, ApiKey.label == label) == 1
