@@ -2044,7 +2044,10 @@ export interface operations {
     create_key_keys_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers what the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422, and 409 once what it created was deleted. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
+                "Idempotency-Key"?: string;
+            };
             path?: never;
             cookie?: never;
         };
@@ -2057,6 +2060,8 @@ export interface operations {
             /** @description Successful Response */
             201: {
                 headers: {
+                    /** @description present when the answer replays the request that first used the Idempotency-Key (nothing was created) */
+                    "Idempotent-Replayed"?: "true";
                     [name: string]: unknown;
                 };
                 content: {
@@ -2083,6 +2088,15 @@ export interface operations {
             };
             /** @description The caller's role does not allow this */
             403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -2275,7 +2289,10 @@ export interface operations {
     create_schedule_schedules_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers what the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422, and 409 once what it created was deleted. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
+                "Idempotency-Key"?: string;
+            };
             path?: never;
             cookie?: never;
         };
@@ -2288,6 +2305,8 @@ export interface operations {
             /** @description Successful Response */
             201: {
                 headers: {
+                    /** @description present when the answer replays the request that first used the Idempotency-Key (nothing was created) */
+                    "Idempotent-Replayed"?: "true";
                     [name: string]: unknown;
                 };
                 content: {
@@ -2305,6 +2324,15 @@ export interface operations {
             };
             /** @description No valid API key */
             401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -2736,7 +2764,7 @@ export interface operations {
         parameters: {
             query?: never;
             header?: {
-                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers the study the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
+                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers what the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422, and 409 once what it created was deleted. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
                 "Idempotency-Key"?: string;
             };
             path?: never;
@@ -3226,7 +3254,7 @@ export interface operations {
         parameters: {
             query?: never;
             header?: {
-                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers the study the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
+                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers what the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422, and 409 once what it created was deleted. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
                 "Idempotency-Key"?: string;
             };
             path: {
@@ -3497,7 +3525,10 @@ export interface operations {
     post_discrepancy_studies__study_id__discrepancy_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers what the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422, and 409 once what it created was deleted. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
+                "Idempotency-Key"?: string;
+            };
             path: {
                 /** @description the study's id */
                 study_id: number;
@@ -3513,6 +3544,8 @@ export interface operations {
             /** @description Successful Response */
             202: {
                 headers: {
+                    /** @description present when the answer replays the request that first used the Idempotency-Key (nothing was created) */
+                    "Idempotent-Replayed"?: "true";
                     [name: string]: unknown;
                 };
                 content: {
@@ -3539,6 +3572,15 @@ export interface operations {
             };
             /** @description No such resource (or another owner's) */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3781,7 +3823,10 @@ export interface operations {
     upload_measurements_studies__study_id__measurements_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers what the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422, and 409 once what it created was deleted. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
+                "Idempotency-Key"?: string;
+            };
             path: {
                 /** @description the study's id */
                 study_id: number;
@@ -3797,6 +3842,8 @@ export interface operations {
             /** @description Successful Response */
             201: {
                 headers: {
+                    /** @description present when the answer replays the request that first used the Idempotency-Key (nothing was created) */
+                    "Idempotent-Replayed"?: "true";
                     [name: string]: unknown;
                 };
                 content: {
@@ -3823,6 +3870,15 @@ export interface operations {
             };
             /** @description No such resource (or another owner's) */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
