@@ -332,6 +332,13 @@ def _stopped_mid_analysis(svc: Service, sid: int, pid: int) -> str:
     return token
 
 
+def _claimed_again(svc: Service, sid: int, token: str) -> float:
+    """When another delivery claimed the study's analysis (or it finished)."""
+    wait_for(lambda: (c := _analysis_claim(svc, sid))[1] not in (None, token)
+             or c[0] != "analysing", 120, "the analysis to be claimed again", step=0.05)
+    return time.monotonic()
+
+
 def _analysed_once(svc: Service, sid: int) -> None:
     study = _done(svc, sid, 120)
     assert study["state"] == "done"
@@ -348,12 +355,13 @@ def test_a_killed_analysis_pool_process_is_given_up_at_once(leased: Service) -> 
     ana = _analysis_worker(svc)
     child = _pool_child(ana.pid)
     sid = _submit(svc, cost_s=0.05)
-    _stopped_mid_analysis(svc, sid, child)
+    token = _stopped_mid_analysis(svc, sid, child)
     os.kill(child, signal.SIGKILL)
     killed_at = time.monotonic()
+    claimed_s = _claimed_again(svc, sid, token) - killed_at
     _analysed_once(svc, sid)
-    print(f"\nanalysis pool process killed ({svc.name}): done "
-          f"{time.monotonic() - killed_at:.1f} s after the kill")
+    print(f"\nanalysis pool process killed ({svc.name}): claimed again {claimed_s:.1f} s, "
+          f"done {time.monotonic() - killed_at:.1f} s after the kill")
     log = (svc.log_dir / "ana.log").read_text(errors="replace")
     assert f"study {sid}: the process analysing it died; claim given up (requeued)" in log
     assert f"study {sid}: its analysis's lease expired" not in (
@@ -376,9 +384,11 @@ def test_a_killed_analysis_worker_is_analysed_again_when_its_lease_expires(
     killed_at = time.monotonic()
     svc.workers.remove(ana)
     _start_workers(svc, [("analysis", "ana")])
+    claimed_s = _claimed_again(svc, sid, token) - killed_at
     _analysed_once(svc, sid)
     recovered_s = time.monotonic() - killed_at
-    print(f"\nanalysis worker killed ({svc.name}): done {recovered_s:.1f} s after the kill")
+    print(f"\nanalysis worker killed ({svc.name}): claimed again {claimed_s:.1f} s, "
+          f"done {recovered_s:.1f} s after the kill (a new worker started meanwhile)")
     assert f"study {sid}: its analysis's lease expired; sent again" in (
         svc.log_dir / "beat.log").read_text(errors="replace")
     with session_scope(svc.settings.database_url) as s:  # the killed holder's late return
