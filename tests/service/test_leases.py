@@ -394,3 +394,37 @@ def test_a_killed_analysis_worker_is_analysed_again_when_its_lease_expires(
     with session_scope(svc.settings.database_url) as s:  # the killed holder's late return
         assert not analyses.finish(s, sid, ok=True, token=token)
     assert recovered_s < LEASE_S + 10 * BEAT_S + 60  # not the visibility timeout
+
+
+def test_an_analysis_claim_defers_duplicates_and_fails_the_study_when_attempts_are_spent(
+    svc: Service,
+) -> None:
+    """The store's side, no worker: a live claim refuses a second one; an expired claim
+    is taken back for another delivery while attempts remain, and then the study ends
+    ``done`` with an analysis error saying why; a late holder stores nothing."""
+    url = svc.settings.database_url
+    with session_scope(url) as s:
+        sid = create_study(s, "alice-analysis-lease", study_from_mapping(surrogate_document()),
+                           max_runs=100).id
+        s.execute(update(StudyRow).where(StudyRow.id == sid).values(state="analysing"))
+    retries = svc.settings.max_retries
+    for k in range(retries + 1):  # every claim's holder goes silent
+        with session_scope(url) as s:
+            held = analyses.claim(s, sid, token=f"t{k}", lease_s=60.0)
+        assert held is not None and held.attempt == k + 1
+        with session_scope(url) as s:  # a duplicate while the lease is live
+            assert analyses.claim(s, sid, token="dup", lease_s=60.0) is None
+        with session_scope(url) as s:  # not expired yet: nothing to take back
+            assert analyses.expire(s, sid, held.token, max_retries=retries) is None
+        later = utcnow() + timedelta(seconds=61)
+        with session_scope(url) as s:
+            outcome = analyses.expire(s, sid, held.token, max_retries=retries, now=later)
+        assert outcome == ("failed" if k == retries else "requeued")
+    with session_scope(url) as s:
+        study = s.get(StudyRow, sid)
+        assert study is not None and study.state == "done"
+        (row,) = s.scalars(select(Analysis).where(Analysis.study_id == sid))
+        assert row.status == "error" and row.error is not None
+        assert row.error["type"] == "AnalysisLost" and "lease" in row.error["message"]
+        assert f"/studies/{sid}/analysis" in row.error["hint"]
+        assert not analyses.finish(s, sid, ok=True, token=f"t{retries}")  # the late holder
