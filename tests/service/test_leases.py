@@ -347,6 +347,9 @@ def _analysed_once(svc: Service, sid: int) -> None:
     assert [r.status for r in rows] == ["ok"], [(r.status, r.error) for r in rows]
 
 
+# Each analysis kill runs on one database (an analysis takes 10-25 s on a loaded machine);
+# the store's side of the analysis claim is tested on both (the last test here).
+@pytest.mark.parametrize("leased", ["sqlite"], indirect=True)
 def test_a_killed_analysis_pool_process_is_given_up_at_once(leased: Service) -> None:
     """kill -9 of the pool process analysing: the worker's main process frees its claim
     before Celery puts the message back, so the redelivery analyses without waiting for
@@ -368,6 +371,7 @@ def test_a_killed_analysis_pool_process_is_given_up_at_once(leased: Service) -> 
         svc.log_dir / "beat.log").read_text(errors="replace")
 
 
+@pytest.mark.parametrize("leased", ["postgresql"], indirect=True)
 def test_a_killed_analysis_worker_is_analysed_again_when_its_lease_expires(
     leased: Service,
 ) -> None:
