@@ -109,6 +109,11 @@ class Study(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     finished_at: Mapped[datetime | None] = mapped_column(default=None)
     task_nonce: Mapped[str | None] = mapped_column(String(16), default=None)
+    # The analysis's claim (migration 0009, store/analyses.py): the delivery analysing the
+    # study, its lease, and the claims since the study last entered ``analysing``.
+    analysis_token: Mapped[str | None] = mapped_column(String(64), default=None)
+    analysis_lease_expires_at: Mapped[datetime | None] = mapped_column(default=None)
+    analysis_attempts: Mapped[int] = mapped_column(Integer, default=0)
 
     __table_args__ = (NO_REUSE,)
 
@@ -224,9 +229,10 @@ class Discrepancy(Base):
 
 
 class IdempotencyKey(Base):
-    """A creating request's ``Idempotency-Key`` (``POST /studies``, ``.../clone``), stored in
-    the transaction that stores the study, so a client that lost the answer can send the
-    request again and get the same study back instead of a second one.
+    """A creating request's ``Idempotency-Key`` (studies and their clones, schedules,
+    measured data, discrepancy investigations, API keys), stored in the transaction that
+    stores what it created, so a client that lost the answer can send the request again
+    and get the same thing back instead of a second one.
 
     Unique per (owner, key): one owner's key never meets another's, and two requests with
     one key at once cannot both commit a study (the loser's IntegrityError is its replay).
@@ -237,9 +243,14 @@ class IdempotencyKey(Base):
     owner: Mapped[str] = mapped_column(String(128))
     key: Mapped[str] = mapped_column(String(255))
     request_hash: Mapped[str] = mapped_column(String(64))  # sha256 of path + canonical body
+    # Rows before migration 0009 named their study here; 0009 copied it to resource_id.
     study_id: Mapped[int | None] = mapped_column(
         ForeignKey("studies.id", ondelete="SET NULL"), default=None
     )
+    # What the request created (migration 0009): "study", "schedule", "measurement",
+    # "discrepancy" or "key", and its id (ids are never reused: a deleted one stays gone).
+    resource: Mapped[str] = mapped_column(String(32), default="study")
+    resource_id: Mapped[int | None] = mapped_column(Integer, default=None)
     status_code: Mapped[int] = mapped_column(Integer)  # the first answer's, replayed
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     expires_at: Mapped[datetime] = mapped_column(index=True)

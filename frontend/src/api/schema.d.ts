@@ -2221,7 +2221,10 @@ export interface operations {
     create_key_keys_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers what the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422, and 409 once what it created was deleted. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
+                "Idempotency-Key"?: string;
+            };
             path?: never;
             cookie?: never;
         };
@@ -2234,6 +2237,8 @@ export interface operations {
             /** @description Successful Response */
             201: {
                 headers: {
+                    /** @description present when the answer replays the request that first used the Idempotency-Key (nothing was created) */
+                    "Idempotent-Replayed"?: "true";
                     [name: string]: unknown;
                 };
                 content: {
@@ -2260,6 +2265,15 @@ export interface operations {
             };
             /** @description The caller's role does not allow this */
             403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -2452,7 +2466,10 @@ export interface operations {
     create_schedule_schedules_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers what the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422, and 409 once what it created was deleted. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
+                "Idempotency-Key"?: string;
+            };
             path?: never;
             cookie?: never;
         };
@@ -2465,6 +2482,8 @@ export interface operations {
             /** @description Successful Response */
             201: {
                 headers: {
+                    /** @description present when the answer replays the request that first used the Idempotency-Key (nothing was created) */
+                    "Idempotent-Replayed"?: "true";
                     [name: string]: unknown;
                 };
                 content: {
@@ -2482,6 +2501,15 @@ export interface operations {
             };
             /** @description No valid API key */
             401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -2913,7 +2941,7 @@ export interface operations {
         parameters: {
             query?: never;
             header?: {
-                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers the study the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
+                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers what the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422, and 409 once what it created was deleted. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
                 "Idempotency-Key"?: string;
             };
             path?: never;
@@ -3403,7 +3431,7 @@ export interface operations {
         parameters: {
             query?: never;
             header?: {
-                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers the study the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
+                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers what the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422, and 409 once what it created was deleted. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
                 "Idempotency-Key"?: string;
             };
             path: {
@@ -3874,7 +3902,10 @@ export interface operations {
     post_discrepancy_studies__study_id__discrepancy_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers what the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422, and 409 once what it created was deleted. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
+                "Idempotency-Key"?: string;
+            };
             path: {
                 /** @description the study's id */
                 study_id: number;
@@ -3890,6 +3921,8 @@ export interface operations {
             /** @description Successful Response */
             202: {
                 headers: {
+                    /** @description present when the answer replays the request that first used the Idempotency-Key (nothing was created) */
+                    "Idempotent-Replayed"?: "true";
                     [name: string]: unknown;
                 };
                 content: {
@@ -3916,6 +3949,15 @@ export interface operations {
             };
             /** @description No such resource (or another owner's) */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4158,7 +4200,10 @@ export interface operations {
     upload_measurements_studies__study_id__measurements_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description Optional, 1 to 255 printable ASCII characters (a random UUID). A retry with the same key and the same body answers what the first request created (same id, the first answer's status, header Idempotent-Replayed: true) and creates nothing; the same key with another body is 422, and 409 once what it created was deleted. Keys are per owner and expire after DEMDOE_IDEMPOTENCY_TTL_S (24 h). */
+                "Idempotency-Key"?: string;
+            };
             path: {
                 /** @description the study's id */
                 study_id: number;
@@ -4174,6 +4219,8 @@ export interface operations {
             /** @description Successful Response */
             201: {
                 headers: {
+                    /** @description present when the answer replays the request that first used the Idempotency-Key (nothing was created) */
+                    "Idempotent-Replayed"?: "true";
                     [name: string]: unknown;
                 };
                 content: {
@@ -4200,6 +4247,15 @@ export interface operations {
             };
             /** @description No such resource (or another owner's) */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Error"];
+                };
+            };
+            /** @description The resource is in a state that does not allow this */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
