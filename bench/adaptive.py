@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import multiprocessing
 import statistics
 import time
 from collections.abc import Callable
@@ -57,6 +58,7 @@ from solver.study.schema import Study
 ROOT = Path(__file__).resolve().parent.parent
 BUDGET = 17
 WITHIN = 0.01
+GOAL_RUNS = 12  # the goal: within 1 % by this many runs (median)
 
 Truth = Callable[[NDArray[np.float64]], NDArray[np.float64]]  # coded (n, k) -> (n, responses)
 
@@ -216,23 +218,52 @@ def run_adaptive(p: Problem, seed: int, d_star: float, batch: int = 1) -> dict[s
         ys = _observe(p, dec.points, rng)
         obs += [Observation(tuple(x), dict(zip(names, y.tolist(), strict=True)), b)
                 for x, y in zip(dec.points, ys, strict=True)]
-    reached = next((n for n, d in trace if d >= (1 - WITHIN) * d_star), None)
+    ok = [d >= (1 - WITHIN) * d_star for _, d in trace]
+    reached = next((n for (n, _), hit in zip(trace, ok, strict=True) if hit), None)
+    # stricter: the first n from which every later recommendation stays within 1 %
+    stays = next((trace[i][0] for i in range(len(trace)) if all(ok[i:])), None)
+    at_goal = [d for n, d in trace if n <= GOAL_RUNS][-1]  # a study stopped at n keeps it
     return {"runs": len(obs), "reason": dec.reason, "final_true_d": trace[-1][1],
-            "runs_to_1pct": reached, "trace": trace}
+            "runs_to_1pct": reached, "runs_to_stay_1pct": stays,
+            "true_d_at_goal": at_goal, "within_1pct_at_goal": at_goal >= (1 - WITHIN) * d_star,
+            "models": dec.optimum.models if dec.optimum is not None else {},
+            "trace": trace}
 
 
-def bench(problems: list[str], seeds: int) -> dict[str, Any]:
-    out: dict[str, Any] = {"budget": BUDGET, "within": WITHIN, "seeds": seeds, "problems": {}}
-    for name in problems:
+_PROBLEM_CACHE: dict[str, tuple[Problem, float]] = {}
+
+
+def _problem(name: str) -> tuple[Problem, float]:
+    if name not in _PROBLEM_CACHE:
         p = PROBLEMS[name]()
-        d_star = true_optimum(p)
-        rows = []
-        t0, c0 = time.perf_counter(), time.process_time()
-        for seed in range(seeds):
-            d_bbd = run_bbd(p, seed)
-            ad = run_adaptive(p, seed, d_star)
-            rows.append({"seed": seed, "bbd_true_d": d_bbd,
-                         "bbd_within_1pct": d_bbd >= (1 - WITHIN) * d_star, **ad})
+        _PROBLEM_CACHE[name] = (p, true_optimum(p))
+    return _PROBLEM_CACHE[name]
+
+
+def _seed_row(job: tuple[str, int]) -> dict[str, Any]:
+    name, seed = job
+    p, d_star = _problem(name)
+    with threadpool_limits(limits=1, user_api="blas"):
+        c0 = time.process_time()
+        d_bbd = run_bbd(p, seed)
+        ad = run_adaptive(p, seed, d_star)
+    return {"seed": seed, "bbd_true_d": d_bbd,
+            "bbd_within_1pct": d_bbd >= (1 - WITHIN) * d_star, **ad,
+            "cpu_s": time.process_time() - c0}
+
+
+def bench(problems: list[str], seeds: int, workers: int = 1) -> dict[str, Any]:
+    out: dict[str, Any] = {"budget": BUDGET, "within": WITHIN, "goal_runs": GOAL_RUNS,
+                           "seeds": seeds, "workers": workers, "problems": {}}
+    for name in problems:
+        p, d_star = _problem(name)
+        t0 = time.perf_counter()
+        jobs = [(name, seed) for seed in range(seeds)]
+        if workers > 1:
+            with multiprocessing.get_context("fork").Pool(workers) as pool:
+                rows = pool.map(_seed_row, jobs, chunksize=1)
+        else:
+            rows = [_seed_row(j) for j in jobs]
         reached = [r["runs_to_1pct"] for r in rows if r["runs_to_1pct"] is not None]
         needed = [r["runs_to_1pct"] if r["runs_to_1pct"] is not None else math.inf
                   for r in rows]
@@ -246,25 +277,35 @@ def bench(problems: list[str], seeds: int) -> dict[str, Any]:
             "adaptive_at_least_as_good": sum(r["final_true_d"] >= r["bbd_true_d"] for r in rows),
             "median_true_d_adaptive": statistics.median(r["final_true_d"] for r in rows),
             "median_true_d_bbd": statistics.median(r["bbd_true_d"] for r in rows),
-            "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+            "adaptive_within_1pct_at_goal": sum(r["within_1pct_at_goal"] for r in rows),
+            "median_true_d_adaptive_at_goal": statistics.median(
+                r["true_d_at_goal"] for r in rows),
+            "adaptive_median_runs_to_stay_1pct": statistics.median(
+                r["runs_to_stay_1pct"] if r["runs_to_stay_1pct"] is not None else math.inf
+                for r in rows),
+            "wall_s": time.perf_counter() - t0, "cpu_s": sum(r["cpu_s"] for r in rows),
             "rows": rows,
         }
     return out
 
 
 def _table(doc: dict[str, Any]) -> str:
-    lines = [f"{'problem':<12} {'D*':>7} {'seeds':>5} {'AD runs->1%':>11} {'AD reach':>8} "
+    lines = [f"{'problem':<12} {'D*':>7} {'seeds':>5} {'AD runs->1%':>11} {'AD stays':>8} "
+             f"{'AD reach':>8} {'AD@' + str(GOAL_RUNS):>6} "
              f"{'AD used':>7} {'stable':>6} {'BBD reach':>9} {'AD>=BBD':>7} "
-             f"{'med D AD':>8} {'med D BBD':>9} {'cpu s':>6}"]
+             f"{'med D AD':>8} {'D AD@' + str(GOAL_RUNS):>8} {'med D BBD':>9} {'cpu s':>6}"]
     n = doc["seeds"]
     for name, r in doc["problems"].items():
-        med = r["adaptive_median_runs_to_1pct"]
+        med, stay = r["adaptive_median_runs_to_1pct"], r["adaptive_median_runs_to_stay_1pct"]
         lines.append(
             f"{name:<12} {r['d_star']:>7.4f} {n:>5d} "
             f"{'>' + str(BUDGET) if med == math.inf else f'{med:g}':>11} "
-            f"{r['adaptive_reached_1pct']:>8d} {r['adaptive_median_runs_used']:>7g} "
+            f"{'>' + str(BUDGET) if stay == math.inf else f'{stay:g}':>8} "
+            f"{r['adaptive_reached_1pct']:>8d} {r['adaptive_within_1pct_at_goal']:>6d} "
+            f"{r['adaptive_median_runs_used']:>7g} "
             f"{r['adaptive_stopped_stable']:>6d} {r['bbd_reached_1pct']:>9d} "
             f"{r['adaptive_at_least_as_good']:>7d} {r['median_true_d_adaptive']:>8.4f} "
+            f"{r['median_true_d_adaptive_at_goal']:>8.4f} "
             f"{r['median_true_d_bbd']:>9.4f} {r['cpu_s']:>6.0f}")
     return "\n".join(lines)
 
@@ -273,14 +314,15 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=50)
     ap.add_argument("--problems", default=",".join(PROBLEMS))
+    ap.add_argument("--workers", type=int, default=1,
+                    help="processes over the seeds (the machine is shared: keep it small)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "adaptive.json")
     args = ap.parse_args(argv)
     problems = [p.strip() for p in args.problems.split(",") if p.strip()]
     unknown = sorted(set(problems) - set(PROBLEMS))
     if unknown:
         ap.error(f"unknown problems {unknown}; one of {sorted(PROBLEMS)}")
-    with threadpool_limits(limits=1, user_api="blas"):
-        doc = bench(problems, args.seeds)
+    doc = bench(problems, args.seeds, max(args.workers, 1))
     print(_table(doc))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     clean = json.loads(json.dumps(doc, default=float).replace("Infinity", "null"))

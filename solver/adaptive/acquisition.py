@@ -20,11 +20,11 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from solver.adaptive.gp import GaussianProcess
+from solver.adaptive.posterior import Posterior
 from solver.optimize.models import ResponseModels
 
 
-def posterior_draws(gps: Sequence[GaussianProcess], x: NDArray[np.float64],
+def posterior_draws(gps: Sequence[Posterior], x: NDArray[np.float64],
                     z: NDArray[np.float64]) -> NDArray[np.float64]:
     """(samples, n, responses): mean + sd * z, with ``z`` (samples, responses) shared."""
     out = np.empty((z.shape[0], x.shape[0], len(gps)))
@@ -34,7 +34,7 @@ def posterior_draws(gps: Sequence[GaussianProcess], x: NDArray[np.float64],
     return out
 
 
-def expected_improvement_d(models: ResponseModels, gps: Sequence[GaussianProcess],
+def expected_improvement_d(models: ResponseModels, gps: Sequence[Posterior],
                            x: NDArray[np.float64], best: float, z: NDArray[np.float64]
                            ) -> NDArray[np.float64]:
     draws = posterior_draws(gps, x, z)
@@ -74,7 +74,7 @@ def hypervolume(front: NDArray[np.float64]) -> float:
 
 
 def expected_hypervolume_improvement(
-    models: ResponseModels, gps: Sequence[GaussianProcess], x: NDArray[np.float64],
+    models: ResponseModels, gps: Sequence[Posterior], x: NDArray[np.float64],
     front: NDArray[np.float64], z: NDArray[np.float64],
 ) -> NDArray[np.float64]:
     draws = posterior_draws(gps, x, z)

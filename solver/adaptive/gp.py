@@ -15,11 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import stats
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 
+from solver.adaptive.posterior import normal_interval
 from solver.optimize.surrogate import IntervalKind
 from solver.rsm.terms import Term, model_matrix, model_terms
 
@@ -33,14 +33,20 @@ def _kernel(k: int) -> object:
             + WhiteKernel(1e-2, NOISE_BOUNDS))
 
 
-def press(f: NDArray[np.float64], y: NDArray[np.float64]) -> float:
-    """Leave-one-out squared error of a least-squares fit, e_i / (1 - h_ii), closed form."""
+def press_residuals(f: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Leave-one-out residuals of a least-squares fit, e_i / (1 - h_ii), closed form; inf
+    where a run has leverage 1 (nothing else predicts it)."""
     q, _ = np.linalg.qr(f)
     h = np.sum(q**2, axis=1)
     e = y - q @ (q.T @ y)
     if np.any(h > 1 - 1e-9):
-        return float("inf")
-    return float(np.sum((e / (1.0 - h)) ** 2))
+        return np.full(len(y), np.inf)
+    return np.asarray(e / (1.0 - h), dtype=float)
+
+
+def press(f: NDArray[np.float64], y: NDArray[np.float64]) -> float:
+    """Leave-one-out squared error of a least-squares fit (PRESS)."""
+    return float(np.sum(press_residuals(f, y) ** 2))
 
 
 def trend_terms(x: NDArray[np.float64], y: NDArray[np.float64]) -> list[Term]:
@@ -72,6 +78,8 @@ class GaussianProcess:
     terms: tuple[Term, ...]
     beta: NDArray[np.float64]
 
+    kind = "gp"
+
     @classmethod
     def fit(cls, name: str, x_coded: NDArray[np.float64], y: NDArray[np.float64], *,
             seed: int = 0, restarts: int = 1) -> GaussianProcess:
@@ -100,6 +108,26 @@ class GaussianProcess:
         gp.fit(x, np.asarray(y, dtype=float) - self._trend(x))
         return GaussianProcess(self.name, gp, self.terms, self.beta)
 
+    def loo_residuals(self, x_coded: NDArray[np.float64], y: NDArray[np.float64]
+                      ) -> NDArray[np.float64]:
+        """Leave-one-out residuals: each run predicted from the others, the trend
+        refitted without it, the kernel's hyperparameters kept (re-estimating them n times
+        would cost n fits for a small correction). Comparable with the PRESS of a
+        least-squares fit's PRESS residuals, which is what ``solver.adaptive.choice`` does."""
+        x = np.atleast_2d(np.asarray(x_coded, dtype=float))
+        y = np.asarray(y, dtype=float)
+        f = model_matrix(x, self.terms)
+        out = np.empty(len(y))
+        for i in range(len(y)):
+            keep = np.arange(len(y)) != i
+            beta = np.linalg.lstsq(f[keep], y[keep], rcond=None)[0]
+            gp = GaussianProcessRegressor(kernel=self.regressor.kernel_, normalize_y=True,
+                                          optimizer=None)
+            gp.fit(x[keep], y[keep] - f[keep] @ beta)
+            pred = float(gp.predict(x[i:i + 1])[0] + f[i] @ beta)
+            out[i] = y[i] - pred
+        return out
+
     def mean_sd(self, x_coded: NDArray[np.float64]
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Posterior mean and standard deviation of the *mean* response (noise excluded)."""
@@ -124,9 +152,4 @@ class GaussianProcess:
     def interval(self, x_coded: NDArray[np.float64], *, kind: IntervalKind = "prediction",
                  confidence: float = 0.95, m: int = 1
                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Normal intervals from the posterior: of the mean (confidence) or of the mean of
-        ``m`` new runs (prediction, noise added); tolerance is treated as prediction."""
-        mean, sd = self.mean_sd(x_coded)
-        var = sd**2 if kind == "confidence" else sd**2 + self.noise_variance / max(m, 1)
-        half = float(stats.norm.ppf(0.5 + confidence / 2.0)) * np.sqrt(var)
-        return mean - half, mean + half
+        return normal_interval(self, x_coded, kind, confidence, m)

@@ -28,7 +28,8 @@ from solver.adaptive.acquisition import (
     expected_improvement_d,
     pareto_front,
 )
-from solver.adaptive.gp import GaussianProcess
+from solver.adaptive.choice import fit_response
+from solver.adaptive.posterior import Posterior
 from solver.design.coding import to_actual
 from solver.errors import InputError
 from solver.optimize.constraints import to_coded_constraints
@@ -56,18 +57,22 @@ class Observation:
 
 @dataclass(frozen=True)
 class Optimum:
-    """The GP means' best overall desirability after ``n_runs`` runs."""
+    """The surrogates' best overall desirability after ``n_runs`` runs (their means: the
+    prediction of the mean response, never a noisy observation), and which surrogate each
+    response had (``gp`` or ``quadratic``)."""
 
     coded: NDArray[np.float64]
     actual: dict[str, float]
     desirability: float
     predictions: dict[str, float]
     n_runs: int
+    models: dict[str, str] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return {"n_runs": self.n_runs, "factors": dict(self.actual),
                 "factors_coded": [float(v) for v in self.coded],
-                "desirability": self.desirability, "predictions": dict(self.predictions)}
+                "desirability": self.desirability, "predictions": dict(self.predictions),
+                "models": dict(self.models)}
 
 
 @dataclass(frozen=True)
@@ -126,20 +131,21 @@ def _ranges(ys: Mapping[str, NDArray[np.float64]]) -> dict[str, tuple[float, flo
 
 
 def fit_models(study: Study, obs: Sequence[Observation], ranges: Mapping[str, tuple[float, float]],
-               seed: int) -> tuple[list[GaussianProcess], ResponseModels]:
+               seed: int) -> tuple[list[Posterior], ResponseModels]:
     x, ys = _arrays(study, obs)
-    gps = [GaussianProcess.fit(r.name, x, ys[r.name], seed=seed) for r in study.responses]
+    gps = [fit_response(r.name, x, ys[r.name], seed=seed) for r in study.responses]
     return gps, ResponseModels.from_study(study, gps, ranges)
 
 
-def _optimum(study: Study, models: ResponseModels, x: NDArray[np.float64], seed: int
-             ) -> Optimum:
+def _optimum(study: Study, models: ResponseModels, x: NDArray[np.float64], seed: int,
+             gps: Sequence[Posterior] = ()) -> Optimum:
     constraints = to_coded_constraints(study.optimizer.constraints, study.factors)
     found = desirability_search(models, constraints, starts=4, seed=seed, top=1,
                                 design_points=x).solutions[0]
     coded = np.array([found.factors_coded[f.name] for f in study.factors])
     return Optimum(coded, dict(found.factors), float(found.desirability),
-                   {k: p.value for k, p in found.predictions.items()}, len(x))
+                   {k: p.value for k, p in found.predictions.items()}, len(x),
+                   {g.name: g.kind for g in gps})
 
 
 @dataclass(frozen=True)
@@ -147,14 +153,14 @@ class Checkpoint:
     """The optimum after a prefix of the runs, and the GPs it was found on."""
 
     optimum: Optimum
-    gps: tuple[GaussianProcess, ...]
+    gps: tuple[Posterior, ...]
 
 
 def _checkpoint(study: Study, obs: Sequence[Observation],
                 ranges: Mapping[str, tuple[float, float]], seed: int) -> Checkpoint:
     gps, models = fit_models(study, obs, ranges, seed)
     x, _ = _arrays(study, obs)
-    return Checkpoint(_optimum(study, models, x, seed), tuple(gps))
+    return Checkpoint(_optimum(study, models, x, seed, gps), tuple(gps))
 
 
 def recommend(study: Study, obs: Sequence[Observation],
@@ -255,7 +261,7 @@ def next_batch(study: Study, obs: Sequence[Observation], size: int, last: Checkp
     return np.array(picks)
 
 
-def _screen(models: ResponseModels, gps: Sequence[GaussianProcess], cand: NDArray[np.float64],
+def _screen(models: ResponseModels, gps: Sequence[Posterior], cand: NDArray[np.float64],
             n: int) -> NDArray[np.intp]:
     """The ``n`` candidates with the highest optimistic D (mean + 2 sd per response, in
     the direction of its goal): EHVI per candidate is costly, the screen keeps the ones

@@ -215,3 +215,32 @@ def test_trend_is_the_polynomial_that_predicts_left_out_runs_best() -> None:
     wavy = np.sin(9 * x[:, 0]) * np.cos(7 * x[:, 1])
     assert len(trend_terms(x, wavy)) < len(model_terms(2, "quadratic"))
     assert trend_terms(x[:4], y[:4]) == model_terms(2, "mean")  # too few runs for a slope
+
+
+def test_surrogate_choice_quadratic_for_a_noisy_bowl_gp_for_a_wavy_surface() -> None:
+    from solver.adaptive.choice import fit_response
+    from solver.adaptive.quadratic import QuadraticPosterior
+    from solver.rsm.fit import fit_terms
+    from solver.rsm.terms import model_terms
+
+    rng = np.random.default_rng(7)
+    x = rng.uniform(-1, 1, (14, 2))
+    bowl = 3 - x[:, 0] ** 2 - 2 * x[:, 1] ** 2 + 0.5 * x[:, 0] + rng.normal(0, 0.3, 14)
+    chosen = fit_response("y", x, bowl, seed=0)
+    assert chosen.kind == "quadratic"
+    # the posterior of the mean is the linear model's: s^2 f'(X'X)^-1 f, mean f'b
+    terms = tuple(model_terms(2, "quadratic"))
+    ref = fit_terms(x, bowl, terms)
+    probe = np.array([[0.2, -0.5], [1.0, 1.0]])
+    mean, sd = chosen.mean_sd(probe)
+    rows = ref.rows(probe)
+    np.testing.assert_allclose(mean, rows @ ref.ls.coef)
+    np.testing.assert_allclose(sd**2, ref.ls.mse * np.sum(rows @ ref.ls.cov_unscaled * rows, 1))
+    assert sd[1] > sd[0]  # the corner is further from the runs' centre of mass
+    believed = chosen.conditioned(np.vstack([x, probe[:1]]), np.append(bowl, mean[0]))
+    assert isinstance(believed, QuadraticPosterior)
+    assert believed.mean_sd(probe[:1])[1][0] < sd[0]  # a believed run narrows it there
+    assert believed.predict(probe[:1])[0] == pytest.approx(mean[0])
+    wavy = np.sin(6 * x[:, 0]) * np.cos(5 * x[:, 1])
+    assert fit_response("y", x, wavy, seed=0).kind == "gp"
+    assert fit_response("y", x[:7], bowl[:7], seed=0).kind == "gp"  # too few runs for it
