@@ -7,6 +7,7 @@ Pydantic's errors are turned into :class:`InputError` whose ``field`` is the dot
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -23,13 +24,21 @@ def _field_path(loc: tuple[int | str, ...]) -> str:
     return ".".join(str(p) for p in loc) or "study"
 
 
+# a whole-document check names the field it is about first: "design.budget: 5 is ..."
+_NAMED = re.compile(r"^([A-Za-z_]\w*(?:\.\w+)*): (.+)$", re.DOTALL)
+
+
 def validation_error_to_input_error(err: ValidationError) -> InputError:
     """The first problem pydantic found, as one named field and reason."""
     first = err.errors()[0]
     reason = str(first["msg"]).removeprefix("Value error, ")
     extra = len(err.errors()) - 1
     hint = f"{extra} more problem(s) in the document" if extra else None
-    return InputError(reason, field=_field_path(tuple(first["loc"])), hint=hint)
+    field = _field_path(tuple(first["loc"]))
+    named = _NAMED.match(reason) if not first["loc"] else None
+    if named:  # the study-level validators (check_adaptive) say which field they refuse
+        field, reason = named.group(1), named.group(2)
+    return InputError(reason, field=field, hint=hint)
 
 
 def study_from_mapping(data: Mapping[str, Any]) -> Study:

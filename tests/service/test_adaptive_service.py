@@ -83,6 +83,15 @@ def test_bad_adaptive_study_is_refused_before_anything_is_queued(live: Service) 
     doc["responses"][1]["goal"] = "none"
     r = live.client.post("/studies", json=doc, headers=live.headers("alice"))
     assert r.status_code == 422 and "no goal" in r.text
+    before = live.client.get("/studies", headers=live.headers("alice")).json()["total"]
+    for design, text in (({"tolerance": {"location": 1e-5}}, "cannot be met"),
+                         ({"tolerance": {"patience": 7}}, "stopping rule cannot be met")):
+        r = live.client.post("/studies", json=_adaptive_document(14, **design),
+                             headers=live.headers("alice"))
+        detail = r.json()["detail"]
+        assert r.status_code == 422 and text in detail["message"]
+        assert detail["field"].startswith("design") and "hint" in detail
+    assert live.client.get("/studies", headers=live.headers("alice")).json()["total"] == before
 
 
 def test_adaptive_study_runs_batch_by_batch_to_its_analysis(live: Service) -> None:

@@ -37,7 +37,7 @@ def test_reference_study_loads(reference_study_path: Path) -> None:
         (lambda d: d["responses"][0].update(importance=0), "responses.0.importance", "greater"),
         (lambda d: d["responses"][0].update(goal="target"), "responses.0", "target value"),
         (lambda d: d.update(colour="red"), "colour", "Extra inputs"),
-        (lambda d: d["factors"].pop() and d["factors"].pop(), "study", "Box-Behnken needs 3"),
+        (lambda d: d["factors"].pop() and d["factors"].pop(), "design", "Box-Behnken needs 3"),
         (lambda d: d["responses"][1].update(name="clearance"), "study", "unique"),
         (lambda d: d["model"].update(order="quartic"), "model.order", "quadratic"),
     ],

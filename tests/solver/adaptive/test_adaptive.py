@@ -48,8 +48,9 @@ def test_bad_adaptive_designs_are_refused(change: dict[str, Any], match: str) ->
 def test_adaptive_needs_goals_and_a_budget_and_its_keys_need_adaptive() -> None:
     doc = _doc()
     doc["responses"].append({"name": "z"})
-    with pytest.raises(InputError, match=r"responses.1.goal.*no goal"):
+    with pytest.raises(InputError, match="no goal") as err:
         study_from_mapping(doc)
+    assert err.value.field == "responses.1.goal"  # the whole-document check names its field
     doc = _doc()
     del doc["design"]["budget"]
     with pytest.raises(InputError, match="needs a budget"):
@@ -244,3 +245,29 @@ def test_surrogate_choice_quadratic_for_a_noisy_bowl_gp_for_a_wavy_surface() -> 
     wavy = np.sin(6 * x[:, 0]) * np.cos(5 * x[:, 1])
     assert fit_response("y", x, wavy, seed=0).kind == "gp"
     assert fit_response("y", x[:7], bowl[:7], seed=0).kind == "gp"  # too few runs for it
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"budget": 5}, "smaller than the initial design"),
+    ({"tolerance": {"location": 1e-5}}, "cannot be met"),
+    ({"budget": 7, "tolerance": {"patience": 2}}, "stopping rule cannot be met"),
+    ({"response_goal": "none"}, "no goal"),
+])
+def test_cli_refuses_a_bad_adaptive_study_with_exit_2_and_one_line(
+    change: dict[str, Any], match: str, tmp_path: Any, capsys: pytest.CaptureFixture[str],
+) -> None:
+    import yaml
+
+    from solver.cli.main import main
+
+    doc = _doc()
+    goal = change.pop("response_goal", None)
+    doc["design"].update(change)
+    if goal is not None:
+        doc["responses"].append({"name": "z", "goal": goal})
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(doc), encoding="utf-8")
+    code = main(["design", str(path)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and match in err
