@@ -46,6 +46,7 @@ from solver.backends.surrogate import SurrogateBackend
 from solver.data import read_results
 from solver.data.results import ResultsTable
 from solver.design import build_design
+from solver.design.bbd import box_behnken_points
 from solver.design.coding import to_actual
 from solver.optimize.constraints import to_coded_constraints
 from solver.optimize.models import ResponseModels
@@ -97,10 +98,32 @@ def true_d(p: Problem, coded: NDArray[np.float64]) -> float:
     return float(m.overall_d(m.predict(np.atleast_2d(coded)))[0])
 
 
-def true_optimum(p: Problem) -> float:
+def true_optimum_point(p: Problem) -> tuple[float, NDArray[np.float64]]:
+    """D* and where it is (coded)."""
     cons = to_coded_constraints(p.study.optimizer.constraints, p.study.factors)
-    found = desirability_search(_truth_models(p), cons, starts=60, seed=0, top=1)
-    return float(found.solutions[0].desirability)
+    best = desirability_search(_truth_models(p), cons, starts=60, seed=0, top=1).solutions[0]
+    return float(best.desirability), np.array([best.factors_coded[f.name]
+                                               for f in p.study.factors])
+
+
+def true_optimum(p: Problem) -> float:
+    return true_optimum_point(p)[0]
+
+
+def oracle(problems: list[str], seeds: int) -> dict[str, Any]:
+    """The bound of :func:`oracle_local` at the goal's and the Box-Behnken's run counts."""
+    out: dict[str, Any] = {}
+    for name in problems:
+        p = PROBLEMS[name]()
+        d_star, at = true_optimum_point(p)
+        row: dict[str, Any] = {"d_star": d_star, "optimum_coded": at.tolist()}
+        for runs in (GOAL_RUNS, BUDGET):
+            with threadpool_limits(limits=1, user_api="blas"):
+                ds = [oracle_local(p, seed, at, runs) for seed in range(seeds)]
+            row[f"runs_{runs}"] = {"within_1pct": sum(d >= (1 - WITHIN) * d_star for d in ds),
+                                   "median_true_d": statistics.median(ds)}
+        out[name] = row
+    return out
 
 
 def _reference() -> Problem:
@@ -175,19 +198,40 @@ def _observe(p: Problem, x: NDArray[np.float64], rng: np.random.Generator
     return np.asarray(y + rng.normal(0.0, 1.0, y.shape) * np.array(p.noise_sd), dtype=float)
 
 
+def rsm_true_d(p: Problem, coded: NDArray[np.float64], y: NDArray[np.float64],
+               study: Study | None = None) -> float:
+    """True D at the desirability optimum of the project's quadratic fit to runs ``coded``."""
+    study = study or p.study
+    actual = to_actual(coded, study.factors)
+    table = ResultsTable([str(i + 1) for i in range(len(coded))], actual, coded,
+                         {r.name: y[:, i] for i, r in enumerate(study.responses)})
+    study = study.model_copy(update={"model": study.model.model_copy(
+        update={"order": study.model.order.__class__("quadratic")})})
+    analysis = pipeline.analyze(study, table)
+    opt = pipeline.optimize(study, table, analysis)["optimum"]
+    return true_d(p, np.array([opt["factors_coded"][f.name] for f in study.factors]))
+
+
 def run_bbd(p: Problem, seed: int) -> float:
     """True D at the Box-Behnken study's optimum (17 noisy runs, quadratic fit)."""
     rng = np.random.default_rng(10_000 + seed)
     design = build_design(p.study)
-    y = _observe(p, design.coded, rng)
-    table = ResultsTable([str(i + 1) for i in range(design.n_runs)], design.actual,
-                         design.coded, {r.name: y[:, i] for i, r in enumerate(p.study.responses)})
-    study = p.study.model_copy(update={"model": p.study.model.model_copy(
-        update={"order": p.study.model.order.__class__("quadratic")})})
-    analysis = pipeline.analyze(study, table)
-    opt = pipeline.optimize(study, table, analysis)["optimum"]
-    coded = np.array([opt["factors_coded"][f.name] for f in study.factors])
-    return true_d(p, coded)
+    return rsm_true_d(p, design.coded, _observe(p, design.coded, rng))
+
+
+def oracle_local(p: Problem, seed: int, optimum: NDArray[np.float64], runs: int,
+                 half_width: float = 0.5) -> float:
+    """A bound no study can beat by placement alone: a Box-Behnken (its first ``runs`` - 1
+    edge points and centre points up to ``runs``) of half the width, drawn *around the true
+    optimum* as far as the box allows, fitted and optimised as the Box-Behnken is. It knows
+    where the optimum is, so it measures what the noise alone allows with ``runs`` runs."""
+    rng = np.random.default_rng(30_000 + seed)
+    edge = box_behnken_points(len(p.study.factors))
+    n_edge = min(len(edge), runs - 1)
+    pts = np.vstack([edge[:n_edge], np.zeros((runs - n_edge, edge.shape[1]))])
+    centre = np.clip(optimum, -1.0 + half_width, 1.0 - half_width)
+    coded = centre[None, :] + half_width * pts
+    return rsm_true_d(p, coded, _observe(p, coded, rng), adaptive_study(p, seed))
 
 
 def adaptive_study(p: Problem, seed: int, batch: int = 1) -> Study:
@@ -317,11 +361,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=1,
                     help="processes over the seeds (the machine is shared: keep it small)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "adaptive.json")
+    ap.add_argument("--oracle", action="store_true",
+                    help="only the bound: a quadratic fit to runs placed around the true "
+                         "optimum (it knows where that is), at 12 and 17 runs")
     args = ap.parse_args(argv)
     problems = [p.strip() for p in args.problems.split(",") if p.strip()]
     unknown = sorted(set(problems) - set(PROBLEMS))
     if unknown:
         ap.error(f"unknown problems {unknown}; one of {sorted(PROBLEMS)}")
+    if args.oracle:
+        bound = oracle(problems, args.seeds)
+        print(f"{'problem':<12} {'D*':>7} {'seeds':>5} {'within 1% @12':>13} "
+              f"{'@17':>4} {'med D @12':>9} {'@17':>7}")
+        for name, r in bound.items():
+            a, b = r[f"runs_{GOAL_RUNS}"], r[f"runs_{BUDGET}"]
+            print(f"{name:<12} {r['d_star']:>7.4f} {args.seeds:>5d} {a['within_1pct']:>13d} "
+                  f"{b['within_1pct']:>4d} {a['median_true_d']:>9.4f} "
+                  f"{b['median_true_d']:>7.4f}")
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps({"seeds": args.seeds, "oracle": bound}, indent=1)
+                            + "\n", encoding="utf-8")
+        print(f"wrote {args.out}")
+        return 0
     doc = bench(problems, args.seeds, max(args.workers, 1))
     print(_table(doc))
     args.out.parent.mkdir(parents=True, exist_ok=True)
