@@ -25,12 +25,13 @@ Box-Behnken reaches it at 17 runs or never.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import multiprocessing
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -296,18 +297,28 @@ def _seed_row(job: tuple[str, int]) -> dict[str, Any]:
             "cpu_s": time.process_time() - c0}
 
 
-def bench(problems: list[str], seeds: int, workers: int = 1) -> dict[str, Any]:
+def bench(problems: list[str], seeds: int, workers: int = 1,
+          rows_file: Path | None = None) -> dict[str, Any]:
     out: dict[str, Any] = {"budget": BUDGET, "within": WITHIN, "goal_runs": GOAL_RUNS,
                            "seeds": seeds, "workers": workers, "problems": {}}
     for name in problems:
         p, d_star = _problem(name)
         t0 = time.perf_counter()
         jobs = [(name, seed) for seed in range(seeds)]
-        if workers > 1:
-            with multiprocessing.get_context("fork").Pool(workers) as pool:
-                rows = pool.map(_seed_row, jobs, chunksize=1)
-        else:
-            rows = [_seed_row(j) for j in jobs]
+        rows = []
+        done: Iterator[dict[str, Any]]
+        with contextlib.ExitStack() as stack:
+            if workers > 1:
+                pool = stack.enter_context(multiprocessing.get_context("fork").Pool(workers))
+                done = pool.imap_unordered(_seed_row, jobs, chunksize=1)
+            else:
+                done = map(_seed_row, jobs)
+            for row in done:  # each seed's row as it is done: a long run leaves what it did
+                rows.append(row)
+                if rows_file is not None:
+                    with rows_file.open("a", encoding="utf-8") as fh:
+                        fh.write(json.dumps({"problem": name, **row}, default=float) + "\n")
+        rows.sort(key=lambda r: int(r["seed"]))
         reached = [r["runs_to_1pct"] for r in rows if r["runs_to_1pct"] is not None]
         needed = [r["runs_to_1pct"] if r["runs_to_1pct"] is not None else math.inf
                   for r in rows]
@@ -361,6 +372,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=1,
                     help="processes over the seeds (the machine is shared: keep it small)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "adaptive.json")
+    ap.add_argument("--rows", type=Path, default=None,
+                    help="append each seed's row to this JSON-lines file as it is done")
     ap.add_argument("--oracle", action="store_true",
                     help="only the bound: a quadratic fit to runs placed around the true "
                          "optimum (it knows where that is), at 12 and 17 runs")
@@ -383,7 +396,7 @@ def main(argv: list[str] | None = None) -> int:
                             + "\n", encoding="utf-8")
         print(f"wrote {args.out}")
         return 0
-    doc = bench(problems, args.seeds, max(args.workers, 1))
+    doc = bench(problems, args.seeds, max(args.workers, 1), args.rows)
     print(_table(doc))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     clean = json.loads(json.dumps(doc, default=float).replace("Infinity", "null"))
