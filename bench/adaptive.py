@@ -112,7 +112,7 @@ def true_optimum(p: Problem) -> float:
 
 
 def oracle(problems: list[str], seeds: int) -> dict[str, Any]:
-    """The bound of :func:`oracle_local` at the goal's and the Box-Behnken's run counts."""
+    """The reference of :func:`oracle_local` at the goal's and the Box-Behnken's run counts."""
     out: dict[str, Any] = {}
     for name in problems:
         p = PROBLEMS[name]()
@@ -222,10 +222,11 @@ def run_bbd(p: Problem, seed: int) -> float:
 
 def oracle_local(p: Problem, seed: int, optimum: NDArray[np.float64], runs: int,
                  half_width: float = 0.5) -> float:
-    """A bound no study can beat by placement alone: a Box-Behnken (its first ``runs`` - 1
-    edge points and centre points up to ``runs``) of half the width, drawn *around the true
-    optimum* as far as the box allows, fitted and optimised as the Box-Behnken is. It knows
-    where the optimum is, so it measures what the noise alone allows with ``runs`` runs."""
+    """An informed-placement reference (not a proven bound): a Box-Behnken (its first
+    ``runs`` - 1 edge points and centre points up to ``runs``) of half the width, drawn
+    *around the true optimum* as far as the box allows, fitted and optimised as the
+    Box-Behnken is. It knows where the optimum is: what one informed placement of ``runs``
+    runs reaches at the problem's noise."""
     rng = np.random.default_rng(30_000 + seed)
     edge = box_behnken_points(len(p.study.factors))
     n_edge = min(len(edge), runs - 1)
@@ -375,8 +376,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rows", type=Path, default=None,
                     help="append each seed's row to this JSON-lines file as it is done")
     ap.add_argument("--oracle", action="store_true",
-                    help="only the bound: a quadratic fit to runs placed around the true "
-                         "optimum (it knows where that is), at 12 and 17 runs")
+                    help="only the informed-placement reference: a quadratic fit to runs "
+                         "placed around the true optimum (it knows where that is), "
+                         "at 12 and 17 runs")
     args = ap.parse_args(argv)
     problems = [p.strip() for p in args.problems.split(",") if p.strip()]
     unknown = sorted(set(problems) - set(PROBLEMS))
