@@ -25,11 +25,13 @@ Box-Behnken reaches it at 17 runs or never.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import multiprocessing
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -45,6 +47,7 @@ from solver.backends.surrogate import SurrogateBackend
 from solver.data import read_results
 from solver.data.results import ResultsTable
 from solver.design import build_design
+from solver.design.bbd import box_behnken_points
 from solver.design.coding import to_actual
 from solver.optimize.constraints import to_coded_constraints
 from solver.optimize.models import ResponseModels
@@ -57,6 +60,7 @@ from solver.study.schema import Study
 ROOT = Path(__file__).resolve().parent.parent
 BUDGET = 17
 WITHIN = 0.01
+GOAL_RUNS = 12  # the issue's goal: within 1 % by this many runs (median)
 
 Truth = Callable[[NDArray[np.float64]], NDArray[np.float64]]  # coded (n, k) -> (n, responses)
 
@@ -95,10 +99,32 @@ def true_d(p: Problem, coded: NDArray[np.float64]) -> float:
     return float(m.overall_d(m.predict(np.atleast_2d(coded)))[0])
 
 
-def true_optimum(p: Problem) -> float:
+def true_optimum_point(p: Problem) -> tuple[float, NDArray[np.float64]]:
+    """D* and where it is (coded)."""
     cons = to_coded_constraints(p.study.optimizer.constraints, p.study.factors)
-    found = desirability_search(_truth_models(p), cons, starts=60, seed=0, top=1)
-    return float(found.solutions[0].desirability)
+    best = desirability_search(_truth_models(p), cons, starts=60, seed=0, top=1).solutions[0]
+    return float(best.desirability), np.array([best.factors_coded[f.name]
+                                               for f in p.study.factors])
+
+
+def true_optimum(p: Problem) -> float:
+    return true_optimum_point(p)[0]
+
+
+def oracle(problems: list[str], seeds: int) -> dict[str, Any]:
+    """The reference of :func:`oracle_local` at the goal's and the Box-Behnken's run counts."""
+    out: dict[str, Any] = {}
+    for name in problems:
+        p = PROBLEMS[name]()
+        d_star, at = true_optimum_point(p)
+        row: dict[str, Any] = {"d_star": d_star, "optimum_coded": at.tolist()}
+        for runs in (GOAL_RUNS, BUDGET):
+            with threadpool_limits(limits=1, user_api="blas"):
+                ds = [oracle_local(p, seed, at, runs) for seed in range(seeds)]
+            row[f"runs_{runs}"] = {"within_1pct": sum(d >= (1 - WITHIN) * d_star for d in ds),
+                                   "median_true_d": statistics.median(ds)}
+        out[name] = row
+    return out
 
 
 def _reference() -> Problem:
@@ -173,19 +199,41 @@ def _observe(p: Problem, x: NDArray[np.float64], rng: np.random.Generator
     return np.asarray(y + rng.normal(0.0, 1.0, y.shape) * np.array(p.noise_sd), dtype=float)
 
 
+def rsm_true_d(p: Problem, coded: NDArray[np.float64], y: NDArray[np.float64],
+               study: Study | None = None) -> float:
+    """True D at the desirability optimum of the project's quadratic fit to runs ``coded``."""
+    study = study or p.study
+    actual = to_actual(coded, study.factors)
+    table = ResultsTable([str(i + 1) for i in range(len(coded))], actual, coded,
+                         {r.name: y[:, i] for i, r in enumerate(study.responses)})
+    study = study.model_copy(update={"model": study.model.model_copy(
+        update={"order": study.model.order.__class__("quadratic")})})
+    analysis = pipeline.analyze(study, table)
+    opt = pipeline.optimize(study, table, analysis)["optimum"]
+    return true_d(p, np.array([opt["factors_coded"][f.name] for f in study.factors]))
+
+
 def run_bbd(p: Problem, seed: int) -> float:
     """True D at the Box-Behnken study's optimum (17 noisy runs, quadratic fit)."""
     rng = np.random.default_rng(10_000 + seed)
     design = build_design(p.study)
-    y = _observe(p, design.coded, rng)
-    table = ResultsTable([str(i + 1) for i in range(design.n_runs)], design.actual,
-                         design.coded, {r.name: y[:, i] for i, r in enumerate(p.study.responses)})
-    study = p.study.model_copy(update={"model": p.study.model.model_copy(
-        update={"order": p.study.model.order.__class__("quadratic")})})
-    analysis = pipeline.analyze(study, table)
-    opt = pipeline.optimize(study, table, analysis)["optimum"]
-    coded = np.array([opt["factors_coded"][f.name] for f in study.factors])
-    return true_d(p, coded)
+    return rsm_true_d(p, design.coded, _observe(p, design.coded, rng))
+
+
+def oracle_local(p: Problem, seed: int, optimum: NDArray[np.float64], runs: int,
+                 half_width: float = 0.5) -> float:
+    """An informed-placement reference (not a proven bound): a Box-Behnken (its first
+    ``runs`` - 1 edge points and centre points up to ``runs``) of half the width, drawn
+    *around the true optimum* as far as the box allows, fitted and optimised as the
+    Box-Behnken is. It knows where the optimum is: what one informed placement of ``runs``
+    runs reaches at the problem's noise."""
+    rng = np.random.default_rng(30_000 + seed)
+    edge = box_behnken_points(len(p.study.factors))
+    n_edge = min(len(edge), runs - 1)
+    pts = np.vstack([edge[:n_edge], np.zeros((runs - n_edge, edge.shape[1]))])
+    centre = np.clip(optimum, -1.0 + half_width, 1.0 - half_width)
+    coded = centre[None, :] + half_width * pts
+    return rsm_true_d(p, coded, _observe(p, coded, rng), adaptive_study(p, seed))
 
 
 def adaptive_study(p: Problem, seed: int, batch: int = 1) -> Study:
@@ -216,23 +264,62 @@ def run_adaptive(p: Problem, seed: int, d_star: float, batch: int = 1) -> dict[s
         ys = _observe(p, dec.points, rng)
         obs += [Observation(tuple(x), dict(zip(names, y.tolist(), strict=True)), b)
                 for x, y in zip(dec.points, ys, strict=True)]
-    reached = next((n for n, d in trace if d >= (1 - WITHIN) * d_star), None)
+    ok = [d >= (1 - WITHIN) * d_star for _, d in trace]
+    reached = next((n for (n, _), hit in zip(trace, ok, strict=True) if hit), None)
+    # stricter: the first n from which every later recommendation stays within 1 %
+    stays = next((trace[i][0] for i in range(len(trace)) if all(ok[i:])), None)
+    at_goal = [d for n, d in trace if n <= GOAL_RUNS][-1]  # a study stopped at n keeps it
     return {"runs": len(obs), "reason": dec.reason, "final_true_d": trace[-1][1],
-            "runs_to_1pct": reached, "trace": trace}
+            "runs_to_1pct": reached, "runs_to_stay_1pct": stays,
+            "true_d_at_goal": at_goal, "within_1pct_at_goal": at_goal >= (1 - WITHIN) * d_star,
+            "models": dec.optimum.models if dec.optimum is not None else {},
+            "trace": trace}
 
 
-def bench(problems: list[str], seeds: int) -> dict[str, Any]:
-    out: dict[str, Any] = {"budget": BUDGET, "within": WITHIN, "seeds": seeds, "problems": {}}
-    for name in problems:
+_PROBLEM_CACHE: dict[str, tuple[Problem, float]] = {}
+
+
+def _problem(name: str) -> tuple[Problem, float]:
+    if name not in _PROBLEM_CACHE:
         p = PROBLEMS[name]()
-        d_star = true_optimum(p)
+        _PROBLEM_CACHE[name] = (p, true_optimum(p))
+    return _PROBLEM_CACHE[name]
+
+
+def _seed_row(job: tuple[str, int]) -> dict[str, Any]:
+    name, seed = job
+    p, d_star = _problem(name)
+    with threadpool_limits(limits=1, user_api="blas"):
+        c0 = time.process_time()
+        d_bbd = run_bbd(p, seed)
+        ad = run_adaptive(p, seed, d_star)
+    return {"seed": seed, "bbd_true_d": d_bbd,
+            "bbd_within_1pct": d_bbd >= (1 - WITHIN) * d_star, **ad,
+            "cpu_s": time.process_time() - c0}
+
+
+def bench(problems: list[str], seeds: int, workers: int = 1,
+          rows_file: Path | None = None) -> dict[str, Any]:
+    out: dict[str, Any] = {"budget": BUDGET, "within": WITHIN, "goal_runs": GOAL_RUNS,
+                           "seeds": seeds, "workers": workers, "problems": {}}
+    for name in problems:
+        p, d_star = _problem(name)
+        t0 = time.perf_counter()
+        jobs = [(name, seed) for seed in range(seeds)]
         rows = []
-        t0, c0 = time.perf_counter(), time.process_time()
-        for seed in range(seeds):
-            d_bbd = run_bbd(p, seed)
-            ad = run_adaptive(p, seed, d_star)
-            rows.append({"seed": seed, "bbd_true_d": d_bbd,
-                         "bbd_within_1pct": d_bbd >= (1 - WITHIN) * d_star, **ad})
+        done: Iterator[dict[str, Any]]
+        with contextlib.ExitStack() as stack:
+            if workers > 1:
+                pool = stack.enter_context(multiprocessing.get_context("fork").Pool(workers))
+                done = pool.imap_unordered(_seed_row, jobs, chunksize=1)
+            else:
+                done = map(_seed_row, jobs)
+            for row in done:  # each seed's row as it is done: a long run leaves what it did
+                rows.append(row)
+                if rows_file is not None:
+                    with rows_file.open("a", encoding="utf-8") as fh:
+                        fh.write(json.dumps({"problem": name, **row}, default=float) + "\n")
+        rows.sort(key=lambda r: int(r["seed"]))
         reached = [r["runs_to_1pct"] for r in rows if r["runs_to_1pct"] is not None]
         needed = [r["runs_to_1pct"] if r["runs_to_1pct"] is not None else math.inf
                   for r in rows]
@@ -246,25 +333,35 @@ def bench(problems: list[str], seeds: int) -> dict[str, Any]:
             "adaptive_at_least_as_good": sum(r["final_true_d"] >= r["bbd_true_d"] for r in rows),
             "median_true_d_adaptive": statistics.median(r["final_true_d"] for r in rows),
             "median_true_d_bbd": statistics.median(r["bbd_true_d"] for r in rows),
-            "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+            "adaptive_within_1pct_at_goal": sum(r["within_1pct_at_goal"] for r in rows),
+            "median_true_d_adaptive_at_goal": statistics.median(
+                r["true_d_at_goal"] for r in rows),
+            "adaptive_median_runs_to_stay_1pct": statistics.median(
+                r["runs_to_stay_1pct"] if r["runs_to_stay_1pct"] is not None else math.inf
+                for r in rows),
+            "wall_s": time.perf_counter() - t0, "cpu_s": sum(r["cpu_s"] for r in rows),
             "rows": rows,
         }
     return out
 
 
 def _table(doc: dict[str, Any]) -> str:
-    lines = [f"{'problem':<12} {'D*':>7} {'seeds':>5} {'AD runs->1%':>11} {'AD reach':>8} "
+    lines = [f"{'problem':<12} {'D*':>7} {'seeds':>5} {'AD runs->1%':>11} {'AD stays':>8} "
+             f"{'AD reach':>8} {'AD@' + str(GOAL_RUNS):>6} "
              f"{'AD used':>7} {'stable':>6} {'BBD reach':>9} {'AD>=BBD':>7} "
-             f"{'med D AD':>8} {'med D BBD':>9} {'cpu s':>6}"]
+             f"{'med D AD':>8} {'D AD@' + str(GOAL_RUNS):>8} {'med D BBD':>9} {'cpu s':>6}"]
     n = doc["seeds"]
     for name, r in doc["problems"].items():
-        med = r["adaptive_median_runs_to_1pct"]
+        med, stay = r["adaptive_median_runs_to_1pct"], r["adaptive_median_runs_to_stay_1pct"]
         lines.append(
             f"{name:<12} {r['d_star']:>7.4f} {n:>5d} "
             f"{'>' + str(BUDGET) if med == math.inf else f'{med:g}':>11} "
-            f"{r['adaptive_reached_1pct']:>8d} {r['adaptive_median_runs_used']:>7g} "
+            f"{'>' + str(BUDGET) if stay == math.inf else f'{stay:g}':>8} "
+            f"{r['adaptive_reached_1pct']:>8d} {r['adaptive_within_1pct_at_goal']:>6d} "
+            f"{r['adaptive_median_runs_used']:>7g} "
             f"{r['adaptive_stopped_stable']:>6d} {r['bbd_reached_1pct']:>9d} "
             f"{r['adaptive_at_least_as_good']:>7d} {r['median_true_d_adaptive']:>8.4f} "
+            f"{r['median_true_d_adaptive_at_goal']:>8.4f} "
             f"{r['median_true_d_bbd']:>9.4f} {r['cpu_s']:>6.0f}")
     return "\n".join(lines)
 
@@ -273,14 +370,35 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=50)
     ap.add_argument("--problems", default=",".join(PROBLEMS))
+    ap.add_argument("--workers", type=int, default=1,
+                    help="processes over the seeds (the machine is shared: keep it small)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "adaptive.json")
+    ap.add_argument("--rows", type=Path, default=None,
+                    help="append each seed's row to this JSON-lines file as it is done")
+    ap.add_argument("--oracle", action="store_true",
+                    help="only the informed-placement reference: a quadratic fit to runs "
+                         "placed around the true optimum (it knows where that is), "
+                         "at 12 and 17 runs")
     args = ap.parse_args(argv)
     problems = [p.strip() for p in args.problems.split(",") if p.strip()]
     unknown = sorted(set(problems) - set(PROBLEMS))
     if unknown:
         ap.error(f"unknown problems {unknown}; one of {sorted(PROBLEMS)}")
-    with threadpool_limits(limits=1, user_api="blas"):
-        doc = bench(problems, args.seeds)
+    if args.oracle:
+        bound = oracle(problems, args.seeds)
+        print(f"{'problem':<12} {'D*':>7} {'seeds':>5} {'within 1% @12':>13} "
+              f"{'@17':>4} {'med D @12':>9} {'@17':>7}")
+        for name, r in bound.items():
+            a, b = r[f"runs_{GOAL_RUNS}"], r[f"runs_{BUDGET}"]
+            print(f"{name:<12} {r['d_star']:>7.4f} {args.seeds:>5d} {a['within_1pct']:>13d} "
+                  f"{b['within_1pct']:>4d} {a['median_true_d']:>9.4f} "
+                  f"{b['median_true_d']:>7.4f}")
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps({"seeds": args.seeds, "oracle": bound}, indent=1)
+                            + "\n", encoding="utf-8")
+        print(f"wrote {args.out}")
+        return 0
+    doc = bench(problems, args.seeds, max(args.workers, 1), args.rows)
     print(_table(doc))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     clean = json.loads(json.dumps(doc, default=float).replace("Infinity", "null"))

@@ -48,8 +48,9 @@ def test_bad_adaptive_designs_are_refused(change: dict[str, Any], match: str) ->
 def test_adaptive_needs_goals_and_a_budget_and_its_keys_need_adaptive() -> None:
     doc = _doc()
     doc["responses"].append({"name": "z"})
-    with pytest.raises(InputError, match=r"responses.1.goal.*no goal"):
+    with pytest.raises(InputError, match="no goal") as err:
         study_from_mapping(doc)
+    assert err.value.field == "responses.1.goal"  # the whole-document check names its field
     doc = _doc()
     del doc["design"]["budget"]
     with pytest.raises(InputError, match="needs a budget"):
@@ -215,3 +216,58 @@ def test_trend_is_the_polynomial_that_predicts_left_out_runs_best() -> None:
     wavy = np.sin(9 * x[:, 0]) * np.cos(7 * x[:, 1])
     assert len(trend_terms(x, wavy)) < len(model_terms(2, "quadratic"))
     assert trend_terms(x[:4], y[:4]) == model_terms(2, "mean")  # too few runs for a slope
+
+
+def test_surrogate_choice_quadratic_for_a_noisy_bowl_gp_for_a_wavy_surface() -> None:
+    from solver.adaptive.choice import fit_response
+    from solver.adaptive.quadratic import QuadraticPosterior
+    from solver.rsm.fit import fit_terms
+    from solver.rsm.terms import model_terms
+
+    rng = np.random.default_rng(7)
+    x = rng.uniform(-1, 1, (14, 2))
+    bowl = 3 - x[:, 0] ** 2 - 2 * x[:, 1] ** 2 + 0.5 * x[:, 0] + rng.normal(0, 0.3, 14)
+    chosen = fit_response("y", x, bowl, seed=0)
+    assert chosen.kind == "quadratic"
+    # the posterior of the mean is the linear model's: s^2 f'(X'X)^-1 f, mean f'b
+    terms = tuple(model_terms(2, "quadratic"))
+    ref = fit_terms(x, bowl, terms)
+    probe = np.array([[0.2, -0.5], [1.0, 1.0]])
+    mean, sd = chosen.mean_sd(probe)
+    rows = ref.rows(probe)
+    np.testing.assert_allclose(mean, rows @ ref.ls.coef)
+    np.testing.assert_allclose(sd**2, ref.ls.mse * np.sum(rows @ ref.ls.cov_unscaled * rows, 1))
+    assert sd[1] > sd[0]  # the corner is further from the runs' centre of mass
+    believed = chosen.conditioned(np.vstack([x, probe[:1]]), np.append(bowl, mean[0]))
+    assert isinstance(believed, QuadraticPosterior)
+    assert believed.mean_sd(probe[:1])[1][0] < sd[0]  # a believed run narrows it there
+    assert believed.predict(probe[:1])[0] == pytest.approx(mean[0])
+    wavy = np.sin(6 * x[:, 0]) * np.cos(5 * x[:, 1])
+    assert fit_response("y", x, wavy, seed=0).kind == "gp"
+    assert fit_response("y", x[:7], bowl[:7], seed=0).kind == "gp"  # too few runs for it
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"budget": 5}, "smaller than the initial design"),
+    ({"tolerance": {"location": 1e-5}}, "cannot be met"),
+    ({"budget": 7, "tolerance": {"patience": 2}}, "stopping rule cannot be met"),
+    ({"response_goal": "none"}, "no goal"),
+])
+def test_cli_refuses_a_bad_adaptive_study_with_exit_2_and_one_line(
+    change: dict[str, Any], match: str, tmp_path: Any, capsys: pytest.CaptureFixture[str],
+) -> None:
+    import yaml
+
+    from solver.cli.main import main
+
+    doc = _doc()
+    goal = change.pop("response_goal", None)
+    doc["design"].update(change)
+    if goal is not None:
+        doc["responses"].append({"name": "z", "goal": goal})
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(doc), encoding="utf-8")
+    code = main(["design", str(path)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and match in err
