@@ -20,14 +20,11 @@ rank nothing migrates; on two, the forces (tangential history included) must be 
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import pytest
 
-from solver.dem.binary import liggghts_binary
 from solver.dem.runner import run_liggghts
-from solver.errors import SimulationError
 
 pytestmark = pytest.mark.liggghts
 
@@ -41,17 +38,6 @@ DT = 1.0e-5
 SLIDE_STEPS = 700  # 7 mm: every sphere ends past y = 0, on the other rank's side
 SKIN = 0.04  # re-neighbour only after 20 mm: no exchange on the way
 FORCE = ("fx", "fy", "fz")
-
-
-@pytest.fixture(scope="module")
-def binaries() -> tuple[Path, Path, str]:
-    mpirun = shutil.which("mpirun")
-    if mpirun is None:
-        pytest.fail("mpirun is missing: scripts/test.sh installs OpenMPI with the MPI build")
-    try:
-        return liggghts_binary("serial"), liggghts_binary("mpi"), mpirun
-    except SimulationError as err:
-        pytest.fail(err.one_line())
 
 
 def _floor_stl(path: Path, half: float = 0.05) -> None:

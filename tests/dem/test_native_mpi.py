@@ -22,14 +22,11 @@ while the serial run keeps it.
 from __future__ import annotations
 
 import math
-import shutil
 from pathlib import Path
 
 import pytest
 
-from solver.dem.binary import liggghts_binary
 from solver.dem.runner import LiggghtsFailed, run_liggghts
-from solver.errors import SimulationError
 from tests.dem.test_native_bond import (
     DENSITY,
     DT,
@@ -54,17 +51,6 @@ GHOST_CUTOFF = 2.0 * (SPACING + max(STRENGTHS) / KN)
 STATE_RTOL = 1e-9
 PERTURBATION = 1e-12
 STATE = ("x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz")
-
-
-@pytest.fixture(scope="module")
-def binaries() -> tuple[Path, Path, str]:
-    mpirun = shutil.which("mpirun")
-    if mpirun is None:
-        pytest.fail("mpirun is missing: scripts/test.sh installs OpenMPI with the MPI build")
-    try:
-        return liggghts_binary("serial"), liggghts_binary("mpi"), mpirun
-    except SimulationError as err:
-        pytest.fail(err.one_line())
 
 
 def _write_chain(path: Path, perturbation: float = 0.0) -> None:
