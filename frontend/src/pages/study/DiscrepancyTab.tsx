@@ -64,6 +64,7 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
   const [seeds, setSeeds] = useState("2");
   const [holdout, setHoldout] = useState("");
   const [effects, setEffects] = useState("");
+  const [calibration, setCalibration] = useState<"batched" | "brent">("batched");
   const start = useMutation({
     mutationFn: async () => {
       const body = {
@@ -71,6 +72,7 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
         measurement_id: measurement ? Number(measurement) : null,
         holdout: holdout.trim() === "" ? null : Number(holdout),
         effects: effects.trim() === "" ? null : effects.split(",").map((e) => e.trim()).filter(Boolean),
+        calibration,
       };
       return unwrap(await api.POST("/studies/{study_id}/discrepancy", { params: { path: { study_id: study.id } }, body }));
     },
@@ -123,7 +125,7 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
       </span>
     ) : null;
   };
-  const placed = ["measurement_id", "measured", "seeds", "holdout", "effects"].some((f) => errFor(f));
+  const placed = ["measurement_id", "measured", "seeds", "holdout", "effects", "calibration"].some((f) => errFor(f));
   const row = shownId === null ? (items ? null : undefined) : latest.data;
   const busy = items?.[0] ? ACTIVE.includes(items[0].state) : false;
 
@@ -170,6 +172,14 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
           <input id="disc-effects" placeholder="all the backend has" value={effects} onChange={(e) => setEffects(e.target.value)} aria-invalid={errFor("effects") ? true : undefined} />
           {fieldError("effects")}
         </div>
+        <div className={`field ${errFor("calibration") ? "has-error" : ""}`}>
+          <label htmlFor="disc-calibration">Strength search</label>
+          <select id="disc-calibration" value={calibration} onChange={(e) => setCalibration(e.target.value === "brent" ? "brent" : "batched")} aria-invalid={errFor("calibration") ? true : undefined}>
+            <option value="batched">batched (a grid, then its vertex: two batches)</option>
+            <option value="brent">Brent (one batch a step)</option>
+          </select>
+          {fieldError("calibration")}
+        </div>
         <button type="submit" disabled={start.isPending || busy}>
           Start investigation
         </button>
@@ -190,6 +200,7 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
           #{row.id}: <span className={`state ${row.state}`}>{row.state}</span>, started {when(row.started_at ?? row.created_at)}
           {row.finished_at ? `, finished ${when(row.finished_at)}` : ""}
           {row.runs && Object.keys(row.runs).length > 0 ? `; its runs: ${runsText(row.runs)}` : ""}
+          {row.state === "waiting" && row.wait_reason ? `; waiting: ${row.wait_reason}` : ""}
         </p>
       )}
       {row?.state === "failed" && row.error && (
