@@ -81,13 +81,13 @@ def test_bad_requests_are_422_naming_the_field_and_store_nothing(svc: Service) -
 OPTIONS: dict[str, Any] = {"seeds": 2, "holdout": 4, "effects": ["straw_ground", "air_drag"]}
 
 
-def _local(doc: dict[str, Any], text: str) -> dict[str, Any]:
+def _local(doc: dict[str, Any], text: str, calibration: str = "batched") -> dict[str, Any]:
     """The CLI's workflow, in process, on the same input."""
     study = study_from_mapping(doc)
     return investigate(study, measured_from_text(text, study),
                        SyntheticBackend.from_study(study),
                        Options(effects=OPTIONS["effects"], seeds=OPTIONS["seeds"],
-                               holdout=OPTIONS["holdout"]))
+                               holdout=OPTIONS["holdout"], calibration=calibration))
 
 
 def _finished(svc: Service, sid: int, timeout: float = 150) -> dict[str, Any]:
@@ -209,8 +209,10 @@ def test_a_worker_killed_mid_investigation_loses_nothing(leased: Service) -> Non
     doc = _document()
     sid = _create(svc, doc)
     text = _measured(doc)
-    r = svc.client.post(f"/studies/{sid}/discrepancy", json={"measured": text, **OPTIONS},
-                        headers=h)
+    # Brent's search: a batch per step, so many more moments at which simA holds a run
+    # (synthetic runs take milliseconds; with two batches the window was missed at load 17)
+    r = svc.client.post(f"/studies/{sid}/discrepancy",
+                        json={"measured": text, **OPTIONS, "calibration": "brent"}, headers=h)
     assert r.status_code == 202, r.text
     did = r.json()["id"]
     victim = svc.workers[0]  # simA
@@ -240,7 +242,7 @@ def test_a_worker_killed_mid_investigation_loses_nothing(leased: Service) -> Non
     svc.workers.remove(victim)
     got = _finished(svc, sid, timeout=240)
     assert got["state"] == "done", got["error"]
-    _same_document(got["result"], _local(doc, text))
+    _same_document(got["result"], _local(doc, text, "brent"))
     mine = _investigation_runs(svc, sid, did)
     assert all(r["state"] == "completed" for r in mine)
     (again,) = [r for r in mine if r["run_no"] == held["run_no"]]
