@@ -22,7 +22,7 @@ the report's one discrepancy renderer (``solver/report/discrepancy_section.py``,
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Body, HTTPException, Query, Response, status
 from fastapi.responses import HTMLResponse
@@ -38,6 +38,7 @@ from api.params import MAX_ID, DiscrepancyId, Offset, StudyId
 from api.routing import AuthFirstRoute
 from solver.discrepancy import Options, measured_from_text
 from solver.discrepancy.budget import batches, largest
+from solver.discrepancy.search import DEFAULT_SEARCH, Search
 from solver.discrepancy.simulators import effect_simulator
 from solver.discrepancy.workflow import plan
 from solver.errors import InputError
@@ -69,8 +70,8 @@ class DiscrepancyIn(BaseModel):
                                 description="settings held out")
     noise: dict[Label, float] | None = Field(default=None, max_length=64,
                                              description="stated measurement SD per response")
-    calibration: Literal["batched", "brent"] = Field(
-        default="batched", description="how step 3 searches the named effect's strength: "
+    calibration: Search = Field(
+        default=DEFAULT_SEARCH, description="how step 3 searches the named effect's strength: "
         "batched = a grid then its parabola's vertex (two batches of runs), brent = one run "
         "batch per step of a bounded Brent search")
 

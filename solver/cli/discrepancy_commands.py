@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from solver.discrepancy.search import DEFAULT_SEARCH, SEARCHES
 from solver.errors import InputError
 
 NAMES = ("discrepancy",)
@@ -30,6 +31,10 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--holdout", type=int,
                    help="measured settings held out of naming and calibration "
                    "(default: a third when there are six or more)")
+    p.add_argument("--calibration", choices=SEARCHES, default=DEFAULT_SEARCH,
+                   help="step 3's strength search: batched = a grid then its parabola's "
+                   "vertex (two rounds of simulations), brent = a bounded Brent search, one "
+                   "simulation a step (default: %(default)s)")
     p.add_argument("--jobs", type=int, default=1, help="parallel simulations")
     p.add_argument("--out", type=Path, required=True, help="directory for the results")
     p.add_argument("--json", action="store_true", help="print demdoe.discrepancy/1 JSON")
@@ -72,7 +77,7 @@ def _discrepancy(args: argparse.Namespace) -> int:
     effects = [e.strip() for e in args.effects.split(",")] if args.effects else None
     out: Path = args.out
     options = Options(effects=effects, seeds=args.seeds, holdout=args.holdout,
-                      noise=parse_noise(args.noise))
+                      noise=parse_noise(args.noise), calibration=args.calibration)
     try:
         measured = read_measured(args.measured, study)
         table = read_results(args.results, study) if args.results else None

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
@@ -23,6 +23,7 @@ from solver.discrepancy.measured import Measured
 from solver.discrepancy.name import Naming, Score, decide, score
 from solver.discrepancy.noise import Noise, measurement_noise, seed_scatter
 from solver.discrepancy.residuals import response_residuals, stack, stack_runs
+from solver.discrepancy.search import DEFAULT_SEARCH, Search
 from solver.discrepancy.signature import Signature
 from solver.discrepancy.significance import misfit_p
 from solver.discrepancy.simulator import (
@@ -51,9 +52,7 @@ class Options:
     noise: Mapping[str, float] | None = None  # stated measurement SD per response
     holdout_seed: int = 0
     calibration_runs: int = 8
-    # "batched": the calibration's simulations in two rounds (a grid, then the parabola's
-    # vertex); "brent": one simulation per step of a bounded Brent search
-    calibration: Literal["batched", "brent"] = "batched"
+    calibration: Search = DEFAULT_SEARCH  # step 3's search (search.Search)
 
 
 def holdout_groups(n_settings: int, k: int | None, seed: int) -> tuple[list[int], list[int]]:

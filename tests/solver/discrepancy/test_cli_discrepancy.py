@@ -11,7 +11,9 @@ import pytest
 from solver.backends.synthetic import SyntheticBackend
 from solver.cli.main import main
 from solver.design import build_design
+from solver.discrepancy import Options, investigate, read_measured
 from solver.discrepancy.hidden import random_settings, trials_csv
+from solver.discrepancy.search import DEFAULT_SEARCH, SEARCHES
 from solver.study import Study
 from tests.solver.discrepancy.conftest import EXAMPLES, NOISE
 
@@ -90,6 +92,44 @@ def test_bad_options_exit_2_naming_the_field(tmp_path: Path, measured: Path,
     assert rc == 2
     assert err.count("\n") == 1 and f"error: {field}" in err
     assert not out.exists()  # nothing written
+
+
+def test_calibration_search_is_the_one_the_api_takes(tmp_path: Path, measured: Path,
+                                                     synthetic_study: Study,
+                                                     synthetic: SyntheticBackend,
+                                                     capsys: pytest.CaptureFixture[str]
+                                                     ) -> None:
+    """``--calibration`` has the REST body's names and default (one definition), and the
+    search it names is the one step 3 runs: the same document as the workflow in process
+    with that option, and batched (the default) and Brent's search spend different runs."""
+    from api.routes.discrepancy import DiscrepancyIn
+
+    with pytest.raises(SystemExit) as exit_:  # argparse's refusal, on one line
+        main(["discrepancy", STUDY, "--measured", str(measured), "--out", str(tmp_path / "x"),
+              "--calibration", "newton"])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and err.count("\n") == 1
+    assert "error: argument --calibration: invalid choice: 'newton'" in err
+    assert not (tmp_path / "x").exists()
+    body = DiscrepancyIn.model_json_schema()["properties"]["calibration"]
+    assert (tuple(body["enum"]), body["default"]) == (SEARCHES, DEFAULT_SEARCH)
+    docs = {}
+    for search in (None, *SEARCHES):
+        extra = [] if search is None else ["--calibration", search]
+        rc = main(["discrepancy", STUDY, "--measured", str(measured), "--seeds", "2",
+                   "--holdout", "4", "--out", str(tmp_path / str(search)), "--json", *extra])
+        assert rc == 0
+        docs[search] = json.loads(capsys.readouterr().out)
+    assert docs[None] == docs[DEFAULT_SEARCH]
+    assert docs["batched"]["effect"] == docs["brent"]["effect"] == "straw_ground"
+    strengths = {k: [it["strength"] for it in docs[k]["calibration"][0]["iterations"]]
+                 for k in SEARCHES}
+    assert strengths["batched"] != strengths["brent"]
+    grid = np.diff(strengths["batched"][1:7])  # the start, then 6 strengths evenly at once
+    assert grid == pytest.approx(np.full(5, grid[0])) and grid[0] > 0
+    inproc = investigate(synthetic_study, read_measured(measured, synthetic_study), synthetic,
+                         Options(seeds=2, holdout=4, calibration="brent"))
+    assert json.loads(json.dumps(inproc)) == docs["brent"]
 
 
 @pytest.mark.parametrize(("csv", "field"), [
