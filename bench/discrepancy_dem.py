@@ -1,15 +1,28 @@
-"""The discrepancy workflow on the DEM model at smoke fidelity, bounded: one switch.
+"""The discrepancy workflow on the DEM model at smoke fidelity, bounded in LIGGGHTS runs.
 
-Blade wear is the switch whose effect a smoke run shows (30 mm worn: fewer bonds broken,
-less chopped; tests/dem/test_device_physics.py). "Measured" data are DEM runs with 30 mm of
-wear at two settings (A 1800 / 2200 rpm, B 1.0 m/s, C 10 cm) on seeds 101-102, which the
-workflow does not see; it runs the study's model on seeds 1-2 with blade wear as the only
-candidate (signature at 30 mm, one calibration run), nothing held out. At most 16 smoke runs,
-two at a time. Not a confusion matrix: one trial, to show the same workflow code runs on
-LIGGGHTS and what the numbers are there. Prints the verdict and writes the document
-(default bench/results/discrepancy_dem.json):
+"Measured" data are DEM runs with an effect switched on (or none) at seeds 101-102, which
+the workflow never sees; it runs the study's model on seeds 1-2. Every (setting, seed,
+effects) is one smoke run in ``--work`` named by its specification's key
+(solver/discrepancy/dem.py), so the signatures are simulated once and reused by every
+trial, and a re-run of the bench resumes where the last one stopped.
 
-    nice -n 10 .venv/bin/python -m bench.discrepancy_dem [--work DIR] [--out FILE]
+Two modes, one code path (:func:`trial`):
+
+- default: the one bounded trial of 2026-12-21: blade wear hidden at 30 mm at two settings,
+  blade wear the only candidate (its signature at 30 mm), nothing held out;
+- ``--matrix``: the confusion matrix. First the *screen*: each switch whose effect at smoke
+  fidelity is not already known (docs/device-record.md, tests/dem/test_device_physics.py)
+  has its signature simulated at the two training settings, paired by seed with the
+  study's model; a switch is *measurable* when its paired change in some response differs
+  from 0 at p < 0.05 (t test, 2 settings x 2 seeds). These are the very runs the workflow's
+  signatures are, so the screen costs nothing extra. Then one trial per measurable switch
+  hidden at a strength the candidates were not simulated at, plus the null case, each
+  investigated with ALL measurable switches and the mis-set existing parameter
+  (``bond_strength``) as candidates, at three settings of which one is held out.
+
+Prints a table and writes the JSON (default bench/results/discrepancy_dem[_matrix].json):
+
+    nice -n 10 .venv/bin/python -m bench.discrepancy_dem [--matrix] [--work DIR] [--out FILE]
 """
 
 from __future__ import annotations
@@ -18,15 +31,22 @@ import argparse
 import csv
 import io
 import json
+import os
 import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
+from scipy import stats
 
 from solver.discrepancy import Options, investigate, measured_from_text
 from solver.discrepancy.dem import CANDIDATES, DemEffects
 from solver.discrepancy.simulator import Candidate
 from solver.study import study_from_mapping
+from solver.study.schema import Study
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = {
@@ -41,52 +61,232 @@ DOC = {
                                  "bonds_broken": "bonds_broken"},
                    "run": {"dumps": "none", "feed": {"stem_density_per_m2": 600}}},
 }
-SETTINGS = np.array([[1800.0, 1.0, 10.0], [2200.0, 1.0, 10.0]])
-WEAR = 30.0
+SEEDS = [1, 2]
+"""The workflow's seeds (Options.seeds = 2 gives 1..2)."""
+MEASURED_SEEDS = [101, 102]
+"""The hidden truth's seeds: the workflow never simulates these."""
 
 
-class BladeWearOnly(DemEffects):
-    """The DEM model with blade wear as the only candidate, its signature at 30 mm only."""
+@dataclass(frozen=True)
+class Setup:
+    settings: NDArray[np.float64]
+    holdout: int
+    signatures: Mapping[str, tuple[float, ...]]  # candidate -> its trial strengths
+    calibration_runs: int
+
+
+SINGLE = Setup(np.array([[1800.0, 1.0, 10.0], [2200.0, 1.0, 10.0]]), 0,
+               {"blade_wear": (30.0,)}, 1)
+SINGLE_TRUTH = {"blade_wear": 30.0}
+
+MATRIX_SETTINGS = np.array([[1800.0, 0.9, 9.0], [2200.0, 1.1, 11.0], [2000.0, 1.0, 10.0]])
+"""Holdout 1 with the workflow's fixed draw (holdout_seed 0) holds out the third, the
+centre, inside the training settings' box."""
+SCREEN: dict[str, float] = {"blade_wear": 30.0, "air_drag": 0.15, "non_steady_feed": 0.5,
+                            "moisture_bonds": 10.0, "bond_strength": -0.25}
+"""Signature strength of each candidate whose smoke effect the screen measures (blade wear
+is known to show; it is screened as the check that the screen sees a known effect)."""
+KNOWN_UNMEASURABLE = {
+    "wet_adhesion": "acts on straw-straw contacts, under one per frame in a smoke run "
+                    "(tests/dem/test_device_physics.py)",
+    "straw_ground": "acts on straw resting on the field, none within 0.45 s of a smoke run "
+                    "(tests/dem/test_device_physics.py)",
+    "swinging_flails": "torque and breaks move within a smoke run's scatter even at 400 N "
+                       "tip load (tests/dem/test_device_physics.py, docs/device-record.md)",
+}
+EXISTING = ("bond_strength",)
+"""The mis-set existing parameter among the candidates whatever the screen says."""
+TRUTH_STRENGTH = {"blade_wear": 20.0, "air_drag": 0.1, "non_steady_feed": 0.8,
+                  "moisture_bonds": 15.0}
+"""Each hidden switch's strength: not one its signature was simulated at."""
+SCREEN_ALPHA = 0.05
+
+
+class Bounded(DemEffects):
+    """The DEM model with the candidates of ``signatures`` only, simulated at those
+    strengths (the library's ranges and parameters kept)."""
+
+    def __init__(self, study: Study, work: Path, signatures: Mapping[str, tuple[float, ...]],
+                 jobs: int):
+        super().__init__(study, work, jobs=jobs)
+        self.signatures = dict(signatures)
 
     def candidates(self) -> list[Candidate]:
-        c = CANDIDATES["blade_wear"][0]
-        return [Candidate(c.name, c.kind, c.parameter, c.low, c.high, (WEAR,),
-                          c.description)]
+        out = []
+        for name, strengths in self.signatures.items():
+            c = CANDIDATES[name][0]
+            out.append(Candidate(c.name, c.kind, c.parameter, c.low, c.high, strengths,
+                                 c.description))
+        return out
+
+
+def measured_csv(study: Study, settings: NDArray[np.float64],
+                 truth: Mapping[str, NDArray[np.float64]]) -> str:
+    """One row a trial: each setting with each hidden seed's responses."""
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["trial", *(f.name for f in study.factors), *truth])
+    n = 0
+    for i, row in enumerate(settings):
+        for j in range(len(MEASURED_SEEDS)):
+            n += 1
+            w.writerow([n, *row, *[truth[r][i, j] for r in truth]])
+    return buf.getvalue()
+
+
+def trial(study: Study, sim: Bounded, setup: Setup, truth: Mapping[str, float]
+          ) -> dict[str, Any]:
+    """Hide ``truth`` in measured runs, investigate, and say what the workflow found."""
+    t0 = time.perf_counter()
+    runs = sim.simulate(setup.settings, truth, MEASURED_SEEDS)
+    doc = investigate(study, measured_from_text(measured_csv(study, setup.settings, runs),
+                                                study), sim,
+                      Options(seeds=len(SEEDS), holdout=setup.holdout,
+                              calibration_runs=setup.calibration_runs, discriminate=False))
+    named = doc["effect"]
+    row: dict[str, Any] = {
+        "truth": dict(truth) or None, "verdict": doc["verdict"], "reason": doc["reason"],
+        "effect": named, "ambiguous_between": doc["ambiguous_between"],
+        "correct": (named in truth) if truth else doc["verdict"] == "none",
+        "calibrated_strength": None, "true_strength": truth.get(named) if named else None,
+        "detected": {r: {"p": d["p"], "mean_residual": d["mean_residual"],
+                         "mean_residual_se": d["mean_residual_se"]}
+                     for r, d in doc["detected"].items()},
+        "gap_on": doc["gap_on"], "gap_before": {}, "gap_after": None,
+        "shrink": (doc.get("gap_standardised") or {}).get("shrink"),
+        "heldout_p": doc.get("heldout_p"), "simulations": doc["simulations"],
+        "wall_s": time.perf_counter() - t0, "document": doc,
+    }
+    if named or doc["calibration"]:
+        cal = doc["calibration"][0]
+        row["calibrated_strength"] = cal["strength"]
+        row["calibrated_effect"] = cal["effect"]
+    for r, g in doc["gap_before"].items():
+        row["gap_before"][r] = [g["rmse"], g["rmse_se"]]
+    if doc["gap_after"]:
+        row["gap_after"] = {r: [g["rmse"], g["rmse_se"]] for r, g in doc["gap_after"].items()}
+    return row
+
+
+def screen(sim: Bounded, settings: NDArray[np.float64], strengths: Mapping[str, float]
+           ) -> dict[str, Any]:
+    """Each candidate's paired change (with it on minus the study's model, same setting
+    and seed) in each response at ``settings`` x the workflow's seeds: mean, SE, t, p."""
+    names = list(strengths)
+    runs = sim.simulate_many([(settings, {}, SEEDS)]
+                             + [(settings, {n: strengths[n]}, SEEDS) for n in names])
+    base, out = runs[0], {}
+    for name, on in zip(names, runs[1:], strict=True):
+        per: dict[str, Any] = {}
+        for r in sim.responses:
+            d = (on[r] - base[r]).ravel()
+            se = float(d.std(ddof=1) / np.sqrt(d.size))
+            t = float(d.mean() / se) if se > 0 else (0.0 if d.mean() == 0 else np.inf)
+            p = float(2 * stats.t.sf(abs(t), d.size - 1)) if np.isfinite(t) else 0.0
+            per[r] = {"mean": float(d.mean()), "se": se, "t": t, "p": p,
+                      "base_mean": float(base[r].mean())}
+        out[name] = {"strength": strengths[name], "responses": per,
+                     "measurable": any(v["p"] < SCREEN_ALPHA for v in per.values())}
+    return out
+
+
+def _fmt_gap(g: Mapping[str, Sequence[float]] | None, r: str) -> str:
+    return "-" if not g else f"{g[r][0]:.3g} +- {g[r][1]:.2g}"
+
+
+def print_rows(rows: list[dict[str, Any]], responses: Sequence[str]) -> None:
+    print("| truth | verdict | named | calibrated (truth) | "
+          + " | ".join(f"{r} gap before -> after" for r in responses) + " | shrink |")
+    for row in rows:
+        truth = ", ".join(f"{k} {v:g}" for k, v in (row["truth"] or {}).items()) or "none"
+        named = row["effect"] or ", ".join(row["ambiguous_between"]) or "-"
+        cal = "-" if row["calibrated_strength"] is None else (
+            f"{row['calibrated_strength']:.3g}" + (f" ({row['true_strength']:g})"
+                                                   if row["true_strength"] is not None
+                                                   else ""))
+        gaps = " | ".join(f"{_fmt_gap(row['gap_before'], r)} -> "
+                          f"{_fmt_gap(row['gap_after'], r)}" for r in responses)
+        shrink = "-" if row["shrink"] is None else f"{row['shrink']:.2f}"
+        print(f"| {truth} | {row['verdict']} ({row['reason']}) | {named} | {cal} | {gaps} "
+              f"| {shrink} |", flush=True)
+
+
+def run_matrix(study: Study, work: Path, jobs: int, calibration_runs: int,
+               out: Path) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    load0 = os.getloadavg()
+    train = MATRIX_SETTINGS[:2]
+    probe = Bounded(study, work, {n: (s,) for n, s in SCREEN.items()}, jobs)
+    # one pool first, so both LIGGGHTS slots stay busy: the screen's runs (the baseline and
+    # signatures at the training settings), the baseline at the held-out setting, and the
+    # measured runs of the trials that do not wait for the screen (null, blade wear)
+    probe.simulate_many([(MATRIX_SETTINGS, {}, SEEDS),
+                         *((train, {n: s}, SEEDS) for n, s in SCREEN.items()),
+                         (MATRIX_SETTINGS, {}, MEASURED_SEEDS),
+                         (MATRIX_SETTINGS, {"blade_wear": TRUTH_STRENGTH["blade_wear"]},
+                          MEASURED_SEEDS)])
+    found = screen(probe, train, SCREEN)
+    for name, s in found.items():
+        cols = ", ".join(f"{r} {v['mean']:+.3g} +- {v['se']:.2g} (p {v['p']:.2g})"
+                         for r, v in s["responses"].items())
+        print(f"screen {name} {s['strength']:g}: {cols} -> "
+              f"{'measurable' if s['measurable'] else 'not measurable'}", flush=True)
+    switches = [n for n, s in found.items() if s["measurable"] and n not in EXISTING]
+    candidates = {n: (SCREEN[n],) for n in [*switches, *EXISTING]}
+    sim = Bounded(study, work, candidates, jobs)
+    setup = Setup(MATRIX_SETTINGS, 1, candidates, calibration_runs)
+    truths: list[dict[str, float]] = [{}, *({n: TRUTH_STRENGTH[n]} for n in switches)]
+    # the other trials' measured runs in one pool too
+    sim.simulate_many([(MATRIX_SETTINGS, t, MEASURED_SEEDS) for t in truths])
+    rows: list[dict[str, Any]] = []
+    result: dict[str, Any] = {}
+    for truth in truths:
+        rows.append(trial(study, sim, setup, truth))
+        print_rows(rows[-1:], sim.responses)
+        result = {"mode": "matrix", "settings": MATRIX_SETTINGS.tolist(), "seeds": SEEDS,
+                  "measured_seeds": MEASURED_SEEDS, "screen": found,
+                  "known_unmeasurable": KNOWN_UNMEASURABLE, "candidates": candidates,
+                  "calibration_runs": calibration_runs, "rows": rows,
+                  "wall_s": time.perf_counter() - t0, "loadavg_start": load0,
+                  "loadavg_end": os.getloadavg(), "runs_in_work": _count_runs(work)}
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(result, indent=1) + "\n")
+    print()
+    print_rows(rows, sim.responses)
+    return result
+
+
+def _count_runs(work: Path) -> int:
+    return sum(1 for p in work.glob("*/result.json")) if work.exists() else 0
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--matrix", action="store_true",
+                    help="the screen and the confusion matrix (default: the one trial)")
     ap.add_argument("--work", type=Path, default=ROOT / "out" / "discrepancy-dem")
-    ap.add_argument("--out", type=Path,
-                    default=ROOT / "bench" / "results" / "discrepancy_dem.json")
+    ap.add_argument("--jobs", type=int, default=2, help="LIGGGHTS runs at a time")
+    ap.add_argument("--calibration-runs", type=int, default=1,
+                    help="step 3's budget of simulations of the training settings")
+    ap.add_argument("--out", type=Path)
     args = ap.parse_args()
     study = study_from_mapping(DOC)
-    sim = BladeWearOnly(study, args.work, jobs=2)
+    name = "discrepancy_dem_matrix.json" if args.matrix else "discrepancy_dem.json"
+    out: Path = args.out or ROOT / "bench" / "results" / name
+    if args.matrix:
+        run_matrix(study, args.work, args.jobs, args.calibration_runs, out)
+        print(f"wrote {out}")
+        return
     t0 = time.perf_counter()
-    truth = sim.simulate(SETTINGS, {"blade_wear": WEAR}, [101, 102])
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(["trial", "rotor_speed", "forward_speed", "clearance", *truth])
-    for i, row in enumerate(SETTINGS):
-        for j in range(2):
-            w.writerow([2 * i + j + 1, *row, *[truth[r][i, j] for r in truth]])
-    doc = investigate(study, measured_from_text(buf.getvalue(), study), sim,
-                      Options(seeds=2, holdout=0, calibration_runs=1))
+    sim = Bounded(study, args.work, SINGLE.signatures, args.jobs)
+    row = trial(study, sim, SINGLE, SINGLE_TRUTH)
     wall = time.perf_counter() - t0
-    print(f"DEM smoke, blade wear {WEAR:g} mm hidden: {doc['simulations']} simulated "
-          f"(setting, seed) pairs, {wall:.0f} s")
-    for name, d in doc["detected"].items():
-        print(f"  {name}: residual {d['mean_residual']:+.3g} +- {d['mean_residual_se']:.2g}, "
-              f"p {d['p']:.3g} (noise {d['noise_sd']:.3g}, seed scatter {d['seed_sd']:.3g})")
-    print(f"  verdict {doc['verdict']} ({doc['reason']}), effect {doc['effect']}, "
-          f"calibrated {doc['calibrated']}")
-    for name, g in doc["gap_before"].items():
-        after = (doc.get("gap_after") or {}).get(name)
-        print(f"  gap {name}: RMSE {g['rmse']:.3g}" + (
-            f" -> {after['rmse']:.3g}" if after else ""))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"wall_s": wall, "document": doc}, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    print(f"DEM smoke, {SINGLE_TRUTH} hidden: {row['simulations']} simulated (setting, seed) "
+          f"pairs, {wall:.0f} s")
+    print_rows([row], sim.responses)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"wall_s": wall, "document": row["document"]}, indent=1) + "\n")
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from solver.discrepancy.simulator import Candidate, Runs
+from solver.discrepancy.simulator import Candidate, Request, Runs
 from solver.errors import DemdoeError, SimulationError
 from solver.study.schema import Study
 
@@ -147,16 +147,26 @@ class DemEffects:
 
     def simulate(self, settings: NDArray[np.float64], effects: Mapping[str, float],
                  seeds: Sequence[int]) -> Runs:
+        return self.simulate_many([(settings, effects, seeds)])[0]
+
+    def simulate_many(self, requests: Sequence[Request]) -> list[Runs]:
+        """Several independent ``simulate`` calls (the signatures of every candidate, a
+        calibration's grid) as one pool of runs: ``jobs`` LIGGGHTS runs stay busy across
+        the requests instead of waiting for each request's slowest run."""
         from solver.dem.model.spec import parse_spec
 
-        settings = np.atleast_2d(np.asarray(settings, dtype=float))
+        shapes: list[tuple[int, int]] = []
         jobs: list[tuple[dict[str, Any], str]] = []
-        for row in settings:
-            actual = {f.name: float(x) for f, x in zip(self.study.factors, row, strict=True)}
-            for seed in seeds:
-                data = json.loads(parse_spec(self.spec_data(actual, effects, seed))
-                                  .model_dump_json())
-                jobs.append((data, str(self.work / parse_spec(data).key())))
+        for settings, effects, seeds in requests:
+            rows = np.atleast_2d(np.asarray(settings, dtype=float))
+            shapes.append((rows.shape[0], len(seeds)))
+            for row in rows:
+                actual = {f.name: float(x)
+                          for f, x in zip(self.study.factors, row, strict=True)}
+                for seed in seeds:
+                    data = json.loads(parse_spec(self.spec_data(actual, effects, seed))
+                                      .model_dump_json())
+                    jobs.append((data, str(self.work / parse_spec(data).key())))
         unique = list({d: (data, d) for data, d in jobs}.values())  # one run per directory
         if self.jobs > 1 and len(unique) > 1:
             with ProcessPoolExecutor(max_workers=min(self.jobs, len(unique))) as pool:
@@ -169,8 +179,12 @@ class DemEffects:
         if failed:
             raise SimulationError(f"{len(failed)} of {len(jobs)} runs failed: {failed[0]}",
                                   field="simulation", retryable=False)
-        out: Runs = {}
-        for response, output in self.block.responses.items():
-            values = [float(r["responses"][output]) for r in results]
-            out[response] = np.array(values).reshape(settings.shape[0], len(seeds))
+        out: list[Runs] = []
+        start = 0
+        for n_settings, n_seeds in shapes:
+            part = results[start:start + n_settings * n_seeds]
+            start += n_settings * n_seeds
+            out.append({response: np.array([float(r["responses"][output]) for r in part])
+                        .reshape(n_settings, n_seeds)
+                        for response, output in self.block.responses.items()})
         return out

@@ -53,6 +53,10 @@ class Options:
     holdout_seed: int = 0
     calibration_runs: int = 8
     calibration: Search = DEFAULT_SEARCH  # step 3's search (search.Search)
+    # False: an ambiguous verdict names the tied candidates but does not simulate the
+    # discriminating experiment's grid (3^k settings x seeds x each tied explanation: over a
+    # hundred DEM runs for three factors), for a bench bounded in runs; it stays null
+    discriminate: bool = True
 
 
 def holdout_groups(n_settings: int, k: int | None, seed: int) -> tuple[list[int], list[int]]:
@@ -161,7 +165,7 @@ def investigate(study: Study, measured: Measured, sim: EffectSimulator,
     doc["gap_before"] = gap(gap_data, response_residuals(gap_data, _rows(base, gap_groups),
                                                          noise, scatter))
     doc["gap_after"] = None
-    if naming.verdict == "ambiguous":
+    if naming.verdict == "ambiguous" and options.discriminate:
         tied = {s.name: _effects(s) for s in naming.scores if s.name in naming.tied}
         doc["discriminating_experiment"] = discriminating_experiment(
             study, counter, tied, noise, seeds)

@@ -129,6 +129,16 @@ def test_signatures_equal_at_the_measured_settings_are_ambiguous(
     exp = doc["discriminating_experiment"]
     assert exp["settings"]["clearance"] in (8.0, 12.0)  # where they differ: C at an end
     assert exp["separation_sd"] > 3.0  # 2 x strength ~1 over noise 0.5
+    # a bounded bench (bench/discrepancy_dem.py) skips the experiment's grid, nothing else:
+    # the same verdict and tie, 27 settings x 2 seeds x (the study's model + the two tied)
+    # fewer simulations
+    bounded = investigate(study, measured_from_text(text, study), backend,
+                          Options(holdout=2, discriminate=False))
+    assert bounded["discriminating_experiment"] is None
+    assert bounded["simulations"] == doc["simulations"] - 27 * 2 * 3
+    assert {k: v for k, v in bounded.items() if k not in ("discriminating_experiment",
+                                                           "simulations")} == \
+        {k: v for k, v in doc.items() if k not in ("discriminating_experiment", "simulations")}
 
 
 def test_effects_option_restricts_and_checks_names(synthetic_study: Study,
