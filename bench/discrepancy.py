@@ -30,6 +30,7 @@ import numpy as np
 from solver.backends.synthetic import SyntheticBackend
 from solver.discrepancy import Options, investigate, measured_from_text
 from solver.discrepancy.hidden import random_settings, trials_csv, with_effects
+from solver.discrepancy.search import DEFAULT_SEARCH, SEARCHES, Search
 from solver.study import Study, load_study
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -88,7 +89,7 @@ def _effect_size(truth: SyntheticBackend, x: Any, effects: dict[str, float], sca
 
 
 def run_trial(study: Study, sim: SyntheticBackend, t: dict[str, Any], seed: int,
-              calibration: str = "batched") -> dict[str, Any]:
+              calibration: Search = DEFAULT_SEARCH) -> dict[str, Any]:
     rng = np.random.default_rng(seed)
     truth = with_effects(study, t["extra"]) if t["extra"] else sim
     n, reps = POINTS[t["points"]]
@@ -97,13 +98,18 @@ def run_trial(study: Study, sim: SyntheticBackend, t: dict[str, Any], seed: int,
     text = trials_csv(study, truth, x, t["effects"], noise, reps, rng)
     doc = investigate(study, measured_from_text(text, study), sim,
                       Options(seeds=SEEDS, holdout=4 if n >= 10 else 1,
-                              calibration=calibration))  # type: ignore[arg-type]
+                              calibration=calibration))
     g = doc.get("gap_standardised") or {}
     return {**{k: t[k] for k in ("case", "scale", "points")}, "truth": sorted(t["effects"]),
             "size": _effect_size(truth, x, t["effects"], t["scale"], reps, SEEDS),
             "verdict": doc["verdict"], "reason": doc["reason"], "effect": doc["effect"],
             "tied": doc["ambiguous_between"], "shrink": g.get("shrink"),
             "excess_before": (g.get("before") or {}).get("excess"),
+            "excess_after": (g.get("after") or {}).get("excess"),
+            "shrink_low": (g.get("shrink_interval") or {}).get("low"),
+            "shrink_high": (g.get("shrink_interval") or {}).get("high"),
+            "heldout_p": doc.get("heldout_p"),
+            "gap_points": sum(len(v["points"]) for v in doc["gap_before"].values()),
             "simulations": doc["simulations"]}
 
 
@@ -113,10 +119,25 @@ def _outcome(r: dict[str, Any]) -> str:
     return r["verdict"]
 
 
+def judged(r: dict[str, Any]) -> str:
+    """The gap goal (after <= 50 % of before) judged against the shrink's 95 % interval
+    (solver/discrepancy/gap.py shrink_interval): ``shown`` when even its high end is at most
+    0.5, ``contradicted`` when even its low end is above 0.5, else ``undecided`` (the
+    held-out gap is too uncertain to tell; its high end is unbounded when the gap before is
+    not shown to exceed noise there)."""
+    if r["shrink_high"] is not None and r["shrink_high"] <= 0.5:
+        return "shown"
+    if r["shrink_low"] is not None and r["shrink_low"] > 0.5:
+        return "contradicted"
+    return "undecided"
+
+
 def _shrinks(sel: list[dict[str, Any]]) -> dict[str, Any]:
     s = [r["shrink"] for r in sel]
+    j = Counter(judged(r) for r in sel)
     return {"n": len(s), "median": float(np.median(s)) if s else None,
-            "share_at_most_half": sum(1 for x in s if x <= 0.5) / len(s) if s else None}
+            "share_at_most_half": sum(1 for x in s if x <= 0.5) / len(s) if s else None,
+            **{k: j.get(k, 0) for k in ("shown", "contradicted", "undecided")}}
 
 
 def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -182,7 +203,7 @@ def main() -> None:
                     help="trials of each single effect per noise level and point count")
     ap.add_argument("--seed", type=int, default=20261221)
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "discrepancy.json")
-    ap.add_argument("--calibration", choices=("batched", "brent"), default="batched",
+    ap.add_argument("--calibration", choices=SEARCHES, default=DEFAULT_SEARCH,
                     help="step 3's search (solver/discrepancy/calibrate.py)")
     args = ap.parse_args()
     study = load_study(ROOT / "examples" / "synthetic_chopper_study.yaml")
@@ -203,7 +224,9 @@ def main() -> None:
                 "gap_shrink_when_named_effect_over_2x_noise"):
         g = summary[key]
         print(f"{key[:40]:40s} {g['n']:>10d} median {_num(g['median'])}, "
-              f"share <= 0.5: {_num(g['share_at_most_half'])}")
+              f"share <= 0.5: {_num(g['share_at_most_half'])}; against the 95 % interval: "
+              f"shown {g['shown']}, contradicted {g['contradicted']}, undecided "
+              f"{g['undecided']}")
     for key in ("out_of_library_by_points",):
         for k, v in summary[key].items():
             print(f"{'false name out of library, ' + k:40s} {v['k']:>4d}/{v['n']:<5d} "

@@ -45,6 +45,7 @@ from scipy import stats
 from solver.discrepancy import Options, investigate, measured_from_text
 from solver.discrepancy.dem import CANDIDATES, DemEffects
 from solver.discrepancy.simulator import Candidate
+from solver.discrepancy.workflow import holdout_groups
 from solver.study import study_from_mapping
 from solver.study.schema import Study
 
@@ -80,10 +81,11 @@ SINGLE = Setup(np.array([[1800.0, 1.0, 10.0], [2200.0, 1.0, 10.0]]), 0,
 SINGLE_TRUTH = {"blade_wear": 30.0}
 
 MATRIX_SETTINGS = np.array([[1800.0, 0.9, 9.0], [2200.0, 1.1, 11.0], [2000.0, 1.0, 10.0]])
-"""Holdout 1 with the workflow's fixed draw (holdout_seed 0) holds out the third, the
+"""Holding out one, the workflow's fixed draw (holdout_seed 0) holds out the third, the
 centre, inside the training settings' box."""
+HOLDOUT = 1
 SCREEN: dict[str, float] = {"blade_wear": 30.0, "air_drag": 0.15, "non_steady_feed": 0.5,
-                            "moisture_bonds": 10.0, "bond_strength": -0.25}
+                            "bond_strength": -0.25}
 """Signature strength of each candidate whose smoke effect the screen measures (blade wear
 is known to show; it is screened as the check that the screen sees a known effect)."""
 KNOWN_UNMEASURABLE = {
@@ -93,11 +95,14 @@ KNOWN_UNMEASURABLE = {
                     "(tests/dem/test_device_physics.py)",
     "swinging_flails": "torque and breaks move within a smoke run's scatter even at 400 N "
                        "tip load (tests/dem/test_device_physics.py, docs/device-record.md)",
+    "moisture_bonds": "blades impose displacement and a bond breaks at the strain "
+                      "strength / stiffness, which +10 points of moisture raise by 5 % with "
+                      "the default sensitivities; broadside impacts broke 10 vs 8 bonds "
+                      "even at +29.55 points (docs/device-model.md)",
 }
 EXISTING = ("bond_strength",)
 """The mis-set existing parameter among the candidates whatever the screen says."""
-TRUTH_STRENGTH = {"blade_wear": 20.0, "air_drag": 0.1, "non_steady_feed": 0.8,
-                  "moisture_bonds": 15.0}
+TRUTH_STRENGTH = {"blade_wear": 20.0, "air_drag": 0.1, "non_steady_feed": 0.8}
 """Each hidden switch's strength: not one its signature was simulated at."""
 SCREEN_ALPHA = 0.05
 
@@ -215,11 +220,12 @@ def run_matrix(study: Study, work: Path, jobs: int, calibration_runs: int,
                out: Path) -> dict[str, Any]:
     t0 = time.perf_counter()
     load0 = os.getloadavg()
-    train = MATRIX_SETTINGS[:2]
+    training, _ = holdout_groups(len(MATRIX_SETTINGS), HOLDOUT, 0)
+    train = MATRIX_SETTINGS[training]
     probe = Bounded(study, work, {n: (s,) for n, s in SCREEN.items()}, jobs)
-    # one pool first, so both LIGGGHTS slots stay busy: the screen's runs (the baseline and
-    # signatures at the training settings), the baseline at the held-out setting, and the
-    # measured runs of the trials that do not wait for the screen (null, blade wear)
+    # one pool first, so both LIGGGHTS slots stay busy: the baseline, the screen's runs (the
+    # signatures at the training settings) and the measured runs of the trials that do not
+    # wait for the screen (null, blade wear)
     probe.simulate_many([(MATRIX_SETTINGS, {}, SEEDS),
                          *((train, {n: s}, SEEDS) for n, s in SCREEN.items()),
                          (MATRIX_SETTINGS, {}, MEASURED_SEEDS),
@@ -234,7 +240,7 @@ def run_matrix(study: Study, work: Path, jobs: int, calibration_runs: int,
     switches = [n for n, s in found.items() if s["measurable"] and n not in EXISTING]
     candidates = {n: (SCREEN[n],) for n in [*switches, *EXISTING]}
     sim = Bounded(study, work, candidates, jobs)
-    setup = Setup(MATRIX_SETTINGS, 1, candidates, calibration_runs)
+    setup = Setup(MATRIX_SETTINGS, HOLDOUT, candidates, calibration_runs)
     truths: list[dict[str, float]] = [{}, *({n: TRUTH_STRENGTH[n]} for n in switches)]
     # the other trials' measured runs in one pool too
     sim.simulate_many([(MATRIX_SETTINGS, t, MEASURED_SEEDS) for t in truths])

@@ -18,7 +18,7 @@ import numpy as np
 from solver.discrepancy.calibrate import calibrate_strength, calibrate_strength_batched
 from solver.discrepancy.detect import detect, significant
 from solver.discrepancy.discriminate import discriminating_experiment
-from solver.discrepancy.gap import gap, rmse_ratio, standardised
+from solver.discrepancy.gap import gap, rmse_ratio, shrink_interval, standardised
 from solver.discrepancy.measured import Measured
 from solver.discrepancy.name import Naming, Score, decide, score
 from solver.discrepancy.noise import Noise, measurement_noise, seed_scatter
@@ -216,7 +216,8 @@ def investigate(study: Study, measured: Measured, sim: EffectSimulator,
         before, after_z = standardised(doc["gap_before"]), standardised(doc["gap_after"])
         doc["gap_standardised"] = {
             "before": before, "after": after_z,
-            "shrink": after_z["excess"] / before["excess"] if before["excess"] > 0 else None}
+            "shrink": after_z["excess"] / before["excess"] if before["excess"] > 0 else None,
+            "shrink_interval": shrink_interval(before, after_z)}
     doc["simulations"] = counter.runs
     return doc
 

@@ -9,10 +9,11 @@ import math
 import numpy as np
 import pytest
 import statsmodels.api as sm
+from scipy import stats
 
 from solver.design.coding import to_coded
 from solver.discrepancy.detect import trend
-from solver.discrepancy.gap import gap
+from solver.discrepancy.gap import excess_bounds, gap, shrink_interval
 from solver.discrepancy.measured import measured_from_text
 from solver.discrepancy.noise import Noise, residual_variance
 from solver.discrepancy.residuals import response_residuals
@@ -97,3 +98,68 @@ def test_rmse_uncertainty_matches_monte_carlo(reference_study: Study) -> None:
         m, {"chopping_rate": (m.means("chopping_rate") - true_e)[:, None]}, noise))
     assert one["chopping_rate"]["rmse_se"] == pytest.approx(float(np.std(sims)), rel=0.15)
     assert len(one["chopping_rate"]["points"]) == m.n_settings
+
+
+def test_systematic_gap_bounds_cover_at_their_level() -> None:
+    """Each one-sided bound of excess_bounds misses the true systematic gap in about its
+    tail's share of draws (Monte Carlo of sum z^2 with z ~ N(bias, 1)); with no gap the
+    low bound is above 0 in the test's 5 %, and 0 on noise alone."""
+    rng = np.random.default_rng(7)
+    for n, lam in ((2, 0.0), (2, 6.0), (8, 20.0)):
+        true = math.sqrt(lam / n)
+        lo_miss = hi_miss = 0
+        draws = 400
+        for _ in range(draws):
+            z = rng.normal(math.sqrt(lam / n), 1.0, n)
+            lo, hi = excess_bounds(float(np.sum(z ** 2)), n, 0.05)
+            assert hi is not None and 0.0 <= lo <= hi
+            lo_miss += lo > true
+            hi_miss += hi < true
+        tol = 3 * math.sqrt(0.05 * 0.95 / draws)
+        assert lo_miss / draws == pytest.approx(0.05, abs=tol)  # at 0: the 5 % test
+        if lam > 0:  # (a true gap of 0 cannot be above the high bound)
+            assert hi_miss / draws == pytest.approx(0.05, abs=tol)
+    assert excess_bounds(1.0, 2, 0.025)[0] == 0.0  # chi2 1 on 2 points: only noise
+
+
+def test_systematic_gap_bounds_match_closed_form_and_monte_carlo() -> None:
+    """The bounds' noncentral chi2 against computations that do not use scipy's ncx2: on
+    one point sum z^2 = (Z + mu)^2, whose cdf is Phi(sqrt(c) - mu) - Phi(-sqrt(c) - mu) in
+    closed form; on eight, at each bound, the share of simulated sum (Z_i + mu)^2 above the
+    observed chi2 is the bound's tail (1 - tail for the high bound)."""
+    tail = 0.025
+    for c in (9.0, 30.0):  # one point, 3 and 5.5 noise units
+        lo, hi = excess_bounds(c, 1, tail)
+        assert hi is not None
+
+        r = math.sqrt(c)
+        below = [float(stats.norm.cdf(r - mu) - stats.norm.cdf(-r - mu)) for mu in (lo, hi)]
+        assert below == pytest.approx([1.0 - tail, tail], abs=1e-6)
+    rng = np.random.default_rng(3)
+    n, chi2, draws = 8, 40.0, 400_000
+    lo, hi = excess_bounds(chi2, n, tail)
+    assert hi is not None and 0.0 < lo < hi
+    tol = 4 * math.sqrt(tail * (1 - tail) / draws)
+    for mu, above in ((lo, tail), (hi, 1.0 - tail)):
+        x = np.sum(np.square(rng.standard_normal((draws, n)) + mu), axis=1)
+        assert float(np.mean(x > chi2)) == pytest.approx(above, abs=tol)
+
+
+def test_shrink_interval_covers_the_true_shrink() -> None:
+    """Before and after share the measured values (the residuals are measured minus each
+    simulation), so they are correlated; the Bonferroni interval still covers the true
+    ratio of systematic gaps in at least 95 % of draws. A gap before that noise explains
+    leaves the high end unbounded: no shrink can be judged there."""
+    rng = np.random.default_rng(11)
+    n, bias_before, bias_after = 8, 3.0, 0.6  # true shrink 0.2
+    covered, draws = 0, 300
+    for _ in range(draws):
+        noise = rng.normal(0.0, 1.0, n)  # the measured values' noise, in both gaps
+        before = {"chi2": float(np.sum((bias_before + noise) ** 2)), "n": n}
+        after = {"chi2": float(np.sum((bias_after + noise) ** 2)), "n": n}
+        iv = shrink_interval(before, after)
+        assert iv["level"] == 0.95 and iv["high"] is not None
+        covered += iv["low"] <= bias_after / bias_before <= iv["high"]
+    assert covered / draws >= 0.95
+    flat = shrink_interval({"chi2": 2.0, "n": 2}, {"chi2": 0.5, "n": 2})
+    assert flat["high"] is None and flat["low"] == 0.0
