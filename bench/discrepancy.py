@@ -137,7 +137,10 @@ def _shrinks(sel: list[dict[str, Any]]) -> dict[str, Any]:
     j = Counter(judged(r) for r in sel)
     return {"n": len(s), "median": float(np.median(s)) if s else None,
             "share_at_most_half": sum(1 for x in s if x <= 0.5) / len(s) if s else None,
-            **{k: j.get(k, 0) for k in ("shown", "contradicted", "undecided")}}
+            **{k: j.get(k, 0) for k in ("shown", "contradicted", "undecided")},
+            "undecided_no_gap_before": sum(1 for r in sel if r["shrink_high"] is None),
+            "median_shrink_high": float(np.median(hs)) if (hs := [
+                r["shrink_high"] for r in sel if r["shrink_high"] is not None]) else None}
 
 
 def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -173,6 +176,8 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
             [r for r in named if r["excess_before"] > 1.0]),
         "gap_shrink_when_named_effect_over_2x_noise": _shrinks(
             [r for r in named if r["size"] > 2.0]),
+        "gap_shrink_when_named_by_points": {p: _shrinks(
+            [r for r in named if r["points"] == p]) for p in POINTS},
         "out_of_library_by_points": {p: rate(
             [r for r in rows if r["case"] == "out_of_library" and r["points"] == p],
             lambda r: r["verdict"] == "named") for p in POINTS},
@@ -226,7 +231,13 @@ def main() -> None:
         print(f"{key[:40]:40s} {g['n']:>10d} median {_num(g['median'])}, "
               f"share <= 0.5: {_num(g['share_at_most_half'])}; against the 95 % interval: "
               f"shown {g['shown']}, contradicted {g['contradicted']}, undecided "
-              f"{g['undecided']}")
+              f"{g['undecided']} ({g['undecided_no_gap_before']} with no gap before shown), "
+              f"median high end {_num(g['median_shrink_high'])}")
+    for k, g in summary["gap_shrink_when_named_by_points"].items():
+        print(f"{'gap shrink when named, points ' + k:40s} {g['n']:>10d} median "
+              f"{_num(g['median'])}; shown {g['shown']}, contradicted {g['contradicted']}, "
+              f"undecided {g['undecided']} ({g['undecided_no_gap_before']} with no gap "
+              f"before shown), median high end {_num(g['median_shrink_high'])}")
     for key in ("out_of_library_by_points",):
         for k, v in summary[key].items():
             print(f"{'false name out of library, ' + k:40s} {v['k']:>4d}/{v['n']:<5d} "

@@ -223,14 +223,9 @@ def run_matrix(study: Study, work: Path, jobs: int, calibration_runs: int,
     training, _ = holdout_groups(len(MATRIX_SETTINGS), HOLDOUT, 0)
     train = MATRIX_SETTINGS[training]
     probe = Bounded(study, work, {n: (s,) for n, s in SCREEN.items()}, jobs)
-    # one pool first, so both LIGGGHTS slots stay busy: the baseline, the screen's runs (the
-    # signatures at the training settings) and the measured runs of the trials that do not
-    # wait for the screen (null, blade wear)
-    probe.simulate_many([(MATRIX_SETTINGS, {}, SEEDS),
-                         *((train, {n: s}, SEEDS) for n, s in SCREEN.items()),
-                         (MATRIX_SETTINGS, {}, MEASURED_SEEDS),
-                         (MATRIX_SETTINGS, {"blade_wear": TRUTH_STRENGTH["blade_wear"]},
-                          MEASURED_SEEDS)])
+    # the screen's pool first (the baseline and the signatures at the training settings),
+    # so a run cut short by its time budget still has the screen (it is written at once);
+    # the screen's runs are the workflow's signatures, so nothing is simulated twice
     found = screen(probe, train, SCREEN)
     for name, s in found.items():
         cols = ", ".join(f"{r} {v['mean']:+.3g} +- {v['se']:.2g} (p {v['p']:.2g})"
@@ -242,13 +237,9 @@ def run_matrix(study: Study, work: Path, jobs: int, calibration_runs: int,
     sim = Bounded(study, work, candidates, jobs)
     setup = Setup(MATRIX_SETTINGS, HOLDOUT, candidates, calibration_runs)
     truths: list[dict[str, float]] = [{}, *({n: TRUTH_STRENGTH[n]} for n in switches)]
-    # the other trials' measured runs in one pool too
-    sim.simulate_many([(MATRIX_SETTINGS, t, MEASURED_SEEDS) for t in truths])
     rows: list[dict[str, Any]] = []
-    result: dict[str, Any] = {}
-    for truth in truths:
-        rows.append(trial(study, sim, setup, truth))
-        print_rows(rows[-1:], sim.responses)
+
+    def write() -> dict[str, Any]:
         result = {"mode": "matrix", "settings": MATRIX_SETTINGS.tolist(), "seeds": SEEDS,
                   "measured_seeds": MEASURED_SEEDS, "screen": found,
                   "known_unmeasurable": KNOWN_UNMEASURABLE, "candidates": candidates,
@@ -257,6 +248,18 @@ def run_matrix(study: Study, work: Path, jobs: int, calibration_runs: int,
                   "loadavg_end": os.getloadavg(), "runs_in_work": _count_runs(work)}
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(result, indent=1) + "\n")
+        return result
+
+    write()
+    # every trial's measured runs and the baseline at the held-out setting in one pool, so
+    # both LIGGGHTS slots stay busy
+    sim.simulate_many([(MATRIX_SETTINGS, {}, SEEDS),
+                       *((MATRIX_SETTINGS, t, MEASURED_SEEDS) for t in truths)])
+    result: dict[str, Any] = {}
+    for truth in truths:
+        rows.append(trial(study, sim, setup, truth))
+        print_rows(rows[-1:], sim.responses)
+        result = write()
     print()
     print_rows(rows, sim.responses)
     return result
