@@ -121,6 +121,13 @@ def _same_document(result: dict[str, Any], local: dict[str, Any]) -> None:
         assert {k: v["rmse"] for k, v in result[gap].items()} == pytest.approx(
             {k: v["rmse"] for k, v in local[gap].items()})
     assert result["simulations"] == local["simulations"]
+    # the gap goal's interval survives the store (high is null when no gap before is shown)
+    got, want = result.get("gap_standardised"), local.get("gap_standardised")
+    assert (got is None) == (want is None)
+    if got is not None and want is not None:
+        for end in ("low", "high"):
+            a, b = got["shrink_interval"][end], want["shrink_interval"][end]
+            assert (a is None) == (b is None) and (a is None or a == pytest.approx(b))
 
 
 @pytest.mark.timeout(240)
