@@ -140,7 +140,24 @@ def _gap_table(doc: Mapping[str, Any], units: Mapping[str, str]) -> str:
     where = "held-out" if doc.get("gap_on") == "heldout" else "training (none held out)"
     return markup.block("4-5. Re-run and the gap", [markup.table(
         ["Response", "RMSE before", "RMSE after", "Noise floor", "Unit"], rows,
-        caption=f"Gap on the {where} settings")]) or ""
+        caption=f"Gap on the {where} settings"), _shrink(doc)]) or ""
+
+
+def _shrink(doc: Mapping[str, Any]) -> str | None:
+    """The systematic gap after / before with its interval: the RMSEs hold the noise, which
+    no effect removes, so the goal (at most half) is judged on this ratio."""
+    g = doc.get("gap_standardised")
+    if not g:
+        return None
+    iv = g.get("shrink_interval") or {}
+    high = "unbounded (the gap before is not shown beyond noise)" if iv.get(
+        "high") is None else fmt_num(iv["high"])
+    ratio = "none (no systematic gap before)" if g.get("shrink") is None else fmt_num(
+        g["shrink"])
+    return markup.para(
+        f"Systematic gap (in noise units) after / before: {ratio}; "
+        f"{round(100 * iv.get('level', 0.95))} % interval {fmt_num(iv.get('low', 0.0))} to "
+        f"{high}.")
 
 
 def _gap_plots(doc: Mapping[str, Any], units: Mapping[str, str]) -> str | None:

@@ -14,6 +14,7 @@ from solver.design import build_design
 from solver.discrepancy import Options, investigate, read_measured
 from solver.discrepancy.hidden import random_settings, trials_csv
 from solver.discrepancy.search import DEFAULT_SEARCH, SEARCHES
+from solver.report.formatting import fmt_num
 from solver.study import Study
 from tests.solver.discrepancy.conftest import EXAMPLES, NOISE
 
@@ -73,6 +74,10 @@ def test_json_contract_and_report(tmp_path: Path, measured: Path, synthetic_stud
     assert doc["detected_vs_results"]["chopping_rate"]["p"] < 0.05
     html = report.read_text()
     assert html.count('data-plot="gap"') == 2 and "<svg" in html
+    iv = doc["gap_standardised"]["shrink_interval"]
+    assert iv["level"] == 0.95 and 0.0 <= iv["low"] <= doc["gap_standardised"]["shrink"]
+    assert iv["high"] is None or iv["high"] >= doc["gap_standardised"]["shrink"]
+    assert f"95 % interval {fmt_num(iv['low'])} to " in html
     assert "straw_ground" in html and "http" not in html.replace(
         "http-equiv", "").split("<main>")[1]
 
