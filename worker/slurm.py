@@ -17,6 +17,18 @@ executor returns):
 - FAILED, NODE_FAIL, BOOT_FAIL, OUT_OF_MEMORY, PREEMPTED -> crashed, so it is retried;
 - TIMEOUT, DEADLINE, and CANCELLED by someone else -> failed for good, with the reason.
 
+A job outlives its watcher: Slurm, not the Celery pool process, runs it, so a watcher
+killed with ``kill -9`` (or its whole worker) leaves the job computing. The run itself is
+not lost (the worker's main process frees the dead watcher's claim, ``worker/lost.py``, or
+its lease runs out and the sweeper re-sends it), but the next claim would submit a second
+job beside the first: the same point computed twice at once, on cores the cluster counts
+against the owner. So the dead attempt's job is cancelled and the run submitted again as a
+new job in its new attempt directory (:func:`cancel_stale_jobs`): by the main process the
+moment its pool process died, and by every claim before it submits (which also covers a
+whole worker killed). The job is not adopted by the new claim: a job that ended while no
+one watched it cannot be told from one whose outcome was already stored and retried, and
+each attempt directory stays one claim's own.
+
 Settings (environment, ``DEMDOE_SLURM_*``): partition, account, poll interval, the Python
 that runs the job on the compute nodes, extra sbatch options. The Slurm commands read
 ``SLURM_CONF`` as usual. The shared run directory must be visible to worker and nodes.
@@ -25,6 +37,7 @@ that runs the job on the compute nodes, extra sbatch options. The Slurm commands
 from __future__ import annotations
 
 import json
+import logging
 import math
 import shlex
 import shutil
@@ -40,6 +53,7 @@ from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from solver.errors import InputError
+from store.rundirs import attempts_on_disk
 from store.settings import Settings
 from store.states import SCHEDULER_WAITING
 from worker import procgroup
@@ -47,6 +61,8 @@ from worker import procgroup
 JOB_INPUT = "slurm-job.json"
 JOB_SCRIPT = "slurm-job.sh"
 JOB_OUTPUT = "slurm-job.out"
+
+log = logging.getLogger("demdoe.worker")
 
 WAITING = set(SCHEDULER_WAITING)  # the run is shown queued (store.states.shown_state)
 ACTIVE = {"RUNNING", "COMPLETING", "STAGE_OUT", "SIGNALING"}
@@ -197,6 +213,45 @@ def job_state(job_id: str) -> str | None:
 
 def cancel(job_id: str) -> None:
     _cmd("scancel", job_id)
+
+
+def cancel_stale_jobs(run_directory: Path, below: int) -> list[str]:
+    """Cancel the Slurm jobs of the run's attempts numbered below ``below`` that Slurm
+    still holds or runs; the ids cancelled.
+
+    Why: an attempt whose watcher died leaves its job behind (see the module's docstring);
+    a claim calls this before it submits, so the run never has two jobs at once. Each
+    cancelled attempt's ``process.json`` says so, for a post-mortem. A Slurm command that
+    fails is logged and skipped: the job's ``--time`` still bounds it.
+    """
+    cancelled: list[str] = []
+    for k, attempt in attempts_on_disk(run_directory):
+        if k >= below:  # a later claim's job is its holder's, never a dead one's
+            break
+        try:
+            info = json.loads((attempt / procgroup.PROCESS).read_text())
+        except (OSError, ValueError):
+            continue
+        job_id = info.get("job_id") if isinstance(info, dict) else None
+        if info.get("executor") != "slurm" or not isinstance(job_id, str):
+            continue
+        try:
+            status = job_status(job_id)
+            if status is None or status[0] not in WAITING | ACTIVE:
+                continue
+            cancel(job_id)
+        except (SlurmError, OSError, subprocess.SubprocessError) as err:
+            log.warning("%s: Slurm job %s of a dead attempt not cancelled: %s",
+                        attempt, job_id, err)
+            continue
+        procgroup._write_json_atomic(
+            attempt / procgroup.PROCESS,
+            {**info, "state": "CANCELLED",
+             "reason": "its watcher died; cancelled before the run was submitted again"})
+        log.warning("%s: Slurm job %s (%s) outlived its watcher; cancelled", attempt,
+                    job_id, status[0])
+        cancelled.append(job_id)
+    return cancelled
 
 
 def outcome_of(state: str, run_dir: Path, duration: float, job_id: str) -> procgroup.Outcome:

@@ -33,7 +33,7 @@ from store import runs as run_store
 from store.db import session_scope
 from store.dispatch import ANALYSE_TASK, SIMULATE_TASK, enqueue_analysis, time_limits
 from store.leases import holder_token
-from store.rundirs import REPORT_FILE, attempt_dir, study_dir
+from store.rundirs import REPORT_FILE, attempt_dir, run_dir, study_dir
 from store.settings import Settings
 from store.states import StudyState
 from store.tables import Analysis, Run
@@ -134,6 +134,8 @@ def _simulate(task: Task, app: Celery, settings: Settings, url: str, run_id: int
             return backend.run(dict(claim.factors), d, None)
 
         if slurm_cfg.enabled:  # the run is an sbatch job; this task submits and watches
+            # a dead attempt's job would compute beside this one's (worker/slurm.py)
+            slurm.cancel_stale_jobs(directory.parent, below=claim.tries)
             outcome = slurm.execute(
                 claim.document,
                 dict(claim.factors),
@@ -239,13 +241,18 @@ def _release_run(app: Celery, settings: Settings, run_id: int, prefix: str) -> N
         )
         if settled is run_store.Settled.ignored:
             return
-        study_id, discrepancy_id = session.execute(
-            select(Run.study_id, Run.discrepancy_id).where(Run.id == run_id)).one()
+        # ``tries`` is still the dead claim's: read in the release's transaction
+        study_id, run_no, tries, discrepancy_id = session.execute(
+            select(Run.study_id, Run.run_no, Run.tries, Run.discrepancy_id)
+            .where(Run.id == run_id)).one()
     log.warning("run id %s: its worker process died; claim given up (%s)", run_id, settled)
     if settled is run_store.Settled.analyse:
         enqueue_analysis(app, settings, int(study_id))
     if settled is run_store.Settled.investigate and discrepancy_id is not None:
         discrepancies.enqueue(app, settings, int(discrepancy_id))
+    if slurm.SlurmSettings().enabled:  # its job outlives it: cancel it now (worker/slurm.py)
+        slurm.cancel_stale_jobs(run_dir(settings.runs_root, int(study_id), int(run_no)),
+                                below=int(tries) + 1)
 
 
 def _release_analysis(app: Celery, settings: Settings, study_id: int, prefix: str) -> None:

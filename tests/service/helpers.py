@@ -63,6 +63,18 @@ def surrogate_document(**simulation: Any) -> dict[str, Any]:
     return doc
 
 
+def two_run_document(**simulation: Any) -> dict[str, Any]:
+    """A study of two runs (one factor, two levels, a linear model): short enough that a
+    worker of two or three processes holds both at once, or leaves one process idle."""
+    doc = surrogate_document(models={
+        "chopping_rate": {"Intercept": 96.0, "A": 1.5},
+        "throwing_cv": {"Intercept": 10.0, "A": -0.2}}, **simulation)
+    doc["factors"] = doc["factors"][:1]
+    doc["design"] = {"type": "full_factorial", "levels": 2, "seed": 3}
+    doc["model"] = {"order": "linear"}
+    return doc
+
+
 def current_dir(root: Path, study_id: int, run_no: int) -> Path:
     """The directory of the run's latest attempt (its run directory before one started)."""
     return files_dir(root, study_id, run_no) or run_dir(root, study_id, run_no)

@@ -31,9 +31,16 @@ from store.db import session_scope
 from store.dispatch import client as sender
 from store.keys import create_key
 from store.migrate import upgrade
+from store.rundirs import run_dir as run_dir_of
 from store.tables import Run, utcnow
 from tests.service.conftest import Service, make_settings
-from tests.service.helpers import ROOT, current_dir, surrogate_document, wait_for
+from tests.service.helpers import (
+    ROOT,
+    current_dir,
+    surrogate_document,
+    two_run_document,
+    wait_for,
+)
 from worker import slurm, sweeper
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(420)]
@@ -136,13 +143,7 @@ def _job_python(run_directory: Path) -> int | None:
 def test_a_killed_job_is_retried_and_a_cancel_scancels(slurm_svc: Service) -> None:
     svc = slurm_svc
     # two slow runs on one factor: both hold a Slurm CPU, so a retry is the next job
-    doc = surrogate_document(cost_s=90.0, models={
-        "chopping_rate": {"Intercept": 96.0, "A": 1.5},
-        "throwing_cv": {"Intercept": 10.0, "A": -0.2}})
-    doc["factors"] = doc["factors"][:1]
-    doc["design"] = {"type": "full_factorial", "levels": 2, "seed": 3}
-    doc["model"] = {"order": "linear"}
-    sid = _submit(svc, doc)
+    sid = _submit(svc, two_run_document(cost_s=90.0))
     first = wait_for(lambda: (p := _process(svc, sid, 1)) and p.get("state") == "RUNNING"
                      and _job_python(current_dir(svc.settings.runs_root, sid, 1)) and p,
                      90, "run 1's job to run")
@@ -188,14 +189,7 @@ def test_a_pending_job_shows_queued_and_keeps_its_lease(slurm_svc: Service) -> N
     try:
         wait_for(lambda: _squeue_state(blocker) == "RUNNING", 30, "the blocking job to run")
         # the message's Celery limits: 15 s soft, 20 s hard (run limit + 5 s margins)
-        doc = surrogate_document(cost_s=0.2, time_limit_s=10.0)
-        doc["factors"] = doc["factors"][:1]
-        doc["design"] = {"type": "full_factorial", "levels": 2, "seed": 3}
-        doc["model"] = {"order": "linear"}
-        doc["simulation"]["models"] = {
-            "chopping_rate": {"Intercept": 96.0, "A": 1.5},
-            "throwing_cv": {"Intercept": 10.0, "A": -0.2}}
-        sid = _submit(svc, doc)
+        sid = _submit(svc, two_run_document(cost_s=0.2, time_limit_s=10.0))
         runs = wait_for(lambda: (rs := _get(svc, f"/studies/{sid}/runs"))
                         and all(r["scheduler_state"] == "PENDING" and r["scheduler_reason"]
                                 for r in rs) and rs,
@@ -240,3 +234,119 @@ def test_a_pending_job_shows_queued_and_keeps_its_lease(slurm_svc: Service) -> N
     with session_scope(svc.settings.database_url, readonly=True) as s:
         seen = [e.state for e in events.since(s, sid, 0) if e.run_no == 1]
     assert seen == ["running", "queued", "running", "completed"], seen
+
+
+def _live_jobs(name: str) -> list[str]:
+    """The ids of the jobs called ``name`` that Slurm still holds or runs."""
+    out = _slurm("squeue", "-h", "-n", name, "-t", "PENDING,CONFIGURING,RUNNING,COMPLETING",
+                 "-o", "%i")
+    return out.split()
+
+
+def test_a_killed_watcher_s_job_is_cancelled_and_its_run_submitted_again(
+    slurm_svc: Service,
+) -> None:
+    """``kill -9`` of the pool process watching a running job: the job outlives it (Slurm
+    runs it). The worker's main process frees the dead watcher's claim and cancels its job
+    at once; the redelivery submits the run again as a new job in ``attempt-2``. The run is
+    never computed by two jobs at once and is completed once."""
+    svc = slurm_svc
+    sid = _submit(svc, two_run_document(cost_s=20.0))
+    root = svc.settings.runs_root
+    first = wait_for(lambda: (p := _process(svc, sid, 1)) and p.get("state") == "RUNNING"
+                     and _job_python(current_dir(root, sid, 1)) and p,
+                     90, "run 1's job to run")
+    with session_scope(svc.settings.database_url, readonly=True) as s:
+        token = s.scalar(select(Run.claim_token).where(Run.study_id == sid, Run.run_no == 1))
+    assert token is not None
+    watcher = int(token.split(".")[1])  # the claim token names its pool process
+    mains = [p.pid for p in svc.workers if any(str(a).startswith("sim@") for a in p.args)]
+    assert any(str(watcher) in Path(f"/proc/{m}/task/{m}/children").read_text().split()
+               for m in mains), "the claim's holder is not a pool process of the worker"
+    killed = time.monotonic()
+    os.kill(watcher, signal.SIGKILL)
+    # the dead watcher's job is cancelled at once, long before its 20 s are up
+    wait_for(lambda: first["job_id"] not in _live_jobs(f"demdoe-{sid}-1"), 12,
+             "the dead watcher's job to be cancelled")
+    assert _squeue_state(first["job_id"]) == "CANCELLED"
+    study = wait_for(lambda: (s := _get(svc, f"/studies/{sid}"))
+                     and s["state"] in {"done", "stopped"} and s, 150, "the study to finish")
+    recovered = time.monotonic() - killed
+    print(f"\nSlurm watcher's pool process killed: fault to study done {recovered:.1f} s")
+    assert study["state"] == "done", study
+    with session_scope(svc.settings.database_url, readonly=True) as s:
+        runs = {r.run_no: r for r in s.scalars(select(Run).where(Run.study_id == sid))}
+        done = [e.run_no for e in events.since(s, sid, 0)
+                if e.kind == "run" and e.state == "completed"]
+    assert sorted(done) == [1, 2], done  # each run completed once
+    assert (runs[1].state, runs[1].attempts, runs[1].tries) == ("completed", 2, 2)
+    assert (runs[2].state, runs[2].tries) == ("completed", 1)
+    dead = json.loads((run_dir_of(root, sid, 1) / "attempt-1" / "process.json").read_text())
+    assert dead["job_id"] == first["job_id"] and dead["state"] == "CANCELLED", dead
+    second = _process(svc, sid, 1)
+    assert current_dir(root, sid, 1).name == "attempt-2"
+    assert second["job_id"] != first["job_id"] and second["state"] == "COMPLETED", second
+    assert not _live_jobs(f"demdoe-{sid}-1") and not _live_jobs(f"demdoe-{sid}-2")
+    log = (svc.log_dir / "sim.log").read_text(errors="replace")
+    assert f"run id {runs[1].id}: its worker process died; claim given up (open)" in log
+    assert f"Slurm job {first['job_id']} (RUNNING) outlived its watcher; cancelled" in log
+
+
+def _running_jobs(sid: int) -> dict[int, list[str]]:
+    """Each run's jobs that Slurm is running now (two for one run: computed twice)."""
+    return {n: _slurm("squeue", "-h", "-n", f"demdoe-{sid}-{n}", "-t", "RUNNING",
+                      "-o", "%i").split() for n in (1, 2)}
+
+
+def test_a_killed_worker_main_process_strands_no_run_and_no_job(slurm_svc: Service) -> None:
+    """``kill -9`` of the simulation worker's main process alone, both runs' jobs running.
+
+    Its pool processes die with it (billiard's children leave when their parent does), so
+    no one renews the runs' leases; a new worker is started and the sweeper (called here
+    as beat would) re-sends each run when its lease has run out. Each new claim cancels
+    the job its dead attempt left in Slurm before it submits its own: no run is computed
+    by two jobs at once, and each is completed once."""
+    svc = slurm_svc
+    sid = _submit(svc, two_run_document(cost_s=20.0))
+    root = svc.settings.runs_root
+    wait_for(lambda: all((p := _process(svc, sid, n)) and p.get("state") == "RUNNING"
+                         for n in (1, 2)), 90, "both runs' jobs to run")
+    first = {n: _process(svc, sid, n)["job_id"] for n in (1, 2)}
+    victim = next(p for p in svc.workers if any(str(a).startswith("sim@") for a in p.args))
+    killed = time.monotonic()
+    os.kill(victim.pid, signal.SIGKILL)
+    victim.wait()
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("DEMDOE_SLURM_ENABLED", "1")
+        mp.setenv("DEMDOE_SLURM_PARTITION", "demdoe")
+        mp.setenv("DEMDOE_SLURM_POLL_S", "0.3")
+        svc.start_worker("simulation", 2, "sim2")
+    app = sender(svc.settings)
+    twice: list[dict[int, list[str]]] = []
+
+    def finished() -> Any:
+        running = _running_jobs(sid)
+        if any(len(jobs) > 1 for jobs in running.values()):
+            twice.append(running)
+        sweeper.sweep(app, svc.settings)
+        s = _get(svc, f"/studies/{sid}")
+        return s["state"] in {"done", "stopped"} and s
+
+    study = wait_for(finished, 150, "the study to finish", step=0.5)
+    print(f"\nSlurm worker's main process killed: fault to study done "
+          f"{time.monotonic() - killed:.1f} s")
+    assert study["state"] == "done", study
+    assert not twice, twice
+    with session_scope(svc.settings.database_url, readonly=True) as s:
+        runs = {r.run_no: r for r in s.scalars(select(Run).where(Run.study_id == sid))}
+        done = [e.run_no for e in events.since(s, sid, 0)
+                if e.kind == "run" and e.state == "completed"]
+    assert sorted(done) == [1, 2], done
+    for n, run in runs.items():
+        assert (run.state, run.tries) == ("completed", 2), (n, run.state, run.tries)
+        dead = json.loads((run_dir_of(root, sid, n) / "attempt-1" / "process.json")
+                          .read_text())
+        assert dead["job_id"] == first[n] and dead["state"] == "CANCELLED", dead
+        assert _squeue_state(first[n]) == "CANCELLED"
+        assert _process(svc, sid, n)["state"] == "COMPLETED"
+        assert not _live_jobs(f"demdoe-{sid}-{n}")
