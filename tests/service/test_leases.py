@@ -302,6 +302,37 @@ def test_the_poll_survives_a_database_that_does_not_answer(tmp_path: Any) -> Non
     assert time.monotonic() - started < 10  # three tries, then up to the lease
 
 
+def test_a_claim_that_meets_a_database_outage_is_retried_a_bounded_number_of_times(
+    tmp_path: Any,
+) -> None:
+    """The simulation task's claim retried on ``OperationalError`` (Celery's autoretry) gives
+    up after ``CLAIM_RETRIES``: a database that stays down does not keep a delivery retrying
+    for ever (it used to have ``max_retries=None``); the run stays ``queued`` for the
+    sweeper. Celery's eager mode runs each retry at once, ignoring the backoff."""
+    from celery.signals import task_retry
+
+    from store.dispatch import SIMULATE_TASK
+    from worker.app import make_app
+    from worker.tasks import CLAIM_RETRIES
+
+    settings = make_settings("postgresql+psycopg://postgres@127.0.0.1:1/none?connect_timeout=1",
+                             tmp_path, "x")
+    app = make_app(settings)
+    app.conf.task_always_eager = True
+    retries: list[object] = []
+
+    def count(**_: Any) -> None:
+        retries.append(_)
+
+    task_retry.connect(count, weak=False)
+    try:
+        res = app.tasks[SIMULATE_TASK].apply(args=(1,))
+    finally:
+        task_retry.disconnect(count)
+    assert res.state == "FAILURE" and isinstance(res.result, OperationalError), res.result
+    assert len(retries) == CLAIM_RETRIES == 10
+
+
 def _analysis_claim(svc: Service, sid: int) -> tuple[str, str | None, int]:
     with session_scope(svc.settings.database_url) as s:
         row = s.get(StudyRow, sid)
