@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -25,13 +26,17 @@ import psycopg
 import pytest
 import redis
 from fastapi.testclient import TestClient
+from sqlalchemy import func, select
 
 from api.app import create_app
 from store.db import session_scope
 from store.keys import create_key
 from store.migrate import upgrade
+from store.rundirs import files_dir
 from store.settings import Settings
+from store.tables import Event, Run
 from tests.service.helpers import ROOT, wait_for
+from worker.procgroup import RESULT
 
 PG_ADMIN = "postgresql://postgres@127.0.0.1:5432/postgres"
 REDIS_URL = os.environ.get("DEMDOE_TEST_REDIS_URL", "redis://127.0.0.1:6379/0")
@@ -112,6 +117,42 @@ class Service:
     def headers(self, who: str) -> dict[str, str]:
         return {"X-API-Key": self.keys[who]}
 
+    def submit(self, doc: dict[str, Any], who: str = "alice") -> int:
+        """``POST /studies`` as ``who``; the new study's id (a 201 is required)."""
+        r = self.client.post("/studies", json=doc, headers=self.headers(who))
+        assert r.status_code == 201, r.text
+        sid: int = r.json()["id"]
+        return sid
+
+    def get(self, path: str, who: str = "alice") -> Any:
+        """``GET path`` as ``who``; the JSON body (a 200 is required)."""
+        r = self.client.get(path, headers=self.headers(who))
+        assert r.status_code == 200, r.text
+        return r.json()
+
+    def completed_counts(self, sid: int) -> dict[int, int]:
+        """How many times each run of the study was completed, from the event log (a run
+        completed twice would show 2: the claim token must make that impossible)."""
+        with session_scope(self.settings.database_url, readonly=True) as s:
+            rows = s.execute(
+                select(Event.run_no, func.count())
+                .where(Event.study_id == sid, Event.kind == "run", Event.state == "completed")
+                .group_by(Event.run_no)
+            ).all()
+        return {int(no or 0): int(n) for no, n in rows}
+
+    def assert_files_hold_the_results(self, sid: int) -> None:
+        """One attempt directory won: each completed run's files are those of its latest
+        attempt (``attempt-<tries>``), whose result file holds the result stored."""
+        with session_scope(self.settings.database_url, readonly=True) as s:
+            runs = [(r.run_no, r.tries, r.result) for r in s.scalars(
+                select(Run).where(Run.study_id == sid, Run.state == "completed"))]
+        for run_no, tries, result in runs:
+            where = files_dir(self.settings.runs_root, sid, run_no)
+            assert where is not None and where.name == f"attempt-{tries}", (run_no, where)
+            kept = json.loads((where / RESULT).read_text())["responses"]
+            assert kept == result, run_no
+
     @property
     def env(self) -> dict[str, str]:
         return _env(self.settings)
@@ -159,6 +200,11 @@ class Service:
             self.start_worker("simulation", 2, "sim")
             self.start_worker("analysis", 1, "ana")
 
+    def close(self) -> None:
+        """Stop the workers started here and the API client."""
+        self.stop_workers()
+        self.client.close()
+
     def stop_workers(self) -> None:
         for p in self.workers:
             if p.poll() is None:
@@ -190,6 +236,18 @@ def make_settings(url: str, runs_root: Path, prefix: str, **extra: Any) -> Setti
         **extra,
     }
     return Settings(**values)
+
+
+def sqlite_service(base: Path, name: str, session_tag: str, **extra: Any) -> Service:
+    """A service of a test module's own: a fresh SQLite store in ``base``, its own queue
+    names (``demdoe-test-<tag>-<name>``), one user key (``alice``), no workers yet.
+    ``extra`` are settings (``make_settings``). Close it with :meth:`Service.close`."""
+    url = f"sqlite:///{base / f'{name}.db'}"
+    settings = make_settings(url, base / "runs", f"demdoe-test-{session_tag}-{name}", **extra)
+    upgrade(url)
+    with session_scope(url) as s:
+        keys = {"alice": create_key(s, f"alice-{name}-{session_tag}", "user")}
+    return Service(name, settings, TestClient(create_app(settings, migrate=False)), keys, base)
 
 
 @pytest.fixture(scope="session")
@@ -237,18 +295,18 @@ def live(request: pytest.FixtureRequest, services: Callable[[str], Service]) -> 
     return s
 
 
-@pytest.fixture
-def uvicorn_url(live: Service) -> Iterator[str]:
-    """``demdoe serve`` as a real process on a free port, on the same database."""
+def start_api(svc: Service, timeout: float = 30) -> tuple[str, subprocess.Popen[bytes]]:
+    """``demdoe serve`` as a real process on a free port, on the service's database and
+    Redis (log: ``api.log``); its URL and process, once ``/health`` answers."""
     import socket
 
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    log = (live.log_dir / "api.log").open("ab")
+    log = (svc.log_dir / "api.log").open("ab")
     proc = subprocess.Popen(
         [sys.executable, "-m", "api.cli", "serve", "--port", str(port), "--log-level", "warning"],
-        env=live.env,
+        env=svc.env,
         stdout=log,
         stderr=subprocess.STDOUT,
         cwd=ROOT,
@@ -262,8 +320,15 @@ def uvicorn_url(live: Service) -> Iterator[str]:
         except httpx.HTTPError:
             return proc.poll() is not None
 
-    wait_for(up, 30, "the API server")
-    assert proc.poll() is None, (live.log_dir / "api.log").read_text()[-2000:]
+    wait_for(up, timeout, "the API server")
+    assert proc.poll() is None, (svc.log_dir / "api.log").read_text()[-2000:]
+    return url, proc
+
+
+@pytest.fixture
+def uvicorn_url(live: Service) -> Iterator[str]:
+    """``demdoe serve`` as a real process on a free port, on the same database."""
+    url, proc = start_api(live)
     yield url
     os.killpg(proc.pid, signal.SIGTERM)
     proc.wait(timeout=20)

@@ -43,8 +43,8 @@ from store.dispatch import run_task_id
 from store.keys import create_key
 from store.migrate import upgrade
 from store.settings import Settings
-from store.tables import Event, Run, Study
-from tests.service.conftest import Service, make_settings
+from store.tables import Run, Study
+from tests.service.conftest import Service, make_settings, start_api
 from tests.service.helpers import ROOT, current_dir, surrogate_document, wait_for
 from worker.procgroup import PROCESS
 from worker.sweeper import broker_messages
@@ -207,11 +207,7 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
 
 
 def _submit(svc: Service) -> int:
-    r = svc.client.post("/studies", json=surrogate_document(cost_s=COST_S),
-                        headers=svc.headers("alice"))
-    assert r.status_code == 201, r.text
-    sid: int = r.json()["id"]
-    return sid
+    return svc.submit(surrogate_document(cost_s=COST_S))
 
 
 def _running(svc: Service, sid: int) -> list[Run]:
@@ -232,13 +228,9 @@ def _check_recovered(svc: Service, sid: int, fault: str, since: float) -> None:
     )
     RECOVERY[fault] = round(time.monotonic() - since, 1)
     assert study["state"] == "done", study
-    with session_scope(svc.settings.database_url) as s:
-        done = dict(s.execute(
-            select(Event.run_no, func.count())
-            .where(Event.study_id == sid, Event.kind == "run", Event.state == "completed")
-            .group_by(Event.run_no)
-        ).all())
+    done = svc.completed_counts(sid)
     assert done == {n: 1 for n in range(1, 18)}, done
+    svc.assert_files_hold_the_results(sid)  # one attempt directory won
 
 
 def test_no_fault(stack: Stack) -> None:
@@ -371,26 +363,7 @@ def test_worker_killed_between_taking_a_run_and_claiming_it(stack: Stack) -> Non
 
 def _start_api(svc: Service) -> tuple[str, subprocess.Popen[bytes]]:
     """``demdoe serve`` as a real process on the suite's database and Redis."""
-    import httpx
-
-    port = _free_port()
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "api.cli", "serve", "--port", str(port), "--log-level",
-         "warning"],
-        env=svc.env, stdout=(svc.log_dir / "api.log").open("ab"), stderr=subprocess.STDOUT,
-        cwd=ROOT, start_new_session=True,
-    )
-    url = f"http://127.0.0.1:{port}"
-
-    def up() -> bool:
-        try:
-            return httpx.get(f"{url}/health", timeout=1).status_code == 200
-        except httpx.HTTPError:
-            return proc.poll() is not None
-
-    wait_for(up, 60, "the API process")
-    assert proc.poll() is None, (svc.log_dir / "api.log").read_text()[-2000:]
-    return url, proc
+    return start_api(svc, timeout=60)
 
 
 def _kill(proc: subprocess.Popen[bytes]) -> None:

@@ -9,18 +9,12 @@ from __future__ import annotations
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
 
 import pytest
 import redis
-from fastapi.testclient import TestClient
 
-from api.app import create_app
-from store.db import session_scope
-from store.keys import create_key
-from store.migrate import upgrade
-from tests.service.conftest import Service, make_settings
-from tests.service.helpers import ROOT, surrogate_document, wait_for
+from tests.service.conftest import Service, sqlite_service
+from tests.service.helpers import ROOT, two_run_document, wait_for
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(180)]
 
@@ -34,22 +28,9 @@ def _one_run_worker(svc: Service, name: str) -> subprocess.Popen[bytes]:
 
 
 def test_a_one_run_worker_takes_one_run_and_exits(tmp_path: Path, session_tag: str) -> None:
-    url = f"sqlite:///{tmp_path / 'one.db'}"
-    settings = make_settings(url, tmp_path / "runs", f"demdoe-test-{session_tag}-onerun")
-    upgrade(url)
-    with session_scope(url) as s:
-        keys = {"alice": create_key(s, f"alice-onerun-{session_tag}", "user")}
-    svc = Service("onerun", settings, TestClient(create_app(settings, migrate=False)), keys,
-                  tmp_path)
-    doc: dict[str, Any] = surrogate_document(cost_s=0.5, models={
-        "chopping_rate": {"Intercept": 96.0, "A": 1.5},
-        "throwing_cv": {"Intercept": 10.0, "A": -0.2}})
-    doc["factors"] = doc["factors"][:1]
-    doc["design"] = {"type": "full_factorial", "levels": 2, "seed": 3}
-    doc["model"] = {"order": "linear"}
-    r = svc.client.post("/studies", json=doc, headers=svc.headers("alice"))
-    assert r.status_code == 201, r.text
-    sid = r.json()["id"]
+    svc = sqlite_service(tmp_path, "onerun", session_tag)
+    settings = svc.settings
+    sid = svc.submit(two_run_document(cost_s=0.5))
     broker = redis.Redis.from_url(settings.redis_url)
     try:
         assert broker.llen(settings.simulation_queue) == 2

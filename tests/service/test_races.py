@@ -26,21 +26,17 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from fastapi.testclient import TestClient
 from sqlalchemy import func, select
 
-from api.app import create_app
 from store.db import session_scope
 from store.dispatch import client, enqueue_runs
-from store.keys import create_key
-from store.migrate import upgrade
-from store.rundirs import attempts_on_disk, files_dir, run_dir
-from store.tables import Analysis, Event, Run
+from store.rundirs import attempts_on_disk, run_dir
+from store.tables import Analysis, Run
 from store.tables import Study as StudyRow
-from tests.service.conftest import Service, make_settings
-from tests.service.helpers import surrogate_document, wait_for
+from tests.service.conftest import Service, sqlite_service
+from tests.service.helpers import surrogate_document, two_run_document, wait_for
 from tests.service.test_recovery import _seed_losing_one_run_that_passes_on_retry
-from worker.procgroup import PROCESS, RESULT
+from worker.procgroup import PROCESS
 from worker.sweeper import broker_messages
 
 pytestmark = pytest.mark.timeout(240)
@@ -50,65 +46,32 @@ RETRY_BACKOFF_S = 3.0  # Celery's retry of a failed run waits this long: the rac
 
 @pytest.fixture(scope="module")
 def racing(tmp_path_factory: pytest.TempPathFactory, session_tag: str) -> Iterator[Service]:
-    base = tmp_path_factory.mktemp("races")
-    url = f"sqlite:///{base / 'demdoe.db'}"
-    settings = make_settings(url, base / "runs", f"demdoe-test-{session_tag}-races",
-                             retry_backoff_s=RETRY_BACKOFF_S, max_retries=2)
-    upgrade(url)
-    with session_scope(url) as s:
-        keys = {"alice": create_key(s, f"alice-{session_tag}-races")}
-    svc = Service("races", settings, TestClient(create_app(settings, migrate=False)), keys, base)
+    svc = sqlite_service(tmp_path_factory.mktemp("races"), "races", session_tag,
+                         retry_backoff_s=RETRY_BACKOFF_S, max_retries=2)
     svc.start_worker("simulation", 3, "sim")  # a process left idle to take a duplicate
     svc.start_worker("analysis", 1, "ana")
     yield svc
-    svc.stop_workers()
-    svc.client.close()
-
-
-def _submit(svc: Service, doc: dict[str, Any]) -> int:
-    r = svc.client.post("/studies", json=doc, headers=svc.headers("alice"))
-    assert r.status_code == 201, r.text
-    sid: int = r.json()["id"]
-    return sid
+    svc.close()
 
 
 def _done_once(svc: Service, sid: int) -> None:
     """The study is done with each run completed once, one analysis, and each run's files
     (its latest attempt's) hold the result that was stored."""
-    wait_for(lambda: svc.client.get(f"/studies/{sid}", headers=svc.headers("alice"))
-             .json()["state"] in ("done", "stopped", "cancelled"), 120, "the study to end")
+    wait_for(lambda: svc.get(f"/studies/{sid}")["state"] in ("done", "stopped", "cancelled"),
+             120, "the study to end")
     with session_scope(svc.settings.database_url) as s:
         study = s.get(StudyRow, sid)
         assert study is not None and study.state == "done", study and study.stop_reason
-        done = dict(s.execute(
-            select(Event.run_no, func.count())
-            .where(Event.study_id == sid, Event.kind == "run", Event.state == "completed")
-            .group_by(Event.run_no)
-        ).all())
-        runs = list(s.scalars(select(Run).where(Run.study_id == sid)))
+        runs = list(s.scalars(select(Run.run_no).where(Run.study_id == sid)))
         analyses = s.scalar(select(func.count()).select_from(Analysis)
                             .where(Analysis.study_id == sid))
-    assert done == {r.run_no: 1 for r in runs}, done
+    done = svc.completed_counts(sid)
+    assert done == {n: 1 for n in runs}, done
     assert analyses == 1
-    for r in runs:
-        where = files_dir(svc.settings.runs_root, sid, r.run_no)
-        assert where is not None and where.name == f"attempt-{r.tries}", (r.run_no, where)
-        kept = json.loads((where / RESULT).read_text())["responses"]
-        assert kept == r.result, r.run_no
+    svc.assert_files_hold_the_results(sid)
 
 
-def _two_runs(cost_s: float) -> dict[str, Any]:
-    """Two runs (one factor, two levels): the worker's third process stays idle."""
-    doc = surrogate_document(cost_s=cost_s, models={
-        "chopping_rate": {"Intercept": 96.0, "A": 1.5},
-        "throwing_cv": {"Intercept": 10.0, "A": -0.2}})
-    doc["factors"] = doc["factors"][:1]
-    doc["design"] = {"type": "full_factorial", "levels": 2, "seed": 3}
-    doc["model"] = {"order": "linear"}
-    return doc
-
-
-@pytest.mark.parametrize("doc", [surrogate_document(cost_s=0.3), _two_runs(cost_s=2.0)],
+@pytest.mark.parametrize("doc", [surrogate_document(cost_s=0.3), two_run_document(cost_s=2.0)],
                          ids=["17 short runs", "2 long runs, an idle process"])
 def test_a_run_sent_again_while_it_is_delivered_is_completed_once(
     racing: Service, doc: dict[str, Any]
@@ -116,7 +79,7 @@ def test_a_run_sent_again_while_it_is_delivered_is_completed_once(
     """With 17 short runs the copies mostly arrive after their run completed; with two
     long runs and an idle process each copy arrives while its run executes."""
     svc = racing
-    sid = _submit(svc, doc)
+    sid = svc.submit(doc)
     n_runs = len(svc.client.get(f"/studies/{sid}/runs", headers=svc.headers("alice")).json())
     app = client(svc.settings)
     with session_scope(svc.settings.database_url) as s:
@@ -151,7 +114,7 @@ def test_a_run_sent_again_while_it_is_delivered_is_completed_once(
 
 def test_a_pool_process_killed_mid_run_is_recovered_at_once(racing: Service) -> None:
     svc = racing
-    sid = _submit(svc, _two_runs(cost_s=3.0))
+    sid = svc.submit(two_run_document(cost_s=3.0))
     info = wait_for(
         lambda: (p := run_dir(svc.settings.runs_root, sid, 1) / "attempt-1" / PROCESS)
         .is_file() and json.loads(p.read_text()), 60, "run 1 to start")
@@ -183,7 +146,7 @@ def test_a_manual_retry_while_celerys_retry_is_pending_completes_the_run_once(
     svc = racing
     seed, lost = _seed_losing_one_run_that_passes_on_retry(tmp_path)
     h = svc.headers("alice")
-    sid = _submit(svc, surrogate_document(cost_s=0.05, fail_probability=0.15, seed=seed,
+    sid = svc.submit(surrogate_document(cost_s=0.05, fail_probability=0.15, seed=seed,
                                           fail_retryable=True))
     url = f"/studies/{sid}/runs/{lost}"
     failed = wait_for(lambda: (r := svc.client.get(url, headers=h).json())["state"] == "failed"

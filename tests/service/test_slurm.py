@@ -22,18 +22,14 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from fastapi.testclient import TestClient
 from sqlalchemy import select
 
-from api.app import create_app
 from store import events
 from store.db import session_scope
 from store.dispatch import client as sender
-from store.keys import create_key
-from store.migrate import upgrade
 from store.rundirs import run_dir as run_dir_of
 from store.tables import Run, utcnow
-from tests.service.conftest import Service, make_settings
+from tests.service.conftest import Service, sqlite_service
 from tests.service.helpers import (
     ROOT,
     current_dir,
@@ -60,37 +56,22 @@ def slurm_conf() -> Iterator[str]:
 @pytest.fixture(scope="module")
 def slurm_svc(slurm_conf: str, tmp_path_factory: pytest.TempPathFactory,
               session_tag: str) -> Iterator[Service]:
-    base = tmp_path_factory.mktemp("svc-slurm")
-    url = f"sqlite:///{base / 'slurm.db'}"
     # a short lease: a run pending in Slurm's queue outlives several of them
-    settings = make_settings(url, base / "runs", f"demdoe-test-{session_tag}-slurm",
-                             max_retries=2, lease_s=4.0)
-    upgrade(url)
-    with session_scope(url) as s:
-        keys = {"alice": create_key(s, f"alice-slurm-{session_tag}", "user")}
-    svc = Service("slurm", settings, TestClient(create_app(settings, migrate=False)), keys, base)
+    svc = sqlite_service(tmp_path_factory.mktemp("svc-slurm"), "slurm", session_tag,
+                         max_retries=2, lease_s=4.0)
+    _slurm_worker(svc, "simulation", "sim")
+    svc.start_worker("analysis", 1, "ana")
+    yield svc
+    svc.close()
+
+
+def _slurm_worker(svc: Service, queues: str, name: str) -> None:
+    """A worker of two processes whose runs are sbatch jobs on partition ``demdoe``."""
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("DEMDOE_SLURM_ENABLED", "1")
         mp.setenv("DEMDOE_SLURM_PARTITION", "demdoe")
         mp.setenv("DEMDOE_SLURM_POLL_S", "0.3")
-        svc.start_worker("simulation", 2, "sim")
-        svc.start_worker("analysis", 1, "ana")
-    yield svc
-    svc.stop_workers()
-    svc.client.close()
-
-
-def _submit(svc: Service, doc: dict[str, Any]) -> int:
-    r = svc.client.post("/studies", json=doc, headers=svc.headers("alice"))
-    assert r.status_code == 201, r.text
-    sid: int = r.json()["id"]
-    return sid
-
-
-def _get(svc: Service, path: str) -> Any:
-    r = svc.client.get(path, headers=svc.headers("alice"))
-    assert r.status_code == 200, r.text
-    return r.json()
+        svc.start_worker(queues, 2, name)
 
 
 def _process(svc: Service, sid: int, run_no: int) -> dict[str, Any]:
@@ -108,11 +89,11 @@ def _squeue_state(job_id: str) -> str | None:
 
 def test_a_study_runs_through_slurm_to_its_analysis(slurm_svc: Service) -> None:
     svc = slurm_svc
-    sid = _submit(svc, surrogate_document(cost_s=0.2))
-    study = wait_for(lambda: (s := _get(svc, f"/studies/{sid}"))
+    sid = svc.submit(surrogate_document(cost_s=0.2))
+    study = wait_for(lambda: (s := svc.get(f"/studies/{sid}"))
                      and s["state"] in {"done", "stopped"} and s, 150, "the study to finish")
     assert study["state"] == "done", study
-    runs = _get(svc, f"/studies/{sid}/runs")
+    runs = svc.get(f"/studies/{sid}/runs")
     assert len(runs) == 17 and all(r["state"] == "completed" for r in runs)
     jobs = set()
     for r in runs:
@@ -123,7 +104,7 @@ def test_a_study_runs_through_slurm_to_its_analysis(slurm_svc: Service) -> None:
         script = (d / slurm.JOB_SCRIPT).read_text()
         assert "#SBATCH --partition=demdoe" in script and "#SBATCH --ntasks=1" in script
     assert len(jobs) == 17  # one sbatch job per run
-    assert _get(svc, f"/studies/{sid}/analysis")["status"] == "ok"
+    assert svc.get(f"/studies/{sid}/analysis")["status"] == "ok"
 
 
 def _job_python(run_directory: Path) -> int | None:
@@ -143,7 +124,7 @@ def _job_python(run_directory: Path) -> int | None:
 def test_a_killed_job_is_retried_and_a_cancel_scancels(slurm_svc: Service) -> None:
     svc = slurm_svc
     # two slow runs on one factor: both hold a Slurm CPU, so a retry is the next job
-    sid = _submit(svc, two_run_document(cost_s=90.0))
+    sid = svc.submit(two_run_document(cost_s=90.0))
     first = wait_for(lambda: (p := _process(svc, sid, 1)) and p.get("state") == "RUNNING"
                      and _job_python(current_dir(svc.settings.runs_root, sid, 1)) and p,
                      90, "run 1's job to run")
@@ -152,14 +133,14 @@ def test_a_killed_job_is_retried_and_a_cancel_scancels(slurm_svc: Service) -> No
     # the worker maps FAILED to a retry: a new job for the same run
     second = wait_for(lambda: (p := _process(svc, sid, 1)) and p.get("job_id") != first["job_id"]
                       and p, 60, "run 1 to be submitted again")
-    runs = {r["run_no"]: r for r in _get(svc, f"/studies/{sid}/runs")}
+    runs = {r["run_no"]: r for r in svc.get(f"/studies/{sid}/runs")}
     assert runs[1]["attempts"] == 2 and runs[1]["state"] in {"running", "queued"}, runs[1]
     r = svc.client.post(f"/studies/{sid}/cancel", headers=svc.headers("alice"))
     assert r.status_code == 200 and r.json()["state"] == "cancelled"
     jobs = [second["job_id"], _process(svc, sid, 2).get("job_id")]
     for job in filter(None, jobs):
         wait_for(lambda job=job: _squeue_state(job) == "CANCELLED", 30, f"job {job} cancelled")
-    wait_for(lambda: all(x["state"] == "cancelled" for x in _get(svc, f"/studies/{sid}/runs")),
+    wait_for(lambda: all(x["state"] == "cancelled" for x in svc.get(f"/studies/{sid}/runs")),
              30, "every run cancelled")
     for n in (1, 2):
         assert _job_python(current_dir(svc.settings.runs_root, sid, n)) is None
@@ -189,14 +170,14 @@ def test_a_pending_job_shows_queued_and_keeps_its_lease(slurm_svc: Service) -> N
     try:
         wait_for(lambda: _squeue_state(blocker) == "RUNNING", 30, "the blocking job to run")
         # the message's Celery limits: 15 s soft, 20 s hard (run limit + 5 s margins)
-        sid = _submit(svc, two_run_document(cost_s=0.2, time_limit_s=10.0))
-        runs = wait_for(lambda: (rs := _get(svc, f"/studies/{sid}/runs"))
+        sid = svc.submit(two_run_document(cost_s=0.2, time_limit_s=10.0))
+        runs = wait_for(lambda: (rs := svc.get(f"/studies/{sid}/runs"))
                         and all(r["scheduler_state"] == "PENDING" and r["scheduler_reason"]
                                 for r in rs) and rs,
                         60, "both runs' jobs pending in Slurm, with squeue's reason")
         assert [r["state"] for r in runs] == ["queued", "queued"], runs
         assert all(r["attempts"] == 1 for r in runs), runs
-        study = _get(svc, f"/studies/{sid}")
+        study = svc.get(f"/studies/{sid}")
         assert study["progress"]["counts"]["queued"] == 2, study["progress"]
         assert study["progress"]["counts"]["running"] == 0, study["progress"]
         held = _process(svc, sid, 1)["job_id"]
@@ -204,9 +185,9 @@ def test_a_pending_job_shows_queued_and_keeps_its_lease(slurm_svc: Service) -> N
     finally:
         _slurm("scancel", blocker)
     # run 2 gets the CPUs and finishes; run 1 stays held, shown queued with the reason
-    wait_for(lambda: _get(svc, f"/studies/{sid}/runs/2")["state"] == "completed", 60,
+    wait_for(lambda: svc.get(f"/studies/{sid}/runs/2")["state"] == "completed", 60,
              "run 2 to complete")
-    run1 = wait_for(lambda: (r := _get(svc, f"/studies/{sid}/runs/1"))
+    run1 = wait_for(lambda: (r := svc.get(f"/studies/{sid}/runs/1"))
                     and r["scheduler_reason"] in {"JobHeldUser", "JobHeldAdmin"} and r, 30,
                     "run 1 held")
     assert run1["state"] == "queued" and run1["scheduler_state"] == "PENDING", run1
@@ -216,7 +197,7 @@ def test_a_pending_job_shows_queued_and_keeps_its_lease(slurm_svc: Service) -> N
         time.sleep(svc.settings.lease_s)
         swept = sweeper.sweep(app, svc.settings)
         assert not swept.requeued and not swept.abandoned and not swept.runs, swept
-    run1 = _get(svc, f"/studies/{sid}/runs/1")
+    run1 = svc.get(f"/studies/{sid}/runs/1")
     assert run1["state"] == "queued" and run1["attempts"] == 1, run1
     assert _squeue_state(held) == "PENDING"
     with session_scope(svc.settings.database_url, readonly=True) as s:
@@ -224,10 +205,10 @@ def test_a_pending_job_shows_queued_and_keeps_its_lease(slurm_svc: Service) -> N
                                                             Run.run_no == 1))
     assert lease is not None and lease > utcnow()  # its holder renews it all along
     _slurm("scontrol", "release", held)
-    study = wait_for(lambda: (s := _get(svc, f"/studies/{sid}"))
+    study = wait_for(lambda: (s := svc.get(f"/studies/{sid}"))
                      and s["state"] in {"done", "stopped"} and s, 60, "the study to finish")
     assert study["state"] == "done", study
-    run1 = _get(svc, f"/studies/{sid}/runs/1")
+    run1 = svc.get(f"/studies/{sid}/runs/1")
     assert run1["state"] == "completed" and run1["attempts"] == 1, run1
     assert run1["scheduler_state"] == "COMPLETED", run1
     # the event log saw run 1 claimed, queued in Slurm, running once Slurm started it
@@ -251,7 +232,7 @@ def test_a_killed_watcher_s_job_is_cancelled_and_its_run_submitted_again(
     at once; the redelivery submits the run again as a new job in ``attempt-2``. The run is
     never computed by two jobs at once and is completed once."""
     svc = slurm_svc
-    sid = _submit(svc, two_run_document(cost_s=20.0))
+    sid = svc.submit(two_run_document(cost_s=20.0))
     root = svc.settings.runs_root
     first = wait_for(lambda: (p := _process(svc, sid, 1)) and p.get("state") == "RUNNING"
                      and _job_python(current_dir(root, sid, 1)) and p,
@@ -269,16 +250,15 @@ def test_a_killed_watcher_s_job_is_cancelled_and_its_run_submitted_again(
     wait_for(lambda: first["job_id"] not in _live_jobs(f"demdoe-{sid}-1"), 12,
              "the dead watcher's job to be cancelled")
     assert _squeue_state(first["job_id"]) == "CANCELLED"
-    study = wait_for(lambda: (s := _get(svc, f"/studies/{sid}"))
+    study = wait_for(lambda: (s := svc.get(f"/studies/{sid}"))
                      and s["state"] in {"done", "stopped"} and s, 150, "the study to finish")
     recovered = time.monotonic() - killed
     print(f"\nSlurm watcher's pool process killed: fault to study done {recovered:.1f} s")
     assert study["state"] == "done", study
     with session_scope(svc.settings.database_url, readonly=True) as s:
         runs = {r.run_no: r for r in s.scalars(select(Run).where(Run.study_id == sid))}
-        done = [e.run_no for e in events.since(s, sid, 0)
-                if e.kind == "run" and e.state == "completed"]
-    assert sorted(done) == [1, 2], done  # each run completed once
+    assert svc.completed_counts(sid) == {1: 1, 2: 1}  # each run completed once
+    svc.assert_files_hold_the_results(sid)
     assert (runs[1].state, runs[1].attempts, runs[1].tries) == ("completed", 2, 2)
     assert (runs[2].state, runs[2].tries) == ("completed", 1)
     dead = json.loads((run_dir_of(root, sid, 1) / "attempt-1" / "process.json").read_text())
@@ -307,7 +287,7 @@ def test_a_killed_worker_main_process_strands_no_run_and_no_job(slurm_svc: Servi
     the job its dead attempt left in Slurm before it submits its own: no run is computed
     by two jobs at once, and each is completed once."""
     svc = slurm_svc
-    sid = _submit(svc, two_run_document(cost_s=20.0))
+    sid = svc.submit(two_run_document(cost_s=20.0))
     root = svc.settings.runs_root
     wait_for(lambda: all((p := _process(svc, sid, n)) and p.get("state") == "RUNNING"
                          for n in (1, 2)), 90, "both runs' jobs to run")
@@ -316,11 +296,7 @@ def test_a_killed_worker_main_process_strands_no_run_and_no_job(slurm_svc: Servi
     killed = time.monotonic()
     os.kill(victim.pid, signal.SIGKILL)
     victim.wait()
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("DEMDOE_SLURM_ENABLED", "1")
-        mp.setenv("DEMDOE_SLURM_PARTITION", "demdoe")
-        mp.setenv("DEMDOE_SLURM_POLL_S", "0.3")
-        svc.start_worker("simulation", 2, "sim2")
+    _slurm_worker(svc, "simulation", "sim2")
     app = sender(svc.settings)
     twice: list[dict[int, list[str]]] = []
 
@@ -329,7 +305,7 @@ def test_a_killed_worker_main_process_strands_no_run_and_no_job(slurm_svc: Servi
         if any(len(jobs) > 1 for jobs in running.values()):
             twice.append(running)
         sweeper.sweep(app, svc.settings)
-        s = _get(svc, f"/studies/{sid}")
+        s = svc.get(f"/studies/{sid}")
         return s["state"] in {"done", "stopped"} and s
 
     study = wait_for(finished, 150, "the study to finish", step=0.5)
@@ -339,9 +315,8 @@ def test_a_killed_worker_main_process_strands_no_run_and_no_job(slurm_svc: Servi
     assert not twice, twice
     with session_scope(svc.settings.database_url, readonly=True) as s:
         runs = {r.run_no: r for r in s.scalars(select(Run).where(Run.study_id == sid))}
-        done = [e.run_no for e in events.since(s, sid, 0)
-                if e.kind == "run" and e.state == "completed"]
-    assert sorted(done) == [1, 2], done
+    assert svc.completed_counts(sid) == {1: 1, 2: 1}
+    svc.assert_files_hold_the_results(sid)
     for n, run in runs.items():
         assert (run.state, run.tries) == ("completed", 2), (n, run.state, run.tries)
         dead = json.loads((run_dir_of(root, sid, n) / "attempt-1" / "process.json")
