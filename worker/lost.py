@@ -9,6 +9,13 @@ the work to the sweeper. So the task's request class, in the main process and be
 message is put back, frees the claim whose token names the dead process (node and pid,
 ``store/leases.py``): the redelivery then claims it as new work. A database that does not
 answer here costs only time: the lease runs out and the sweeper takes the work back.
+
+Celery also stops a pool process's task itself, with ``Request.cancel``, in two cases: a
+cold shutdown (``SIGQUIT``, or ``SIGTERM`` with ``REMAP_SIGTERM=SIGQUIT`` as deploy/k8s
+drains a worker) and a lost broker connection. Both leave the message unacknowledged, to be
+delivered again; the claim is given up there too, or the redelivery would meet the
+cancelled holder's live lease and do nothing (the drained run would wait for its lease and
+the sweeper). A revoke (the study cancelled) is neither and keeps its claim.
 """
 
 from __future__ import annotations
@@ -31,7 +38,8 @@ def _process_lost(request: Any, exc: BaseException) -> bool:
     if isinstance(exc, WorkerLostError):
         return True
     # Billiard >= 4.3 may report the child's exit as SystemExit; a child Celery itself
-    # stopped (a revoke, a lost broker connection) is not a death to recover from here.
+    # stopped is not a death to recover from here: a cancel (cold shutdown, lost broker
+    # connection) gave its claim up already, and a revoke keeps it.
     return isinstance(exc, SystemExit | KeyboardInterrupt) and not (
         getattr(request, "_already_cancelled", False)
         or getattr(request, "_already_revoked", False)
@@ -39,20 +47,33 @@ def _process_lost(request: Any, exc: BaseException) -> bool:
 
 
 def releasing_request(base: type[Request], release: Release) -> type[Request]:
-    """``base`` whose failure handler first calls ``release`` when the pool process died."""
+    """``base`` that calls ``release`` when the pool process died, or when Celery cancelled
+    its task (cold shutdown, lost broker connection), before its message is handed out again."""
 
     class ReleasingRequest(base):
+        def _release(self) -> None:
+            pid = self.worker_pid
+            if not (pid and self.args):
+                return
+            try:
+                release(int(self.args[0]), holder_prefix(self.hostname, int(pid)))
+            except Exception:  # the lease still ends it
+                log.exception("%s[%s]: could not free the dead process's claim",
+                              self.name, self.id)
+
+        def cancel(self, pool: Any, signal: Any = None, emit_retry: bool = True) -> Any:
+            started = bool(self.time_start)
+            done = super().cancel(pool, signal=signal, emit_retry=emit_retry)
+            if started:  # its pool process was told to stop; the message will come again
+                self._release()
+            return done
+
         def on_failure(self, exc_info: Any, send_failed_event: bool = True,
                        return_ok: bool = False) -> Any:
             exc = getattr(exc_info, "exception", None)
             exc = getattr(exc, "exc", exc)  # ExceptionWithTraceback
-            pid = self.worker_pid
-            if isinstance(exc, BaseException) and pid and self.args and _process_lost(self, exc):
-                try:
-                    release(int(self.args[0]), holder_prefix(self.hostname, int(pid)))
-                except Exception:  # the lease still ends it
-                    log.exception("%s[%s]: could not free the dead process's claim",
-                                  self.name, self.id)
+            if isinstance(exc, BaseException) and _process_lost(self, exc):
+                self._release()
             return super().on_failure(exc_info, send_failed_event=send_failed_event,
                                       return_ok=return_ok)
 
