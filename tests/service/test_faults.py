@@ -8,8 +8,9 @@ it the study must reach ``done`` within a bound (lease + grace + margin), every 
 completed exactly once (one ``completed`` event), and, during an outage, ``/ready`` says
 503 with a short reason naming no host and a GET is 503, not 500. The faults: Redis
 restarted empty, PostgreSQL stopped 20 s, kill -9 of a pool process, of a whole worker and a
-beat, of a worker that took a run before claiming it, and of the API mid-POST (before and
-after its commit). The races between deliveries are in ``test_races.py``.
+beat, of a worker that took a run before claiming it, of a worker's main process alone, and
+of the API mid-POST (before and after its commit). The races between deliveries are in
+``test_races.py``.
 
 ``python -m pytest tests/service/test_faults.py -s -q`` prints each fault's recovery time
 (fault to study done); docs/reliability.md has the figures.
@@ -17,6 +18,7 @@ after its commit). The races between deliveries are in ``test_races.py``.
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import json
 import os
@@ -373,7 +375,6 @@ def _kill(proc: subprocess.Popen[bytes]) -> None:
 
 def _post_in_background(url: str, svc: Service, doc: dict[str, Any]) -> None:
     """POST the study from a thread (its answer never comes: the API is killed)."""
-    import contextlib
     import threading
 
     import httpx
@@ -439,3 +440,50 @@ def test_the_api_killed_mid_post_stores_all_or_nothing(stack: Stack) -> None:
     sid, runs = stored
     assert runs == 17  # the study and every run, committed together
     _check_recovered(svc, sid, "kill -9 the API after its commit", since)
+
+
+def _live(pgid: int) -> list[int]:
+    """Processes of the group ``pgid`` still alive (a zombie counts as dead)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # it exited meanwhile
+            continue
+        if fields[0] not in ("Z", "X") and int(fields[2]) == pgid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def test_a_worker_main_process_killed_alone(stack: Stack) -> None:
+    """``kill -9`` of a simulation worker's main process only (not its process group, as
+    ``test_worker_and_a_beat_killed`` does), while its pool process runs a run. Nothing of
+    the worker may outlive it: the pool process dies with its parent (Celery's prefork sets
+    it ``PR_SET_PDEATHSIG``), and the run's own process group with the pool process
+    (``worker/procgroup.py``), so no orphan computes on or writes. The run's lease then
+    runs out and the sweeper sends it again to the other worker; nothing is left to Redis's
+    visibility timeout."""
+    svc = stack.svc
+    victim = svc.start_worker("simulation", 1, "simD")
+    (pool,) = _children(victim.pid)
+    sid = _submit(svc)
+    held = wait_for(lambda: [r for r in _running(svc, sid)
+                             if (r.worker or "").startswith("simD@")], 60,
+                    "the victim to run one of the study's runs")
+    info = wait_for(
+        lambda: (p := current_dir(svc.settings.runs_root, sid, held[0].run_no) / PROCESS)
+        .is_file() and json.loads(p.read_text()), 30, "its process")
+    assert info["supervisor_pid"] == pool, info
+    os.kill(victim.pid, signal.SIGKILL)  # its main process alone
+    since = time.monotonic()
+    victim.wait()
+    svc.workers.remove(victim)
+    try:
+        wait_for(lambda: not _live(victim.pid) and not _live(info["pgid"]), 30,
+                 "the pool process and the run's process group to die with the worker")
+        _check_recovered(svc, sid, "kill -9 a worker's main process alone", since)
+        _no_stale_copy(svc, sid)
+    finally:  # what the assertion found left over, if anything
+        for group in (victim.pid, info["pgid"]):
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(group, signal.SIGKILL)
