@@ -50,6 +50,23 @@ def base_points(study: Study) -> BasePoints:
     return three_level(k, center_points=d.center_points, blocks=d.blocks)
 
 
+def _refuse_overflow(actual: np.ndarray, study: Study) -> None:
+    """Finite bounds can still give non-finite runs: ``high - low`` or an axial point
+    beyond the range overflows a float (``-1e308`` to ``1e308``). Such a run could be
+    neither simulated nor stored (PostgreSQL's JSON refuses ``Infinity`` and ``NaN``), so
+    the study is refused here, before anything is written."""
+    bad = ~np.isfinite(actual).all(axis=0)
+    if bad.any():
+        j = int(np.flatnonzero(bad)[0])
+        f = study.factors[j]
+        raise InputError(
+            f"factor '{f.name}': low {f.low:g} to high {f.high:g} is too wide to compute "
+            "with; its design points overflow a float",
+            field=f"factors.{j}",
+            hint="give the factor in a unit that keeps its range well below 1e300",
+        )
+
+
 def build_design(study: Study) -> DesignMatrix:
     """The study's full design: replicated, in actual units, with a seeded run order.
 
@@ -71,6 +88,7 @@ def build_design(study: Study) -> DesignMatrix:
     if reps > 1:
         notes.append(f"{reps} replicates of {n_base} runs")
     actual = to_actual(coded, study.factors)
+    _refuse_overflow(actual, study)
     snapped, changed, snap_notes = snap_to_levels(actual, study.factors)
     if changed:
         coded = coded.copy()

@@ -18,7 +18,7 @@ from sqlalchemy import func, select, text
 
 from api.app import create_app
 from store.db import session_scope
-from store.tables import Schedule, Study
+from store.tables import Run, Schedule, Study
 from tests.service.conftest import Service
 from tests.service.helpers import surrogate_document, wait_for
 
@@ -113,6 +113,26 @@ def test_a_number_that_overflows_is_refused(svc: Service) -> None:
         headers={**svc.headers("alice"), "content-type": "application/json"},
     )
     assert r.status_code == 422 and r.json()["detail"]["field"] == "simulation.noise_sd.x"
+
+
+def test_finite_bounds_whose_runs_overflow_are_refused_and_nothing_is_stored(
+    svc: Service,
+) -> None:
+    """``-1e308`` to ``1e308`` are finite, but the range between them is not: the design's
+    points would be ``Infinity`` and ``NaN``, runs that could be neither simulated nor
+    stored on PostgreSQL. Refused before the first write, for a study and a schedule."""
+    doc = surrogate_document()
+    doc["factors"][0].update(low=-1e308, high=1e308)
+    before = (_count(svc, Study), _count(svc, Run), _count(svc, Schedule))
+    r = svc.client.post("/studies", json=doc, headers=svc.headers("alice"))
+    assert r.status_code == 422, r.text
+    detail = r.json()["detail"]
+    assert detail["field"] == "factors.0" and "overflow" in detail["message"], detail
+    assert detail["hint"]
+    sched = {"name": "wide", "cron": "0 1 * * *", "template": doc}
+    r = svc.client.post("/schedules", json=sched, headers=svc.headers("alice"))
+    assert r.status_code == 422 and r.json()["detail"]["field"] == "factors.0", r.text
+    assert (_count(svc, Study), _count(svc, Run), _count(svc, Schedule)) == before
 
 
 def test_infinite_measurements_are_refused(svc: Service) -> None:
