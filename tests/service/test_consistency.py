@@ -9,9 +9,12 @@ raises at COMMIT, after every statement of the request succeeded.
 from __future__ import annotations
 
 import json
+import os
+import signal
 from collections.abc import Callable, Iterator
 from typing import Any
 
+import httpx
 import pytest
 from fastapi.testclient import TestClient
 from sqlalchemy import func, select, text
@@ -19,7 +22,7 @@ from sqlalchemy import func, select, text
 from api.app import create_app
 from store.db import session_scope
 from store.tables import Run, Schedule, Study
-from tests.service.conftest import Service
+from tests.service.conftest import Service, start_api
 from tests.service.helpers import surrogate_document, wait_for
 
 pytestmark = pytest.mark.timeout(180)
@@ -72,6 +75,35 @@ def test_a_failing_commit_is_an_error_not_a_201(refusing_commit: Service) -> Non
     got = client.get(f"/schedules/{r.json()['id']}", headers=svc.headers("alice"))
     assert got.status_code == 200 and got.json()["name"] == "kept"
     client.close()
+
+
+def test_a_read_right_after_a_write_sees_it_over_http(svc: Service) -> None:
+    """``demdoe serve`` as a real process, the writer and the reader on two connections:
+    a GET sent the moment a POST or a DELETE answered sees what it did (the commit came
+    before the answer). A commit made after the answer lost this race now and then."""
+    url, api = start_api(svc)
+    h = svc.headers("alice")
+    try:
+        with httpx.Client(base_url=url, headers=h) as writer, \
+                httpx.Client(base_url=url, headers=h) as reader:
+            for i in range(10):
+                made = writer.post("/schedules", json={
+                    "name": f"raw-{i}", "cron": "0 1 * * *", "enabled": False,
+                    "template": surrogate_document()})
+                assert made.status_code == 201, made.text
+                path = f"/schedules/{made.json()['id']}"
+                assert reader.get(path).json()["name"] == f"raw-{i}"
+                assert writer.delete(path).status_code == 204
+                assert reader.get(path).status_code == 404
+            study = writer.post("/studies", json=surrogate_document())
+            assert study.status_code in (201, 202), study.text
+            path = f"/studies/{study.json()['id']}"
+            assert reader.get(path).json()["n_runs"] == 17
+            assert writer.delete(path).status_code == 204
+            assert reader.get(path).status_code == 404
+    finally:
+        os.killpg(api.pid, signal.SIGTERM)
+        api.wait(timeout=20)
 
 
 @pytest.mark.parametrize(
