@@ -2,7 +2,8 @@
 
 deploy/k8s runs workers with ``REMAP_SIGTERM=SIGQUIT``: SIGTERM is Celery's cold shutdown,
 which ends the running task at once (our process group and everything in it) and returns
-the unacknowledged message to Redis; another worker then runs the point again. Without it,
+the unacknowledged message to Redis, and the main process gives up the runs' claims
+(``worker/lost.py``); another worker then runs the point again. Without it,
 a warm shutdown waits for an hours-long run until the pod's grace period ends in SIGKILL.
 """
 
@@ -10,7 +11,6 @@ from __future__ import annotations
 
 import os
 import signal
-import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -43,14 +43,15 @@ def test_sigterm_hands_the_running_point_back(drain_svc: Service) -> None:
         svc.start_worker("analysis", 1, "ana")
     wait_for(lambda: all(x["state"] == "running" for x in _runs(svc, sid)), 60,
              "both runs to be running")
-    t0 = time.monotonic()
     os.kill(first.pid, signal.SIGTERM)
     first.wait(timeout=30)
-    assert time.monotonic() - t0 < 20, "a drained worker must not wait for its runs"
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("REMAP_SIGTERM", "SIGQUIT")
         svc.start_worker("simulation", 2, "sim2")
     runs = wait_for(lambda: (rs := _runs(svc, sid)) and all(x["state"] == "completed"
                                                             for x in rs) and rs,
                     150, "the handed-back runs to complete on the other worker")
+    # Run again, not finished by the drained worker (a warm shutdown would have let its
+    # 25 s runs end at attempt 1), and at once: the test has no beat, so a run the drained
+    # worker's claim still held would never be sent again.
     assert all(x["attempts"] == 2 for x in runs), runs

@@ -235,6 +235,16 @@ def _check_recovered(svc: Service, sid: int, fault: str, since: float) -> None:
     svc.assert_files_hold_the_results(sid)  # one attempt directory won
 
 
+def _not_ready(svc: Service, part: str, port: int) -> None:
+    """``/ready`` is 503 and says the part is down, in a short reason that names neither
+    the host nor the port of the part's URL."""
+    ready = svc.client.get("/ready")
+    assert ready.status_code == 503, ready.text
+    check = ready.json()[part]
+    assert check["ok"] is False and 0 < len(check["error"]) <= 80, check
+    assert "127.0.0.1" not in ready.text and str(port) not in check["error"], ready.text
+
+
 def test_no_fault(stack: Stack) -> None:
     """The reference: the same study with nothing going wrong."""
     svc = stack.svc
@@ -249,9 +259,7 @@ def test_redis_restarted_empty(stack: Stack) -> None:
     wait_for(lambda: _running(svc, sid), 60, "a run to start")
     stack.redis.kill()
     since = time.monotonic()
-    ready = svc.client.get("/ready")
-    assert ready.status_code == 503 and ready.json()["redis"]["ok"] is False
-    assert "127.0.0.1" not in ready.text
+    _not_ready(svc, "redis", stack.redis.port)
     stack.redis.start()  # empty: every queued message is gone
     _check_recovered(svc, sid, "Redis restarted empty", since)
 
@@ -263,9 +271,7 @@ def test_postgresql_stopped_for_20_s(stack: Stack) -> None:
     stack.pg.stop()
     since = time.monotonic()
     try:
-        ready = svc.client.get("/ready")
-        assert ready.status_code == 503 and ready.json()["database"]["ok"] is False
-        assert "127.0.0.1" not in ready.text
+        _not_ready(svc, "database", stack.pg.port)
         r = svc.client.get(f"/studies/{sid}", headers=svc.headers("alice"))
         assert r.status_code == 503, r.text
         time.sleep(max(0.0, PG_DOWN_S - (time.monotonic() - since)))
