@@ -205,6 +205,8 @@ def test_a_lease_that_expires_on_the_last_attempt_abandons_the_run(leased: Servi
     assert run_id is not None
     last = None
     for k in range(svc.settings.max_retries + 1):  # every attempt's holder went silent
+        if k:  # past the previous lease (a live one is never taken: the claim would be None)
+            time.sleep(0.05)
         with session_scope(url) as s:
             last = run_store.claim(s, run_id, token=f"t{k}", worker="gone", lease_s=0.01)
     assert last is not None and last.attempt == svc.settings.max_retries + 1
