@@ -9,17 +9,20 @@ raises at COMMIT, after every statement of the request succeeded.
 from __future__ import annotations
 
 import json
+import os
+import signal
 from collections.abc import Callable, Iterator
 from typing import Any
 
+import httpx
 import pytest
 from fastapi.testclient import TestClient
 from sqlalchemy import func, select, text
 
 from api.app import create_app
 from store.db import session_scope
-from store.tables import Schedule, Study
-from tests.service.conftest import Service
+from store.tables import Run, Schedule, Study
+from tests.service.conftest import Service, start_api
 from tests.service.helpers import surrogate_document, wait_for
 
 pytestmark = pytest.mark.timeout(180)
@@ -74,6 +77,35 @@ def test_a_failing_commit_is_an_error_not_a_201(refusing_commit: Service) -> Non
     client.close()
 
 
+def test_a_read_right_after_a_write_sees_it_over_http(svc: Service) -> None:
+    """``demdoe serve`` as a real process, the writer and the reader on two connections:
+    a GET sent the moment a POST or a DELETE answered sees what it did (the commit came
+    before the answer). A commit made after the answer lost this race now and then."""
+    url, api = start_api(svc)
+    h = svc.headers("alice")
+    try:
+        with httpx.Client(base_url=url, headers=h) as writer, \
+                httpx.Client(base_url=url, headers=h) as reader:
+            for i in range(10):
+                made = writer.post("/schedules", json={
+                    "name": f"raw-{i}", "cron": "0 1 * * *", "enabled": False,
+                    "template": surrogate_document()})
+                assert made.status_code == 201, made.text
+                path = f"/schedules/{made.json()['id']}"
+                assert reader.get(path).json()["name"] == f"raw-{i}"
+                assert writer.delete(path).status_code == 204
+                assert reader.get(path).status_code == 404
+            study = writer.post("/studies", json=surrogate_document())
+            assert study.status_code in (201, 202), study.text
+            path = f"/studies/{study.json()['id']}"
+            assert reader.get(path).json()["n_runs"] == 17
+            assert writer.delete(path).status_code == 204
+            assert reader.get(path).status_code == 404
+    finally:
+        os.killpg(api.pid, signal.SIGTERM)
+        api.wait(timeout=20)
+
+
 @pytest.mark.parametrize(
     ("where", "value", "field"),
     [
@@ -113,6 +145,26 @@ def test_a_number_that_overflows_is_refused(svc: Service) -> None:
         headers={**svc.headers("alice"), "content-type": "application/json"},
     )
     assert r.status_code == 422 and r.json()["detail"]["field"] == "simulation.noise_sd.x"
+
+
+def test_finite_bounds_whose_runs_overflow_are_refused_and_nothing_is_stored(
+    svc: Service,
+) -> None:
+    """``-1e308`` to ``1e308`` are finite, but the range between them is not: the design's
+    points would be ``Infinity`` and ``NaN``, runs that could be neither simulated nor
+    stored on PostgreSQL. Refused before the first write, for a study and a schedule."""
+    doc = surrogate_document()
+    doc["factors"][0].update(low=-1e308, high=1e308)
+    before = (_count(svc, Study), _count(svc, Run), _count(svc, Schedule))
+    r = svc.client.post("/studies", json=doc, headers=svc.headers("alice"))
+    assert r.status_code == 422, r.text
+    detail = r.json()["detail"]
+    assert detail["field"] == "factors.0" and "overflow" in detail["message"], detail
+    assert detail["hint"]
+    sched = {"name": "wide", "cron": "0 1 * * *", "template": doc}
+    r = svc.client.post("/schedules", json=sched, headers=svc.headers("alice"))
+    assert r.status_code == 422 and r.json()["detail"]["field"] == "factors.0", r.text
+    assert (_count(svc, Study), _count(svc, Run), _count(svc, Schedule)) == before
 
 
 def test_infinite_measurements_are_refused(svc: Service) -> None:

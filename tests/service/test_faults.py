@@ -8,8 +8,9 @@ it the study must reach ``done`` within a bound (lease + grace + margin), every 
 completed exactly once (one ``completed`` event), and, during an outage, ``/ready`` says
 503 with a short reason naming no host and a GET is 503, not 500. The faults: Redis
 restarted empty, PostgreSQL stopped 20 s, kill -9 of a pool process, of a whole worker and a
-beat, of a worker that took a run before claiming it, and of the API mid-POST (before and
-after its commit). The races between deliveries are in ``test_races.py``.
+beat, of a worker that took a run before claiming it, of a worker's main process alone, and
+of the API mid-POST (before and after its commit). The races between deliveries are in
+``test_races.py``.
 
 ``python -m pytest tests/service/test_faults.py -s -q`` prints each fault's recovery time
 (fault to study done); docs/reliability.md has the figures.
@@ -17,6 +18,7 @@ after its commit). The races between deliveries are in ``test_races.py``.
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import json
 import os
@@ -43,8 +45,8 @@ from store.dispatch import run_task_id
 from store.keys import create_key
 from store.migrate import upgrade
 from store.settings import Settings
-from store.tables import Event, Run, Study
-from tests.service.conftest import Service, make_settings
+from store.tables import Run, Study
+from tests.service.conftest import Service, make_settings, start_api
 from tests.service.helpers import ROOT, current_dir, surrogate_document, wait_for
 from worker.procgroup import PROCESS
 from worker.sweeper import broker_messages
@@ -207,11 +209,7 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
 
 
 def _submit(svc: Service) -> int:
-    r = svc.client.post("/studies", json=surrogate_document(cost_s=COST_S),
-                        headers=svc.headers("alice"))
-    assert r.status_code == 201, r.text
-    sid: int = r.json()["id"]
-    return sid
+    return svc.submit(surrogate_document(cost_s=COST_S))
 
 
 def _running(svc: Service, sid: int) -> list[Run]:
@@ -232,13 +230,19 @@ def _check_recovered(svc: Service, sid: int, fault: str, since: float) -> None:
     )
     RECOVERY[fault] = round(time.monotonic() - since, 1)
     assert study["state"] == "done", study
-    with session_scope(svc.settings.database_url) as s:
-        done = dict(s.execute(
-            select(Event.run_no, func.count())
-            .where(Event.study_id == sid, Event.kind == "run", Event.state == "completed")
-            .group_by(Event.run_no)
-        ).all())
+    done = svc.completed_counts(sid)
     assert done == {n: 1 for n in range(1, 18)}, done
+    svc.assert_files_hold_the_results(sid)  # one attempt directory won
+
+
+def _not_ready(svc: Service, part: str, port: int) -> None:
+    """``/ready`` is 503 and says the part is down, in a short reason that names neither
+    the host nor the port of the part's URL."""
+    ready = svc.client.get("/ready")
+    assert ready.status_code == 503, ready.text
+    check = ready.json()[part]
+    assert check["ok"] is False and 0 < len(check["error"]) <= 80, check
+    assert "127.0.0.1" not in ready.text and str(port) not in check["error"], ready.text
 
 
 def test_no_fault(stack: Stack) -> None:
@@ -255,9 +259,7 @@ def test_redis_restarted_empty(stack: Stack) -> None:
     wait_for(lambda: _running(svc, sid), 60, "a run to start")
     stack.redis.kill()
     since = time.monotonic()
-    ready = svc.client.get("/ready")
-    assert ready.status_code == 503 and ready.json()["redis"]["ok"] is False
-    assert "127.0.0.1" not in ready.text
+    _not_ready(svc, "redis", stack.redis.port)
     stack.redis.start()  # empty: every queued message is gone
     _check_recovered(svc, sid, "Redis restarted empty", since)
 
@@ -269,9 +271,7 @@ def test_postgresql_stopped_for_20_s(stack: Stack) -> None:
     stack.pg.stop()
     since = time.monotonic()
     try:
-        ready = svc.client.get("/ready")
-        assert ready.status_code == 503 and ready.json()["database"]["ok"] is False
-        assert "127.0.0.1" not in ready.text
+        _not_ready(svc, "database", stack.pg.port)
         r = svc.client.get(f"/studies/{sid}", headers=svc.headers("alice"))
         assert r.status_code == 503, r.text
         time.sleep(max(0.0, PG_DOWN_S - (time.monotonic() - since)))
@@ -371,26 +371,7 @@ def test_worker_killed_between_taking_a_run_and_claiming_it(stack: Stack) -> Non
 
 def _start_api(svc: Service) -> tuple[str, subprocess.Popen[bytes]]:
     """``demdoe serve`` as a real process on the suite's database and Redis."""
-    import httpx
-
-    port = _free_port()
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "api.cli", "serve", "--port", str(port), "--log-level",
-         "warning"],
-        env=svc.env, stdout=(svc.log_dir / "api.log").open("ab"), stderr=subprocess.STDOUT,
-        cwd=ROOT, start_new_session=True,
-    )
-    url = f"http://127.0.0.1:{port}"
-
-    def up() -> bool:
-        try:
-            return httpx.get(f"{url}/health", timeout=1).status_code == 200
-        except httpx.HTTPError:
-            return proc.poll() is not None
-
-    wait_for(up, 60, "the API process")
-    assert proc.poll() is None, (svc.log_dir / "api.log").read_text()[-2000:]
-    return url, proc
+    return start_api(svc, timeout=60)
 
 
 def _kill(proc: subprocess.Popen[bytes]) -> None:
@@ -400,7 +381,6 @@ def _kill(proc: subprocess.Popen[bytes]) -> None:
 
 def _post_in_background(url: str, svc: Service, doc: dict[str, Any]) -> None:
     """POST the study from a thread (its answer never comes: the API is killed)."""
-    import contextlib
     import threading
 
     import httpx
@@ -466,3 +446,50 @@ def test_the_api_killed_mid_post_stores_all_or_nothing(stack: Stack) -> None:
     sid, runs = stored
     assert runs == 17  # the study and every run, committed together
     _check_recovered(svc, sid, "kill -9 the API after its commit", since)
+
+
+def _live(pgid: int) -> list[int]:
+    """Processes of the group ``pgid`` still alive (a zombie counts as dead)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # it exited meanwhile
+            continue
+        if fields[0] not in ("Z", "X") and int(fields[2]) == pgid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def test_a_worker_main_process_killed_alone(stack: Stack) -> None:
+    """``kill -9`` of a simulation worker's main process only (not its process group, as
+    ``test_worker_and_a_beat_killed`` does), while its pool process runs a run. Nothing of
+    the worker may outlive it: the pool process dies with its parent (Celery's prefork sets
+    it ``PR_SET_PDEATHSIG``), and the run's own process group with the pool process
+    (``worker/procgroup.py``), so no orphan computes on or writes. The run's lease then
+    runs out and the sweeper sends it again to the other worker; nothing is left to Redis's
+    visibility timeout."""
+    svc = stack.svc
+    victim = svc.start_worker("simulation", 1, "simD")
+    (pool,) = _children(victim.pid)
+    sid = _submit(svc)
+    held = wait_for(lambda: [r for r in _running(svc, sid)
+                             if (r.worker or "").startswith("simD@")], 60,
+                    "the victim to run one of the study's runs")
+    info = wait_for(
+        lambda: (p := current_dir(svc.settings.runs_root, sid, held[0].run_no) / PROCESS)
+        .is_file() and json.loads(p.read_text()), 30, "its process")
+    assert info["supervisor_pid"] == pool, info
+    os.kill(victim.pid, signal.SIGKILL)  # its main process alone
+    since = time.monotonic()
+    victim.wait()
+    svc.workers.remove(victim)
+    try:
+        wait_for(lambda: not _live(victim.pid) and not _live(info["pgid"]), 30,
+                 "the pool process and the run's process group to die with the worker")
+        _check_recovered(svc, sid, "kill -9 a worker's main process alone", since)
+        _no_stale_copy(svc, sid)
+    finally:  # what the assertion found left over, if anything
+        for group in (victim.pid, info["pgid"]):
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(group, signal.SIGKILL)
