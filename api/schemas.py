@@ -10,6 +10,7 @@ from datetime import datetime
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
+from sqlalchemy import Row
 
 from api.estimates import ScheduleCost
 from solver.study.text import Cron, Label, Name
@@ -41,7 +42,8 @@ class StudyOut(BaseModel):
     document: dict[str, Any]
 
     @classmethod
-    def of(cls, row: StudyRow, progress: dict[str, Any]) -> StudyOut:
+    def of(cls, row: StudyRow | Row[*tuple[Any, ...]], progress: dict[str, Any]) -> StudyOut:
+        """From an ORM row or a Core row of ``store.studies.SHOWN`` (the hot reads)."""
         return cls(
             id=row.id,
             name=row.name,
@@ -97,7 +99,8 @@ class RunOut(BaseModel):
         default=None, description="an investigation's run: the effects on and the seed")
 
     @classmethod
-    def of(cls, r: Run) -> RunOut:
+    def of(cls, r: Run | Row[*tuple[Any, ...]]) -> RunOut:
+        """From an ORM row or a Core row of ``store.runs.SHOWN_RUN`` (the hot reads)."""
         return cls(
             run_no=r.run_no,
             std_order=r.std_order,

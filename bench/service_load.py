@@ -170,16 +170,19 @@ def _key(env: dict[str, str], owner: str, code: str) -> str:
 
 def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: int,
             tmp: Path, api_workers: int | None = 1, code: tuple[str, str] = ("this", str(ROOT)),
-            ) -> dict[str, Any]:
-    """One database, one version of the code (``code``: label and PYTHONPATH)."""
+            warmup_s: float = 0.0) -> dict[str, Any]:
+    """One database, one version of the code (``code``: label and PYTHONPATH; a label
+    ``NAME@N`` runs that code with N API processes)."""
     label, pythonpath = code
+    if "@" in label:
+        api_workers = int(label.rpartition("@")[2])
     with _database(kind, tmp) as url:
         prefix = f"load-{uuid.uuid4().hex[:6]}"
         env = dict(os.environ, PYTHONPATH=pythonpath, DEMDOE_DATABASE_URL=url,
                    DEMDOE_RUNS_ROOT=str(tmp / f"runs-{kind}-{label}"), DEMDOE_QUEUE_PREFIX=prefix,
                    DEMDOE_REQUIRE_SOLVER="0", DEMDOE_MAX_RUNNING_STUDIES="100000",
                    DEMDOE_MAX_QUEUED_RUNS="10000000")
-        if label == "this":
+        if pythonpath == str(ROOT):
             upgrade(url)
             with session_scope(url) as s:
                 key = create_key(s, f"load-{kind}", "user")
@@ -216,17 +219,20 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
             out: dict[str, list[float]] = defaultdict(list)
             statuses: dict[str, dict[int, int]] = defaultdict(dict)
             errors: list[str] = []
-            t0 = time.monotonic()
-            cpu0 = _cpu_s(procs[0].pid)
 
-            async def all_clients() -> None:
-                stop_at = time.monotonic() + seconds
+            async def all_clients(span: float, out: dict[str, list[float]],
+                                  statuses: dict[str, dict[int, int]], errors: list[str]) -> None:
+                stop_at = time.monotonic() + span
                 await asyncio.gather(*(
                     _client(base, key, studies, stop_at, cost_s, i, out, statuses, errors)
                     for i in range(clients)
                 ))
 
-            asyncio.run(all_clients())
+            if warmup_s > 0:  # every API process started and its first requests served
+                asyncio.run(all_clients(warmup_s, defaultdict(list), defaultdict(dict), []))
+            t0 = time.monotonic()
+            cpu0 = _cpu_s(procs[0].pid)
+            asyncio.run(all_clients(seconds, out, statuses, errors))
             wall = time.monotonic() - t0
             api_cpu = _cpu_s(procs[0].pid) - cpu0
             with httpx.Client(base_url=base, headers={"X-API-Key": key}, timeout=30) as c:
@@ -337,6 +343,8 @@ def _code(spec: str) -> tuple[str, str]:
     label, sep, path = spec.partition("=")
     if not sep or not label or not path:
         raise argparse.ArgumentTypeError("give LABEL=PYTHONPATH")
+    if "@" in label and not label.rpartition("@")[2].isdigit():
+        raise argparse.ArgumentTypeError("LABEL@N: N is a number of API processes")
     return label, path
 
 
@@ -352,7 +360,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--code", type=_code, action="append", default=None,
                    help="LABEL=PYTHONPATH: a version of the code to measure (a checkout of "
                    "another commit, optionally with more path entries); repeat to compare "
-                   "versions in one run, interleaved. Default: this tree")
+                   "versions in one run, interleaved. LABEL@N runs it with N API processes "
+                   "(e.g. new@1=. new@2=.). Default: this tree")
+    p.add_argument("--warmup", type=float, default=3.0,
+                   help="seconds of load before the measured window (not counted): every "
+                   "API process has started and imported by then")
     p.add_argument("--rounds", type=int, default=1, help="runs of each (database, code)")
     p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "service_load.json")
     args = p.parse_args(argv)
@@ -363,7 +375,8 @@ def main(argv: list[str] | None = None) -> int:
             for _ in range(args.rounds):
                 for code in codes:
                     results.append(run_one(kind, args.clients, args.seconds, args.cost,
-                                           args.studies, Path(tmp), args.api_workers, code))
+                                           args.studies, Path(tmp), args.api_workers, code,
+                                           args.warmup))
                     print(_table(results[-1:]), flush=True)
     print(_table(results))
     ratios = _ratios(results)

@@ -19,13 +19,14 @@ The broker delivers a task at least once; these functions make the *effects* hap
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from datetime import datetime
 from enum import StrEnum
 from typing import Any
 
-from sqlalchemy import and_, func, or_, select, update
+from sqlalchemy import Connection, Row, and_, bindparam, func, or_, select, update
 from sqlalchemy.engine import CursorResult
 from sqlalchemy.orm import Session
 
@@ -779,3 +780,46 @@ def retry_run(session: Session, study_id: int, run_no: int) -> Requeued | None:
     return Requeued(
         run_id=run.id, run_no=run.run_no, document=study.document, nonce=study.task_nonce
     )
+
+
+_RUNS = Run.__table__.c
+SHOWN_RUN = (_RUNS.run_no, _RUNS.std_order, _RUNS.block, _RUNS.point_type, _RUNS.factors,
+             _RUNS.coded, _RUNS.state, _RUNS.attempts, _RUNS.worker, _RUNS.queued_at,
+             _RUNS.started_at, _RUNS.finished_at, _RUNS.duration_s, _RUNS.result, _RUNS.reason,
+             _RUNS.log_tail, _RUNS.scheduler_state, _RUNS.scheduler_reason,
+             _RUNS.discrepancy_id, _RUNS.variant)
+"""The columns a run's read model shows, read by Core selects on the API's hot GETs."""
+
+
+def shown_runs(
+    conn: Connection, study_id: int, owner: str | None
+) -> list[Row[*tuple[Any, ...]]] | None:
+    """A study's runs in run order (:data:`SHOWN_RUN`), in one query joined to the study
+    for its owner; None when the study is missing or (``owner`` given) another owner's."""
+    params: dict[str, Any] = {"study_id": study_id}
+    if owner is not None:
+        params["owner"] = owner
+    rows = list(conn.execute(_shown_runs(owner is not None), params))
+    if rows:
+        return rows
+    return [] if conn.scalar(_study_seen(owner is not None), params) is not None else None
+
+
+@functools.cache
+def _shown_runs(by_owner: bool) -> Any:
+    """Built once (constructing a select per request cost more CPU than running it)."""
+    studies = Study.__table__.c
+    stmt = (
+        select(*SHOWN_RUN)
+        .join_from(Run.__table__, Study.__table__, studies.id == _RUNS.study_id)
+        .where(_RUNS.study_id == bindparam("study_id"))
+        .order_by(_RUNS.run_no)
+    )
+    return stmt.where(studies.owner == bindparam("owner")) if by_owner else stmt
+
+
+@functools.cache
+def _study_seen(by_owner: bool) -> Any:
+    studies = Study.__table__.c
+    stmt = select(studies.id).where(studies.id == bindparam("study_id"))
+    return stmt.where(studies.owner == bindparam("owner")) if by_owner else stmt

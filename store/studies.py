@@ -7,12 +7,13 @@ code cannot change a study that is already running.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import func, insert, select
+from sqlalchemy import Connection, Row, Select, bindparam, func, insert, select
 from sqlalchemy.orm import Session
 
 from solver.design import build_design
@@ -95,7 +96,16 @@ class Progress:
         }
 
 
-def progress(session: Session, study: StudyRow, now: datetime | None = None) -> Progress:
+_PROGRESS = (
+    select(Run.study_id, Run.state, Run.scheduler_state, func.count(), func.avg(Run.duration_s))
+    .where(Run.study_id.in_(bindparam("ids", expanding=True)), Run.discrepancy_id.is_(None))
+    .group_by(Run.study_id, Run.state, Run.scheduler_state)
+)
+"""Built once: constructing a select again per request cost more CPU than running it."""
+
+
+def progress(session: Session | Connection, study: StudyRow | Row[*tuple[Any, ...]],
+             now: datetime | None = None) -> Progress:
     """Counts per run state, share finished, elapsed and an estimate of the time left.
 
     Only the design's runs count (a discrepancy investigation's runs are its own work).
@@ -106,18 +116,16 @@ def progress(session: Session, study: StudyRow, now: datetime | None = None) -> 
 
 
 def progress_many(
-    session: Session, studies: Sequence[StudyRow], now: datetime | None = None
+    session: Session | Connection, studies: Sequence[StudyRow | Row[*tuple[Any, ...]]],
+    now: datetime | None = None,
 ) -> dict[int, Progress]:
-    """:func:`progress` of several studies from one grouped query (a listing's page)."""
+    """:func:`progress` of several studies from one grouped query (a listing's page).
+
+    ``studies`` are ORM rows or Core rows of :data:`SHOWN` (the API's hot reads)."""
     now = now or utcnow()
     if not studies:
         return {}
-    rows = session.execute(
-        select(Run.study_id, Run.state, Run.scheduler_state, func.count(),
-               func.avg(Run.duration_s))
-        .where(Run.study_id.in_([s.id for s in studies]), Run.discrepancy_id.is_(None))
-        .group_by(Run.study_id, Run.state, Run.scheduler_state)
-    ).all()
+    rows = session.execute(_PROGRESS, {"ids": [s.id for s in studies]}).all()
     per_study: dict[int, list[tuple[str, int, float | None]]] = {s.id: [] for s in studies}
     for study_id, state, scheduler_state, count, mean in rows:
         # a run whose job waits in the cluster's queue counts as queued (shown_state)
@@ -126,7 +134,8 @@ def progress_many(
 
 
 def _progress(
-    study: StudyRow, rows: Sequence[tuple[str, int, float | None]], now: datetime
+    study: StudyRow | Row[*tuple[Any, ...]], rows: Sequence[tuple[str, int, float | None]],
+    now: datetime,
 ) -> Progress:
     counts = {s.value: 0 for s in RunState}
     mean_completed: float | None = None
@@ -150,3 +159,58 @@ def _progress(
         remaining = left * mean_completed / max(1, counts["running"])
     pct = 100.0 * finished / total if total else 100.0
     return Progress(counts, total, round(pct, 2), elapsed, remaining)
+
+
+_STUDIES = StudyRow.__table__.c
+SHOWN = (_STUDIES.id, _STUDIES.name, _STUDIES.owner, _STUDIES.state, _STUDIES.n_runs,
+         _STUDIES.stop_reason, _STUDIES.schedule_id, _STUDIES.created_at, _STUDIES.finished_at,
+         _STUDIES.document)
+"""The columns a study's read model shows, read by Core selects on the API's hot GETs
+(api/reads.py): no ORM instance per row."""
+
+
+@functools.cache
+def _shown(by_owner: bool, by_state: bool, page: bool) -> Select[Any]:
+    """The hot reads' statements, built once each (see :data:`_PROGRESS`)."""
+    stmt = select(*SHOWN, func.count().over().label("matching")) if page else select(*SHOWN)
+    if not page:
+        stmt = stmt.where(_STUDIES.id == bindparam("study_id"))
+    if by_owner:
+        stmt = stmt.where(_STUDIES.owner == bindparam("owner"))
+    if by_state:
+        stmt = stmt.where(_STUDIES.state == bindparam("state"))
+    if page:
+        stmt = stmt.order_by(_STUDIES.id.desc()).limit(bindparam("limit")).offset(
+            bindparam("offset"))
+    return stmt
+
+
+def _params(**values: Any) -> dict[str, Any]:
+    return {k: v for k, v in values.items() if v is not None}
+
+
+def shown_study(conn: Connection, study_id: int, owner: str | None) -> Row[*tuple[Any, ...]] | None:
+    """The study's :data:`SHOWN` columns, or None when it is missing or (``owner`` given)
+    another owner's: the caller answers both alike (api/access.py)."""
+    stmt = _shown(owner is not None, False, False)
+    return conn.execute(stmt, _params(study_id=study_id, owner=owner)).first()
+
+
+def shown_page(
+    conn: Connection, owner: str | None, state: str | None, limit: int, offset: int
+) -> tuple[list[Row[*tuple[Any, ...]]], int]:
+    """A page of studies (newest first) and how many match, in one query (a window count);
+    a page past the end costs a second query for the count."""
+    stmt = _shown(owner is not None, state is not None, True)
+    params = _params(owner=owner, state=state)
+    rows = list(conn.execute(stmt, {**params, "limit": limit, "offset": offset}))
+    if rows:
+        return rows, int(rows[0].matching)
+    if not offset:
+        return rows, 0
+    count = select(func.count()).select_from(StudyRow.__table__)
+    if owner is not None:
+        count = count.where(_STUDIES.owner == owner)
+    if state is not None:
+        count = count.where(_STUDIES.state == state)
+    return rows, int(conn.scalar(count) or 0)

@@ -7,11 +7,11 @@ from collections.abc import Sequence
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Body, HTTPException, Query, Response, status
-from sqlalchemy import func, select
+from sqlalchemy import Connection, Row, select
 from sqlalchemy.orm import Session
 
 from api import documents, quotas, reads
-from api.access import owned_study
+from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
 from api.estimates import study_cost
 from api.idempotent import IdempotencyHeader, Keyed
@@ -24,7 +24,7 @@ from store import runs as run_store
 from store.dispatch import BrokerUnavailable, enqueue_analysis, revoke_runs, submit_study
 from store.rundirs import study_dir
 from store.states import RunState, StudyState
-from store.studies import progress, progress_many
+from store.studies import progress, progress_many, shown_page, shown_study
 from store.tables import Run
 from store.tables import Study as StudyRow
 
@@ -36,11 +36,13 @@ BROKER_DOWN = (
 router = APIRouter(prefix="/studies", tags=["studies"], route_class=AuthFirstRoute)
 
 DocumentBody = Annotated[dict[str, Any], Body(description="the study document, as for the CLI")]
-def study_out(session: SessionDep, row: StudyRow) -> StudyOut:
+def study_out(session: Session | Connection, row: StudyRow | Row[*tuple[Any, ...]]) -> StudyOut:
     return StudyOut.of(row, progress(session, row).as_dict())
 
 
-def studies_out(session: Session, rows: Sequence[StudyRow]) -> list[StudyOut]:
+def studies_out(
+    session: Session | Connection, rows: Sequence[StudyRow | Row[*tuple[Any, ...]]]
+) -> list[StudyOut]:
     """A page of studies with their progress, from one query for all of them."""
     found = progress_many(session, rows)
     return [StudyOut.of(r, found[r.id].as_dict()) for r in rows]
@@ -96,27 +98,24 @@ async def list_studies(
     state: StudyState | None = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
     offset: Offset = 0,
-) -> StudyPage:
-    def page(session: Session) -> StudyPage:
-        stmt = select(StudyRow)
-        if not who.is_admin:
-            stmt = stmt.where(StudyRow.owner == who.owner)
-        if state is not None:
-            stmt = stmt.where(StudyRow.state == state.value)
-        total = session.scalar(select(func.count()).select_from(stmt.subquery())) or 0
-        rows = session.scalars(
-            stmt.order_by(StudyRow.id.desc()).limit(limit).offset(offset)
-        ).all()
-        return StudyPage(
-            items=studies_out(session, rows), total=total, limit=limit, offset=offset
-        )
+) -> Response:
+    def page(conn: Connection) -> StudyPage:
+        rows, total = shown_page(conn, None if who.is_admin else who.owner,
+                                 None if state is None else state.value, limit, offset)
+        return StudyPage(items=studies_out(conn, rows), total=total, limit=limit, offset=offset)
 
-    return await reads.read(settings, page)
+    return reads.json_answer(await reads.read(settings, page))
 
 
 @router.get("/{study_id}", response_model=StudyOut, summary="A study, its state and progress")
-async def get_study(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> StudyOut:
-    return await reads.read(settings, lambda s: study_out(s, owned_study(s, who, study_id)))
+async def get_study(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> Response:
+    def one(conn: Connection) -> StudyOut:
+        row = shown_study(conn, study_id, None if who.is_admin else who.owner)
+        if row is None:
+            raise not_found("study")
+        return study_out(conn, row)
+
+    return reads.json_answer(await reads.read(settings, one))
 
 
 @router.post("/{study_id}/cancel", response_model=StudyOut, summary="Cancel a running study")
