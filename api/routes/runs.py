@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException, Response, status
+from fastapi import APIRouter, HTTPException, status
 from fastapi.responses import StreamingResponse
 from sqlalchemy import Connection, select
 
@@ -29,14 +29,14 @@ def _run(session: SessionDep, study_id: int, run_no: int) -> Run:
 
 
 @router.get("", response_model=list[RunOut], summary="All runs of a study, in run order")
-async def list_runs(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> Response:
+async def list_runs(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> list[RunOut]:
     def runs(conn: Connection) -> list[RunOut]:
         rows = run_store.shown_runs(conn, study_id, None if who.is_admin else who.owner)
         if rows is None:
             raise not_found("study")
         return [RunOut.of(r) for r in rows]
 
-    return reads.json_list(RunOut, await reads.read(settings, runs))
+    return await reads.read(settings, runs)
 
 
 @router.get("/{run_no}", response_model=RunOut, summary="One run")

@@ -98,24 +98,24 @@ async def list_studies(
     state: StudyState | None = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
     offset: Offset = 0,
-) -> Response:
+) -> StudyPage:
     def page(conn: Connection) -> StudyPage:
         rows, total = shown_page(conn, None if who.is_admin else who.owner,
                                  None if state is None else state.value, limit, offset)
         return StudyPage(items=studies_out(conn, rows), total=total, limit=limit, offset=offset)
 
-    return reads.json_answer(await reads.read(settings, page))
+    return await reads.read(settings, page)
 
 
 @router.get("/{study_id}", response_model=StudyOut, summary="A study, its state and progress")
-async def get_study(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> Response:
+async def get_study(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> StudyOut:
     def one(conn: Connection) -> StudyOut:
         row = shown_study(conn, study_id, None if who.is_admin else who.owner)
         if row is None:
             raise not_found("study")
         return study_out(conn, row)
 
-    return reads.json_answer(await reads.read(settings, one))
+    return await reads.read(settings, one)
 
 
 @router.post("/{study_id}/cancel", response_model=StudyOut, summary="Cancel a running study")

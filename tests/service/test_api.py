@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import uuid
 from typing import Any
 
 import pytest
 
+from store.db import session_scope
+from store.keys import create_key
 from tests.service.conftest import Service
 from tests.service.helpers import EXAMPLES, surrogate_document
 
@@ -116,6 +119,48 @@ def test_list_is_paginated_and_filters_by_state(svc: Service) -> None:
     assert bad.status_code == 422 and bad.json()["detail"]["field"] == "limit"
     bad = svc.client.get("/studies?state=sleeping", headers=h)
     assert bad.status_code == 422 and bad.json()["detail"]["field"] == "state"
+
+
+def test_hot_reads_answer_as_the_other_routes_and_count_exactly(svc: Service) -> None:
+    """The hot GETs (api/reads.py: Core selects, serialised once) answer byte for byte what
+    the ORM routes answer through FastAPI's response model, count a page's total in its
+    query (also past the end), and keep another owner's study a 404 like a missing one."""
+    with session_scope(svc.settings.database_url) as s:
+        h = {"X-API-Key": create_key(s, f"carol-{uuid.uuid4().hex[:8]}", "user")}
+    r = [svc.client.post("/studies", json=surrogate_document(), headers=h) for _ in range(3)]
+    ids = [x.json()["id"] for x in r]
+    cancelled = svc.client.post(f"/studies/{ids[0]}/cancel", headers=h)  # ORM route
+    assert cancelled.status_code == 200, cancelled.text
+    got = svc.client.get(f"/studies/{ids[0]}", headers=h)
+    assert got.headers["content-type"] == "application/json"
+    assert got.content == cancelled.content  # finished: nothing in it depends on the clock
+
+    runs = svc.client.get(f"/studies/{ids[0]}/runs", headers=h)
+    assert runs.status_code == 200 and len(runs.json()) == 17
+    one_by_one = [svc.client.get(f"/studies/{ids[0]}/runs/{n}", headers=h) for n in (1, 17)]
+    assert [x.json() for x in one_by_one] == [runs.json()[0], runs.json()[16]]
+
+    def page(query: str) -> tuple[list[int], int]:
+        body = svc.client.get(f"/studies?{query}", headers=h).json()
+        return [i["id"] for i in body["items"]], body["total"]
+
+    assert page("limit=2") == ([ids[2], ids[1]], 3)
+    assert page("limit=2&offset=2") == ([ids[0]], 3)
+    assert page("limit=2&offset=5") == ([], 3)
+    assert page("state=cancelled") == ([ids[0]], 1)
+    assert page("state=cancelled&offset=1") == ([], 1)
+    assert page("state=done") == ([], 0)
+    listed = svc.client.get("/studies?state=cancelled", headers=h).json()["items"][0]
+    assert listed == got.json()
+
+    missing = svc.client.get("/studies/999999999/runs", headers=svc.headers("bob"))
+    theirs = svc.client.get(f"/studies/{ids[0]}/runs", headers=svc.headers("bob"))
+    assert (theirs.status_code, theirs.json()) == (missing.status_code, missing.json())
+    assert theirs.status_code == 404
+    assert svc.client.get(f"/studies/{ids[0]}", headers=svc.headers("bob")).status_code == 404
+    admin = svc.client.get(f"/studies/{ids[0]}/runs", headers=svc.headers("root"))
+    assert admin.content == runs.content
+    assert svc.client.get(f"/studies/{ids[0]}", headers=svc.headers("root")).content == got.content
 
 
 def test_preview_shows_the_runsheet_without_storing(svc: Service) -> None:
