@@ -19,7 +19,8 @@ that here instead saved about 2 us of some 10-20 us per answer (timeit, FastAPI 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import TypeVar
 
 from sqlalchemy import Connection
@@ -31,11 +32,19 @@ from store.settings import Settings
 T = TypeVar("T")
 
 
+@contextmanager
+def reading(settings: Settings) -> Iterator[Connection]:
+    """A read-only connection (rolled back when done): on SQLite it never takes or waits
+    for the write lock, on PostgreSQL it runs in autocommit."""
+    with engine_for(settings.database_url, readonly=True).connect() as conn:
+        yield conn
+
+
 async def read(settings: Settings, work: Callable[[Connection], T]) -> T:
     """``work(connection)`` on the thread pool, on a read-only connection of its own."""
 
     def run() -> T:
-        with engine_for(settings.database_url, readonly=True).connect() as conn:
+        with reading(settings) as conn:
             return work(conn)
 
     return await run_in_threadpool(run)

@@ -38,7 +38,9 @@ def make_engine(url: str, *, readonly: bool = False) -> Engine:
     url = normalise_url(url)
     if make_url(url).get_backend_name() == "sqlite":
         engine = create_engine(
-            url, connect_args={"check_same_thread": False, "timeout": SQLITE_BUSY_TIMEOUT_MS / 1000}
+            url,
+            connect_args={"check_same_thread": False, "timeout": SQLITE_BUSY_TIMEOUT_MS / 1000},
+            pool_size=POOL_SIZE, max_overflow=MAX_OVERFLOW,
         )
 
         @event.listens_for(engine, "connect")
@@ -60,7 +62,7 @@ def make_engine(url: str, *, readonly: bool = False) -> Engine:
             conn.exec_driver_sql("BEGIN" if readonly else "BEGIN IMMEDIATE")
 
         return engine
-    engine = create_engine(url, pool_size=PG_POOL_SIZE, max_overflow=PG_MAX_OVERFLOW)
+    engine = create_engine(url, pool_size=POOL_SIZE, max_overflow=MAX_OVERFLOW)
 
     @event.listens_for(engine, "connect")
     @event.listens_for(engine, "checkin")
@@ -82,11 +84,13 @@ def make_engine(url: str, *, readonly: bool = False) -> Engine:
     return engine
 
 
-PG_POOL_SIZE = 30
-"""Connections a PostgreSQL pool keeps open: about as many as requests an API process has
-in its thread pool at once under load. With 10 kept and the rest overflow, 64 clients made
-the pool open and close a connection (a PostgreSQL backend process) on most requests."""
-PG_MAX_OVERFLOW = 10
+POOL_SIZE = 30
+"""Connections a pool keeps open: about as many as requests an API process has in its
+thread pool at once under load. With 10 kept and the rest overflow, 64 clients made a
+PostgreSQL pool open and close a connection (a backend process) on most requests; with
+SQLAlchemy's default of 5 for SQLite, a fifth of the reads' time under load went to opening
+connections and setting their pragmas (py-spy, docs/service.md, Load)."""
+MAX_OVERFLOW = 10
 PING_IDLE_S = 1.0
 """A PostgreSQL connection idle longer than this is pinged before use."""
 

@@ -233,9 +233,14 @@ def _create(
 
     def create() -> StudyOut:
         sid = _submit(tasks, settings, owner, study, session, response, keyed)
-        row = session.get(StudyRow, sid)
-        assert row is not None
-        return study_out(session, row)
+        # Answered from a read-only connection after the commit: read in the request's
+        # session it was a second write transaction, which on SQLite queued again behind
+        # every writer (py-spy under load: half of a creation's wait for the lock).
+        with reads.reading(settings) as conn:
+            row = shown_study(conn, sid, None)
+            if row is None:  # deleted in the instant since its commit
+                raise not_found("study")
+            return study_out(conn, row)
 
     return keyed.once(session, response, create, _answer)
 
