@@ -18,6 +18,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from solver.backends import get_backend
+from solver.design import build_design
 from solver.study import Study, study_from_mapping
 from store.db import session_scope
 from store.settings import Settings
@@ -163,10 +164,14 @@ def submit_study(
     schedule_id: int | None = None,
     name: str | None = None,
     session: Session | None = None,
+    before_write: Callable[[Session, int], None] | None = None,
     before_commit: Callable[[Session, int], None] | None = None,
 ) -> int:
     """Store the study and its runs, commit, then enqueue one task per run.
 
+    ``before_write(session, n_runs)`` checks what the study's transaction must see first
+    (an API request's quotas), right before the first write: on SQLite its read takes the
+    write lock, so the design and the checks that need no database are done before it.
     ``before_commit(session, study_id)`` writes what must be stored in the study's own
     transaction (an API request's idempotency key): both or neither survive a crash.
 
@@ -181,9 +186,12 @@ def submit_study(
     # error here is the user's 4xx with nothing stored.
     get_backend(study)
     time_limits(settings, study.model_dump(mode="json", exclude_defaults=False))
+    design = build_design(study)
     with contextlib.ExitStack() as stack:
         if session is None:
             session = stack.enter_context(session_scope(settings.database_url))
+        if before_write is not None:
+            before_write(session, design.n_runs)
         row = create_study(
             session,
             owner,
@@ -191,6 +199,7 @@ def submit_study(
             max_runs=settings.max_runs_per_study,
             schedule_id=schedule_id,
             name=name,
+            design=design,
         )
         row.task_nonce = nonce = new_task_nonce()
         study_id = row.id

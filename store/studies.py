@@ -16,7 +16,7 @@ from typing import Any
 from sqlalchemy import Connection, Row, Select, bindparam, func, insert, select
 from sqlalchemy.orm import Session
 
-from solver.design import build_design
+from solver.design import DesignMatrix, build_design
 from solver.errors import InputError
 from solver.study import Study
 from store import events
@@ -33,9 +33,11 @@ def create_study(
     max_runs: int,
     schedule_id: int | None = None,
     name: str | None = None,
+    design: DesignMatrix | None = None,
 ) -> StudyRow:
-    """Store ``study`` and one queued run per design point (not yet enqueued)."""
-    design = build_design(study)
+    """Store ``study`` and one queued run per design point (not yet enqueued); ``design``
+    is the study's own (:func:`build_design`), when the caller built it already."""
+    design = design if design is not None else build_design(study)
     n = len(design.run_order)
     if n > max_runs:
         raise InputError(

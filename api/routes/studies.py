@@ -68,7 +68,6 @@ def create_study(
     if (done := keyed.replay(session, response, _answer)) is not None:
         return done
     study = documents.parse(document, settings)
-    quotas.check_new_runs(session, settings, who.owner, build_design(study).n_runs, new_study=True)
     return _create(tasks, settings, who.owner, study, session, response, keyed)
 
 
@@ -187,7 +186,6 @@ def clone_study(
     if body.name:
         doc["name"] = body.name
     study = documents.parse(doc, settings)
-    quotas.check_new_runs(session, settings, who.owner, build_design(study).n_runs, new_study=True)
     return _create(tasks, settings, who.owner, study, session, response, keyed)
 
 
@@ -228,8 +226,9 @@ def _create(
     response: Response,
     keyed: Keyed,
 ) -> StudyOut:
-    """Store and send the study (with its key, in one transaction) and answer it; a
-    concurrent duplicate that committed first is replayed (``api/idempotent.py``)."""
+    """Check the owner's quotas, store and send the study (with its key, in one
+    transaction) and answer it; a concurrent duplicate that committed first is replayed
+    (``api/idempotent.py``)."""
 
     def create() -> StudyOut:
         sid = _submit(tasks, settings, owner, study, session, response, keyed)
@@ -257,12 +256,15 @@ def _submit(
     """Store and send; when the broker is down the study is stored and answered 202: beat's
     sweeper sends its runs once the broker is back (docs/service.md, Recovery)."""
 
+    def within_quotas(s: Session, n_runs: int) -> None:
+        quotas.check_new_runs(s, settings, owner, n_runs, new_study=True)
+
     def remember(s: Session, study_id: int) -> None:
         keyed.remember(s, settings, study_id, status.HTTP_201_CREATED)
 
     try:
         return submit_study(tasks, settings, owner, study, session=session,
-                            before_commit=remember)
+                            before_write=within_quotas, before_commit=remember)
     except BrokerUnavailable as err:
         response.status_code = status.HTTP_202_ACCEPTED
         if keyed.claim is not None:  # a replay answers what the first request was answered
