@@ -7,11 +7,11 @@ from collections.abc import Sequence
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Body, HTTPException, Query, Response, status
-from sqlalchemy import func, select
+from sqlalchemy import Connection, Row, select
 from sqlalchemy.orm import Session
 
 from api import documents, quotas, reads
-from api.access import owned_study
+from api.access import not_found, owned_study
 from api.deps import PrincipalDep, SessionDep, SettingsDep, TasksDep
 from api.estimates import study_cost
 from api.idempotent import IdempotencyHeader, Keyed
@@ -24,7 +24,7 @@ from store import runs as run_store
 from store.dispatch import BrokerUnavailable, enqueue_analysis, revoke_runs, submit_study
 from store.rundirs import study_dir
 from store.states import RunState, StudyState
-from store.studies import progress, progress_many
+from store.studies import progress, progress_many, shown_page, shown_study
 from store.tables import Run
 from store.tables import Study as StudyRow
 
@@ -36,11 +36,13 @@ BROKER_DOWN = (
 router = APIRouter(prefix="/studies", tags=["studies"], route_class=AuthFirstRoute)
 
 DocumentBody = Annotated[dict[str, Any], Body(description="the study document, as for the CLI")]
-def study_out(session: SessionDep, row: StudyRow) -> StudyOut:
+def study_out(session: Session | Connection, row: StudyRow | Row[*tuple[Any, ...]]) -> StudyOut:
     return StudyOut.of(row, progress(session, row).as_dict())
 
 
-def studies_out(session: Session, rows: Sequence[StudyRow]) -> list[StudyOut]:
+def studies_out(
+    session: Session | Connection, rows: Sequence[StudyRow | Row[*tuple[Any, ...]]]
+) -> list[StudyOut]:
     """A page of studies with their progress, from one query for all of them."""
     found = progress_many(session, rows)
     return [StudyOut.of(r, found[r.id].as_dict()) for r in rows]
@@ -66,7 +68,6 @@ def create_study(
     if (done := keyed.replay(session, response, _answer)) is not None:
         return done
     study = documents.parse(document, settings)
-    quotas.check_new_runs(session, settings, who.owner, build_design(study).n_runs, new_study=True)
     return _create(tasks, settings, who.owner, study, session, response, keyed)
 
 
@@ -97,26 +98,23 @@ async def list_studies(
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
     offset: Offset = 0,
 ) -> StudyPage:
-    def page(session: Session) -> StudyPage:
-        stmt = select(StudyRow)
-        if not who.is_admin:
-            stmt = stmt.where(StudyRow.owner == who.owner)
-        if state is not None:
-            stmt = stmt.where(StudyRow.state == state.value)
-        total = session.scalar(select(func.count()).select_from(stmt.subquery())) or 0
-        rows = session.scalars(
-            stmt.order_by(StudyRow.id.desc()).limit(limit).offset(offset)
-        ).all()
-        return StudyPage(
-            items=studies_out(session, rows), total=total, limit=limit, offset=offset
-        )
+    def page(conn: Connection) -> StudyPage:
+        rows, total = shown_page(conn, None if who.is_admin else who.owner,
+                                 None if state is None else state.value, limit, offset)
+        return StudyPage(items=studies_out(conn, rows), total=total, limit=limit, offset=offset)
 
     return await reads.read(settings, page)
 
 
 @router.get("/{study_id}", response_model=StudyOut, summary="A study, its state and progress")
 async def get_study(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> StudyOut:
-    return await reads.read(settings, lambda s: study_out(s, owned_study(s, who, study_id)))
+    def one(conn: Connection) -> StudyOut:
+        row = shown_study(conn, study_id, None if who.is_admin else who.owner)
+        if row is None:
+            raise not_found("study")
+        return study_out(conn, row)
+
+    return await reads.read(settings, one)
 
 
 @router.post("/{study_id}/cancel", response_model=StudyOut, summary="Cancel a running study")
@@ -188,7 +186,6 @@ def clone_study(
     if body.name:
         doc["name"] = body.name
     study = documents.parse(doc, settings)
-    quotas.check_new_runs(session, settings, who.owner, build_design(study).n_runs, new_study=True)
     return _create(tasks, settings, who.owner, study, session, response, keyed)
 
 
@@ -229,14 +226,20 @@ def _create(
     response: Response,
     keyed: Keyed,
 ) -> StudyOut:
-    """Store and send the study (with its key, in one transaction) and answer it; a
-    concurrent duplicate that committed first is replayed (``api/idempotent.py``)."""
+    """Check the owner's quotas, store and send the study (with its key, in one
+    transaction) and answer it; a concurrent duplicate that committed first is replayed
+    (``api/idempotent.py``)."""
 
     def create() -> StudyOut:
         sid = _submit(tasks, settings, owner, study, session, response, keyed)
-        row = session.get(StudyRow, sid)
-        assert row is not None
-        return study_out(session, row)
+        # Answered from a read-only connection after the commit: read in the request's
+        # session it was a second write transaction, which on SQLite queued again behind
+        # every writer (py-spy under load: half of a creation's wait for the lock).
+        with reads.reading(settings) as conn:
+            row = shown_study(conn, sid, None)
+            if row is None:  # deleted in the instant since its commit
+                raise not_found("study")
+            return study_out(conn, row)
 
     return keyed.once(session, response, create, _answer)
 
@@ -253,12 +256,15 @@ def _submit(
     """Store and send; when the broker is down the study is stored and answered 202: beat's
     sweeper sends its runs once the broker is back (docs/service.md, Recovery)."""
 
+    def within_quotas(s: Session, n_runs: int) -> None:
+        quotas.check_new_runs(s, settings, owner, n_runs, new_study=True)
+
     def remember(s: Session, study_id: int) -> None:
         keyed.remember(s, settings, study_id, status.HTTP_201_CREATED)
 
     try:
         return submit_study(tasks, settings, owner, study, session=session,
-                            before_commit=remember)
+                            before_write=within_quotas, before_commit=remember)
     except BrokerUnavailable as err:
         response.status_code = status.HTTP_202_ACCEPTED
         if keyed.claim is not None:  # a replay answers what the first request was answered
