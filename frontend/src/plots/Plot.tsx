@@ -10,6 +10,13 @@ export function loadPlotly(): Promise<PlotlyModule> {
   return loading;
 }
 
+/** A user's text (a unit, a label) for a Plotly string: Plotly reads tags (<b>, <a href>,
+ * <br>, ...) in titles, labels and hover text as markup, and entities in text as characters,
+ * so escaping shows exactly what was typed and nothing a user typed becomes markup. */
+export function plotText(s: string): string {
+  return s.replace(/&/g, "&amp;").replace(/</g, "&lt;").replace(/>/g, "&gt;");
+}
+
 export interface PlotProps {
   data: unknown[];
   layout?: Record<string, unknown>;

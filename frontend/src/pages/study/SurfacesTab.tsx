@@ -6,7 +6,7 @@ import { num } from "../../format";
 import type { AnalysisDoc, FactorDoc } from "../../model/analysis";
 import { intervalModel } from "../../model/intervals";
 import { grid, modelOf, toActual, toCoded } from "../../model/surface";
-import { Plot } from "../../plots/Plot";
+import { Plot, plotText } from "../../plots/Plot";
 import { AnalysisState, ResponsePicker } from "./AnalysisTab";
 import { useRuns } from "./RunsTab";
 import type { AnalysisQuery } from "./useAnalysis";
@@ -54,7 +54,7 @@ function Surfaces({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
     }
     const piText = pi ? "<br>95% PI %{customdata[0]:.4g} to %{customdata[1]:.4g}" : "";
     const hover = `${fx.name} %{x:.4g}<br>${fy.name} %{y:.4g}<br>${r.response} %{z:.4g}${piText}<extra>predicted</extra>`;
-    const unit = (f: FactorDoc) => `${f.name}${f.unit ? ` (${f.unit})` : ""}`;
+    const unit = (f: FactorDoc) => plotText(`${f.name}${f.unit ? ` (${f.unit})` : ""}`);
     return {
       surface: [
         { type: "surface", x: ax, y: ay, z, customdata: pi ?? undefined, colorscale: "Viridis", hovertemplate: hover, colorbar: { title: { text: r.response } } },
