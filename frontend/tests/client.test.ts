@@ -40,6 +40,29 @@ describe("the API client", () => {
     expect(preview.columns).toContain("x1");
   });
 
+  it("previews each design the form offers as the API builds it: CCD alpha and face-centred, factorials", async () => {
+    setKey(inject("apiKey"));
+    const cases: [Partial<FormState["design"]>, number, number][] = [
+      // [the form's design, runs, the largest |x1| (factors run -1..1: axial points beyond 1 unless face-centred)]
+      [{ type: "central_composite", placement: "face_centred" }, 16, 1],
+      [{ type: "central_composite", placement: "circumscribed", alpha: "rotatable" }, 16, 1.6818],
+      [{ type: "central_composite", placement: "circumscribed", alpha: "1.5" }, 16, 1.5],
+      [{ type: "full_factorial", levels: "2" }, 10, 1],
+      [{ type: "full_factorial", levels: "3" }, 28, 1],
+    ];
+    for (const [design, runs, reach] of cases) {
+      const f = surrogateForm();
+      Object.assign(f.design, design, { center_points: "2", seed: "1" });
+      const { doc, errors } = toDocument(f);
+      expect(errors).toEqual([]);
+      const preview = unwrap(await api.POST("/studies/preview", { body: doc as never }));
+      expect([design, preview.n_runs]).toEqual([design, runs]);
+      const rows = preview.rows as Record<string, number>[];
+      expect(Math.max(...rows.map((r) => Math.abs(r.x1)))).toBeCloseTo(reach, 3);
+      expect(rows.filter((r) => r.A_coded === 0 && r.B_coded === 0 && r.C_coded === 0).length).toBeGreaterThanOrEqual(2);
+    }
+  });
+
   it("gets the API's {field, message} for what only the API checks", async () => {
     setKey(inject("apiKey"));
     const f = surrogateForm();
