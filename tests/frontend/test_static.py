@@ -1,9 +1,11 @@
-"""The API serves the dashboard's bundle at / (one port for both), and only its files."""
+"""The API serves the dashboard's bundle at / (one port for both), and only its files; the
+build keeps Plotly off the first page."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
@@ -49,3 +51,21 @@ def test_the_app_serves_the_built_bundle_outside_its_schema() -> None:
     r = TestClient(app).get("/")
     assert r.status_code == 200, "the dashboard is not built: bash scripts/frontend.sh"
     assert '<div id="root">' in r.text
+
+
+def test_plotly_is_a_chunk_of_its_own_off_the_first_page() -> None:
+    """Plotly (most of the bundle) loads with the first plot, never with the first page."""
+    from bench.frontend import DIST, bundle_sizes
+
+    if not (DIST / "index.html").is_file():
+        pytest.fail("the dashboard is not built: bash scripts/frontend.sh")
+    sizes = bundle_sizes()
+    assert sizes["plot_chunk_gzip"] > 0, sorted(sizes["lazy_chunks_gzip"])
+    first = [DIST / f for f in sizes["first_page_files"]]
+    assert not any(f.name.startswith("plotly") for f in first), sizes["first_page_files"]
+    plotly = next(p for p in (DIST / "assets").glob("plotly*.js"))
+    # a string of Plotly's own code, not merely the chunk's name the entry imports it by
+    marker = "PLOTLYENV"
+    assert marker in plotly.read_text(errors="replace")
+    for f in first:
+        assert marker not in f.read_text(errors="replace"), f.name
