@@ -122,6 +122,30 @@ class RunOut(BaseModel):
         )
 
 
+class PredictionVarianceOut(BaseModel):
+    min: float | None
+    mean: float | None = Field(description="over a uniform sample of the region")
+    max: float | None
+    region: dict[str, Any] = Field(description="shape (cube or sphere) and radius, coded units")
+
+
+class DesignQualityOut(BaseModel):
+    """How well the design supports the model, before any run (solver/design/quality.py)."""
+
+    model: str = Field(description="the model order judged (quadratic for an auto order)")
+    n_runs: int
+    n_terms: int
+    terms: list[str]
+    vif: dict[str, float | None] = Field(description="variance inflation factor per term")
+    leverage: list[float | None] = Field(description="per run, in standard order")
+    d_efficiency: float | None = Field(description="percent")
+    condition_number: float | None = Field(description="of X'X in coded units")
+    scaled_prediction_variance: PredictionVarianceOut
+    g_efficiency: float | None = Field(description="percent (an upper bound)")
+    aliased: list[str]
+    warnings: list[str]
+
+
 class PreviewOut(BaseModel):
     n_runs: int
     columns: list[str]
@@ -135,6 +159,7 @@ class PreviewOut(BaseModel):
         "own MPI ranks)"
     )
     notes: list[str]
+    quality: DesignQualityOut
 
 
 class CloneIn(BaseModel):

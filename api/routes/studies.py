@@ -17,8 +17,8 @@ from api.estimates import study_cost
 from api.idempotent import IdempotencyHeader, Keyed
 from api.params import Offset, StudyId
 from api.routing import AuthFirstRoute
-from api.schemas import CloneIn, PreviewOut, StudyOut, StudyPage
-from solver.design import build_design, runsheet_columns, runsheet_rows
+from api.schemas import CloneIn, DesignQualityOut, PreviewOut, StudyOut, StudyPage
+from solver.design import build_design, runsheet_columns, runsheet_rows, study_design_quality
 from solver.study import Study
 from store import runs as run_store
 from store.dispatch import BrokerUnavailable, enqueue_analysis, revoke_runs, submit_study
@@ -79,6 +79,7 @@ def preview(document: DocumentBody, who: PrincipalDep, settings: SettingsDep) ->
     study = documents.parse(document, settings)
     design = build_design(study)
     cost = study_cost(study)
+    order, quality = study_design_quality(study, design.coded)
     return PreviewOut(
         n_runs=design.n_runs,
         columns=runsheet_columns(study),
@@ -86,6 +87,7 @@ def preview(document: DocumentBody, who: PrincipalDep, settings: SettingsDep) ->
         estimated_run_s=cost.run_s if cost else None,
         estimated_core_hours=cost.core_hours if cost else None,
         notes=list(design.notes),
+        quality=DesignQualityOut.model_validate({"model": order, **quality.to_dict()}),
     )
 
 

@@ -71,26 +71,13 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _design(args: argparse.Namespace) -> int:
-    from solver.design import (
-        build_design,
-        design_quality,
-        quality_region,
-        runsheet_rows,
-        write_runsheet,
-    )
-    from solver.rsm.terms import model_terms
+    from solver.design import build_design, runsheet_rows, study_design_quality, write_runsheet
     from solver.study import load_study
 
     study = load_study(args.study)
     design = build_design(study)
     if args.json:
-        order = "quadratic" if study.model.order.value == "auto" else study.model.order.value
-        quality = design_quality(
-            design.coded,
-            model_terms(len(study.factors), order),
-            symbols=study.symbols(),
-            region=quality_region(study),
-        )
+        order, quality = study_design_quality(study, design.coded)
         _print_json(
             {
                 "study": study.name,

@@ -15,6 +15,7 @@ from solver.design.quality import (
     design_quality,
     quality_region,
     scaled_prediction_variance,
+    study_design_quality,
 )
 from solver.design.runsheet import runsheet_columns, runsheet_rows, write_runsheet
 
@@ -31,6 +32,7 @@ __all__ = [
     "runsheet_columns",
     "runsheet_rows",
     "scaled_prediction_variance",
+    "study_design_quality",
     "to_actual",
     "to_coded",
     "write_runsheet",

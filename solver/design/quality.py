@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 
 from solver.design.build import base_points
 from solver.errors import ModelError
-from solver.rsm.terms import Term, model_matrix, term_label
+from solver.rsm.terms import Term, model_matrix, model_terms, term_label
 from solver.study.schema import DesignType, Study
 
 LEVERAGE_ONE = 1.0 - 1e-8
@@ -285,3 +285,22 @@ def design_quality(
         aliased=[],
         warnings=warnings,
     )
+
+
+def study_design_quality(study: Study, coded: NDArray[np.float64]) -> tuple[str, DesignQuality]:
+    """The quality of ``study``'s design (its ``coded`` runs) for the model it asks for, on
+    the study's own region (``quality_region``), and the model order judged.
+
+    An ``auto`` order is judged as quadratic: the largest model the analysis may pick for a
+    response-surface design, so a design that supports it supports the smaller ones too. The
+    one judgement ``demdoe design --json`` prints and the API's preview returns.
+    """
+    order = study.model.order.value
+    judged = "quadratic" if order == "auto" else order
+    quality = design_quality(
+        coded,
+        model_terms(len(study.factors), judged),
+        symbols=study.symbols(),
+        region=quality_region(study),
+    )
+    return judged, quality

@@ -825,6 +825,55 @@ export interface components {
             type: components["schemas"]["DesignType"];
         };
         /**
+         * DesignQualityOut
+         * @description How well the design supports the model, before any run (solver/design/quality.py).
+         */
+        DesignQualityOut: {
+            /** Aliased */
+            aliased: string[];
+            /**
+             * Condition Number
+             * @description of X'X in coded units
+             */
+            condition_number: number | null;
+            /**
+             * D Efficiency
+             * @description percent
+             */
+            d_efficiency: number | null;
+            /**
+             * G Efficiency
+             * @description percent (an upper bound)
+             */
+            g_efficiency: number | null;
+            /**
+             * Leverage
+             * @description per run, in standard order
+             */
+            leverage: (number | null)[];
+            /**
+             * Model
+             * @description the model order judged (quadratic for an auto order)
+             */
+            model: string;
+            /** N Runs */
+            n_runs: number;
+            /** N Terms */
+            n_terms: number;
+            scaled_prediction_variance: components["schemas"]["PredictionVarianceOut"];
+            /** Terms */
+            terms: string[];
+            /**
+             * Vif
+             * @description variance inflation factor per term
+             */
+            vif: {
+                [key: string]: number | null;
+            };
+            /** Warnings */
+            warnings: string[];
+        };
+        /**
          * DesignType
          * @enum {string}
          */
@@ -1416,6 +1465,25 @@ export interface components {
              */
             wet_adhesion: components["schemas"]["WetAdhesion"];
         };
+        /** PredictionVarianceOut */
+        PredictionVarianceOut: {
+            /** Max */
+            max: number | null;
+            /**
+             * Mean
+             * @description over a uniform sample of the region
+             */
+            mean: number | null;
+            /** Min */
+            min: number | null;
+            /**
+             * Region
+             * @description shape (cube or sphere) and radius, coded units
+             */
+            region: {
+                [key: string]: unknown;
+            };
+        };
         /** PreviewOut */
         PreviewOut: {
             /** Columns */
@@ -1434,6 +1502,7 @@ export interface components {
             n_runs: number;
             /** Notes */
             notes: string[];
+            quality: components["schemas"]["DesignQualityOut"];
             /** Rows */
             rows: {
                 [key: string]: unknown;
