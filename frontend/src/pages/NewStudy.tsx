@@ -8,6 +8,7 @@ import { createStudy, retryDelay, retryUnanswered, useSubmission } from "../api/
 import { Firings } from "../components/Firings";
 import { ScheduleEstimate } from "../components/ScheduleEstimate";
 import { type Column, DataTable } from "../components/DataTable";
+import { DesignQuality } from "../components/DesignQuality";
 import { ErrorText } from "../components/ErrorText";
 import { num } from "../format";
 import {
@@ -357,10 +358,11 @@ export function NewStudy({ from }: { from?: number }) {
               {preview.data.estimated_core_hours != null ? `, ${num(preview.data.estimated_core_hours, 3)} core-hours` : ""}
             </p>
             {preview.data.notes.length > 0 && (
-              <ul className="notes" aria-label="Design quality">
+              <ul className="notes" aria-label="Design notes">
                 {preview.data.notes.map((n, i) => <li key={i}>{n}</li>)}
               </ul>
             )}
+            <DesignQuality quality={preview.data.quality} />
             <DataTable caption="Run sheet preview" columns={previewColumns} rows={preview.data.rows as Doc[]} rowKey={(r) => String(r[preview.data!.columns[0]])} />
           </>
         )}
