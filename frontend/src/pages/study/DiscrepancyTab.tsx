@@ -5,7 +5,7 @@
 // and verdict and a link to its HTML report; the newest (or the one picked) is shown in full.
 // Everything shown is the API's; nothing is computed here beyond formatting.
 import { useMutation, useQuery, useQueryClient } from "@tanstack/react-query";
-import { useState } from "react";
+import { useEffect, useState } from "react";
 import { ApiError, type DiscrepancyOut, type Schemas, type StudyOut, api, download, unwrap } from "../../api/client";
 import { type Column, DataTable } from "../../components/DataTable";
 import { ErrorText } from "../../components/ErrorText";
@@ -56,6 +56,13 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
     // followed while it goes on (the list polls itself while any is)
     refetchInterval: (q) => (q.state.data && ACTIVE.includes(q.state.data.state) ? 1000 : false),
   });
+  // the one followed ended (or moved on) before the list's next poll: the list catches up at
+  // once, so the list and the investigation shown never disagree for long
+  const shownState = latest.data?.state;
+  const listedState = items?.find((i) => i.id === shownId)?.state;
+  useEffect(() => {
+    if (shownState && listedState && shownState !== listedState) void qc.invalidateQueries({ queryKey: ["discrepancies", study.id] });
+  }, [shownState, listedState, qc, study.id]);
   const sets = useQuery({
     queryKey: ["measurements", study.id],
     queryFn: async () => unwrap(await api.GET("/studies/{study_id}/measurements", { params: { path: { study_id: study.id } } })),
