@@ -1,103 +1,17 @@
 // End-to-end run of the dashboard in Debian's chromium (playwright-core), against a real
-// `demdoe up` (tests/frontend/test_dashboard_e2e.py starts it and passes E2E_URL/E2E_KEY).
-// Every page is screenshotted to E2E_SHOTS, checked with axe-core (no serious or critical
-// violation) and walked with the Tab key (every control reachable).
+// `demdoe up` (tests/frontend/test_dashboard_e2e.py starts it and passes E2E_URL/E2E_KEY):
+// a surrogate study from the form to its optimum, a discrepancy, schedules, keys. Every page
+// is screenshotted to E2E_SHOTS, checked with axe-core (no serious or critical violation)
+// and walked with the Tab key (every control reachable): browser.mjs.
 import { mkdtempSync, readFileSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { dirname, join, resolve } from "node:path";
 import { fileURLToPath } from "node:url";
-import { chromium } from "playwright-core";
+import { KEY, URL_, check, log, withPage } from "./browser.mjs";
 
 const here = dirname(fileURLToPath(import.meta.url));
-const URL_ = process.env.E2E_URL;
-const KEY = process.env.E2E_KEY;
-const SHOTS = process.env.E2E_SHOTS ?? resolve(here, "../../out/dashboard-e2e");
-const AXE = resolve(here, "../node_modules/axe-core/axe.min.js");
-if (!URL_ || !KEY) throw new Error("E2E_URL and E2E_KEY are needed");
 
-const t0 = Date.now();
-const log = (m) => console.log(`[${((Date.now() - t0) / 1000).toFixed(1)} s] ${m}`);
-function check(cond, message) {
-  if (!cond) throw new Error(message);
-}
-
-// a fresh profile every run (playwright passes it as --user-data-dir)
-const context = await chromium.launchPersistentContext(mkdtempSync(join(tmpdir(), "demdoe-chromium-")), {
-  executablePath: process.env.E2E_CHROMIUM ?? "/usr/bin/chromium",
-  headless: true,
-  viewport: { width: 1400, height: 1000 },
-  args: ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
-    "--disable-component-update", "--disable-sync", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"],
-});
-const browser = context;
-await context.grantPermissions(["clipboard-read", "clipboard-write"], { origin: URL_ });
-const page = context.pages()[0] ?? (await context.newPage());
-const consoleErrors = [];
-page.on("pageerror", (e) => consoleErrors.push(String(e)));
-// an HTTP error the page handles (the wrong key's 401, a 422 shown beside its field, "no
-// analysis yet" 404) is logged by the browser as a failed resource; anything else is a bug
-page.on("console", (m) => m.type() === "error" && !m.text().startsWith("Failed to load resource") && consoleErrors.push(m.text()));
-
-async function axe(name) {
-  await page.addScriptTag({ path: AXE });
-  const result = await page.evaluate(async () => {
-    const r = await window.axe.run(document, { resultTypes: ["violations"] });
-    return r.violations.map((v) => ({ id: v.id, impact: v.impact, help: v.help, nodes: v.nodes.slice(0, 3).map((n) => n.target.join(" ")) }));
-  });
-  const bad = result.filter((v) => v.impact === "serious" || v.impact === "critical");
-  check(bad.length === 0, `axe on ${name}: ${JSON.stringify(bad, null, 1)}`);
-  log(`axe ${name}: no serious or critical violations (${result.length} minor)`);
-}
-
-/** Tab through the page; every visible, enabled control must take the focus once. */
-async function keyboard(name, limit = 800) {
-  await page.evaluate(() => {
-    document.querySelectorAll("[data-kbd]").forEach((e) => e.removeAttribute("data-kbd"));
-    const sel = "a[href], button, input, select, textarea, [tabindex]:not([tabindex='-1'])";
-    let i = 0;
-    for (const e of document.querySelectorAll(sel)) {
-      const r = e.getBoundingClientRect();
-      const style = getComputedStyle(e);
-      if (e.disabled || r.width === 0 || r.height === 0 || style.visibility === "hidden") continue;
-      if (e.closest(".js-plotly-plot") || e.closest("[aria-hidden='true']")) continue; // Plotly's own toolbar
-      if (e.matches("input[type='radio']")) continue;
-      e.setAttribute("data-kbd", String(i++));
-    }
-    document.body.focus();
-  });
-  const total = await page.evaluate(() => document.querySelectorAll("[data-kbd]").length);
-  const seen = new Set();
-  for (let i = 0; i < limit && seen.size < total; i++) {
-    await page.keyboard.press("Tab");
-    const k = await page.evaluate(() => document.activeElement?.getAttribute("data-kbd") ?? null);
-    if (k !== null) seen.add(k);
-  }
-  const missed = await page.evaluate((s) => [...document.querySelectorAll("[data-kbd]")].filter((e) => !s.includes(e.getAttribute("data-kbd"))).map((e) => e.outerHTML.slice(0, 120)), [...seen]);
-  check(missed.length === 0, `keyboard on ${name}: not reachable by Tab: ${missed.join(" | ")}`);
-  log(`keyboard ${name}: all ${total} controls reachable by Tab`);
-}
-
-async function shot(name) {
-  await page.screenshot({ path: join(SHOTS, `${name}.png`), fullPage: true });
-}
-
-async function visit(name, { keys = true } = {}) {
-  await shot(name);
-  await axe(name);
-  if (keys) await keyboard(name);
-}
-
-async function api(method, path, body) {
-  return page.evaluate(
-    async ([m, p, b, key]) => {
-      const res = await fetch(p, { method: m, headers: { "X-API-Key": key, "Content-Type": "application/json" }, body: b ? JSON.stringify(b) : undefined });
-      return { status: res.status, body: res.status === 204 ? null : await res.json() };
-    },
-    [method, path, body, KEY],
-  );
-}
-
-async function optimumFactors() {
+async function optimumFactors(page) {
   const table = page.getByTestId("optimum");
   await table.waitFor({ timeout: 60_000 });
   const rows = await table.locator("tbody tr").allTextContents();
@@ -114,7 +28,7 @@ const SURROGATE = {
   cost_s: 0.05,
 };
 
-try {
+await withPage(async (page, { shot, visit, api }) => {
   // --- sign in ----------------------------------------------------------------------------
   await page.goto(URL_);
   await page.getByLabel("API key").waitFor();
@@ -132,7 +46,8 @@ try {
   // --- new study -----------------------------------------------------------------------------
   await page.getByRole("link", { name: "New study" }).click();
   await page.getByLabel("Name", { exact: true }).fill("e2e surrogate chopper");
-  const factors = [["rotor_speed", "rpm", "1800", "2200"], ["forward_speed", "m/s", "0.8", "1.2"], ["clearance", "cm", "8", "12"]];
+  const factors = [["rotor_speed", "rpm", "1800", "2200"], ["forward_speed", "m/s", "0.8", "1.2"], ["clearance", "<i>cm</i>", "8", "12"]];
+  // a unit in markup: shown as typed everywhere, Plotly's axis titles too (never as italics)
   for (const [i, [n, u, lo, hi]] of factors.entries()) {
     await page.locator(`#f-factors-${i}-name`).fill(n);
     await page.locator(`#f-factors-${i}-unit`).fill(u);
@@ -161,8 +76,11 @@ try {
   const apiMessage = await page.locator("#f-simulation-error").textContent();
   log(`the API's 422 beside the surrogate field: ${apiMessage}`);
   await page.locator("#f-simulation").fill(JSON.stringify(SURROGATE, null, 1));
-  await page.getByText("17 runs").waitFor({ timeout: 15_000 });
-  log("run sheet previewed by the API: 17 runs");
+  await page.getByText("17 runs", { exact: true }).waitFor({ timeout: 15_000 });
+  const quality = page.getByRole("table", { name: "Design quality" });
+  const dEff = (await quality.getByRole("row", { name: /^D-efficiency/ }).textContent()) ?? "";
+  check(/^D-efficiency\d+(\.\d+)? %$/.test(dEff), `design quality: ${dEff}`);
+  log(`run sheet previewed by the API: 17 runs; its ${dEff}`);
   await visit("new-study");
   await page.getByRole("button", { name: "Start study" }).click();
 
@@ -186,7 +104,15 @@ try {
   const significant = await page.getByRole("table", { name: "ANOVA for chopping_rate" }).getByText("✱ significant").count();
   check(significant >= 3, `expected the surrogate's strong terms marked significant, got ${significant}`);
   log(`ANOVA read: ${significant} terms marked significant`);
-  await page.locator(".plot .main-svg").first().waitFor({ timeout: 30_000 });
+  for (const h of ["Fit summary", "Fit statistics", "Coefficients", "Equations", "Diagnostics"]) {
+    await page.getByRole("heading", { name: h, exact: true }).waitFor();
+  }
+  const diagnostics = ["Normal plot of residuals", "Residuals vs predicted", "Residuals vs run order", "Predicted vs actual", "Cook's distance"];
+  const figures = await page.locator("figure.plot figcaption").allTextContents();
+  check(diagnostics.every((d) => figures.includes(d)), `diagnostics plots: ${figures.join(" | ")}`);
+  // every figure drawn by Plotly, not only laid out
+  await page.waitForFunction((n) => document.querySelectorAll("figure.plot .main-svg").length >= n, figures.length, { timeout: 60_000 });
+  log(`fit summary, fit statistics, coefficients, equations; ${figures.length} plots drawn: ${figures.join(", ")}`);
   await page.waitForTimeout(500);
   await visit("analysis", { keys: false });
 
@@ -196,6 +122,11 @@ try {
   await page.locator("#surface-y").selectOption("clearance");
   await page.locator("#slider-forward_speed").fill("0.5");
   await page.getByText("forward_speed = 1.1").waitFor();
+  const yTitle = page.locator(".plot").nth(1).locator(".g-ytitle");
+  await yTitle.waitFor({ timeout: 30_000 });
+  const yText = await yTitle.textContent();
+  check(yText === "clearance (<i>cm</i>)" && (await yTitle.locator("tspan[style*='italic']").count()) === 0, `the contour's y title: ${yText}`);
+  log(`a unit typed as markup is shown as text: ${yText}`);
   const gl = page.locator(".plot .gl-container canvas, .plot canvas").first();
   await gl.waitFor({ timeout: 30_000 });
   const box = await page.locator(".plot").first().boundingBox();
@@ -218,7 +149,7 @@ try {
 
   // --- optimum: change a goal, see it move -------------------------------------------------
   await page.getByRole("link", { name: "Optimum" }).click();
-  const before = await optimumFactors();
+  const before = await optimumFactors(page);
   await page.getByRole("heading", { name: "Desirability contour" }).waitFor();
   await page.locator(".plot .main-svg").first().waitFor({ timeout: 30_000 });
   await visit("optimum");
@@ -228,7 +159,7 @@ try {
   let after = before;
   for (const end = Date.now() + 90_000; after === before && Date.now() < end; ) {
     await page.waitForTimeout(500);
-    after = await optimumFactors();
+    after = await optimumFactors(page);
   }
   await page.getByTestId("study-state").getByText("done").waitFor({ timeout: 90_000 });
   check(before !== after, `the optimum did not move: ${before}`);
@@ -286,6 +217,8 @@ try {
   log(`discrepancy investigated: ${verdict.trim()}`);
   // listed among the study's investigations, with its report page
   const investigations = page.getByRole("table", { name: /Every investigation/ });
+  // the list catches up with the investigation shown (its next poll, or at once when they differ)
+  await investigations.locator("tbody tr").filter({ hasText: "named: straw_ground" }).waitFor({ timeout: 15_000 });
   const listed = await investigations.locator("tbody tr").allTextContents();
   check(listed.length === 1 && listed[0].includes("named: straw_ground"), `investigations: ${listed.join(" | ")}`);
   const [report] = await Promise.all([page.waitForEvent("download"), investigations.getByRole("button", { name: /^Report #\d+ \(HTML\)$/ }).click()]);
@@ -304,6 +237,20 @@ try {
   await row.getByText("cancelled").waitFor({ timeout: 15_000 });
   log("a running study cancelled from the list");
   await visit("studies");
+  // filtered by name; the cancelled study deleted from the list (asked twice); one cloned
+  await page.getByLabel("Filter by name").fill("slow");
+  await page.getByText(/^1 of \d+ studies$/).waitFor();
+  check((await page.getByRole("row").filter({ hasText: "e2e surrogate chopper" }).count()) === 0, "the filter left another study listed");
+  await row.getByRole("button", { name: "Delete" }).click();
+  await row.getByRole("button", { name: "Yes, delete" }).click();
+  await page.getByText(/^0 of \d+ studies$/).waitFor({ timeout: 15_000 });
+  const gone = await api("GET", `/studies/${slow.body.id}`);
+  check(gone.status === 404, `the deleted study: ${JSON.stringify(gone)}`);
+  await page.getByLabel("Filter by name").fill("");
+  await page.getByRole("row").filter({ hasText: "e2e surrogate chopper" }).getByRole("button", { name: "Clone" }).click();
+  await page.waitForURL((u) => /#\/studies\/\d+\/runs$/.test(u.hash) && !u.hash.startsWith(`#/studies/${studyId}/`));
+  await page.getByRole("heading", { name: /e2e surrogate chopper/ }).waitFor();
+  log(`filtered the list, deleted the cancelled study (404 since), cloned a study: ${page.url()}`);
 
   // --- schedules: made from the form, the cron previewed as typed ------------------------------
   await page.goto(`${URL_}/#/new?from=${studyId}`);
@@ -364,12 +311,5 @@ try {
 
   await page.getByRole("button", { name: "Sign out" }).click();
   await page.getByLabel("API key").waitFor();
-  check(consoleErrors.length === 0, `errors in the page's console: ${consoleErrors.join(" | ")}`);
-  log("signed out; no errors in the console");
-} catch (err) {
-  await shot("failure").catch(() => {});
-  console.error(err);
-  process.exitCode = 1;
-} finally {
-  await browser.close();
-}
+  log("signed out");
+});

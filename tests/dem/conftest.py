@@ -1,4 +1,5 @@
-"""Fixtures of the tests that run our LIGGGHTS build."""
+"""Fixtures of the tests that run our LIGGGHTS build (``binary``, the serial one, is in
+tests/conftest.py: the dashboard's LIGGGHTS test needs it too)."""
 
 from __future__ import annotations
 
@@ -9,15 +10,6 @@ import pytest
 
 from solver.dem.binary import liggghts_binary
 from solver.errors import SimulationError
-
-
-@pytest.fixture(scope="session")
-def binary() -> Path:
-    """Our LIGGGHTS binary; a missing build fails the test with setup's hint."""
-    try:
-        return liggghts_binary()
-    except SimulationError as err:
-        pytest.fail(err.one_line())
 
 
 @pytest.fixture(scope="session")
