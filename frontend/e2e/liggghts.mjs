@@ -67,6 +67,15 @@ await withPage(async (page, { visit, api, signIn }) => {
   // the analysis of the DEM's responses, as the API gives it
   await page.getByRole("link", { name: "Analysis" }).click();
   await page.getByRole("heading", { name: "ANOVA" }).first().waitFor({ timeout: 60_000 });
-  log("its analysis is shown");
+  // two runs for two coefficients: the API warns that the fit is exact, and the tab says so
+  const analysis = await api("GET", `/studies/${id}/analysis`);
+  check(analysis.status === 200, `analysis: ${JSON.stringify(analysis).slice(0, 300)}`);
+  const warned = analysis.body.result.responses.chopping_rate.warnings.map((w) => w.message);
+  check(warned.some((w) => w.includes("no residual degrees of freedom")), `the API's warnings: ${warned.join(" | ")}`);
+  const shown = await page.getByRole("list", { name: "Warnings" }).first().locator("li").allTextContents();
+  check(warned.every((w) => shown.includes(w)), `warnings shown: ${shown.join(" | ")}`);
+  // every diagnostics plot drawn by Plotly before the screenshot
+  await page.waitForFunction(() => document.querySelectorAll("figure.plot .main-svg").length >= document.querySelectorAll("figure.plot").length, null, { timeout: 60_000 });
+  log(`its analysis is shown, with the API's ${warned.length} warnings on chopping_rate`);
   await visit("analysis-liggghts"); // the Tab walk too: the surrogate run skips it there
 });

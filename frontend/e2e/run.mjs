@@ -80,7 +80,7 @@ await withPage(async (page, { shot, visit, api }) => {
   const quality = page.getByRole("table", { name: "Design quality" });
   const dEff = (await quality.getByRole("row", { name: /^D-efficiency/ }).textContent()) ?? "";
   check(/^D-efficiency\d+(\.\d+)? %$/.test(dEff), `design quality: ${dEff}`);
-  log(`run sheet previewed by the API: 17 runs; its ${dEff}`);
+  log(`run sheet previewed by the API: 17 runs, D-efficiency ${dEff.slice("D-efficiency".length)}`);
   await visit("new-study");
   await page.getByRole("button", { name: "Start study" }).click();
 
@@ -226,6 +226,35 @@ await withPage(async (page, { shot, visit, api }) => {
   check(reportHtml.includes('<section id="discrepancy">') && reportHtml.includes("straw_ground") && reportHtml.includes("<svg"), "the investigation's HTML report");
   log(`its report downloaded: ${report.suggestedFilename()}, ${reportHtml.length} characters`);
   await visit("discrepancy");
+
+  // --- a failed run: its reason and log tail in the runs table, retried from there ----------
+  // failures are drawn per run and attempt from the surrogate's seed (7): at 0.12 runs 9 and 13
+  // fail their first attempt (two: the failure-rate limit stops a study at three) and pass
+  // their second
+  const flaky = await api("POST", `/studies/${studyId}/clone`, { changes: { simulation: { fail_probability: 0.12 } }, name: "e2e flaky study" });
+  check(flaky.status === 201, `flaky clone: ${JSON.stringify(flaky)}`);
+  await page.goto(`${URL_}/#/studies/${flaky.body.id}/runs`);
+  const flakyRuns = page.getByRole("table", { name: "Runs" });
+  const retryButton = flakyRuns.getByRole("button", { name: /^Retry run \d+$/ }).first();
+  await retryButton.waitFor({ timeout: 90_000 });
+  const failedNo = Number(/(\d+)$/.exec(await retryButton.textContent())[1]);
+  const runHeaders = await flakyRuns.locator("thead th").allTextContents();
+  const [iAttempts, iRunState, iLog] = ["Attempts", "State", "Log tail"].map((h) => runHeaders.findIndex((t) => t.startsWith(h)));
+  const cellsOf = async (n) => (await flakyRuns.locator("tbody tr").evaluateAll((trs) => trs.map((tr) => [...tr.querySelectorAll("td")].map((td) => td.textContent.trim())))).find((c) => c[0] === String(n));
+  const failed = await cellsOf(failedNo);
+  // a failure the solver calls permanent leaves the run abandoned, a transient one failed
+  const ended = ["completed", "failed", "abandoned"];
+  check(["failed", "abandoned"].includes(failed[iRunState]) && failed[iAttempts] === "1" && failed[iLog].includes("simulated solver failure"), `failed run ${failedNo}: ${failed.join(" | ")}`);
+  await flakyRuns.getByRole("button", { name: `Retry run ${failedNo}`, exact: true }).click();
+  // queued again (the API resets its attempts), then run: its second attempt's own log, or done
+  const retried = (c) => ended.includes(c[iRunState]) && (c[iRunState] === "completed" || c[iLog].includes("attempt 2"));
+  let again = failed;
+  for (const end = Date.now() + 90_000; !retried(again) && Date.now() < end; ) {
+    await page.waitForTimeout(500);
+    again = await cellsOf(failedNo);
+  }
+  check(retried(again), `run ${failedNo} after its retry: ${again.join(" | ")}`);
+  log(`run ${failedNo} ${failed[iRunState]} (its log tail shown), retried from the table: ${again[iRunState]} on its second attempt`);
 
   // --- cancel a study (a slow one, started through the API) --------------------------------
   const slow = await api("POST", `/studies/${studyId}/clone`, { changes: { simulation: { cost_s: 20 } }, name: "e2e slow study" });
