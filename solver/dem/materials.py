@@ -28,7 +28,8 @@ from solver.textfiles import csv_table, read_text
 
 MM = 1e-3
 """Metres per millimetre."""
-MODEL_FIELDS = ("straw_kink_factor", "straw_kink_residual", "straw_kink_tear_rotation")
+MODEL_FIELDS = ("straw_kink_factor", "straw_kink_residual", "straw_kink_tear_rotation",
+                "bond_contact_range_factor")
 """Fields of ours that the study's table does not have (each with a default that is our model's
 reading of the study, documented where it is used); every other field is a row of the table."""
 
@@ -106,6 +107,12 @@ class DemParameters(BaseModel):
         5.3e7, "N/m3", "half-width of the uniform random spread of kn between bonds")
     bond_shear_range: float = _non_negative(
         4.7e7, "N/m3", "half-width of the uniform random spread of kt between bonds")
+    bond_contact_range_factor: float = _positive(
+        1.0, "-", "stretch and slip at which a bond is lost / those at which its pair's "
+        "contact spheres stop overlapping (1, the default: EDEM's loss of contact, our "
+        "reading of the study; solver/dem/straw.py ContactRange): where that loss governs, "
+        "as it does for the study's table, the bonds' break strength is proportional to "
+        "it; ours, not the study's")
     straw_kink_factor: float = _non_negative(
         0.0, "-", "kink moment of the straw / Brazier's moment of its tube (0, the default: "
         "the study's straw, which never kinks; 1: Brazier's); ours, not the study's")

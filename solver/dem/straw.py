@@ -530,6 +530,13 @@ class ContactRange:
                 field="sphere_contact_radius")
         return cls(normal=reach - spacing, shear=math.sqrt(reach**2 - spacing**2))
 
+    def scaled(self, factor: float) -> ContactRange:
+        """The bond lost after ``factor`` x this stretch and slip
+        (``bond_contact_range_factor``): the one knob of the break strength where the
+        contact range, not the critical stress, breaks the straw (the study's table)."""
+        _require_positive(factor, "bond_contact_range_factor", "contact range factor")
+        return ContactRange(normal=self.normal * factor, shear=self.shear * factor)
+
 
 def ring_tube_contact_limited(ring: RingTube, contact: ContactRange) -> StrawProperties:
     """The ring tube's failure loads when a bond is also lost at the end of its contact.
@@ -587,8 +594,8 @@ def study_target(params: DemParameters, contact_range: bool = True) -> StrawProp
     impacts cannot break (docs/straw-model.md section 3). Kept for comparison, not a model.
     """
     tube = study_ring_tube(params)
-    ring = (ring_tube_contact_limited(tube, ContactRange.of(tube.spacing,
-                                                            params.contact_radius_m))
+    ring = (ring_tube_contact_limited(tube, ContactRange.of(
+        tube.spacing, params.contact_radius_m).scaled(params.bond_contact_range_factor))
             if contact_range else tube.properties())
     tube_mass = params.straw_density * study_section(params).area * params.length_m
     return StrawProperties(

@@ -60,9 +60,11 @@ CANDIDATES: dict[str, tuple[Candidate, Override]] = {
         (Candidate("wet_adhesion", "existing", "jkr_surface_energy_straw_straw (relative)",
                    -0.9, 1.0, (-0.5, 0.5), "the wet straws' surface energy mis-set"),
          _relative("jkr_surface_energy_straw_straw")),
-        (Candidate("bond_strength", "existing", "bond_normal_strength (relative)", -0.5, 0.5,
-                   (-0.25, 0.25), "the bonds' tensile strength mis-set"),
-         _relative("bond_normal_strength")),
+        # the bonds' break strength is their contact range's, not bond_normal_strength's
+        # (solver/dem/straw.py study_target; docs/straw-model.md section 3)
+        (Candidate("bond_strength", "existing", "bond_contact_range_factor (relative)", -0.5,
+                   0.5, (-0.25, 0.25), "the bonds' break strength mis-set"),
+         _relative("bond_contact_range_factor")),
     )}
 
 

@@ -225,6 +225,23 @@ def test_study_target_breaks_where_edem_loses_the_contact() -> None:
     assert force * 0.06**3 / (48 * edem.bending_stiffness) < 0.03  # vs 0.8 m stress-only
 
 
+def test_the_contact_range_factor_is_the_break_strength_and_nothing_else() -> None:
+    """bond_contact_range_factor scales the straw's three failure loads (the contact range
+    governs them) and leaves its stiffness and mass; bond_normal_strength does not reach
+    them (the stress criterion is ~40x higher)."""
+    base = study_target(PARAMS)
+    weak = study_target(PARAMS.model_copy(update={"bond_contact_range_factor": 0.75}))
+    for name in ("failure_moment", "shear_failure_force", "tensile_failure_force"):
+        assert getattr(weak, name) == pytest.approx(0.75 * getattr(base, name)), name
+    for name in ("mass", "axial_stiffness", "bending_stiffness", "torsional_stiffness"):
+        assert getattr(weak, name) == getattr(base, name), name
+    assert study_target(PARAMS.model_copy(update={"bond_normal_strength": 0.5 * 7.7e6})) \
+        == base
+    with pytest.raises(InputError) as err:
+        ContactRange.of(1.1e-3, 0.65e-3).scaled(0.0)
+    assert err.value.field == "bond_contact_range_factor"
+
+
 def test_coarse_graining_keeps_the_strain_at_break() -> None:
     """Stretch at tensile break per bond length, sigma / (kn L), is a property of the straw:
     the 3.3 mm smoke chain breaks at the same strain as the study-size chain."""
@@ -275,7 +292,8 @@ def test_kinking_straw_kinks_below_its_failure_moment_and_tears_where_the_ring_t
         pytest.approx(pitch_rotation)
     # twice the factor, twice the moment; factor 0: no kink
     double = DemParameters(straw_kink_factor=2.0)
-    assert study_kink(double, target, ring.spacing).moment == pytest.approx(2 * kink.moment)
+    doubled = study_kink(double, target, ring.spacing)
+    assert doubled is not None and doubled.moment == pytest.approx(2 * kink.moment)
     assert study_target(DemParameters(straw_kink_factor=0.0)).kink is None
     # a kink at or above the failure moment is no kink
     assert study_kink(DemParameters(straw_kink_factor=5.0), target, ring.spacing) is None
