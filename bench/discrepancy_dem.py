@@ -16,7 +16,8 @@ Two modes, one code path (:func:`trial`):
   study's model; a switch is *measurable* when its paired change in some response differs
   from 0 at p < 0.05 (t test, 2 settings x 2 seeds). These are the very runs the workflow's
   signatures are, so the screen costs nothing extra. Then one trial per measurable switch
-  hidden at a strength the candidates were not simulated at, plus the null case, each
+  (and the mis-set existing parameter, if the screen sees it) hidden at a strength the
+  candidates were not simulated at, plus the null case, each
   investigated with ALL measurable switches and the mis-set existing parameter
   (``bond_strength``) as candidates, at three settings of which one is held out.
 
@@ -102,8 +103,9 @@ KNOWN_UNMEASURABLE = {
 }
 EXISTING = ("bond_strength",)
 """The mis-set existing parameter among the candidates whatever the screen says."""
-TRUTH_STRENGTH = {"blade_wear": 20.0, "air_drag": 0.1, "non_steady_feed": 0.8}
-"""Each hidden switch's strength: not one its signature was simulated at."""
+TRUTH_STRENGTH = {"blade_wear": 20.0, "air_drag": 0.1, "non_steady_feed": 0.8,
+                  "bond_strength": -0.15}
+"""Each hidden effect's strength: not one its signature was simulated at."""
 SCREEN_ALPHA = 0.05
 
 
@@ -236,7 +238,10 @@ def run_matrix(study: Study, work: Path, jobs: int, calibration_runs: int,
     candidates = {n: (SCREEN[n],) for n in [*switches, *EXISTING]}
     sim = Bounded(study, work, candidates, jobs)
     setup = Setup(MATRIX_SETTINGS, HOLDOUT, candidates, calibration_runs)
-    truths: list[dict[str, float]] = [{}, *({n: TRUTH_STRENGTH[n]} for n in switches)]
+    # the existing parameter is hidden too when the screen sees it: the workflow must then
+    # name it (or call it absorbed), not blame a switch
+    hidden = [*switches, *(n for n in EXISTING if found[n]["measurable"])]
+    truths: list[dict[str, float]] = [{}, *({n: TRUTH_STRENGTH[n]} for n in hidden)]
     rows: list[dict[str, Any]] = []
 
     def write() -> dict[str, Any]:
