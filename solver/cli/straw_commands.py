@@ -108,6 +108,7 @@ def _calibrate(args: argparse.Namespace) -> int:
         _print_json(doc)
     else:
         for name, ok in result.converged.items():
-            print(f"{name:24s} {'converged' if ok else 'NOT converged'}")
+            how = ("not fitted, " if result.fitted.get(name, name) is None else "")
+            print(f"{name:24s} {how}{'converged' if ok else 'NOT converged'}")
         print(f"wrote {args.out} ({doc['runs']} runs)")
     return 0 if all(result.converged.values()) else 1

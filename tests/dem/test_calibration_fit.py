@@ -12,8 +12,11 @@ import pytest
 from solver.cli import straw_commands
 from solver.dem.calibration import calibrate, fidelity_preset, load_targets, write_parameters
 from solver.dem.calibration.bending import plan_bending
+from solver.dem.calibration.shear import run_shear
+from solver.dem.calibration.strength import strength_plan
 from solver.dem.calibration.targets import Targets
 from solver.dem.materials import DemParameters, load_parameters, parameters_from_mapping
+from solver.dem.straw import study_target
 from solver.errors import DemdoeError, InputError
 
 SMOKE = fidelity_preset("smoke")
@@ -75,6 +78,58 @@ def test_calibration_hits_target_shear_and_bending_peaks(tmp_path: Path, kink: f
     other = ({"bond_normal_strength", "straw_kink_factor"} - {fitted}).pop()
     assert getattr(result.params, other) == getattr(base, other)
     assert len(result.iterations) <= 8
+
+
+def _limits(params: DemParameters, **change: float) -> tuple[float, float]:
+    target = study_target(parameters_from_mapping({**params.model_dump(), **change}))
+    return target.failure_moment, target.shear_failure_force
+
+
+@pytest.mark.parametrize(("values", "bending", "shear"), [
+    ({}, "bond_contact_range_factor", None),  # default straw: one knob for both
+    (STIFF, "bond_normal_strength", "bond_tangential_strength"),  # the stresses govern
+])
+def test_strength_plan_fits_the_parameter_that_moves_the_break_load(
+        values: dict[str, float], bending: str, shear: str | None) -> None:
+    params = parameters_from_mapping(values)
+    plan = strength_plan(params, bending=True, shear=True)
+    assert (plan.bending, plan.shear) == (bending, shear)
+    moment, force = _limits(params)
+    # the knob fitted to the bending peak moves the failure moment proportionally ...
+    assert _limits(params, **{bending: getattr(params, bending) * 0.8})[0] == pytest.approx(
+        0.8 * moment)
+    for inert in {"bond_normal_strength", "bond_contact_range_factor"} - {bending}:
+        # ... and the one not fitted does not move it (not by -20 %, at least)
+        assert _limits(params, **{inert: getattr(params, inert) * 0.8})[0] > 0.85 * moment
+    if shear is None:
+        # the one factor moves the shear limit too: say it, do not pretend to fit it
+        assert _limits(params, **{bending: getattr(params, bending) * 0.8})[1] == (
+            pytest.approx(0.8 * force))
+        assert any("shear_peak_load_n" in n and "not fitted" in n for n in plan.notes)
+    else:
+        assert _limits(params, **{shear: getattr(params, shear) * 0.8})[1] == pytest.approx(
+            0.8 * force)
+        assert plan.notes == ()
+    alone = strength_plan(params, bending=False, shear=True)
+    assert alone.shear == (shear or "bond_contact_range_factor") and alone.bending is None
+
+
+@pytest.mark.liggghts
+def test_calibration_fits_the_default_straws_shear_by_its_contact_range(
+        tmp_path: Path) -> None:
+    # the default straw's bonds are lost at the end of their contact, far below tau_max:
+    # fitting tau_max would move nothing; the contact range factor moves the peak
+    base = DemParameters()
+    before = float(run_shear(base, SMOKE, tmp_path / "before").figures["peak_load_n"])
+    goal = 0.7 * before
+    result = calibrate(base, Targets(shear_peak_load_n=goal), SMOKE, tmp_path / "runs")
+    assert result.converged == {"shear_peak_load_n": True}
+    assert result.fitted == {"shear_peak_load_n": "bond_contact_range_factor"}
+    assert result.iterations[-1].measured == pytest.approx(goal, rel=0.03)
+    assert result.params.bond_contact_range_factor < 1.0
+    assert result.params.bond_tangential_strength == base.bond_tangential_strength
+    assert any("bond_tangential_strength is inert" in n for n in result.notes)
+    assert len(result.iterations) <= 3
 
 
 @pytest.mark.liggghts

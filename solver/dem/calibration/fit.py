@@ -9,9 +9,13 @@ proportional update and refined by the secant in log-log space, not a blind sear
   A small-deflection bending run (span / 100) measures it; one or two runs.
 * bending peak: a straw that kinks peaks at its kink, 4 M_k / l with M_k proportional to
   ``straw_kink_factor`` (docs/straw-model.md section 7): that factor. An unkinked straw
-  (``straw_kink_factor: 0``) peaks at fracture, 4 M_f / l with M_f = sigma_max I_b / R_B:
-  sigma_max. Large deflection bends either a little: hence the secant.
-* shear peak: 2 tau_max A_b in the double-shear test: tau_max.
+  (``straw_kink_factor: 0``) peaks at fracture, 4 M_f / l with M_f = sigma_max I_b / R_B
+  where the stress governs (sigma_max), M_f proportional to ``bond_contact_range_factor``
+  where loss of contact does (the default straw; :mod:`.strength`). Large deflection bends
+  either a little: hence the secant.
+* shear peak: 2 tau_max A_b in the double-shear test: tau_max, or the contact range factor
+  where loss of contact governs. That factor moves both peaks, so it fits only the bending
+  one when both are given; the shear is then measured and reported, not fitted.
 * repose angle: grows with the surface energy gamma but not proportionally (friction alone
   already gives an angle) and, in a small heap, not smoothly: bracket, then Illinois false
   position on gamma, keeping the run closest to the target.
@@ -35,9 +39,9 @@ from solver.dem.calibration.presets import CalibrationFidelity
 from solver.dem.calibration.repose import run_repose
 from solver.dem.calibration.shear import run_shear
 from solver.dem.calibration.specimen import BENDING_SPAN_M
+from solver.dem.calibration.strength import strength_plan
 from solver.dem.calibration.targets import Targets
 from solver.dem.materials import DemParameters, parameters_from_mapping
-from solver.dem.straw import study_target
 from solver.errors import ModelError
 
 GAMMA_MAX = 20.0
@@ -68,9 +72,13 @@ class Calibration:
     params: DemParameters
     iterations: list[Iteration] = field(default_factory=list)
     converged: dict[str, bool] = field(default_factory=dict)
+    fitted: dict[str, str | None] = field(default_factory=dict)
+    """target -> the parameter fitted to it; None: measured and reported, not fitted."""
+    notes: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"converged": self.converged, "runs": len(self.iterations),
+        return {"converged": self.converged, "fitted": self.fitted, "notes": self.notes,
+                "runs": len(self.iterations),
                 "iterations": [i.as_dict() for i in self.iterations],
                 "parameters": changed_parameters(self.params)}
 
@@ -139,10 +147,16 @@ def calibrate(base: DemParameters, targets: Targets, fid: CalibrationFidelity, w
             log(f"bending EI run {run}: {r.figures['ei_simulated_n_m2']:.4g} N m^2")
             return float(r.figures["ei_simulated_n_m2"])
         stiff_base = params
+        result.fitted["bending_ei_n_m2"] = "stiffness_factor"
         params = _proportional("bending_ei_n_m2", "stiffness_factor", stiff_base, ei_goal,
                                _scaled_stiffness, ei_run, 1.0, tol, max_runs, result)
 
-    if targets.bending_peak_load_n is not None:
+    plan = strength_plan(params, targets.bending_peak_load_n is not None,
+                         targets.shear_peak_load_n is not None)
+    result.notes.extend(plan.notes)
+    for note in plan.notes:
+        log(note)
+    if plan.bending is not None:
         def peak_run(p: DemParameters, run: int) -> float:
             r = run_bending(p, fid, work / f"peak_{run}", time_step=time_step)
             log(f"bending peak run {run}: {r.figures['peak_load_n']:.4g} N, "
@@ -155,25 +169,34 @@ def calibrate(base: DemParameters, targets: Targets, fid: CalibrationFidelity, w
                     hint="a stiffer straw (bending EI target) breaks before it slides off")
             return float(r.figures["peak_load_n"])
         goal_peak = targets.bending_peak_load_n
-        strength_base = params
-        # what sets the peak: the kink if the straw kinks first, else the bond strength
-        knob = ("straw_kink_factor" if study_target(params).kink is not None
-                else "bond_normal_strength")
+        assert goal_peak is not None
+        strength_base, knob = params, plan.bending
+        result.fitted["bending_peak_load_n"] = knob
         params = _proportional(
             "bending_peak_load_n", knob, strength_base, goal_peak,
             lambda p, x: _with(p, **{knob: x}), peak_run,
             getattr(params, knob), tol, max_runs, result)
 
-    if targets.shear_peak_load_n is not None:
+    shear_goal = targets.shear_peak_load_n
+    if shear_goal is not None:
         def shear_run(p: DemParameters, run: int) -> float:
             r = run_shear(p, fid, work / f"shear_{run}", time_step=time_step)
             log(f"shear run {run}: {r.figures['peak_load_n']:.4g} N "
                 f"({r.figures['failure_mode']})")
             return float(r.figures["peak_load_n"])
-        params = _proportional(
-            "shear_peak_load_n", "bond_tangential_strength", params,
-            targets.shear_peak_load_n, lambda p, x: _with(p, bond_tangential_strength=x),
-            shear_run, params.bond_tangential_strength, tol, max_runs, result)
+        shear_knob = plan.shear
+        result.fitted["shear_peak_load_n"] = shear_knob
+        if shear_knob is None:  # its only knob was fitted to the bending peak: report it
+            measured = shear_run(params, 1)
+            result.iterations.append(Iteration(
+                "shear_peak_load_n", 1, f"{plan.bending} (not fitted)",
+                getattr(params, str(plan.bending)), measured, shear_goal))
+            result.converged["shear_peak_load_n"] = abs(measured / shear_goal - 1.0) <= tol
+        else:
+            params = _proportional(
+                "shear_peak_load_n", shear_knob, params, shear_goal,
+                lambda p, x: _with(p, **{shear_knob: x}),
+                shear_run, getattr(params, shear_knob), tol, max_runs, result)
 
     if targets.repose_angle_deg is not None:
         params = _fit_gamma(params, targets, fid, work, time_step, log, result)
@@ -245,6 +268,7 @@ def write_parameters(path: Path, cal: Calibration, fidelity: str) -> Path:
         lines.append(f"#   {it.target} run {it.run}: {it.parameter} = {it.value:.6g} -> "
                      f"{it.measured:.6g} (goal {it.goal:.6g}, residual {it.residual:+.3g})")
     lines.append("# converged: " + ", ".join(f"{k} {v}" for k, v in cal.converged.items()))
+    lines.extend(f"# note: {note}" for note in cal.notes)
     body = yaml.safe_dump(changed_parameters(cal.params), sort_keys=True)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n" + body, encoding="utf-8")
