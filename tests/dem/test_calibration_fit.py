@@ -133,6 +133,31 @@ def test_calibration_fits_the_default_straws_shear_by_its_contact_range(
 
 
 @pytest.mark.liggghts
+def test_calibration_with_both_peaks_fits_one_and_reports_the_other(tmp_path: Path) -> None:
+    # a contact-limited straw that breaks on the rollers (the contact range at 0.4, M_f l/EI
+    # 1.6): the factor sets both peaks, so only the bending one is fitted; the shear is
+    # measured at the result and its residual reported, not claimed
+    base = parameters_from_mapping({"bond_contact_range_factor": 0.4})
+    targets = Targets(bending_peak_load_n=0.09, shear_peak_load_n=10.0)
+    result = calibrate(base, targets, SMOKE, tmp_path / "runs")
+    assert result.fitted == {"bending_peak_load_n": "bond_contact_range_factor",
+                             "shear_peak_load_n": None}
+    assert result.converged == {"bending_peak_load_n": True, "shear_peak_load_n": False}
+    bending = [i for i in result.iterations if i.target == "bending_peak_load_n"]
+    assert bending[-1].measured == pytest.approx(0.09, rel=0.03)
+    assert 0.0 < result.params.bond_contact_range_factor < 0.4
+    for inert in ("bond_normal_strength", "bond_tangential_strength"):
+        assert getattr(result.params, inert) == getattr(base, inert)
+    (shear,) = [i for i in result.iterations if i.target == "shear_peak_load_n"]
+    again = run_shear(result.params, SMOKE, tmp_path / "again").figures["peak_load_n"]
+    assert shear.measured == pytest.approx(again, rel=1e-9)  # measured at the result
+    assert shear.as_dict()["residual"] == pytest.approx(again - 10.0)
+    assert any("not fitted" in n for n in result.notes)
+    cal = write_parameters(tmp_path / "cal.yaml", result, "smoke").read_text()
+    assert "# note:" in cal and "not fitted" in cal
+
+
+@pytest.mark.liggghts
 def test_cli_straw_test_json_has_the_figures(tmp_path: Path,
                                              capsys: pytest.CaptureFixture[str]) -> None:
     params = tmp_path / "p.json"
