@@ -158,6 +158,27 @@ def test_calibration_with_both_peaks_fits_one_and_reports_the_other(tmp_path: Pa
 
 
 @pytest.mark.liggghts
+def test_cli_calibrate_says_which_target_it_did_not_fit(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    params, targets = tmp_path / "p.json", tmp_path / "t.yaml"
+    params.write_text(json.dumps({"bond_contact_range_factor": 0.4}))
+    targets.write_text("bending_peak_load_n: 0.09\nshear_peak_load_n: 10.0\n")
+    out = tmp_path / "cal.yaml"
+    code = _main(["calibrate", "--targets", str(targets), "--params", str(params),
+                  "--out", str(out), "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 1  # the shear target is not met, and the exit says so
+    assert doc["fitted"] == {"bending_peak_load_n": "bond_contact_range_factor",
+                             "shear_peak_load_n": None}
+    assert doc["converged"] == {"bending_peak_load_n": True, "shear_peak_load_n": False}
+    assert any("not fitted" in n for n in doc["notes"])
+    fitted = load_parameters(out)
+    assert fitted.bond_contact_range_factor == pytest.approx(
+        doc["parameters"]["bond_contact_range_factor"])
+    assert fitted.bond_normal_strength == DemParameters().bond_normal_strength
+
+
+@pytest.mark.liggghts
 def test_cli_straw_test_json_has_the_figures(tmp_path: Path,
                                              capsys: pytest.CaptureFixture[str]) -> None:
     params = tmp_path / "p.json"
