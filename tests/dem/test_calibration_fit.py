@@ -12,8 +12,11 @@ import pytest
 from solver.cli import straw_commands
 from solver.dem.calibration import calibrate, fidelity_preset, load_targets, write_parameters
 from solver.dem.calibration.bending import plan_bending
+from solver.dem.calibration.shear import run_shear
+from solver.dem.calibration.strength import strength_plan
 from solver.dem.calibration.targets import Targets
 from solver.dem.materials import DemParameters, load_parameters, parameters_from_mapping
+from solver.dem.straw import study_target
 from solver.errors import DemdoeError, InputError
 
 SMOKE = fidelity_preset("smoke")
@@ -75,6 +78,104 @@ def test_calibration_hits_target_shear_and_bending_peaks(tmp_path: Path, kink: f
     other = ({"bond_normal_strength", "straw_kink_factor"} - {fitted}).pop()
     assert getattr(result.params, other) == getattr(base, other)
     assert len(result.iterations) <= 8
+
+
+def _limits(params: DemParameters, **change: float) -> tuple[float, float]:
+    target = study_target(parameters_from_mapping({**params.model_dump(), **change}))
+    return target.failure_moment, target.shear_failure_force
+
+
+@pytest.mark.parametrize(("values", "bending", "shear"), [
+    ({}, "bond_contact_range_factor", None),  # default straw: one knob for both
+    (STIFF, "bond_normal_strength", "bond_tangential_strength"),  # the stresses govern
+])
+def test_strength_plan_fits_the_parameter_that_moves_the_break_load(
+        values: dict[str, float], bending: str, shear: str | None) -> None:
+    params = parameters_from_mapping(values)
+    plan = strength_plan(params, bending=True, shear=True)
+    assert (plan.bending, plan.shear) == (bending, shear)
+    moment, force = _limits(params)
+    # the knob fitted to the bending peak moves the failure moment proportionally ...
+    assert _limits(params, **{bending: getattr(params, bending) * 0.8})[0] == pytest.approx(
+        0.8 * moment)
+    for inert in {"bond_normal_strength", "bond_contact_range_factor"} - {bending}:
+        # ... and the one not fitted does not move it (not by -20 %, at least)
+        assert _limits(params, **{inert: getattr(params, inert) * 0.8})[0] > 0.85 * moment
+    if shear is None:
+        # the one factor moves the shear limit too: say it, do not pretend to fit it
+        assert _limits(params, **{bending: getattr(params, bending) * 0.8})[1] == (
+            pytest.approx(0.8 * force))
+        assert any("shear_peak_load_n" in n and "not fitted" in n for n in plan.notes)
+    else:
+        assert _limits(params, **{shear: getattr(params, shear) * 0.8})[1] == pytest.approx(
+            0.8 * force)
+        assert plan.notes == ()
+    alone = strength_plan(params, bending=False, shear=True)
+    assert alone.shear == (shear or "bond_contact_range_factor") and alone.bending is None
+
+
+@pytest.mark.liggghts
+def test_calibration_fits_the_default_straws_shear_by_its_contact_range(
+        tmp_path: Path) -> None:
+    # the default straw's bonds are lost at the end of their contact, far below tau_max:
+    # fitting tau_max would move nothing; the contact range factor moves the peak
+    base = DemParameters()
+    before = float(run_shear(base, SMOKE, tmp_path / "before").figures["peak_load_n"])
+    goal = 0.7 * before
+    result = calibrate(base, Targets(shear_peak_load_n=goal), SMOKE, tmp_path / "runs")
+    assert result.converged == {"shear_peak_load_n": True}
+    assert result.fitted == {"shear_peak_load_n": "bond_contact_range_factor"}
+    assert result.iterations[-1].measured == pytest.approx(goal, rel=0.03)
+    assert result.params.bond_contact_range_factor < 1.0
+    assert result.params.bond_tangential_strength == base.bond_tangential_strength
+    assert any("bond_tangential_strength is inert" in n for n in result.notes)
+    assert len(result.iterations) <= 3
+
+
+@pytest.mark.liggghts
+def test_calibration_with_both_peaks_fits_one_and_reports_the_other(tmp_path: Path) -> None:
+    # a contact-limited straw that breaks on the rollers (the contact range at 0.4, M_f l/EI
+    # 1.6): the factor sets both peaks, so only the bending one is fitted; the shear is
+    # measured at the result and its residual reported, not claimed
+    base = parameters_from_mapping({"bond_contact_range_factor": 0.4})
+    targets = Targets(bending_peak_load_n=0.09, shear_peak_load_n=10.0)
+    result = calibrate(base, targets, SMOKE, tmp_path / "runs")
+    assert result.fitted == {"bending_peak_load_n": "bond_contact_range_factor",
+                             "shear_peak_load_n": None}
+    assert result.converged == {"bending_peak_load_n": True, "shear_peak_load_n": False}
+    bending = [i for i in result.iterations if i.target == "bending_peak_load_n"]
+    assert bending[-1].measured == pytest.approx(0.09, rel=0.03)
+    assert 0.0 < result.params.bond_contact_range_factor < 0.4
+    for inert in ("bond_normal_strength", "bond_tangential_strength"):
+        assert getattr(result.params, inert) == getattr(base, inert)
+    (shear,) = [i for i in result.iterations if i.target == "shear_peak_load_n"]
+    again = run_shear(result.params, SMOKE, tmp_path / "again").figures["peak_load_n"]
+    assert shear.measured == pytest.approx(again, rel=1e-9)  # measured at the result
+    assert shear.as_dict()["residual"] == pytest.approx(again - 10.0)
+    assert any("not fitted" in n for n in result.notes)
+    cal = write_parameters(tmp_path / "cal.yaml", result, "smoke").read_text()
+    assert "# note:" in cal and "not fitted" in cal
+
+
+@pytest.mark.liggghts
+def test_cli_calibrate_says_which_target_it_did_not_fit(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    params, targets = tmp_path / "p.json", tmp_path / "t.yaml"
+    params.write_text(json.dumps({"bond_contact_range_factor": 0.4}))
+    targets.write_text("bending_peak_load_n: 0.09\nshear_peak_load_n: 10.0\n")
+    out = tmp_path / "cal.yaml"
+    code = _main(["calibrate", "--targets", str(targets), "--params", str(params),
+                  "--out", str(out), "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 1  # the shear target is not met, and the exit says so
+    assert doc["fitted"] == {"bending_peak_load_n": "bond_contact_range_factor",
+                             "shear_peak_load_n": None}
+    assert doc["converged"] == {"bending_peak_load_n": True, "shear_peak_load_n": False}
+    assert any("not fitted" in n for n in doc["notes"])
+    fitted = load_parameters(out)
+    assert fitted.bond_contact_range_factor == pytest.approx(
+        doc["parameters"]["bond_contact_range_factor"])
+    assert fitted.bond_normal_strength == DemParameters().bond_normal_strength
 
 
 @pytest.mark.liggghts
