@@ -91,6 +91,34 @@ describe("the discrepancy result", () => {
     expect(fig["noise floor"]).toEqual([before.noise_floor, namedDoc.gap_before.throwing_cv.noise_floor]);
   });
 
+  it("states the systematic gap's shrink with its 95 % interval, as the HTML report does", () => {
+    const g = namedDoc.gap_standardised!;
+    expect(g.shrink).not.toBeNull();
+    expect(g.shrink_interval.high).not.toBeNull();
+    const { unmount } = wrap(<DiscrepancyResult doc={namedDoc} />);
+    expect(screen.getByTestId("shrink")).toHaveTextContent(
+      `Systematic gap (in noise units) after / before: ${num(g.shrink, 3)}; 95 % interval ` +
+        `${num(g.shrink_interval.low, 3)} to ${num(g.shrink_interval.high, 3)}.`,
+    );
+    unmount();
+    // no gap before beyond noise: no ratio, and the interval's high end unbounded (the
+    // workflow writes null for both, docs/contract.md)
+    const none: DiscrepancyDoc = {
+      ...namedDoc,
+      gap_standardised: {
+        before: { ...g.before, excess: 0, chi2: g.before.n - 1 },
+        after: g.after,
+        shrink: null,
+        shrink_interval: { level: 0.95, low: 0, high: null },
+      },
+    };
+    wrap(<DiscrepancyResult doc={none} />);
+    const text = screen.getByTestId("shrink");
+    expect(text).toHaveTextContent("after / before: none (no systematic gap before)");
+    expect(text).toHaveTextContent("95 % interval 0 to unbounded (the gap before is not shown beyond noise).");
+    expect(text).not.toHaveTextContent(/–/);
+  });
+
   it("says so when the simulation agrees: verdict none, no gap after", () => {
     wrap(<DiscrepancyResult doc={agreeDoc} />);
     expect(screen.getByText(/No significant disagreement/)).toBeInTheDocument();

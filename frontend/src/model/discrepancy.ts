@@ -1,6 +1,8 @@
 // The demdoe.discrepancy/1 document (docs/contract.md) as the Discrepancy tab reads it. The
 // API computes everything; this module only names its parts and derives the per-response
-// significance the workflow itself uses (familywise 5 %, Bonferroni over the responses).
+// significance the workflow itself uses (familywise 5 %, Bonferroni over the responses) and
+// words the gap's shrink as the HTML report does.
+import { num } from "../format";
 
 export interface Slope {
   slope: number;
@@ -52,6 +54,24 @@ export interface Gap {
   points: GapPoint[];
 }
 
+/** The residuals over their SE, pooled over responses, on the gap's settings. */
+export interface StandardisedGap {
+  rms: number;
+  /** sqrt(max(0, mean z^2 - 1)): the systematic part, in noise units */
+  excess: number;
+  chi2: number;
+  n: number;
+}
+
+export interface GapStandardised {
+  before: StandardisedGap;
+  after: StandardisedGap;
+  /** excess after / before; null when the excess before is 0 (no systematic gap to shrink) */
+  shrink: number | null;
+  /** high is null when the gap before is not shown beyond noise at this level */
+  shrink_interval: { level: number; low: number; high: number | null };
+}
+
 export interface DiscrepancyDoc {
   schema: string;
   study: string;
@@ -73,7 +93,7 @@ export interface DiscrepancyDoc {
   gap_before: Record<string, Gap>;
   gap_after: Record<string, Gap> | null;
   gap_ratio?: Record<string, number>;
-  gap_standardised?: { before: { rms: number; excess: number }; after: { rms: number; excess: number }; shrink: number };
+  gap_standardised?: GapStandardised;
   heldout_p?: number;
   heldout: Record<string, number>[];
   training: Record<string, number>[];
@@ -114,6 +134,14 @@ export function gapRows(doc: DiscrepancyDoc): GapRow[] {
     after: doc.gap_after?.[response] ?? null,
     ratio: doc.gap_ratio?.[response] ?? null,
   }));
+}
+
+/** The shrink with its interval, worded as the HTML report's gap block words it. */
+export function shrinkText(g: GapStandardised): string {
+  const iv = g.shrink_interval;
+  const ratio = g.shrink === null ? "none (no systematic gap before)" : num(g.shrink, 3);
+  const high = iv.high === null ? "unbounded (the gap before is not shown beyond noise)" : num(iv.high, 3);
+  return `Systematic gap (in noise units) after / before: ${ratio}; ${Math.round(100 * iv.level)} % interval ${num(iv.low, 3)} to ${high}.`;
 }
 
 const REASONS: Record<string, string> = {

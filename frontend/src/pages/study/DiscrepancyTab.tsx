@@ -11,7 +11,7 @@ import { type Column, DataTable } from "../../components/DataTable";
 import { ErrorText } from "../../components/ErrorText";
 import { num, pValue, when } from "../../format";
 import {
-  type Candidate, type DetectRow, type DiscrepancyDoc, type GapRow, detectRows, gapRows, reasonText, strengthText,
+  type Candidate, type DetectRow, type DiscrepancyDoc, type GapRow, detectRows, gapRows, reasonText, shrinkText, strengthText,
 } from "../../model/discrepancy";
 import { Plot } from "../../plots/Plot";
 
@@ -296,8 +296,8 @@ export function DiscrepancyResult({ doc }: { doc: DiscrepancyDoc }) {
       <p className="muted">
         On the {doc.gap_on === "heldout" ? `${doc.heldout.length} held-out settings` : `${doc.training.length} training settings (none held out)`};{" "}
         {doc.simulations} simulations, {doc.seeds} seeds per setting.
-        {doc.gap_standardised ? ` Systematic part after / before: ${num(doc.gap_standardised.shrink, 3)}.` : ""}
       </p>
+      {doc.gap_standardised && <p data-testid="shrink">{shrinkText(doc.gap_standardised)}</p>}
       <DataTable caption="Gap before and after" columns={gapColumns} rows={gaps} rowKey={(g) => g.response} />
       <Plot
         label="Gap before and after: RMSE per response with its SE, and the noise floor"
