@@ -3,6 +3,42 @@
 
 export type Row = Record<string, number | string | boolean | null>;
 
+/** One run's diagnostics; a value the analysis leaves undefined (leverage 1, no residual df
+ * for the deleted variance) is null. */
+export interface RunDiagnostics {
+  run: string;
+  actual: number;
+  predicted: number;
+  residual: number;
+  leverage: number;
+  studentized_internal: number | null;
+  studentized_external: number | null;
+  cooks_distance: number | null;
+  flags: string[];
+}
+
+export interface StudentisedPoint {
+  run: string;
+  /** 1-based position in run order */
+  order: number;
+  predicted: number;
+  t: number;
+}
+
+/** The runs whose externally studentised residual is defined, and those whose is not: the
+ * residual plots draw the first only (a raw residual in their place, about 1e-15 on an exact
+ * fit, would read as a studentised residual of 0). */
+export function studentisedPoints(d: RunDiagnostics[]): { points: StudentisedPoint[]; undefinedRuns: string[] } {
+  const points: StudentisedPoint[] = [];
+  const undefinedRuns: string[] = [];
+  d.forEach((x, i) => {
+    const t = x.studentized_external;
+    if (t === null || !Number.isFinite(t)) undefinedRuns.push(x.run);
+    else points.push({ run: x.run, order: i + 1, predicted: x.predicted, t });
+  });
+  return { points, undefinedRuns };
+}
+
 export interface ResponseAnalysis {
   response: string;
   unit: string;
@@ -15,7 +51,7 @@ export interface ResponseAnalysis {
   coefficients: { term: string; estimate: number; se: number | null; ci_low: number | null; ci_high: number | null; vif: number | null }[];
   equation_coded: string;
   equation_actual: string;
-  diagnostics: { run: string; actual: number; predicted: number; residual: number; leverage: number; studentized_internal: number | null; studentized_external: number | null; cooks_distance: number | null; flags: string[] }[];
+  diagnostics: RunDiagnostics[];
   diagnostics_limits: { outlier_t: number | null; cooks: number | null };
   boxcox: { best_lambda: number | null; ci_low: number | null; ci_high: number | null; current_lambda: number; recommended: boolean; note: string; curve: { lambda: number[]; ln_residual_ss: number[] } } | null;
   warnings: { code: string; message: string }[];

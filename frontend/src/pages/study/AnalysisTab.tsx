@@ -5,7 +5,7 @@ import type { StudyOut } from "../../api/client";
 import { type Column, DataTable } from "../../components/DataTable";
 import { ErrorText } from "../../components/ErrorText";
 import { num, pValue } from "../../format";
-import type { AnalysisDoc, ResponseAnalysis, Row } from "../../model/analysis";
+import { type AnalysisDoc, type ResponseAnalysis, type Row, studentisedPoints } from "../../model/analysis";
 import { normalScores } from "../../model/stats";
 import { Plot } from "../../plots/Plot";
 import type { AnalysisQuery } from "./useAnalysis";
@@ -119,11 +119,11 @@ function ResponseView({ r }: { r: ResponseAnalysis }) {
   );
 }
 
-function Diagnostics({ r }: { r: ResponseAnalysis }) {
-  const plots = useMemo(() => {
+export function Diagnostics({ r }: { r: ResponseAnalysis }) {
+  const { undefinedRuns, plots } = useMemo(() => {
     const d = r.diagnostics;
-    const res = d.map((x) => x.studentized_external ?? x.residual);
-    const sorted = [...res].sort((a, b) => a - b);
+    const { points, undefinedRuns } = studentisedPoints(d);
+    const sorted = points.map((p) => p.t).sort((a, b) => a - b);
     const scores = normalScores(sorted.length);
     const lim = r.diagnostics_limits;
     const pts = { mode: "markers", type: "scatter", marker: { color: "#0b5cad" } };
@@ -133,20 +133,30 @@ function Diagnostics({ r }: { r: ResponseAnalysis }) {
     const axis = (x: string, y: string, title: string) => ({ title: { text: title }, xaxis: { title: { text: x } }, yaxis: { title: { text: y } }, showlegend: false });
     const lo = Math.min(...d.map((x) => Math.min(x.actual, x.predicted)));
     const hi = Math.max(...d.map((x) => Math.max(x.actual, x.predicted)));
-    return [
+    const runText = points.map((p) => `run ${p.run}`);
+    const plots = [
       { label: "Normal plot of residuals", data: [{ ...pts, x: sorted, y: scores }], layout: axis("Externally studentised residual", "Normal score", "Normal plot of residuals") },
-      { label: "Residuals vs predicted", data: [{ ...pts, x: d.map((x) => x.predicted), y: res, text: d.map((x) => `run ${x.run}`) }, ...limitLines(Math.min(...d.map((x) => x.predicted)), Math.max(...d.map((x) => x.predicted)), lim.outlier_t)], layout: axis("Predicted", "Externally studentised residual", "Residuals vs predicted") },
-      { label: "Residuals vs run order", data: [{ ...pts, mode: "lines+markers", x: runOrder, y: res, text: d.map((x) => `run ${x.run}`) }, ...limitLines(1, d.length, lim.outlier_t)], layout: axis("Run order", "Externally studentised residual", "Residuals vs run") },
+      { label: "Residuals vs predicted", data: [{ ...pts, x: points.map((p) => p.predicted), y: points.map((p) => p.t), text: runText }, ...limitLines(Math.min(...d.map((x) => x.predicted)), Math.max(...d.map((x) => x.predicted)), lim.outlier_t)], layout: axis("Predicted", "Externally studentised residual", "Residuals vs predicted") },
+      { label: "Residuals vs run order", data: [{ ...pts, mode: "lines+markers", x: points.map((p) => p.order), y: points.map((p) => p.t), text: runText }, ...limitLines(1, d.length, lim.outlier_t)], layout: axis("Run order", "Externally studentised residual", "Residuals vs run") },
       { label: "Predicted vs actual", data: [{ ...pts, x: d.map((x) => x.actual), y: d.map((x) => x.predicted), text: d.map((x) => `run ${x.run}`) }, { x: [lo, hi], y: [lo, hi], mode: "lines", type: "scatter", line: { color: "#555d66" } }], layout: axis("Actual", "Predicted", "Predicted vs actual") },
       { label: "Cook's distance", data: [{ type: "bar", x: runOrder, y: d.map((x) => x.cooks_distance), marker: { color: "#0b5cad" } }, ...(lim.cooks === null ? [] : [{ x: [0.5, d.length + 0.5], y: [lim.cooks, lim.cooks], mode: "lines", type: "scatter", line: { color: "#a4161a", dash: "dash" } }])], layout: axis("Run order", "Cook's distance", "Cook's distance") },
       ...(r.boxcox
         ? [{ label: "Box-Cox", data: [{ type: "scatter", mode: "lines", x: r.boxcox.curve.lambda, y: r.boxcox.curve.ln_residual_ss }], layout: { ...axis("Lambda", "ln(residual SS)", `Box-Cox (best λ ${num(r.boxcox.best_lambda)}, CI ${num(r.boxcox.ci_low)} to ${num(r.boxcox.ci_high)})`), shapes: [r.boxcox.current_lambda].map((l) => ({ type: "line", x0: l, x1: l, yref: "paper", y0: 0, y1: 1, line: { color: "#1a7f37" } })) } }]
         : []),
     ];
+    return { undefinedRuns, plots };
   }, [r]);
   return (
-    <div className="plots">
-      {plots.map((p) => <Plot key={p.label} label={p.label} data={p.data} layout={p.layout} />)}
-    </div>
+    <>
+      {undefinedRuns.length > 0 && (
+        <p className="muted" data-testid="undefined-residuals">
+          Externally studentised residual undefined (leverage 1, or no residual degrees of freedom left without the run), not plotted: run{undefinedRuns.length > 1 ? "s" : ""}{" "}
+          {undefinedRuns.join(", ")}.
+        </p>
+      )}
+      <div className="plots">
+        {plots.map((p) => <Plot key={p.label} label={p.label} data={p.data} layout={p.layout} />)}
+      </div>
+    </>
   );
 }
