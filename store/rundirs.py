@@ -33,6 +33,25 @@ def attempt_dir(root: Path, study_id: int, run_no: int, attempt: int) -> Path:
     return run_dir(root, study_id, run_no) / f"{ATTEMPT_PREFIX}{int(attempt)}"
 
 
+def attempt_of(root: Path, path: Path) -> tuple[int, int, int] | None:
+    """``(study_id, run_no, attempt)`` of an attempt directory under ``root`` (the inverse
+    of :func:`attempt_dir`), or None for any other path."""
+    try:
+        parts = Path(path).resolve().relative_to(Path(root).resolve()).parts
+    except ValueError:
+        return None
+    if len(parts) != 3:
+        return None
+    study, run, attempt = parts
+    numbers = (study.removeprefix("study-"), run.removeprefix("run-"),
+               attempt.removeprefix(ATTEMPT_PREFIX))
+    if not all(n.isdigit() for n in numbers) or numbers[0] == study:
+        return None
+    if numbers[1] == run or numbers[2] == attempt:
+        return None
+    return int(numbers[0]), int(numbers[1]), int(numbers[2])
+
+
 def attempts_on_disk(directory: Path) -> list[tuple[int, Path]]:
     """The attempt directories in a run directory, by attempt number."""
     found: list[tuple[int, Path]] = []

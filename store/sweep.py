@@ -121,3 +121,26 @@ def expired_leases(session: Session, now: datetime) -> list[ExpiredRun]:
         ExpiredRun(int(s), int(r), int(n), str(t), int(a), dict(d), c, i)
         for s, r, n, t, a, d, c, i in rows
     ]
+
+
+def held_attempts(session: Session, keys: set[tuple[int, int, int]],
+                  now: datetime) -> set[tuple[int, int, int]]:
+    """Which ``(study_id, run_no, attempt)`` are still held by that attempt's claim: the run
+    is running, its ``tries`` is that attempt and its lease has not run out.
+
+    Why: a Slurm job submitted by a claim that is gone (the run cancelled, abandoned,
+    re-claimed, its study deleted) must be cancelled (``worker/slurm.py``)."""
+    if not keys:
+        return set()
+    studies = {k[0] for k in keys}
+    rows = session.execute(
+        select(Run.study_id, Run.run_no, Run.tries)
+        .where(
+            Run.study_id.in_(studies),
+            Run.state == RunState.running.value,
+            Run.claim_token.is_not(None),
+            Run.lease_expires_at.is_not(None),
+            Run.lease_expires_at >= now,
+        )
+    ).all()
+    return {(int(s), int(n), int(t)) for s, n, t in rows} & keys

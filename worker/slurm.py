@@ -27,7 +27,10 @@ new job in its new attempt directory (:func:`cancel_stale_jobs`): by the main pr
 moment its pool process died, and by every claim before it submits (which also covers a
 whole worker killed). The job is not adopted by the new claim: a job that ended while no
 one watched it cannot be told from one whose outcome was already stored and retried, and
-each attempt directory stays one claim's own.
+each attempt directory stays one claim's own. A run that is never claimed again (its study
+cancelled or deleted, the run abandoned) gets no such claim: beat's sweeper cancels every
+live job under the runs root whose run is no longer held by that job's claim
+(:func:`cancel_orphans`), so no orphaned job runs on to its ``--time``.
 
 Settings (environment, ``DEMDOE_SLURM_*``): partition, account, poll interval, the Python
 that runs the job on the compute nodes, extra sbatch options. The Slurm commands read
@@ -53,7 +56,7 @@ from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from solver.errors import InputError
-from store.rundirs import attempts_on_disk
+from store.rundirs import attempt_of, attempts_on_disk
 from store.settings import Settings
 from store.states import SCHEDULER_WAITING
 from worker import procgroup
@@ -213,6 +216,55 @@ def job_state(job_id: str) -> str | None:
 
 def cancel(job_id: str) -> None:
     _cmd("scancel", job_id)
+
+
+def live_jobs_under(root: Path) -> list[tuple[str, str, tuple[int, int, int]]]:
+    """The Slurm jobs still held or running whose work directory is an attempt directory
+    under ``root``: ``(job_id, state, (study_id, run_no, attempt))`` each.
+
+    Why the work directory: the job's ``--chdir`` is its attempt's directory, which names
+    the claim that submitted it; jobs of anyone else (another deployment, a user's own)
+    are never under this service's runs root.
+    """
+    rows = _cmd("squeue", "-h", "-t", ",".join(sorted(WAITING | ACTIVE)),
+                "-o", "%i|%T|%Z").splitlines()
+    found: list[tuple[str, str, tuple[int, int, int]]] = []
+    for row in rows:
+        job_id, _, rest = row.strip().partition("|")
+        state, _, workdir = rest.partition("|")
+        key = attempt_of(root, Path(workdir)) if workdir else None
+        if job_id and key is not None:
+            found.append((job_id, state.upper(), key))
+    return found
+
+
+def cancel_orphans(root: Path, held: Callable[[set[tuple[int, int, int]]],
+                                              set[tuple[int, int, int]]]) -> list[str]:
+    """Cancel every live job under ``root`` whose run is no longer held by the claim that
+    submitted it; the ids cancelled.
+
+    ``held(keys)`` answers which ``(study_id, run_no, attempt)`` are still held by that
+    attempt's claim (the store's view). Why: a job outlives its watcher; when the run is
+    then never claimed again (its study cancelled or deleted, the run abandoned after its
+    attempts) no claim's :func:`cancel_stale_jobs` ever sees the job, which would compute
+    to its ``--time``. The sweeper calls this each round.
+    """
+    jobs = live_jobs_under(root)
+    still = held({key for _, _, key in jobs}) if jobs else set()
+    cancelled: list[str] = []
+    for job_id, state, key in jobs:
+        if key in still:
+            continue
+        try:
+            cancel(job_id)
+        except (SlurmError, OSError, subprocess.SubprocessError) as err:
+            log.warning("Slurm job %s of study %s run %s attempt %s not cancelled: %s",
+                        job_id, *key, err)
+            continue
+        log.warning("Slurm job %s (%s) of study %s run %s attempt %s: its claim is gone; "
+                    "cancelled", job_id, state, *key)
+        cancelled.append(job_id)
+    return cancelled
 
 
 def cancel_stale_jobs(run_directory: Path, below: int) -> list[str]:

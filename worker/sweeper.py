@@ -4,6 +4,10 @@ First, runs and analyses whose lease expired (their holder died or went silent, 
 ``store/runs.py`` and ``store/analyses.py``) are taken back: sent again, or, when that
 was their last attempt, a run is abandoned and a study's analysis ends with the reason.
 
+With the Slurm backend, each sweep then cancels the jobs whose run is no longer held by
+the claim that submitted them (``worker/slurm.py``): a job outlives its dead watcher, and a
+run never claimed again would leave it computing.
+
 ``store/sweep.py`` finds runs queued, and studies analysing, for longer than
 ``sweep_grace_s``. Such work is normal while its message waits in a long queue, so before
 re-sending, the sweeper looks for a live message with the task's (deterministic) id: in the
@@ -34,6 +38,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import subprocess
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
@@ -52,6 +57,7 @@ from store.db import session_scope
 from store.dispatch import analysis_task_id, enqueue_analysis, enqueue_runs, run_task_id
 from store.settings import Settings
 from store.tables import utcnow
+from worker import slurm
 
 log = logging.getLogger("demdoe.sweeper")
 
@@ -73,6 +79,7 @@ class Swept:
     abandoned: list[tuple[int, int]] = field(default_factory=list)  # lease expired, attempts spent
     discrepancies: list[int] = field(default_factory=list)  # investigations sent again
     analyses_requeued: list[int] = field(default_factory=list)  # analysis lease expired
+    jobs_cancelled: list[str] = field(default_factory=list)  # Slurm jobs whose claim is gone
     analyses_failed: list[int] = field(default_factory=list)  # ... with its attempts spent
 
 
@@ -241,10 +248,30 @@ def _drop_held_of(settings: Settings, task_ids: set[str]) -> None:
         client.close()
 
 
+def cancel_orphan_jobs(settings: Settings, now: datetime) -> list[str]:
+    """Cancel the Slurm jobs whose run is no longer held by the claim that submitted them
+    (after :func:`expire_leases`, so a lease that ran out this round counts as gone).
+
+    A Slurm command that fails is logged: the next round tries again, and the job's
+    ``--time`` still bounds it."""
+
+    def held(keys: set[tuple[int, int, int]]) -> set[tuple[int, int, int]]:
+        with session_scope(settings.database_url, readonly=True) as session:
+            return waiting.held_attempts(session, keys, now)
+
+    try:
+        return slurm.cancel_orphans(settings.runs_root, held)
+    except (slurm.SlurmError, OSError, subprocess.SubprocessError) as err:
+        log.warning("could not look for orphaned Slurm jobs: %s", err)
+        return []
+
+
 def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept:
     """Send again the runs and analyses that waited past the grace with no live message."""
     now = now or utcnow()
     swept = expire_leases(app, settings, now)
+    if slurm.SlurmSettings().enabled:
+        swept.jobs_cancelled = cancel_orphan_jobs(settings, now)
     cutoff = now - timedelta(seconds=settings.sweep_grace_s)
     with session_scope(settings.database_url) as session:
         investigations.wake_settled(session)

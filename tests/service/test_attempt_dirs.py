@@ -16,7 +16,7 @@ from typing import Any
 from solver.backends import get_backend
 from solver.errors import SimulationError
 from solver.study import study_from_mapping
-from store.rundirs import attempt_dir, attempts_on_disk, files_dir, run_dir
+from store.rundirs import attempt_dir, attempt_of, attempts_on_disk, files_dir, run_dir
 from tests.service.conftest import Service
 from tests.service.helpers import surrogate_document, wait_for
 from tests.service.test_worker import _seed_losing_a_few_runs
@@ -47,6 +47,17 @@ def _outcome(backend: Any, directory: Path) -> dict[str, float] | str:
         return result
     except SimulationError as err:
         return err.one_line()
+
+
+def test_an_attempt_directory_names_its_study_run_and_attempt(tmp_path: Path) -> None:
+    """What the sweeper reads from a Slurm job's work directory (worker/slurm.py)."""
+    root = tmp_path / "runs"
+    assert attempt_of(root, attempt_dir(root, 12, 345, 7)) == (12, 345, 7)
+    assert attempt_of(root, run_dir(root, 12, 345)) is None  # a run, not an attempt
+    assert attempt_of(root, run_dir(root, 12, 345) / "attempt-x") is None
+    assert attempt_of(root, run_dir(root, 12, 345) / "logs") is None
+    assert attempt_of(tmp_path / "other", attempt_dir(root, 12, 345, 7)) is None
+    assert attempt_of(root, root / "x-000012" / "run-0345" / "attempt-7") is None
 
 
 def test_both_layouts_give_a_run_the_same_noise_and_the_same_failures(tmp_path: Path) -> None:

@@ -325,3 +325,45 @@ def test_a_killed_worker_main_process_strands_no_run_and_no_job(slurm_svc: Servi
         assert _squeue_state(first[n]) == "CANCELLED"
         assert _process(svc, sid, n)["state"] == "COMPLETED"
         assert not _live_jobs(f"demdoe-{sid}-{n}")
+
+
+def test_a_cancelled_study_s_job_whose_watcher_died_is_cancelled_by_the_sweeper(
+    slurm_svc: Service, monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """``kill -9`` of the simulation worker's main process (its watchers die with it), both
+    runs' jobs running; then the study is cancelled. No claim will ever come for its runs,
+    so no claim cancels the jobs: the sweeper (called here as beat would, with the Slurm
+    backend enabled) finds their runs no longer held by the jobs' claims and cancels them,
+    within a lease and a sweep round (the jobs would otherwise compute their 120 s)."""
+    svc = slurm_svc
+    monkeypatch.setenv("DEMDOE_SLURM_ENABLED", "1")
+    sid = svc.submit(two_run_document(cost_s=120.0))
+    wait_for(lambda: all((p := _process(svc, sid, n)) and p.get("state") == "RUNNING"
+                         for n in (1, 2)), 90, "both runs' jobs to run")
+    jobs = {n: _process(svc, sid, n)["job_id"] for n in (1, 2)}
+    victim = next(p for p in svc.workers if p.poll() is None
+                  and any(str(a).startswith("sim") and "@" in str(a) for a in p.args))
+    os.kill(victim.pid, signal.SIGKILL)
+    victim.wait()
+    assert all(_squeue_state(j) == "RUNNING" for j in jobs.values())  # they outlive it
+    r = svc.client.post(f"/studies/{sid}/cancel", headers=svc.headers("alice"))
+    assert r.status_code == 200 and r.json()["state"] == "cancelled"
+    cancelled_at = time.monotonic()
+    app = sender(svc.settings)
+    step = 0.5
+    swept: list[str] = []
+
+    def gone() -> bool:
+        swept.extend(sweeper.sweep(app, svc.settings).jobs_cancelled)
+        return not any(_live_jobs(f"demdoe-{sid}-{n}") for n in (1, 2))
+
+    # a run whose claim was closed by the cancel is no longer held at once; one whose
+    # lease was left to run out is gone after it: a lease, a sweep round, scancel's time
+    bound = svc.settings.lease_s + 2 * step + 10.0
+    wait_for(gone, bound, "the orphaned jobs to be cancelled", step=step)
+    print(f"\nSlurm orphaned jobs of a cancelled study: cancel to jobs gone "
+          f"{time.monotonic() - cancelled_at:.1f} s (bound {bound:.1f} s)")
+    assert sorted(swept) == sorted(jobs.values()), swept
+    for job in jobs.values():
+        wait_for(lambda job=job: _squeue_state(job) == "CANCELLED", 30, f"job {job} CANCELLED")
+    _slurm_worker(svc, "simulation", "sim3")  # for any test after this one
