@@ -33,6 +33,7 @@ from store.dispatch import client, time_limits
 from store.keys import create_key
 from store.migrate import upgrade
 from store.studies import create_study
+from store.sweep import held_attempts
 from store.tables import Analysis, Event, Run, utcnow
 from store.tables import Study as StudyRow
 from tests.service.conftest import BACKENDS, PG_ADMIN, Service, make_settings
@@ -210,8 +211,15 @@ def test_a_lease_that_expires_on_the_last_attempt_abandons_the_run(leased: Servi
         with session_scope(url) as s:
             last = run_store.claim(s, run_id, token=f"t{k}", worker="gone", lease_s=0.01)
     assert last is not None and last.attempt == svc.settings.max_retries + 1
+    # which attempt's Slurm job the sweeper would leave alone (worker/slurm.py)
+    keys = {(sid, 1, k) for k in range(1, last.tries + 1)}
+    before = utcnow() - timedelta(seconds=60)  # every lease was live then
+    with session_scope(url, readonly=True) as s:
+        assert held_attempts(s, keys, before) == {(sid, 1, last.tries)}  # the last claim's
     swept = expire_leases(client(svc.settings), svc.settings, utcnow() + timedelta(seconds=1))
     assert swept.abandoned == [(sid, 1)] and swept.requeued == []
+    with session_scope(url, readonly=True) as s:
+        assert held_attempts(s, keys, before) == set()  # abandoned: its job is an orphan
     (run,) = [r for r in _runs(svc, sid) if r.run_no == 1]
     assert run.state == "abandoned" and "lease expired" in (run.reason or "")
     with session_scope(url) as s:
