@@ -270,10 +270,27 @@ def run_adaptive(p: Problem, seed: int, d_star: float, batch: int = 1) -> dict[s
     stays = next((trace[i][0] for i in range(len(trace)) if all(ok[i:])), None)
     at_goal = [d for n, d in trace if n <= GOAL_RUNS][-1]  # a study stopped at n keeps it
     return {"runs": len(obs), "reason": dec.reason, "final_true_d": trace[-1][1],
+            **_decomposition(p, obs, names),
             "runs_to_1pct": reached, "runs_to_stay_1pct": stays,
             "true_d_at_goal": at_goal, "within_1pct_at_goal": at_goal >= (1 - WITHIN) * d_star,
             "models": dec.optimum.models if dec.optimum is not None else {},
             "trace": trace}
+
+
+def _decomposition(p: Problem, obs: list[Observation], names: list[str]) -> dict[str, float]:
+    """Where the loss lies, after ``GOAL_RUNS`` runs and at the end: ``best_placed`` is the
+    best true D among the runs the loop placed (what a perfect recommender would get from
+    them: the placement's share), ``quadratic`` the true D at the optimum of the project's
+    quadratic fit to the loop's own runs, analysed as the Box-Behnken is (the surrogate
+    choice's share, against the loop's own recommendation)."""
+    x = np.array([o.coded for o in obs], dtype=float)
+    y = np.array([[o.values[n] for n in names] for o in obs], dtype=float)
+    placed = [true_d(p, row[None, :]) for row in x]
+    out: dict[str, float] = {}
+    for tag, n in (("at_goal", min(GOAL_RUNS, len(obs))), ("final", len(obs))):
+        out[f"best_placed_true_d_{tag}"] = float(max(placed[:n]))
+        out[f"quadratic_true_d_{tag}"] = rsm_true_d(p, x[:n], y[:n])
+    return out
 
 
 _PROBLEM_CACHE: dict[str, tuple[Problem, float]] = {}
@@ -339,6 +356,11 @@ def bench(problems: list[str], seeds: int, workers: int = 1,
             "adaptive_median_runs_to_stay_1pct": statistics.median(
                 r["runs_to_stay_1pct"] if r["runs_to_stay_1pct"] is not None else math.inf
                 for r in rows),
+            **{f"median_{key}": statistics.median(r[key] for r in rows) for key in (
+                "best_placed_true_d_at_goal", "best_placed_true_d_final",
+                "quadratic_true_d_at_goal", "quadratic_true_d_final")},
+            "quadratic_at_least_as_good": sum(r["quadratic_true_d_final"] >= r["bbd_true_d"]
+                                              for r in rows),
             "wall_s": time.perf_counter() - t0, "cpu_s": sum(r["cpu_s"] for r in rows),
             "rows": rows,
         }
@@ -363,6 +385,19 @@ def _table(doc: dict[str, Any]) -> str:
             f"{r['adaptive_at_least_as_good']:>7d} {r['median_true_d_adaptive']:>8.4f} "
             f"{r['median_true_d_adaptive_at_goal']:>8.4f} "
             f"{r['median_true_d_bbd']:>9.4f} {r['cpu_s']:>6.0f}")
+    lines += ["", "median true D after 12 / 17 runs: the loop's recommendation, the best run "
+              "it placed, the quadratic fit to its runs; and the BBD's",
+              f"{'problem':<12} {'loop rec':>13} {'best placed':>13} {'quad of runs':>13} "
+              f"{'quad>=BBD':>9} {'BBD':>7}"]
+    for name, r in doc["problems"].items():
+        lines.append(
+            f"{name:<12} {r['median_true_d_adaptive_at_goal']:>6.4f}/"
+            f"{r['median_true_d_adaptive']:.4f} "
+            f"{r['median_best_placed_true_d_at_goal']:>6.4f}/"
+            f"{r['median_best_placed_true_d_final']:.4f} "
+            f"{r['median_quadratic_true_d_at_goal']:>6.4f}/"
+            f"{r['median_quadratic_true_d_final']:.4f} "
+            f"{r['quadratic_at_least_as_good']:>9d} {r['median_true_d_bbd']:>7.4f}")
     return "\n".join(lines)
 
 
