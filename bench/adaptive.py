@@ -31,7 +31,7 @@ import math
 import multiprocessing
 import statistics
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -49,6 +49,7 @@ from solver.data.results import ResultsTable
 from solver.design import build_design
 from solver.design.bbd import box_behnken_points
 from solver.design.coding import to_actual
+from solver.errors import ModelError
 from solver.optimize.constraints import to_coded_constraints
 from solver.optimize.models import ResponseModels
 from solver.optimize.search import desirability_search
@@ -236,15 +237,21 @@ def oracle_local(p: Problem, seed: int, optimum: NDArray[np.float64], runs: int,
     return rsm_true_d(p, coded, _observe(p, coded, rng), adaptive_study(p, seed))
 
 
-def adaptive_study(p: Problem, seed: int, batch: int = 1) -> Study:
+INITIAL = {"lhs": None, "factorial": {"type": "factorial", "center_points": 1}}
+
+
+def adaptive_study(p: Problem, seed: int, batch: int = 1, initial: str = "lhs") -> Study:
     doc = p.study.model_dump(mode="json", exclude_unset=True)
     doc["design"] = {"type": "adaptive", "budget": BUDGET, "seed": seed,
                      "max_batch": batch}
+    if INITIAL[initial] is not None:
+        doc["design"]["initial"] = INITIAL[initial]
     return study_from_mapping(doc)
 
 
-def run_adaptive(p: Problem, seed: int, d_star: float, batch: int = 1) -> dict[str, Any]:
-    study = adaptive_study(p, seed, batch)
+def run_adaptive(p: Problem, seed: int, d_star: float, batch: int = 1,
+                 initial: str = "lhs") -> dict[str, Any]:
+    study = adaptive_study(p, seed, batch, initial)
     rng = np.random.default_rng(20_000 + seed)
     x0 = build_design(study).coded
     y0 = _observe(p, x0, rng)
@@ -289,8 +296,17 @@ def _decomposition(p: Problem, obs: list[Observation], names: list[str]) -> dict
     out: dict[str, float] = {}
     for tag, n in (("at_goal", min(GOAL_RUNS, len(obs))), ("final", len(obs))):
         out[f"best_placed_true_d_{tag}"] = float(max(placed[:n]))
-        out[f"quadratic_true_d_{tag}"] = rsm_true_d(p, x[:n], y[:n])
+        try:
+            out[f"quadratic_true_d_{tag}"] = rsm_true_d(p, x[:n], y[:n])
+        except ModelError:  # e.g. a 2^k factorial and a few runs: no estimate of the squares
+            out[f"quadratic_true_d_{tag}"] = math.nan
     return out
+
+
+def _median(values: Iterable[float]) -> float:
+    """The median of the values that are not NaN (NaN if none is)."""
+    kept = [v for v in values if not math.isnan(v)]
+    return statistics.median(kept) if kept else math.nan
 
 
 _PROBLEM_CACHE: dict[str, tuple[Problem, float]] = {}
@@ -303,26 +319,27 @@ def _problem(name: str) -> tuple[Problem, float]:
     return _PROBLEM_CACHE[name]
 
 
-def _seed_row(job: tuple[str, int]) -> dict[str, Any]:
-    name, seed = job
+def _seed_row(job: tuple[str, int, str]) -> dict[str, Any]:
+    name, seed, initial = job
     p, d_star = _problem(name)
     with threadpool_limits(limits=1, user_api="blas"):
         c0 = time.process_time()
         d_bbd = run_bbd(p, seed)
-        ad = run_adaptive(p, seed, d_star)
+        ad = run_adaptive(p, seed, d_star, initial=initial)
     return {"seed": seed, "bbd_true_d": d_bbd,
             "bbd_within_1pct": d_bbd >= (1 - WITHIN) * d_star, **ad,
             "cpu_s": time.process_time() - c0}
 
 
 def bench(problems: list[str], seeds: int, workers: int = 1,
-          rows_file: Path | None = None) -> dict[str, Any]:
+          rows_file: Path | None = None, initial: str = "lhs") -> dict[str, Any]:
     out: dict[str, Any] = {"budget": BUDGET, "within": WITHIN, "goal_runs": GOAL_RUNS,
+                           "initial": initial,
                            "seeds": seeds, "workers": workers, "problems": {}}
     for name in problems:
         p, d_star = _problem(name)
         t0 = time.perf_counter()
-        jobs = [(name, seed) for seed in range(seeds)]
+        jobs = [(name, seed, initial) for seed in range(seeds)]
         rows = []
         done: Iterator[dict[str, Any]]
         with contextlib.ExitStack() as stack:
@@ -356,9 +373,10 @@ def bench(problems: list[str], seeds: int, workers: int = 1,
             "adaptive_median_runs_to_stay_1pct": statistics.median(
                 r["runs_to_stay_1pct"] if r["runs_to_stay_1pct"] is not None else math.inf
                 for r in rows),
-            **{f"median_{key}": statistics.median(r[key] for r in rows) for key in (
+            **{f"median_{key}": _median(r[key] for r in rows) for key in (
                 "best_placed_true_d_at_goal", "best_placed_true_d_final",
                 "quadratic_true_d_at_goal", "quadratic_true_d_final")},
+            # a NaN (no quadratic fit) counts as not at least as good
             "quadratic_at_least_as_good": sum(r["quadratic_true_d_final"] >= r["bbd_true_d"]
                                               for r in rows),
             "wall_s": time.perf_counter() - t0, "cpu_s": sum(r["cpu_s"] for r in rows),
@@ -410,6 +428,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "adaptive.json")
     ap.add_argument("--rows", type=Path, default=None,
                     help="append each seed's row to this JSON-lines file as it is done")
+    ap.add_argument("--initial", choices=sorted(INITIAL), default="lhs",
+                    help="the adaptive study's initial design: the default Latin hypercube "
+                         "(2k + 2 runs) or the 2^k factorial with one centre point")
     ap.add_argument("--oracle", action="store_true",
                     help="only the informed-placement reference: a quadratic fit to runs "
                          "placed around the true optimum (it knows where that is), "
@@ -433,7 +454,7 @@ def main(argv: list[str] | None = None) -> int:
                             + "\n", encoding="utf-8")
         print(f"wrote {args.out}")
         return 0
-    doc = bench(problems, args.seeds, max(args.workers, 1), args.rows)
+    doc = bench(problems, args.seeds, max(args.workers, 1), args.rows, args.initial)
     print(_table(doc))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     clean = json.loads(json.dumps(doc, default=float).replace("Infinity", "null"))
