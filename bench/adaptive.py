@@ -31,7 +31,7 @@ import math
 import multiprocessing
 import statistics
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -49,6 +49,7 @@ from solver.data.results import ResultsTable
 from solver.design import build_design
 from solver.design.bbd import box_behnken_points
 from solver.design.coding import to_actual
+from solver.errors import ModelError
 from solver.optimize.constraints import to_coded_constraints
 from solver.optimize.models import ResponseModels
 from solver.optimize.search import desirability_search
@@ -236,15 +237,21 @@ def oracle_local(p: Problem, seed: int, optimum: NDArray[np.float64], runs: int,
     return rsm_true_d(p, coded, _observe(p, coded, rng), adaptive_study(p, seed))
 
 
-def adaptive_study(p: Problem, seed: int, batch: int = 1) -> Study:
+INITIAL = {"lhs": None, "factorial": {"type": "factorial", "center_points": 1}}
+
+
+def adaptive_study(p: Problem, seed: int, batch: int = 1, initial: str = "lhs") -> Study:
     doc = p.study.model_dump(mode="json", exclude_unset=True)
     doc["design"] = {"type": "adaptive", "budget": BUDGET, "seed": seed,
                      "max_batch": batch}
+    if INITIAL[initial] is not None:
+        doc["design"]["initial"] = INITIAL[initial]
     return study_from_mapping(doc)
 
 
-def run_adaptive(p: Problem, seed: int, d_star: float, batch: int = 1) -> dict[str, Any]:
-    study = adaptive_study(p, seed, batch)
+def run_adaptive(p: Problem, seed: int, d_star: float, batch: int = 1,
+                 initial: str = "lhs") -> dict[str, Any]:
+    study = adaptive_study(p, seed, batch, initial)
     rng = np.random.default_rng(20_000 + seed)
     x0 = build_design(study).coded
     y0 = _observe(p, x0, rng)
@@ -270,10 +277,36 @@ def run_adaptive(p: Problem, seed: int, d_star: float, batch: int = 1) -> dict[s
     stays = next((trace[i][0] for i in range(len(trace)) if all(ok[i:])), None)
     at_goal = [d for n, d in trace if n <= GOAL_RUNS][-1]  # a study stopped at n keeps it
     return {"runs": len(obs), "reason": dec.reason, "final_true_d": trace[-1][1],
+            **_decomposition(p, obs, names),
             "runs_to_1pct": reached, "runs_to_stay_1pct": stays,
             "true_d_at_goal": at_goal, "within_1pct_at_goal": at_goal >= (1 - WITHIN) * d_star,
             "models": dec.optimum.models if dec.optimum is not None else {},
             "trace": trace}
+
+
+def _decomposition(p: Problem, obs: list[Observation], names: list[str]) -> dict[str, float]:
+    """Where the loss lies, after ``GOAL_RUNS`` runs and at the end: ``best_placed`` is the
+    best true D among the runs the loop placed (what a perfect recommender would get from
+    them: the placement's share), ``quadratic`` the true D at the optimum of the project's
+    quadratic fit to the loop's own runs, analysed as the Box-Behnken is (the surrogate
+    choice's share, against the loop's own recommendation)."""
+    x = np.array([o.coded for o in obs], dtype=float)
+    y = np.array([[o.values[n] for n in names] for o in obs], dtype=float)
+    placed = [true_d(p, row[None, :]) for row in x]
+    out: dict[str, float] = {}
+    for tag, n in (("at_goal", min(GOAL_RUNS, len(obs))), ("final", len(obs))):
+        out[f"best_placed_true_d_{tag}"] = float(max(placed[:n]))
+        try:
+            out[f"quadratic_true_d_{tag}"] = rsm_true_d(p, x[:n], y[:n])
+        except ModelError:  # e.g. a 2^k factorial and a few runs: no estimate of the squares
+            out[f"quadratic_true_d_{tag}"] = math.nan
+    return out
+
+
+def _median(values: Iterable[float]) -> float:
+    """The median of the values that are not NaN (NaN if none is)."""
+    kept = [v for v in values if not math.isnan(v)]
+    return statistics.median(kept) if kept else math.nan
 
 
 _PROBLEM_CACHE: dict[str, tuple[Problem, float]] = {}
@@ -286,26 +319,27 @@ def _problem(name: str) -> tuple[Problem, float]:
     return _PROBLEM_CACHE[name]
 
 
-def _seed_row(job: tuple[str, int]) -> dict[str, Any]:
-    name, seed = job
+def _seed_row(job: tuple[str, int, str]) -> dict[str, Any]:
+    name, seed, initial = job
     p, d_star = _problem(name)
     with threadpool_limits(limits=1, user_api="blas"):
         c0 = time.process_time()
         d_bbd = run_bbd(p, seed)
-        ad = run_adaptive(p, seed, d_star)
+        ad = run_adaptive(p, seed, d_star, initial=initial)
     return {"seed": seed, "bbd_true_d": d_bbd,
             "bbd_within_1pct": d_bbd >= (1 - WITHIN) * d_star, **ad,
             "cpu_s": time.process_time() - c0}
 
 
 def bench(problems: list[str], seeds: int, workers: int = 1,
-          rows_file: Path | None = None) -> dict[str, Any]:
+          rows_file: Path | None = None, initial: str = "lhs") -> dict[str, Any]:
     out: dict[str, Any] = {"budget": BUDGET, "within": WITHIN, "goal_runs": GOAL_RUNS,
+                           "initial": initial,
                            "seeds": seeds, "workers": workers, "problems": {}}
     for name in problems:
         p, d_star = _problem(name)
         t0 = time.perf_counter()
-        jobs = [(name, seed) for seed in range(seeds)]
+        jobs = [(name, seed, initial) for seed in range(seeds)]
         rows = []
         done: Iterator[dict[str, Any]]
         with contextlib.ExitStack() as stack:
@@ -339,6 +373,12 @@ def bench(problems: list[str], seeds: int, workers: int = 1,
             "adaptive_median_runs_to_stay_1pct": statistics.median(
                 r["runs_to_stay_1pct"] if r["runs_to_stay_1pct"] is not None else math.inf
                 for r in rows),
+            **{f"median_{key}": _median(r[key] for r in rows) for key in (
+                "best_placed_true_d_at_goal", "best_placed_true_d_final",
+                "quadratic_true_d_at_goal", "quadratic_true_d_final")},
+            # a NaN (no quadratic fit) counts as not at least as good
+            "quadratic_at_least_as_good": sum(r["quadratic_true_d_final"] >= r["bbd_true_d"]
+                                              for r in rows),
             "wall_s": time.perf_counter() - t0, "cpu_s": sum(r["cpu_s"] for r in rows),
             "rows": rows,
         }
@@ -363,6 +403,19 @@ def _table(doc: dict[str, Any]) -> str:
             f"{r['adaptive_at_least_as_good']:>7d} {r['median_true_d_adaptive']:>8.4f} "
             f"{r['median_true_d_adaptive_at_goal']:>8.4f} "
             f"{r['median_true_d_bbd']:>9.4f} {r['cpu_s']:>6.0f}")
+    lines += ["", "median true D after 12 / 17 runs: the loop's recommendation, the best run "
+              "it placed, the quadratic fit to its runs; and the BBD's",
+              f"{'problem':<12} {'loop rec':>13} {'best placed':>13} {'quad of runs':>13} "
+              f"{'quad>=BBD':>9} {'BBD':>7}"]
+    for name, r in doc["problems"].items():
+        lines.append(
+            f"{name:<12} {r['median_true_d_adaptive_at_goal']:>6.4f}/"
+            f"{r['median_true_d_adaptive']:.4f} "
+            f"{r['median_best_placed_true_d_at_goal']:>6.4f}/"
+            f"{r['median_best_placed_true_d_final']:.4f} "
+            f"{r['median_quadratic_true_d_at_goal']:>6.4f}/"
+            f"{r['median_quadratic_true_d_final']:.4f} "
+            f"{r['quadratic_at_least_as_good']:>9d} {r['median_true_d_bbd']:>7.4f}")
     return "\n".join(lines)
 
 
@@ -375,6 +428,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "adaptive.json")
     ap.add_argument("--rows", type=Path, default=None,
                     help="append each seed's row to this JSON-lines file as it is done")
+    ap.add_argument("--initial", choices=sorted(INITIAL), default="lhs",
+                    help="the adaptive study's initial design: the default Latin hypercube "
+                         "(2k + 2 runs) or the 2^k factorial with one centre point")
     ap.add_argument("--oracle", action="store_true",
                     help="only the informed-placement reference: a quadratic fit to runs "
                          "placed around the true optimum (it knows where that is), "
@@ -398,7 +454,7 @@ def main(argv: list[str] | None = None) -> int:
                             + "\n", encoding="utf-8")
         print(f"wrote {args.out}")
         return 0
-    doc = bench(problems, args.seeds, max(args.workers, 1), args.rows)
+    doc = bench(problems, args.seeds, max(args.workers, 1), args.rows, args.initial)
     print(_table(doc))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     clean = json.loads(json.dumps(doc, default=float).replace("Infinity", "null"))
