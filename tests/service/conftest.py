@@ -287,6 +287,31 @@ def svc(request: pytest.FixtureRequest, services: Callable[[str], Service]) -> S
     return services(request.param)
 
 
+@pytest.fixture
+def idle(svc: Service, redis_client: redis.Redis) -> Iterator[Callable[..., Service]]:
+    """``svc``'s database with queues of its own that no worker reads (the session's workers,
+    started by an earlier module, would otherwise take what a test wants to see queued), and
+    owners of its own (``owners``, each a fresh key; quotas count an owner's runs), with
+    ``max_queued_runs`` = ``quota`` when given."""
+    made: list[Service] = []
+
+    def make(quota: int | None = None, owners: tuple[str, ...] = ("carol",)) -> Service:
+        tag = uuid.uuid4().hex[:8]
+        settings = svc.settings.model_copy(update={
+            "queue_prefix": f"{svc.settings.queue_prefix}-idle-{tag}",
+            "max_queued_runs": quota or svc.settings.max_queued_runs})
+        with session_scope(settings.database_url) as s:
+            keys = {who: create_key(s, f"{who}-{tag}") for who in owners}
+        made.append(Service(svc.name, settings, TestClient(create_app(settings, migrate=False)),
+                            keys, svc.log_dir))
+        return made[-1]
+
+    yield make
+    for one in made:
+        one.client.close()
+        redis_client.delete(one.settings.simulation_queue, one.settings.analysis_queue)
+
+
 @pytest.fixture(params=BACKENDS)
 def live(request: pytest.FixtureRequest, services: Callable[[str], Service]) -> Service:
     """The service environment with its worker processes running."""

@@ -11,48 +11,19 @@ functions a worker uses, so each step is seen in the state it leaves.
 from __future__ import annotations
 
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from typing import Any
 
-import pytest
-import redis
-from fastapi.testclient import TestClient
-
-from api.app import create_app
 from store import discrepancies
 from store import runs as run_store
 from store.db import session_scope
 from store.dispatch import client
-from store.keys import create_key
 from store.tables import Discrepancy, Run
 from tests.service.conftest import Service
 from tests.service.test_discrepancy_api import OPTIONS, _document, _measured
 from worker.discrepancy import run as investigate_task
 
 OWNER = "carol"
-
-
-@pytest.fixture
-def idle(svc: Service, redis_client: redis.Redis) -> Iterator[Callable[..., Service]]:
-    """``svc``'s database; queues of its own that no worker reads; an owner of its own
-    (the quota counts the owner's queued runs), with ``max_queued_runs`` = ``quota``."""
-    made: list[Service] = []
-
-    def make(quota: int | None = None) -> Service:
-        tag = uuid.uuid4().hex[:8]
-        settings = svc.settings.model_copy(update={
-            "queue_prefix": f"{svc.settings.queue_prefix}-idle-{tag}",
-            "max_queued_runs": quota or svc.settings.max_queued_runs})
-        with session_scope(settings.database_url) as s:
-            key = create_key(s, f"{OWNER}-{tag}")
-        made.append(Service(svc.name, settings, TestClient(create_app(settings, migrate=False)),
-                            {OWNER: key}, svc.log_dir))
-        return made[-1]
-
-    yield make
-    for one in made:
-        one.client.close()
-        redis_client.delete(one.settings.simulation_queue, one.settings.analysis_queue)
 
 
 def _post(svc: Service, sid: int, body: dict[str, Any]) -> Any:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +44,9 @@ def _done(svc: Service, sid: int, result: dict[str, Any]) -> int:
     return did
 
 
-def test_every_investigation_is_listed_with_its_verdict_and_report(svc: Service) -> None:
+def test_every_investigation_is_listed_with_its_verdict_and_report(
+        idle: Callable[..., Service]) -> None:
+    svc = idle(owners=("alice",))  # the third investigation must stay queued
     h = svc.headers("alice")
     sid = _study(svc)
     assert svc.client.get(f"/studies/{sid}/discrepancies", headers=h).json() == {
@@ -93,7 +96,8 @@ def test_every_investigation_is_listed_with_its_verdict_and_report(svc: Service)
     assert busy.status_code == 409 and busy.json()["detail"]["field"] == "state"
 
 
-def test_another_study_or_owner_finds_nothing(svc: Service) -> None:
+def test_another_study_or_owner_finds_nothing(idle: Callable[..., Service]) -> None:
+    svc = idle(owners=("alice", "bob"))
     h = svc.headers("alice")
     sid, elsewhere = _study(svc), _study(svc, "another")
     did = _done(svc, sid, json.loads((FIXTURES / "discrepancy.json").read_text()))
