@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from sqlalchemy import func, select
+from sqlalchemy import select
 
 from solver.adaptive import decide
 from solver.adaptive.loop import actual_points
@@ -24,7 +24,7 @@ from store.dispatch import client, enqueue_analysis, enqueue_runs
 from store.keys import authenticate
 from store.rundirs import run_dir
 from store.studies import create_study
-from store.tables import Event, Run, utcnow
+from store.tables import Run, utcnow
 from store.tables import Study as StudyRow
 from tests.service.conftest import Service
 from tests.service.helpers import surrogate_document, wait_for
@@ -64,16 +64,6 @@ def _done(svc: Service, sid: int, timeout: float = 180) -> dict[str, Any]:
                     f"adaptive study {sid} to finish")
 
 
-def _completed_events(svc: Service, sid: int) -> dict[int, int]:
-    with session_scope(svc.settings.database_url) as s:
-        rows = s.execute(
-            select(Event.run_no, func.count())
-            .where(Event.study_id == sid, Event.kind == "run", Event.state == "completed")
-            .group_by(Event.run_no)
-        ).all()
-    return {int(no or 0): int(n) for no, n in rows}
-
-
 def test_bad_adaptive_study_is_refused_before_anything_is_queued(live: Service) -> None:
     doc = _adaptive_document(5)  # the initial Latin hypercube has 8 runs
     r = live.client.post("/studies", json=doc, headers=live.headers("alice"))
@@ -106,7 +96,7 @@ def test_adaptive_study_runs_batch_by_batch_to_its_analysis(live: Service) -> No
     # the first batch fills the simulation worker's two free slots (not the analysis one)
     assert sum(r.block == 2 for r in runs) == 2
     assert body["progress"]["counts"]["completed"] == len(runs)
-    assert _completed_events(live, sid) == {r.run_no: 1 for r in runs}
+    assert live.completed_counts(sid) == {r.run_no: 1 for r in runs}
     a = live.client.get(f"/studies/{sid}/analysis", headers=live.headers("alice")).json()
     assert a["status"] == "ok", a["error"]
     assert a["runs_used"] == len(runs)
@@ -194,7 +184,7 @@ def test_a_restarted_service_resumes_the_loop_from_the_store(live: Service,
     assert [(r.run_no, r.factors) for r in runs[: len(before)]] == [
         (r.run_no, r.factors) for r in before]
     assert [r.block for r in runs] == [1] * 8 + list(range(2, len(runs) - 6))
-    assert _completed_events(live, sid) == {r.run_no: 1 for r in runs}
+    assert live.completed_counts(sid) == {r.run_no: 1 for r in runs}
     a = live.client.get(f"/studies/{sid}/analysis", headers=live.headers("alice")).json()
     assert a["status"] == "ok" and a["result"]["adaptive"]["runs"] == len(runs)
     assert document["design"]["type"] == "adaptive"

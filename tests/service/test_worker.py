@@ -15,14 +15,11 @@ from typing import Any
 
 import httpx
 import pytest
-from sqlalchemy import func, select
 
 from solver.backends import get_backend
 from solver.errors import SimulationError
 from solver.study import study_from_mapping
-from store.db import session_scope
 from store.rundirs import run_dir
-from store.tables import Event
 from tests.service.conftest import Service
 from tests.service.helpers import current_dir, surrogate_document, wait_for
 from worker.procgroup import PROCESS, group_alive
@@ -67,16 +64,6 @@ def _process_of(svc: Service, sid: int, run_no: int) -> dict[str, Any]:
     return info
 
 
-def _completed_events(svc: Service, sid: int) -> dict[int, int]:
-    with session_scope(svc.settings.database_url) as s:
-        rows = s.execute(
-            select(Event.run_no, func.count())
-            .where(Event.study_id == sid, Event.kind == "run", Event.state == "completed")
-            .group_by(Event.run_no)
-        ).all()
-    return {int(no or 0): int(n) for no, n in rows}
-
-
 def test_study_runs_to_analysis(live: Service) -> None:
     sid = _submit(live, surrogate_document(cost_s=0.02))
     study = _wait_state(live, sid, {"done"})
@@ -92,7 +79,7 @@ def test_study_runs_to_analysis(live: Service) -> None:
     assert a["runs_used"] == 17
     assert set(a["result"]["responses"]) == {"chopping_rate", "throwing_cv"}
     assert a["result"]["optimum"]
-    assert _completed_events(live, sid) == {n: 1 for n in range(1, 18)}
+    assert live.completed_counts(sid) == {n: 1 for n in range(1, 18)}
 
 
 def test_kill_9_of_the_worker_process_mid_run_completes_the_run_once(live: Service) -> None:
@@ -103,7 +90,7 @@ def test_kill_9_of_the_worker_process_mid_run_completes_the_run_once(live: Servi
     assert study["progress"]["counts"]["completed"] == 17
     run1 = next(r for r in _runs(live, sid) if r["run_no"] == 1)
     assert run1["attempts"] == 2 and run1["state"] == "completed"
-    assert _completed_events(live, sid) == {n: 1 for n in range(1, 18)}
+    assert live.completed_counts(sid) == {n: 1 for n in range(1, 18)}
     assert not group_alive(victim["pgid"]), "the killed attempt's run is still running"
 
 
