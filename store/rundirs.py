@@ -42,14 +42,18 @@ def attempt_of(root: Path, path: Path) -> tuple[int, int, int] | None:
         return None
     if len(parts) != 3:
         return None
-    study, run, attempt = parts
-    numbers = (study.removeprefix("study-"), run.removeprefix("run-"),
-               attempt.removeprefix(ATTEMPT_PREFIX))
-    if not all(n.isdigit() for n in numbers) or numbers[0] == study:
+    numbers = [_number(part, prefix)
+               for part, prefix in zip(parts, ("study-", "run-", ATTEMPT_PREFIX), strict=True)]
+    if None in numbers:
         return None
-    if numbers[1] == run or numbers[2] == attempt:
-        return None
-    return int(numbers[0]), int(numbers[1]), int(numbers[2])
+    study, run, attempt = (int(n) for n in numbers if n is not None)
+    return study, run, attempt
+
+
+def _number(name: str, prefix: str) -> str | None:
+    """The digits after ``prefix`` in a directory name, or None when it is not that."""
+    digits = name[len(prefix):] if name.startswith(prefix) else ""
+    return digits if digits.isdigit() else None
 
 
 def attempts_on_disk(directory: Path) -> list[tuple[int, Path]]:
@@ -58,9 +62,9 @@ def attempts_on_disk(directory: Path) -> list[tuple[int, Path]]:
     if not directory.is_dir():
         return found
     for path in directory.iterdir():
-        tail = path.name.removeprefix(ATTEMPT_PREFIX)
-        if path.name != tail and tail.isdigit() and path.is_dir() and not path.is_symlink():
-            found.append((int(tail), path))
+        k = _number(path.name, ATTEMPT_PREFIX)
+        if k is not None and path.is_dir() and not path.is_symlink():
+            found.append((int(k), path))
     return sorted(found)
 
 
