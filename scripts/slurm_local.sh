@@ -3,7 +3,8 @@
 # munge, one partition "demdoe" with this machine's CPUs, accounting through slurmctld's own
 # job completion records (sacct works without slurmdbd).
 #
-# Usage: bash scripts/slurm_local.sh start|stop|status
+# Usage: bash scripts/slurm_local.sh start|stop|status|install
+#   install: only the Debian packages (scripts/test.sh, so the suite's time is the tests')
 #   DEMDOE_SLURM_DIR=DIR   state, logs and slurm.conf (default /tmp/demdoe-slurm)
 # Idempotent: "start" installs what is missing and (re)starts the daemons.
 set -euo pipefail
@@ -101,5 +102,6 @@ case "${1:-start}" in
   start) install; write_conf; start_daemons ;;
   stop) stop_daemons ;;
   status) SLURM_CONF="$conf" sinfo ;;
-  *) echo "usage: slurm_local.sh start|stop|status" >&2; exit 2 ;;
+  install) install ;;
+  *) echo "usage: slurm_local.sh start|stop|status|install" >&2; exit 2 ;;
 esac

@@ -8,6 +8,9 @@ bash scripts/setup.sh --dev
 # the MPI build too: tests compare it with the serial one (cached like the serial build)
 DEMDOE_LIGGGHTS_MPI=1 bash scripts/build_liggghts.sh
 [ -f scripts/services.sh ] && bash scripts/services.sh
+# what test_slurm and test_k8s use, installed here so that the suite's time is the tests'
+bash scripts/slurm_local.sh install
+bash scripts/k8s_tools.sh > /dev/null
 venv="${DEMDOE_VENV:-$here/.venv}"
 echo "== ruff"; "$venv/bin/ruff" check .
 echo "== mypy"; "$venv/bin/mypy"
