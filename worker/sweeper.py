@@ -4,9 +4,14 @@ First, runs and analyses whose lease expired (their holder died or went silent, 
 ``store/runs.py`` and ``store/analyses.py``) are taken back: sent again, or, when that
 was their last attempt, a run is abandoned and a study's analysis ends with the reason.
 
-With the Slurm backend, each sweep then cancels the jobs whose run is no longer held by
-the claim that submitted them (``worker/slurm.py``): a job outlives its dead watcher, and a
-run never claimed again would leave it computing.
+With the Slurm backend (``DEMDOE_SLURM_ENABLED``, the setting that makes the workers submit
+runs as jobs; without it there are no jobs of ours, so nothing is looked for), each sweep then
+cancels the jobs whose run is no longer held by the claim that submitted them
+(``worker/slurm.py``): a job outlives its dead watcher, and a run never claimed again would
+leave it computing. A beat that cannot ask Slurm (its commands missing from its PATH, the
+controller down) says so once, again when the error changes or Slurm answers again, and
+otherwise once every :data:`SLURM_WARNING_REPEAT`: the cause lasts, and a line every round
+(``beat_interval_s``) would bury the log.
 
 ``store/sweep.py`` finds runs queued, and studies analysing, for longer than
 ``sweep_grace_s``. Such work is normal while its message waits in a long queue, so before
@@ -42,6 +47,7 @@ import subprocess
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
+from pathlib import Path
 from typing import Any
 
 import redis
@@ -248,28 +254,61 @@ def _drop_held_of(settings: Settings, task_ids: set[str]) -> None:
         client.close()
 
 
+# How often an unchanged "could not look for orphaned Slurm jobs" is logged again.
+SLURM_WARNING_REPEAT = timedelta(hours=1)
+
+
+@dataclass
+class _Unanswered:
+    """Why the last look for orphaned jobs failed, and when that was last logged."""
+
+    error: str
+    logged_at: datetime
+
+
+# By runs root (a deployment's jobs are under its own; one process may sweep several, as
+# the tests do). Only beat's sweeps reach this, from one thread.
+_unanswered: dict[Path, _Unanswered] = {}
+
+
+def _slurm_unanswered(root: Path, error: str, now: datetime) -> None:
+    """Log that Slurm could not be asked, unless this same error was logged less than
+    :data:`SLURM_WARNING_REPEAT` ago (sweep time ``now``)."""
+    last = _unanswered.get(root)
+    if last is not None and last.error == error and now - last.logged_at < SLURM_WARNING_REPEAT:
+        return
+    _unanswered[root] = _Unanswered(error, now)
+    log.warning("could not look for orphaned Slurm jobs: %s (logged again when this changes, "
+                "or in %d min)", error, SLURM_WARNING_REPEAT.total_seconds() // 60)
+
+
 def cancel_orphan_jobs(settings: Settings, now: datetime) -> list[str]:
     """Cancel the Slurm jobs whose run is no longer held by the claim that submitted them
     (after :func:`expire_leases`, so a lease that ran out this round counts as gone).
 
-    A Slurm command that fails is logged: the next round tries again, and the job's
-    ``--time`` still bounds it."""
+    A Slurm command that fails is logged (rate-limited, see the module's docstring): the
+    next round tries again, and the job's ``--time`` still bounds it."""
 
     def held(keys: set[tuple[int, int, int]]) -> set[tuple[int, int, int]]:
         with session_scope(settings.database_url, readonly=True) as session:
             return waiting.held_attempts(session, keys, now)
 
     try:
-        return slurm.cancel_orphans(settings.runs_root, held)
+        cancelled = slurm.cancel_orphans(settings.runs_root, held)
     except (slurm.SlurmError, OSError, subprocess.SubprocessError) as err:
-        log.warning("could not look for orphaned Slurm jobs: %s", err)
+        _slurm_unanswered(settings.runs_root, str(err), now)
         return []
+    if _unanswered.pop(settings.runs_root, None) is not None:
+        log.info("Slurm answers again: orphaned Slurm jobs are looked for")
+    return cancelled
 
 
 def sweep(app: Celery, settings: Settings, now: datetime | None = None) -> Swept:
     """Send again the runs and analyses that waited past the grace with no live message."""
     now = now or utcnow()
     swept = expire_leases(app, settings, now)
+    # The workers' backend setting: without Slurm there are no jobs of ours to look for,
+    # and a beat without Slurm's commands is then as it should be (nothing logged).
     if slurm.SlurmSettings().enabled:
         swept.jobs_cancelled = cancel_orphan_jobs(settings, now)
     cutoff = now - timedelta(seconds=settings.sweep_grace_s)

@@ -8,6 +8,7 @@ message that would have followed.
 
 from __future__ import annotations
 
+import logging
 import shutil
 import uuid
 from collections.abc import Iterator
@@ -32,9 +33,9 @@ from store.rundirs import run_dir
 from store.studies import create_study
 from store.tables import Analysis, Event, Run, utcnow
 from store.tables import Study as StudyRow
-from tests.service.conftest import BACKENDS, PG_ADMIN, Service, make_settings
+from tests.service.conftest import BACKENDS, PG_ADMIN, Service, make_settings, sqlite_service
 from tests.service.helpers import surrogate_document, wait_for
-from worker.sweeper import live_task_ids, sweep
+from worker.sweeper import SLURM_WARNING_REPEAT, live_task_ids, sweep
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -286,3 +287,64 @@ def test_retry_refuses_runs_that_are_not_lost_and_cancelled_studies(svc: Service
     # Cancelled on purpose: its abandoned run stays abandoned.
     r = svc.client.post(f"/studies/{sid}/runs/1/retry", headers=h)
     assert r.status_code == 409 and "cancelled" in r.json()["detail"]["message"]
+
+
+def _slurm_lines(caplog: pytest.LogCaptureFixture) -> list[str]:
+    return [r.getMessage() for r in caplog.records if "Slurm" in r.getMessage()]
+
+
+def test_a_beat_without_the_slurm_commands_warns_once_not_every_round(
+    tmp_path: Path, session_tag: str, monkeypatch: pytest.MonkeyPatch,
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """Beat's sweeper with no ``squeue`` on its PATH: with the Slurm backend off it does not
+    look for jobs (no line); with it on, one warning for many rounds, another when the
+    error changes, a line when Slurm answers again, and the warning repeated only after
+    ``SLURM_WARNING_REPEAT`` of sweep time."""
+    svc = sqlite_service(tmp_path, "noslurm", session_tag)
+    app = client(svc.settings)
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    monkeypatch.setenv("PATH", str(bin_dir))  # no Slurm command on it
+    monkeypatch.delenv("DEMDOE_SLURM_ENABLED", raising=False)
+    caplog.set_level(logging.INFO, logger="demdoe.sweeper")
+    try:
+        for _ in range(3):
+            assert sweep(app, svc.settings).jobs_cancelled == []
+        assert _slurm_lines(caplog) == []  # no Slurm backend: nothing looked for
+
+        monkeypatch.setenv("DEMDOE_SLURM_ENABLED", "1")
+        start = utcnow()
+        for k in range(10):  # ten rounds, one every beat_interval_s
+            sweep(app, svc.settings, now=start + k * timedelta(seconds=15))
+        missing = "squeue is not on PATH (install Slurm's client commands)"
+        assert _slurm_lines(caplog) == [
+            f"could not look for orphaned Slurm jobs: {missing} (logged again when this "
+            "changes, or in 60 min)"]
+
+        squeue = bin_dir / "squeue"  # Slurm's commands installed, its controller down
+        squeue.write_text("#!/bin/sh\necho 'squeue: error: Unable to contact slurm "
+                          "controller (connect failure)' >&2\nexit 1\n")
+        squeue.chmod(0o755)
+        caplog.clear()
+        for k in range(5):
+            sweep(app, svc.settings, now=start + k * timedelta(seconds=15))
+        (changed,) = _slurm_lines(caplog)
+        assert "Unable to contact slurm controller" in changed
+
+        caplog.clear()
+        later = start + SLURM_WARNING_REPEAT  # the same error, an hour of rounds on
+        sweep(app, svc.settings, now=later - timedelta(seconds=1))
+        assert _slurm_lines(caplog) == []
+        sweep(app, svc.settings, now=later)
+        assert len(_slurm_lines(caplog)) == 1  # the reminder
+
+        squeue.write_text("#!/bin/sh\nexit 0\n")  # the controller is back: no job running
+        caplog.clear()
+        for k in range(3):
+            assert sweep(app, svc.settings, now=later + k * timedelta(seconds=15)) \
+                .jobs_cancelled == []
+        assert _slurm_lines(caplog) == [
+            "Slurm answers again: orphaned Slurm jobs are looked for"]
+    finally:
+        svc.close()
