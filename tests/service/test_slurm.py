@@ -28,6 +28,7 @@ from store import events
 from store.db import session_scope
 from store.dispatch import client as sender
 from store.rundirs import run_dir as run_dir_of
+from store.settings import Settings
 from store.tables import Run, utcnow
 from tests.service.conftest import Service, sqlite_service
 from tests.service.helpers import (
@@ -327,6 +328,65 @@ def test_a_killed_worker_main_process_strands_no_run_and_no_job(slurm_svc: Servi
         assert not _live_jobs(f"demdoe-{sid}-{n}")
 
 
+# The test's stand-in for beat calls the sweeper this often.
+SWEEP_STEP_S = 0.5
+
+
+def _computing(run_directory: Path) -> bool:
+    """Whether the run's job is in its point's computation: its ``worker.slurm_job``
+    process sleeps in the surrogate's cost (``time.sleep``), past reading its inputs and
+    importing (Slurm says RUNNING from the job's start)."""
+    pid = _job_python(run_directory)
+    try:
+        return pid is not None and Path(f"/proc/{pid}/wchan").read_text() == "hrtimer_nanosleep"
+    except OSError:
+        return False
+
+
+def _orphaned_jobs(svc: Service, sid: int) -> dict[int, str]:
+    """Both runs' jobs computing, then ``kill -9`` of the simulation worker's main process:
+    its watchers die with it and the jobs, which Slurm runs, outlive them. Each run's job."""
+    wait_for(lambda: all((p := _process(svc, sid, n)) and p.get("state") == "RUNNING"
+                         and _computing(current_dir(svc.settings.runs_root, sid, n))
+                         for n in (1, 2)), 90, "both runs' jobs to compute")
+    jobs = {n: _process(svc, sid, n)["job_id"] for n in (1, 2)}
+    victim = next(p for p in svc.workers if p.poll() is None
+                  and any(str(a).startswith("sim") and "@" in str(a) for a in p.args))
+    os.kill(victim.pid, signal.SIGKILL)
+    victim.wait()
+    assert all(_squeue_state(j) == "RUNNING" for j in jobs.values())  # they outlive it
+    return jobs
+
+
+def _orphan_bound(svc: Service) -> float:
+    """How soon the sweeper cancels a job whose claim is gone: a watcher that died silently
+    holds its run until its lease runs out (a cancel, an abandonment or a delete closes the
+    claim at once), then the next sweep round, plus 10 s for squeue and scancel on a loaded
+    machine."""
+    return svc.settings.lease_s + 2 * SWEEP_STEP_S + 10.0
+
+
+def _swept_until_gone(svc: Service, sid: int, settings: Settings | None = None,
+                      ) -> tuple[sweeper.Swept, float]:
+    """Call the sweeper as beat would (with ``settings``: that beat's), until no job of the
+    study is left in Slurm within :func:`_orphan_bound`; what the rounds did and the time
+    taken."""
+    settings = settings or svc.settings
+    app = sender(settings)
+    total = sweeper.Swept()
+    began = time.monotonic()
+
+    def gone() -> bool:
+        swept = sweeper.sweep(app, settings)
+        total.jobs_cancelled += swept.jobs_cancelled
+        total.abandoned += swept.abandoned
+        total.requeued += swept.requeued
+        return not any(_live_jobs(f"demdoe-{sid}-{n}") for n in (1, 2))
+
+    wait_for(gone, _orphan_bound(svc), "the orphaned jobs to be cancelled", step=SWEEP_STEP_S)
+    return total, time.monotonic() - began
+
+
 def test_a_cancelled_study_s_job_whose_watcher_died_is_cancelled_by_the_sweeper(
     slurm_svc: Service, monkeypatch: pytest.MonkeyPatch,
 ) -> None:
@@ -334,36 +394,65 @@ def test_a_cancelled_study_s_job_whose_watcher_died_is_cancelled_by_the_sweeper(
     runs' jobs running; then the study is cancelled. No claim will ever come for its runs,
     so no claim cancels the jobs: the sweeper (called here as beat would, with the Slurm
     backend enabled) finds their runs no longer held by the jobs' claims and cancels them,
-    within a lease and a sweep round (the jobs would otherwise compute their 120 s)."""
+    within :func:`_orphan_bound` (the jobs would otherwise compute their 120 s)."""
     svc = slurm_svc
     monkeypatch.setenv("DEMDOE_SLURM_ENABLED", "1")
     sid = svc.submit(two_run_document(cost_s=120.0))
-    wait_for(lambda: all((p := _process(svc, sid, n)) and p.get("state") == "RUNNING"
-                         for n in (1, 2)), 90, "both runs' jobs to run")
-    jobs = {n: _process(svc, sid, n)["job_id"] for n in (1, 2)}
-    victim = next(p for p in svc.workers if p.poll() is None
-                  and any(str(a).startswith("sim") and "@" in str(a) for a in p.args))
-    os.kill(victim.pid, signal.SIGKILL)
-    victim.wait()
-    assert all(_squeue_state(j) == "RUNNING" for j in jobs.values())  # they outlive it
+    jobs = _orphaned_jobs(svc, sid)
     r = svc.client.post(f"/studies/{sid}/cancel", headers=svc.headers("alice"))
     assert r.status_code == 200 and r.json()["state"] == "cancelled"
-    cancelled_at = time.monotonic()
-    app = sender(svc.settings)
-    step = 0.5
-    swept: list[str] = []
-
-    def gone() -> bool:
-        swept.extend(sweeper.sweep(app, svc.settings).jobs_cancelled)
-        return not any(_live_jobs(f"demdoe-{sid}-{n}") for n in (1, 2))
-
-    # a run whose claim was closed by the cancel is no longer held at once; one whose
-    # lease was left to run out is gone after it: a lease, a sweep round, scancel's time
-    bound = svc.settings.lease_s + 2 * step + 10.0
-    wait_for(gone, bound, "the orphaned jobs to be cancelled", step=step)
-    print(f"\nSlurm orphaned jobs of a cancelled study: cancel to jobs gone "
-          f"{time.monotonic() - cancelled_at:.1f} s (bound {bound:.1f} s)")
-    assert sorted(swept) == sorted(jobs.values()), swept
+    swept, took = _swept_until_gone(svc, sid)
+    print(f"\nSlurm orphaned jobs of a cancelled study: cancel to jobs gone {took:.1f} s "
+          f"(bound {_orphan_bound(svc):.1f} s)")
+    assert sorted(swept.jobs_cancelled) == sorted(jobs.values()), swept
     for job in jobs.values():
         wait_for(lambda job=job: _squeue_state(job) == "CANCELLED", 30, f"job {job} CANCELLED")
     _slurm_worker(svc, "simulation", "sim3")  # for any test after this one
+
+
+def test_an_abandoned_run_s_job_whose_watcher_died_is_cancelled_by_the_sweeper(
+    slurm_svc: Service, monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """``kill -9`` of the simulation worker's main process, both runs' jobs running on
+    their first attempt. The sweeper is that of a beat allowing no retry
+    (``max_retries`` = 0): the silent attempt was each run's last, so when the leases run
+    out the sweeper abandons both runs, and in the same round cancels their jobs, whose
+    claims are now gone (they would otherwise compute their 120 s)."""
+    svc = slurm_svc
+    monkeypatch.setenv("DEMDOE_SLURM_ENABLED", "1")
+    sid = svc.submit(two_run_document(cost_s=120.0))
+    jobs = _orphaned_jobs(svc, sid)
+    one_try = svc.settings.model_copy(update={"max_retries": 0})
+    swept, took = _swept_until_gone(svc, sid, one_try)
+    print(f"\nSlurm orphaned jobs of abandoned runs: worker killed to jobs gone {took:.1f} s "
+          f"(bound {_orphan_bound(svc):.1f} s)")
+    assert sorted(swept.abandoned) == [(sid, 1), (sid, 2)] and not swept.requeued, swept
+    assert sorted(swept.jobs_cancelled) == sorted(jobs.values()), swept
+    for n, job in jobs.items():
+        wait_for(lambda job=job: _squeue_state(job) == "CANCELLED", 30, f"job {job} CANCELLED")
+        run = svc.get(f"/studies/{sid}/runs/{n}")
+        assert run["state"] == "abandoned" and "no attempts left" in run["reason"], run
+    _slurm_worker(svc, "simulation", "sim4")  # for any test after this one
+
+
+def test_a_deleted_study_s_jobs_whose_watchers_died_are_cancelled_by_the_sweeper(
+    slurm_svc: Service, monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """``kill -9`` of the simulation worker's main process, both runs' jobs running; then
+    the study is deleted (its rows and its run directories, the jobs' work directories,
+    are gone). The sweeper finds no claim holding the jobs and cancels them."""
+    svc = slurm_svc
+    monkeypatch.setenv("DEMDOE_SLURM_ENABLED", "1")
+    sid = svc.submit(two_run_document(cost_s=120.0))
+    jobs = _orphaned_jobs(svc, sid)
+    r = svc.client.delete(f"/studies/{sid}", headers=svc.headers("alice"))
+    assert r.status_code == 204, r.text
+    assert svc.client.get(f"/studies/{sid}", headers=svc.headers("alice")).status_code == 404
+    assert not run_dir_of(svc.settings.runs_root, sid, 1).exists()
+    swept, took = _swept_until_gone(svc, sid)
+    print(f"\nSlurm orphaned jobs of a deleted study: delete to jobs gone {took:.1f} s "
+          f"(bound {_orphan_bound(svc):.1f} s)")
+    assert sorted(swept.jobs_cancelled) == sorted(jobs.values()), swept
+    for job in jobs.values():
+        wait_for(lambda job=job: _squeue_state(job) == "CANCELLED", 30, f"job {job} CANCELLED")
+    _slurm_worker(svc, "simulation", "sim5")  # for any test after this one
