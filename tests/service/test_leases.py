@@ -1,12 +1,13 @@
 """Leases on running runs: no run stranded in ``running``, one live holder.
 
 Real worker processes, a real beat process (its sweeper takes back runs whose lease
-expired), real Redis, SQLite and PostgreSQL, with a 2 s lease so the suite stays short.
+expired), real Redis, SQLite and PostgreSQL, with a 5 s lease so the suite stays short.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import os
 import signal
 import subprocess
@@ -47,6 +48,15 @@ pytestmark = pytest.mark.timeout(240)
 
 LEASE_S = 5.0  # above the hard time limit of the hung-run test (1 + 2 x 1 s)
 BEAT_S = 0.5
+
+# The bounds of the waits below: what the code promises, from the settings set here, plus
+# one margin for a loaded machine (the suite's workers, beat and database on 2 cores, at
+# load 5-15). Each is the wait's timeout: "reached within the bound" is the only time
+# asserted.
+MARGIN_S = 15.0
+# A silent holder's run is taken back: its lease runs out (renewed last before the holder
+# went silent), then the next sweep round.
+TAKEN_BACK_S = LEASE_S + BEAT_S + MARGIN_S
 
 
 def _start_workers(svc: Service, which: list[tuple[str, str]]) -> None:
@@ -151,7 +161,7 @@ def _completed_once(svc: Service, sid: int) -> dict[int, int]:
 
 def test_a_superseded_holder_stops_and_its_late_return_writes_nothing(leased: Service) -> None:
     svc = leased
-    sid = _submit(svc, cost_s=20.0)
+    sid = _submit(svc, cost_s=60.0)  # computed to its end, it would outlast the bound below
     first = wait_for(
         lambda: (p := current_dir(svc.settings.runs_root, sid, 1) / PROCESS).is_file()
         and (i := json.loads(p.read_text()))
@@ -171,9 +181,9 @@ def test_a_superseded_holder_stops_and_its_late_return_writes_nothing(leased: Se
         stolen = run_store.claim(s, run1.id, token="second-delivery", worker="test",
                                  lease_s=LEASE_S)
     assert stolen is not None and stolen.attempt == run1.attempts + 1
-    took = time.monotonic()
-    wait_for(lambda: not group_alive(first["pgid"]), 5, "the superseded holder to stop")
-    assert time.monotonic() - took < 3
+    # its holder reads the claim every poll and kills the run's group when it is lost
+    wait_for(lambda: not group_alive(first["pgid"]), svc.settings.cancel_poll_s + MARGIN_S,
+             "the superseded holder to stop")
     # The second "delivery" (this test) goes silent: its lease runs out, the sweeper queues
     # the run again and a worker completes it; the first holder wrote nothing meanwhile.
     (after,) = [r for r in _runs(svc, sid) if r.run_no == 1]
@@ -181,7 +191,7 @@ def test_a_superseded_holder_stops_and_its_late_return_writes_nothing(leased: Se
     wait_for(
         lambda: next(r for r in _runs(svc, sid) if r.run_no == 1).claim_token
         != "second-delivery",
-        LEASE_S + 10 * BEAT_S + 10,
+        TAKEN_BACK_S,
         "the run to be taken back from the silent holder",
     )
     with session_scope(svc.settings.database_url) as s:  # the silent holder's late return
@@ -241,16 +251,16 @@ def test_a_run_killed_by_the_hard_time_limit_is_abandoned_with_the_reason(
     # The pool process hangs (stopped): it can neither stop the run at its own limit nor
     # honour Celery's soft limit, so Celery's hard limit kills it.
     os.kill(info["supervisor_pid"], signal.SIGSTOP)
-    stopped_at = time.monotonic()
+    # Celery kills the pool process at the hard limit (counted from the task's start,
+    # before the stop) and the worker's main process abandons the run at once
     run = wait_for(
         lambda: (r := next(x for x in _runs(svc, sid) if x.run_no == 1)).state != "running"
         and r,
-        hard + 20,
+        hard + MARGIN_S,
         "the hung run to be ended",
     )
     assert run.state == "abandoned", (run.state, run.reason)
     assert "hard time limit" in (run.reason or "")
-    assert time.monotonic() - stopped_at < hard + 10
     wait_for(lambda: not group_alive(info["pgid"]), 10, "the run's process group to die")
     assert svc.client.post(f"/studies/{sid}/cancel", headers=svc.headers("alice")).status_code \
         == 200
@@ -273,26 +283,25 @@ def test_a_killed_workers_run_is_queued_again_when_its_lease_expires(leased: Ser
         .is_file() and json.loads(p.read_text()), 30, "process.json")
     os.killpg(victim_worker.pid, signal.SIGKILL)  # the worker, its pool and its run: gone
     victim_worker.wait()
-    killed_at = time.monotonic()
     svc.workers.remove(victim_worker)
     # Taken back once the lease ran out (the new message then queues behind the others).
     wait_for(
         lambda: next(r for r in _runs(svc, sid) if r.id == held.id).claim_token
         != held.claim_token,
-        LEASE_S + 10 * BEAT_S + 10,
+        TAKEN_BACK_S,
         "the lost run to be taken back",
     )
-    recovered_s = time.monotonic() - killed_at
     study = _done(svc, sid)
     assert study["state"] == "done" and study["progress"]["counts"]["completed"] == 17
     assert _completed_once(svc, sid) == {n: 1 for n in range(1, 18)}
     (run,) = [r for r in _runs(svc, sid) if r.id == held.id]
     assert run.state == "completed" and run.attempts == 2
     assert not group_alive(info["pgid"])
-    assert recovered_s < LEASE_S + 10 * BEAT_S + 10
 
 
-def test_the_poll_survives_a_database_that_does_not_answer(tmp_path: Any) -> None:
+def test_the_poll_survives_a_database_that_does_not_answer(
+    tmp_path: Any, caplog: pytest.LogCaptureFixture,
+) -> None:
     # A PostgreSQL port nobody listens on: every connection fails (OperationalError).
     settings = make_settings(
         "postgresql+psycopg://postgres@127.0.0.1:1/none?connect_timeout=1", tmp_path, "x",
@@ -306,10 +315,11 @@ def test_the_poll_survives_a_database_that_does_not_answer(tmp_path: Any) -> Non
     now[0] += 0.2
     assert holder() is False and holder.db_errors == 2
     assert not holder.lost
-    started = time.monotonic()
-    with pytest.raises(OperationalError):
+    caplog.set_level(logging.WARNING, logger="demdoe.worker")
+    with pytest.raises(OperationalError):  # the result write: retried, then given up
         _record(settings, claim, Outcome("ok", 1.0, result={"chopping_rate": 1.0}))
-    assert time.monotonic() - started < 10  # three tries, then up to the lease
+    retried = [r for r in caplog.records if "storing its outcome failed" in r.getMessage()]
+    assert len(retried) == settings.result_write_retries  # three tries in all, then the lease
 
 
 def test_a_claim_that_meets_a_database_outage_is_retried_a_bounded_number_of_times(
@@ -373,10 +383,11 @@ def _stopped_mid_analysis(svc: Service, sid: int, pid: int) -> str:
     return token
 
 
-def _claimed_again(svc: Service, sid: int, token: str) -> float:
-    """When another delivery claimed the study's analysis (or it finished)."""
+def _claimed_again(svc: Service, sid: int, token: str, within: float = 120) -> float:
+    """When another delivery claimed the study's analysis (or it finished), ``within``
+    seconds from now."""
     wait_for(lambda: (c := _analysis_claim(svc, sid))[1] not in (None, token)
-             or c[0] != "analysing", 120, "the analysis to be claimed again", step=0.05)
+             or c[0] != "analysing", within, "the analysis to be claimed again", step=0.05)
     return time.monotonic()
 
 
@@ -429,16 +440,20 @@ def test_a_killed_analysis_worker_is_analysed_again_when_its_lease_expires(
     killed_at = time.monotonic()
     svc.workers.remove(ana)
     _start_workers(svc, [("analysis", "ana")])
-    claimed_s = _claimed_again(svc, sid, token) - killed_at
+    # The sweeper sends the analysis again within TAKEN_BACK_S of the kill (long before
+    # Redis's visibility timeout would), and the new worker takes it: by then, or, if it
+    # was not ready by then, within a margin of being ready.
+    assert svc.settings.broker_visibility_timeout_s > TAKEN_BACK_S
+    within = max(killed_at + TAKEN_BACK_S - time.monotonic(), MARGIN_S)
+    claimed_s = _claimed_again(svc, sid, token, within=within) - killed_at
     _analysed_once(svc, sid)
-    recovered_s = time.monotonic() - killed_at
     print(f"\nanalysis worker killed ({svc.name}): claimed again {claimed_s:.1f} s, "
-          f"done {recovered_s:.1f} s after the kill (a new worker started meanwhile)")
+          f"done {time.monotonic() - killed_at:.1f} s after the kill (a new worker started "
+          "meanwhile)")
     assert f"study {sid}: its analysis's lease expired; sent again" in (
         svc.log_dir / "beat.log").read_text(errors="replace")
     with session_scope(svc.settings.database_url) as s:  # the killed holder's late return
         assert not analyses.finish(s, sid, ok=True, token=token)
-    assert recovered_s < LEASE_S + 10 * BEAT_S + 60  # not the visibility timeout
 
 
 def test_an_analysis_claim_defers_duplicates_and_fails_the_study_when_attempts_are_spent(
