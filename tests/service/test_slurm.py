@@ -7,7 +7,9 @@ sbatch job. Surrogate studies keep it short: one runs to its analysis; in one wi
 a job's process is killed (Slurm: FAILED, so the run is retried as a new job) and then the
 study is cancelled (scancel: no job left). A job that Slurm keeps pending (the node's CPUs
 taken by another job, then held) shows its run queued with Slurm's state and reason, for
-longer than the run's lease and its Celery limits, and runs once released.
+longer than the run's lease and its Celery limits, and runs once released. Jobs whose
+watchers died with their worker are cancelled: by the next claim of their run, or, when
+none comes (the study cancelled or deleted, the runs abandoned), by beat's sweeper.
 """
 
 from __future__ import annotations
@@ -334,11 +336,12 @@ SWEEP_STEP_S = 0.5
 
 def _computing(run_directory: Path) -> bool:
     """Whether the run's job is in its point's computation: its ``worker.slurm_job``
-    process sleeps in the surrogate's cost (``time.sleep``), past reading its inputs and
-    importing (Slurm says RUNNING from the job's start)."""
+    process sleeps in the surrogate's cost (``time.sleep``: the kernel's wait channel is a
+    nanosleep), past reading its inputs and importing (Slurm says RUNNING from the job's
+    start)."""
     pid = _job_python(run_directory)
     try:
-        return pid is not None and Path(f"/proc/{pid}/wchan").read_text() == "hrtimer_nanosleep"
+        return pid is not None and "nanosleep" in Path(f"/proc/{pid}/wchan").read_text()
     except OSError:
         return False
 
