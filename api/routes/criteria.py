@@ -1,12 +1,14 @@
 """Re-optimise a finished study with new criteria, in place: no clone, no runs repeated.
 
 A study's optimum is computed by its analysis from the document's responses (goal, limits,
-target, weights, importance). Changing only those keeps the design and the runs' results
-valid, so the study is analysed again from the runs it has: the document's criteria are
-replaced (checked as a new document is), the study goes back to ``analysing``, and the
-analysis worker writes a new analysis that ``GET /studies/{id}/analysis`` then returns (the
-earlier analyses stay stored). Anything else in the document (a response's name, unit or
-column, the factors, the design) is not changed this way; that is a clone.
+target, weights, importance) and its optimizer block (desirability or NSGA-II, and their
+search settings). Changing only those keeps the design and the runs' results valid, so the
+study is analysed again from the runs it has: the document's criteria and optimizer
+settings are replaced (checked as a new document is), the study goes back to ``analysing``,
+and the analysis worker writes a new analysis that ``GET /studies/{id}/analysis`` then
+returns (the earlier analyses stay stored). Anything else in the document (a response's
+name, unit or column, the factors, the design, the optimizer's linear constraints) is not
+changed this way; that is a clone.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from api.routes.studies import study_out
 from api.routing import AuthFirstRoute
 from api.schemas import StudyOut
 from solver.errors import InputError
-from solver.study.schema import Goal, Identifier
+from solver.study.schema import Compromise, Goal, Identifier, OptimizerMethod
 from store import runs as run_store
 from store.dispatch import enqueue_analysis
 
@@ -46,9 +48,27 @@ class Criterion(BaseModel):
     importance: int | None = Field(default=None, ge=1, le=5)
 
 
+class OptimizerChange(BaseModel):
+    """The optimizer's search settings to change; a field left out keeps its value, ``null``
+    restores the default. Their limits are the document's (``optimizer.population`` and so
+    on), checked when the changed document is."""
+
+    model_config = ConfigDict(extra="forbid")
+    method: OptimizerMethod | None = None
+    starts: int | None = None
+    top: int | None = None
+    seed: int | None = None
+    population: int | None = Field(default=None, description="NSGA-II's population")
+    generations: int | None = Field(default=None, description="NSGA-II's generations")
+    compromise: Compromise | None = Field(
+        default=None, description="how NSGA-II's compromise is chosen from the Pareto set")
+
+
 class CriteriaIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
     responses: list[Criterion] = Field(min_length=1, max_length=64)
+    optimizer: OptimizerChange | None = Field(
+        default=None, description="e.g. {method: nsga2, population: 40, generations: 50}")
 
 
 _REQUIRED = ("goal", "weight", "importance")  # schema defaults: null is no value for these
@@ -82,6 +102,13 @@ def reoptimise(
             if value is None and key in _REQUIRED:
                 continue
             responses[i][key] = value.value if isinstance(value, Goal) else value
+    if body.optimizer is not None:
+        optimizer = doc.setdefault("optimizer", {})
+        for key, value in body.optimizer.model_dump(mode="json", exclude_unset=True).items():
+            if value is None:
+                optimizer.pop(key, None)  # the schema's default
+            else:
+                optimizer[key] = value
     study = documents.parse(doc, settings)  # 422 naming the field, e.g. responses.0.upper
     if not run_store.reopen_analysis(session, study_id):
         raise HTTPException(

@@ -266,8 +266,11 @@ class Compromise(StrEnum):
     knee = "knee"
 
 
+OptimizerMethod = Literal["desirability", "nsga2"]
+
+
 class Optimizer(_Strict):
-    method: Literal["desirability", "nsga2"] = "desirability"
+    method: OptimizerMethod = "desirability"
     starts: int = Field(
         default=20, ge=1, le=10000, description="local searches, from the best of a screened sample"
     )

@@ -72,3 +72,54 @@ def test_new_goals_move_the_optimum_without_a_clone_or_a_run(live: Service) -> N
         {"name": "chopping_rate", "goal": "minimize"}]}, headers=h)
     assert r.status_code == 409 and r.json()["detail"]["field"] == "state", r.text
     assert _study(live, slow["id"])["document"] == slow["document"]
+
+
+@pytest.mark.timeout(180)
+def test_nsga2_chosen_in_place_gives_a_pareto_front(live: Service) -> None:
+    h = live.headers("alice")
+    r = live.client.post("/studies", json=surrogate_document(cost_s=0.02), headers=h)
+    assert r.status_code == 201, r.text
+    sid = r.json()["id"]
+    wait_for(lambda: _study(live, sid)["state"] == "done", 120, "the study and its analysis")
+    first = live.client.get(f"/studies/{sid}/analysis", headers=h).json()
+    assert first["result"]["method"] == "desirability" and "pareto" not in first["result"]
+    doc_before = _study(live, sid)["document"]
+    names = [{"name": x["name"]} for x in doc_before["responses"]]
+
+    # the optimizer's own limits, named as in the document; an unknown setting refused
+    for optimizer, field in (({"population": 4}, "optimizer.population"),
+                             ({"method": "simplex"}, "optimizer.method"),
+                             ({"crossover": 0.9}, "optimizer.crossover")):
+        r = live.client.post(f"/studies/{sid}/criteria",
+                             json={"responses": names, "optimizer": optimizer}, headers=h)
+        assert r.status_code == 422, (optimizer, r.text)
+        assert r.json()["detail"]["field"].startswith(field), (field, r.json())
+    assert _study(live, sid)["document"] == doc_before
+
+    r = live.client.post(
+        f"/studies/{sid}/criteria",
+        json={"responses": names,
+              "optimizer": {"method": "nsga2", "population": 16, "generations": 12,
+                            "compromise": "knee"}},
+        headers=h,
+    )
+    assert r.status_code == 202, r.text
+    wait_for(lambda: _study(live, sid)["state"] == "done", 60, "the NSGA-II analysis")
+    optimizer = _study(live, sid)["document"]["optimizer"]
+    assert (optimizer["method"], optimizer["population"], optimizer["generations"],
+            optimizer["compromise"]) == ("nsga2", 16, 12, "knee")
+    assert optimizer["starts"] == doc_before["optimizer"]["starts"]  # left out: kept
+    result = live.client.get(f"/studies/{sid}/analysis", headers=h).json()["result"]
+    assert result["method"] == "nsga2" and result["compromise_rule"] == "knee"
+    front = result["pareto"]
+    assert 2 <= len(front) <= 16, len(front)
+    assert all(set(p["predictions"]) == {n["name"] for n in names} for p in front)
+
+    # null restores the default: desirability again, and no front
+    r = live.client.post(f"/studies/{sid}/criteria",
+                         json={"responses": names, "optimizer": {"method": None}}, headers=h)
+    assert r.status_code == 202, r.text
+    wait_for(lambda: _study(live, sid)["state"] == "done", 60, "the desirability analysis")
+    assert _study(live, sid)["document"]["optimizer"]["method"] == "desirability"
+    result = live.client.get(f"/studies/{sid}/analysis", headers=h).json()["result"]
+    assert result["method"] == "desirability" and "pareto" not in result

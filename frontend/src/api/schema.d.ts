@@ -674,6 +674,8 @@ export interface components {
         };
         /** CriteriaIn */
         CriteriaIn: {
+            /** @description e.g. {method: nsga2, population: 40, generations: 50} */
+            optimizer?: components["schemas"]["OptimizerChange"] | null;
             /** Responses */
             responses: components["schemas"]["Criterion"][];
         };
@@ -1400,6 +1402,34 @@ export interface components {
              * @default 5
              */
             top: number;
+        };
+        /**
+         * OptimizerChange
+         * @description The optimizer's search settings to change; a field left out keeps its value, ``null``
+         *     restores the default. Their limits are the document's (``optimizer.population`` and so
+         *     on), checked when the changed document is.
+         */
+        OptimizerChange: {
+            /** @description how NSGA-II's compromise is chosen from the Pareto set */
+            compromise?: components["schemas"]["Compromise"] | null;
+            /**
+             * Generations
+             * @description NSGA-II's generations
+             */
+            generations?: number | null;
+            /** Method */
+            method?: ("desirability" | "nsga2") | null;
+            /**
+             * Population
+             * @description NSGA-II's population
+             */
+            population?: number | null;
+            /** Seed */
+            seed?: number | null;
+            /** Starts */
+            starts?: number | null;
+            /** Top */
+            top?: number | null;
         };
         /**
          * PhysicsSwitches
