@@ -9,6 +9,7 @@ import { describe, expect, inject, it, vi } from "vitest";
 import { setKey } from "../src/api/auth";
 import type { StudyOut } from "../src/api/client";
 import { num } from "../src/format";
+import { optimizerChange, optimizerForm } from "../src/model/optimizer";
 import { OptimumTab } from "../src/pages/study/OptimumTab";
 import type { AnalysisQuery } from "../src/pages/study/useAnalysis";
 import nsga2 from "./fixtures/reference_nsga2.json";
@@ -52,6 +53,7 @@ describe("the NSGA-II optimum", () => {
   it("shows the compromise and lets any Pareto point be picked", async () => {
     setKey(inject("apiKey"));
     wrap(<OptimumTab study={study} analysis={analysis} />);
+    expect(screen.getByText(`${nsga2.pareto.length} points found by NSGA-II`, { exact: false })).toBeInTheDocument();
     const optimum = screen.getByTestId("optimum");
     for (const [f, v] of Object.entries(nsga2.optimum.factors)) {
       expect(rowOf(optimum, f)).toHaveTextContent(num(v, 5));
@@ -67,5 +69,37 @@ describe("the NSGA-II optimum", () => {
     }
     fireEvent.change(pick, { target: { value: "" } });
     expect(screen.queryByRole("table", { name: /^Pareto point/ })).toBeNull();
+  });
+});
+
+describe("the optimizer, chosen on the tab", () => {
+  const chosen = { ...study, document: { ...study.document, optimizer: { method: "nsga2", population: 60, generations: 120, compromise: "knee", starts: 20 } } } as unknown as StudyOut;
+
+  it("starts from the document's settings and checks them as the API will", () => {
+    setKey(inject("apiKey"));
+    wrap(<OptimumTab study={chosen} analysis={analysis} />);
+    const button = screen.getByRole("button", { name: "Re-optimise with these criteria" });
+    expect(screen.getByLabelText("Method")).toHaveValue("nsga2");
+    expect(screen.getByLabelText("Compromise")).toHaveValue("knee");
+    expect(button).toBeDisabled(); // nothing changed yet
+    const population = screen.getByLabelText("Population");
+    expect(population).toHaveValue("60");
+    fireEvent.change(population, { target: { value: "4" } });
+    expect(population).toHaveAccessibleDescription("a whole number from 8 to 2000");
+    expect(button).toBeDisabled();
+    fireEvent.change(population, { target: { value: "16" } });
+    expect(population).not.toHaveAccessibleDescription();
+    expect(button).toBeEnabled();
+    // desirability has no population or generations to set
+    fireEvent.change(screen.getByLabelText("Method"), { target: { value: "desirability" } });
+    expect(screen.queryByLabelText("Population")).toBeNull();
+  });
+
+  it("sends the method, and NSGA-II's settings only with NSGA-II (a blank one kept)", () => {
+    const f = optimizerForm({ method: "nsga2", population: 24, compromise: "asf" });
+    expect(f).toEqual({ method: "nsga2", population: "24", generations: "", compromise: "asf" });
+    expect(optimizerChange(f)).toEqual({ method: "nsga2", population: 24, compromise: "asf" });
+    expect(optimizerChange({ ...f, method: "desirability" })).toEqual({ method: "desirability" });
+    expect(optimizerForm(undefined)).toEqual({ method: "desirability", population: "", generations: "", compromise: "pseudo_weights" });
   });
 });

@@ -1,10 +1,11 @@
 // The optimum: the chosen setting with its prediction intervals, the top solutions, the
 // Pareto front when the study used NSGA-II (any point pickable), the confirmation against a
-// measured data set (Confirmation.tsx), and the criteria, editable.
-// New criteria re-optimise the study in place (POST /studies/{id}/criteria): the API stores
-// them in the study's document and analyses it again from the runs it has (no runs repeated).
+// measured data set (Confirmation.tsx), and the criteria and the optimizer, editable.
+// New criteria or a new optimizer (desirability or NSGA-II, its population and generations)
+// re-optimise the study in place (POST /studies/{id}/criteria): the API stores them in the
+// study's document and analyses it again from the runs it has (no runs repeated).
 import { useMutation, useQueryClient } from "@tanstack/react-query";
-import { useMemo, useState } from "react";
+import { useCallback, useMemo, useState } from "react";
 import { type StudyOut, api, unwrap } from "../../api/client";
 import { type Column, DataTable } from "../../components/DataTable";
 import { ErrorText } from "../../components/ErrorText";
@@ -13,7 +14,8 @@ import type { AnalysisDoc, FactorDoc, Solution } from "../../model/analysis";
 import { individual, overall } from "../../model/desirability";
 import { grid, modelOf, toActual } from "../../model/surface";
 import { GOALS } from "../../model/studyForm";
-import { Plot } from "../../plots/Plot";
+import { COMPROMISES, type OptimizerForm, optimizerChange, optimizerErrors, optimizerForm } from "../../model/optimizer";
+import { Plot, plotText } from "../../plots/Plot";
 import { AnalysisState } from "./AnalysisTab";
 import { Confirmation } from "./Confirmation";
 import type { AnalysisQuery } from "./useAnalysis";
@@ -43,14 +45,18 @@ function SolutionTable({ s, caption }: { s: Solution; caption: string }) {
 function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
   const original = (study.document.responses ?? []) as Resp[];
   const [criteria, setCriteria] = useState<Resp[]>(() => structuredClone(original));
+  const originalOptimizer = useMemo(() => optimizerForm(study.document.optimizer), [study.document.optimizer]);
+  const [optimizer, setOptimizer] = useState<OptimizerForm>(originalOptimizer);
+  const optErrors = optimizerErrors(optimizer);
   const [picked, setPicked] = useState<number | null>(null);
   const qc = useQueryClient();
   const reoptimise = useMutation({
-    mutationFn: async (rs: Resp[]) =>
+    mutationFn: async ({ rs, o }: { rs: Resp[]; o: OptimizerForm }) =>
       unwrap(
         await api.POST("/studies/{study_id}/criteria", {
           params: { path: { study_id: study.id } },
           body: {
+            optimizer: optimizerChange(o),
             // a cleared limit is sent as null (cleared); weight and importance are kept when blank
             responses: rs.map((c) => ({
               name: c.name,
@@ -65,26 +71,35 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
         }),
       ),
     onSuccess: (s) => {
+      setPicked(null); // a new front: the old point's number means another point
       qc.setQueryData(["study", study.id], s);
       qc.invalidateQueries({ queryKey: ["analysis", study.id] });
       qc.invalidateQueries({ queryKey: ["studies"] });
     },
   });
-  const changed = JSON.stringify(criteria) !== JSON.stringify(original);
+  const changed =
+    JSON.stringify(criteria) !== JSON.stringify(original) || JSON.stringify(optimizer) !== JSON.stringify(originalOptimizer);
   const opt = doc.optimum;
-  const names = Object.keys(doc.responses);
+  const names = useMemo(() => Object.keys(doc.responses), [doc.responses]);
 
+  // the front over the first two responses (trace 0, one marker per point in the API's
+  // order), the compromise starred (trace 1) and the picked point ringed (trace 2)
   const pareto = useMemo(() => {
     if (!doc.pareto || doc.pareto.length === 0 || names.length < 2) return null;
     const [a, b] = names;
+    const at = picked !== null ? doc.pareto[picked] : undefined;
     return {
       data: [
-        { type: "scatter", mode: "markers", x: doc.pareto.map((p) => p.predictions[a]), y: doc.pareto.map((p) => p.predictions[b]), name: "Pareto set", marker: { color: "#0b5cad" } },
-        ...(opt ? [{ type: "scatter", mode: "markers", x: [opt.predictions[a]?.value], y: [opt.predictions[b]?.value], name: `compromise (${doc.compromise_rule ?? ""})`, marker: { color: "#a4161a", size: 14, symbol: "star" } }] : []),
+        { type: "scatter", mode: "markers", x: doc.pareto.map((p) => p.predictions[a]), y: doc.pareto.map((p) => p.predictions[b]), name: "Pareto set", marker: { color: "#0b5cad" }, customdata: doc.pareto.map((_, i) => i + 1), hovertemplate: `point %{customdata}<br>${plotText(a)} %{x:.4g}<br>${plotText(b)} %{y:.4g}<extra></extra>` },
+        ...(opt ? [{ type: "scatter", mode: "markers", x: [opt.predictions[a]?.value], y: [opt.predictions[b]?.value], name: `compromise (${doc.compromise_rule ?? ""})`, marker: { color: "#a4161a", size: 14, symbol: "star" }, hoverinfo: "skip" }] : []),
+        ...(at ? [{ type: "scatter", mode: "markers", x: [at.predictions[a]], y: [at.predictions[b]], name: `picked: point ${picked! + 1}`, marker: { color: "rgba(0,0,0,0)", size: 18, line: { color: "#e07a00", width: 3 } }, hoverinfo: "skip" }] : []),
       ],
-      layout: { title: { text: "Pareto front (click a point)" }, xaxis: { title: { text: a } }, yaxis: { title: { text: b } } },
+      layout: { title: { text: "Pareto front (click a point)" }, xaxis: { title: { text: plotText(a) } }, yaxis: { title: { text: plotText(b) } } },
     };
-  }, [doc, opt, names]);
+  }, [doc, opt, names, picked]);
+  const pickOnPlot = useCallback((p: { curveNumber: number; pointIndex: number }) => {
+    if (p.curveNumber === 0) setPicked(p.pointIndex);
+  }, []);
 
   // D over two factors, the others at the optimum, for the criteria as edited
   const factors = useMemo(() => (study.document.factors ?? []) as FactorDoc[], [study.document.factors]);
@@ -167,7 +182,12 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
       )}
       {pareto && doc.pareto && (
         <>
-          <Plot label="Pareto front" data={pareto.data} layout={pareto.layout} onClick={(p) => p.curveNumber === 0 && setPicked(p.pointIndex)} />
+          <h3>Pareto front</h3>
+          <p className="muted">
+            {doc.pareto.length} points found by NSGA-II; the star is the compromise the optimum above shows
+            ({doc.compromise_rule ?? "rule not given"}). Click a point, or pick it from the list, to see its setting.
+          </p>
+          <Plot label="Pareto front" data={pareto.data} layout={pareto.layout} onClick={pickOnPlot} />
           <label htmlFor="pareto-pick">Pareto point</label>{" "}
           <select id="pareto-pick" value={picked ?? ""} onChange={(e) => setPicked(e.target.value === "" ? null : Number(e.target.value))}>
             <option value="">(none)</option>
@@ -206,7 +226,7 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
       <form
         onSubmit={(e) => {
           e.preventDefault();
-          reoptimise.mutate(criteria);
+          if (optErrors.length === 0) reoptimise.mutate({ rs: criteria, o: optimizer });
         }}
       >
         {criteria.map((c, i) => (
@@ -227,9 +247,52 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
             </div>
           </fieldset>
         ))}
+        <fieldset>
+          <legend>Optimizer</legend>
+          <div className="row">
+            <div className="field">
+              <label htmlFor="opt-method">Method</label>
+              <select id="opt-method" value={optimizer.method} onChange={(e) => setOptimizer({ ...optimizer, method: e.target.value as OptimizerForm["method"] })}>
+                <option value="desirability">desirability</option>
+                <option value="nsga2">NSGA-II (Pareto front)</option>
+              </select>
+            </div>
+            {optimizer.method === "nsga2" && (
+              <>
+                {(["population", "generations"] as const).map((k) => {
+                  const err = optErrors.find((e) => e.key === k);
+                  return (
+                    <div className={`field ${err ? "has-error" : ""}`} key={k}>
+                      <label htmlFor={`opt-${k}`}>{k === "population" ? "Population" : "Generations"}</label>
+                      <input
+                        id={`opt-${k}`}
+                        inputMode="numeric"
+                        value={optimizer[k]}
+                        aria-invalid={err ? true : undefined}
+                        aria-describedby={err ? `opt-${k}-error` : undefined}
+                        onChange={(e) => setOptimizer({ ...optimizer, [k]: e.target.value })}
+                      />
+                      {err && (
+                        <span id={`opt-${k}-error`} className="field-error" role="alert">
+                          {err.message}
+                        </span>
+                      )}
+                    </div>
+                  );
+                })}
+                <div className="field">
+                  <label htmlFor="opt-compromise">Compromise</label>
+                  <select id="opt-compromise" value={optimizer.compromise} onChange={(e) => setOptimizer({ ...optimizer, compromise: e.target.value as OptimizerForm["compromise"] })}>
+                    {COMPROMISES.map((c) => <option key={c}>{c}</option>)}
+                  </select>
+                </div>
+              </>
+            )}
+          </div>
+        </fieldset>
         <ErrorText error={reoptimise.error} />
         {study.state === "analysing" && <p role="status">Re-optimising…</p>}
-        <button type="submit" disabled={!changed || reoptimise.isPending || study.state === "analysing"}>
+        <button type="submit" disabled={!changed || optErrors.length > 0 || reoptimise.isPending || study.state === "analysing"}>
           Re-optimise with these criteria
         </button>
       </form>
