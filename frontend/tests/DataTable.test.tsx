@@ -1,4 +1,4 @@
-import { fireEvent, render, screen, within } from "@testing-library/react";
+import { act, fireEvent, render, screen, within } from "@testing-library/react";
 import { describe, expect, it, vi } from "vitest";
 import { type Column, DataTable } from "../src/components/DataTable";
 
@@ -42,5 +42,32 @@ describe("DataTable", () => {
     const { container } = render(<DataTable caption="T" columns={columns} rows={evil} rowKey={(r) => r.id} />);
     expect(container.querySelector("img")).toBeNull();
     expect(screen.getByText("<img src=x onerror=alert(1)>")).toBeInTheDocument();
+  });
+
+  it("virtual: a scroll step renders only the rows that come into view", () => {
+    const many = Array.from({ length: 1000 }, (_, i) => ({ id: i, name: `study ${i}`, p: i }));
+    const rendered: number[] = [];
+    const cols: Column<R>[] = [
+      { key: "name", label: "Name", value: (r) => r.name, render: (r) => (rendered.push(r.id), r.name), width: "20em" },
+      { key: "p", label: "p", value: (r) => r.p, numeric: true },
+    ];
+    // jsdom lays nothing out: the scroller is given the size a browser would give it
+    vi.spyOn(HTMLElement.prototype, "clientHeight", "get").mockReturnValue(370);
+    vi.spyOn(HTMLElement.prototype, "clientWidth", "get").mockReturnValue(1000);
+    render(<DataTable caption="T" columns={cols} rows={many} rowKey={(r) => r.id} virtual height={370} />);
+    const scroller = screen.getByRole("region", { name: "T" });
+    const shown = () => within(scroller).getAllByRole("row").filter((r) => !r.hasAttribute("aria-hidden")).slice(1);
+    const first = shown().length;
+    expect(first).toBeLessThan(40); // 10 rows in view and the overscan, not 1000
+    rendered.length = 0;
+    act(() => {
+      scroller.scrollTop = 37 * 5; // five rows down
+      fireEvent.scroll(scroller);
+    });
+    expect(shown()[0]).toHaveTextContent("study 0"); // still within the overscan
+    expect(shown().length).toBe(first + 5);
+    // the rows already in the DOM were not rendered again: only the five new ones
+    expect([...new Set(rendered)].sort((a, b) => a - b)).toEqual(Array.from({ length: 5 }, (_, i) => first + i));
+    vi.restoreAllMocks();
   });
 });

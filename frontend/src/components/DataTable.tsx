@@ -1,8 +1,12 @@
 // A table that sorts by any column (click or Enter on its header) and copies itself to the
 // clipboard as CSV. With `virtual`, only the rows in view are in the DOM, so a list of
-// thousands of studies scrolls without jank.
+// thousands of studies scrolls without jank: a scroll step renders only the rows that come
+// into view (each row is memoised on its data and the columns), and the table's layout is
+// fixed (column widths from the columns, not from the rows in view), so the rows that change
+// do not make the browser measure every cell again, nor the columns jump as they change.
+// Measured by bench/frontend.py (docs/dashboard.md).
 import { useVirtualizer } from "@tanstack/react-virtual";
-import { type ReactNode, useMemo, useRef, useState } from "react";
+import { type ReactNode, memo, useMemo, useRef, useState } from "react";
 import { type Cell, toCsv } from "../csv";
 
 export interface Column<T> {
@@ -11,6 +15,8 @@ export interface Column<T> {
   value: (row: T) => Cell;
   render?: (row: T) => ReactNode;
   numeric?: boolean;
+  /** the column's width in a virtual table (CSS length); columns without one share the rest */
+  width?: string;
 }
 
 interface Props<T> {
@@ -36,6 +42,27 @@ function compare(a: Cell, b: Cell, dir: 1 | -1): number {
   if (typeof a === "number" && typeof b === "number") return dir * (a - b);
   return dir * String(a).localeCompare(String(b), undefined, { numeric: true });
 }
+
+interface RowProps<T> {
+  row: T;
+  columns: Column<T>[];
+  className?: string;
+  height?: number;
+}
+
+/** One body row; it renders again only when its row, the columns or its class change (a
+ * scroll step leaves the rows still in view alone). */
+const BodyRow = memo(function BodyRow<T>({ row, columns, className, height }: RowProps<T>) {
+  return (
+    <tr className={className} style={height ? { height } : undefined}>
+      {columns.map((c) => (
+        <td key={c.key} className={c.numeric ? "num" : undefined}>
+          {c.render ? c.render(row) : String(c.value(row) ?? "–")}
+        </td>
+      ))}
+    </tr>
+  );
+}) as <T>(props: RowProps<T>) => ReactNode;
 
 export function DataTable<T>(props: Props<T>) {
   const { caption, columns, rows, rowKey, virtual = false, height = 520 } = props;
@@ -100,8 +127,13 @@ export function DataTable<T>(props: Props<T>) {
         role="region"
         aria-label={caption}
       >
-        <table>
+        <table className={virtual ? "fixed" : undefined}>
           <caption className="visually-hidden">{caption}</caption>
+          {virtual && (
+            <colgroup>
+              {columns.map((c) => <col key={c.key} style={c.width ? { width: c.width } : undefined} />)}
+            </colgroup>
+          )}
           <thead>
             <tr>
               {columns.map((c) => {
@@ -129,13 +161,7 @@ export function DataTable<T>(props: Props<T>) {
               </tr>
             )}
             {shown.map((r) => (
-              <tr key={rowKey(r)} className={props.rowClass?.(r)} style={virtual ? { height: ROW_PX } : undefined}>
-                {columns.map((c) => (
-                  <td key={c.key} className={c.numeric ? "num" : undefined}>
-                    {c.render ? c.render(r) : String(c.value(r) ?? "–")}
-                  </td>
-                ))}
-              </tr>
+              <BodyRow key={rowKey(r)} row={r} columns={columns} className={props.rowClass?.(r)} height={virtual ? ROW_PX : undefined} />
             ))}
             {padBottom > 0 && (
               <tr aria-hidden="true" style={{ height: padBottom }}>

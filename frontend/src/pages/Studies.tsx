@@ -24,24 +24,25 @@ export function Studies() {
   }, [studies.data, text]);
 
   const columns: Column<StudyOut>[] = [
-    { key: "id", label: "Id", value: (s) => s.id, numeric: true },
+    { key: "id", label: "Id", value: (s) => s.id, numeric: true, width: "5em" },
     {
       key: "name",
       label: "Name",
       value: (s) => s.name,
       render: (s) => <a href={href({ page: "study", id: s.id, tab: "runs" })}>{s.name}</a>,
     },
-    { key: "state", label: "State", value: (s) => s.state, render: (s) => <span className={`state ${s.state}`}>{s.state}</span> },
-    { key: "progress", label: "Progress", value: (s) => s.progress.percent_done, render: (s) => <StudyProgress study={s} /> },
-    { key: "eta", label: "ETA", value: (s) => (s.state === "running" ? s.progress.estimated_remaining_s : null), render: eta },
-    { key: "done", label: "Runs done", value: (s) => s.progress.counts.completed ?? 0, numeric: true, render: (s) => `${s.progress.counts.completed ?? 0} / ${s.n_runs}` },
-    { key: "failed", label: "Failed", value: failedRuns, numeric: true },
-    { key: "created", label: "Created", value: (s) => s.created_at, render: (s) => when(s.created_at) },
-    { key: "schedule", label: "Schedule", value: (s) => s.schedule_id ?? null, render: (s) => (s.schedule_id ? `#${s.schedule_id}` : "–") },
+    { key: "state", label: "State", value: (s) => s.state, render: (s) => <span className={`state ${s.state}`}>{s.state}</span>, width: "7em" },
+    { key: "progress", label: "Progress", value: (s) => s.progress.percent_done, render: (s) => <StudyProgress study={s} />, width: "10em" },
+    { key: "eta", label: "ETA", value: (s) => (s.state === "running" ? s.progress.estimated_remaining_s : null), render: eta, width: "7.5em" },
+    { key: "done", label: "Runs done", value: (s) => s.progress.counts.completed ?? 0, numeric: true, render: (s) => `${s.progress.counts.completed ?? 0} / ${s.n_runs}`, width: "6.5em" },
+    { key: "failed", label: "Failed", value: failedRuns, numeric: true, width: "5.5em" },
+    { key: "created", label: "Created", value: (s) => s.created_at, render: (s) => when(s.created_at), width: "14.5em" },
+    { key: "schedule", label: "Schedule", value: (s) => s.schedule_id ?? null, render: (s) => (s.schedule_id ? `#${s.schedule_id}` : "–"), width: "6.5em" },
     {
       key: "actions",
       label: "Actions",
       value: () => null,
+      width: "24em",
       render: (s) => (
         <span className="actions">
           <ConfirmButton
