@@ -4,9 +4,16 @@
    modules it preloads) and of the lazy chunks (the study pages; Plotly's);
 2. ``demdoe serve`` on a throwaway SQLite database holding ``--studies`` studies, opened in
    Debian's chromium by frontend/bench/page.mjs: first contentful paint, time until the
-   whole list is listed, rows in the DOM (virtualised), and frame times while scrolling the
-   list from top to bottom.
-Prints a table and writes JSON (``--out``). Usage: python -m bench.frontend
+   whole list is listed, rows in the DOM at every step of a scroll (virtualised: bounded
+   whatever the number of studies), and what scrolling the list from top to bottom costs
+   per frame against two controls in the same run, as many frames each on the same page:
+   the list filtered to 100 studies scrolled at the same speed (the cost of a frame should
+   not grow with the list), and the page idle (what the machine's load alone does to a
+   frame). Each is measured as frame intervals, long tasks, and the renderer main thread's
+   CPU, script, style and layout time and layout count (Chromium's counters; CPU time is
+   what a loaded machine's wait for a core does not inflate, so it says whether the list
+   itself is heavy against the 16.7 ms a frame has at 60 Hz).
+Prints a table and writes JSON (``--out``). Usage: python -m bench.frontend [--rounds 3]
 Needs the build and the npm packages (bash scripts/frontend.sh --dev).
 """
 
@@ -74,13 +81,14 @@ def seed_studies(url: str, n: int) -> str:
     return key
 
 
-def page_metrics(base: str, key: str, n: int) -> dict[str, Any]:
+def page_metrics(base: str, key: str, n: int, rounds: int) -> dict[str, Any]:
     chromium = shutil.which("chromium")
     if chromium is None:
         raise SystemExit("bench.frontend: chromium is needed (bash scripts/frontend.sh --dev)")
     r = subprocess.run(
-        ["node", "bench/page.mjs"], cwd=FRONTEND, capture_output=True, text=True, timeout=300,
+        ["node", "bench/page.mjs"], cwd=FRONTEND, capture_output=True, text=True, timeout=900,
         env={**os.environ, "BENCH_URL": base, "BENCH_KEY": key, "BENCH_STUDIES": str(n),
+             "BENCH_ROUNDS": str(rounds),
              "BENCH_CHROMIUM": chromium},
     )
     if r.returncode != 0:
@@ -89,9 +97,67 @@ def page_metrics(base: str, key: str, n: int) -> dict[str, Any]:
     return metrics
 
 
+def _print(rows: list[tuple[str, ...]]) -> None:
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        print("  ".join(f"{c:<{w}}" for c, w in zip(r, widths, strict=True)).rstrip())
+
+
+def print_table(sizes: dict[str, Any], page: dict[str, Any], n: int,
+                result: dict[str, Any]) -> None:
+    """The bundle and paint figures, then the scroll against its control, side by side."""
+    _print([
+        ("first page, gzip", f"{sizes['first_page_gzip'] / 1024:.1f} KiB"),
+        ("plot chunk (Plotly), gzip", f"{sizes['plot_chunk_gzip'] / 1024:.1f} KiB"),
+        *[(f"lazy chunk {k}, gzip", f"{v / 1024:.1f} KiB")
+          for k, v in sizes["lazy_chunks_gzip"].items() if not k.startswith("plotly")],
+        ("first contentful paint (sign-in page)", f"{page['fcp_signin_ms']:.0f} ms"),
+        ("first contentful paint (studies, signed in)", f"{page['fcp_studies_ms']:.0f} ms"),
+        (f"{n} studies listed after", f"{page['list_ready_ms']:.0f} ms"),
+        (f"table rows in the DOM (of {n}): at the top / while scrolling",
+         f"{page['rows_in_dom']} / {page['rows_in_dom_scrolling_min']}-"
+         f"{page['rows_in_dom_scrolling_max']}"),
+        ("machine load (1 min) / CPUs", f"{result['load_average_1min']:.1f} / {result['cpus']}"),
+    ])
+    sides = [page["scroll"], page["tenth"], page["idle"]]
+    tenth = min(n, 100)
+    print(f"\n{page['rounds']} rounds of {page['frames_per_round']} frames each: the list of {n} "
+          f"scrolled top to bottom, {page['scroll_px_per_frame']} px a frame; controls on the same "
+          f"page: the list filtered to {tenth} studies, scrolled down and up at that speed "
+          f"({page['rows_in_dom_tenth_scrolling_max']} rows in the DOM at most), and the page idle")
+
+    def row(label: str, key: str, ratios: bool = True) -> tuple[str, ...]:
+        cells = [f"{x[key]:.2f}" for x in sides]
+        a, b, c = (x[key] for x in sides)
+        rs = [f"{a / d:.2f}" if ratios and d > 0 else "" for d in (b, c)]
+        return (label, *cells, *rs)
+
+    def count(label: str, key: str, total: str) -> tuple[str, ...]:
+        return (label, *[f"{x[key]:.0f} of {x[total]}" if total else f"{x[key]:.0f}"
+                         for x in sides], "", "")
+
+    _print([
+        ("per frame", f"scroll {n}", f"scroll {tenth}", "idle", f"{n}/{tenth}", f"{n}/idle"),
+        row("frame interval p50 (ms)", "frame_p50_ms"),
+        row("frame interval p95 (ms)", "frame_p95_ms"),
+        row("main thread CPU (ms)", "main_thread_cpu_ms_per_frame"),
+        row("  script (ms)", "script_ms_per_frame"),
+        row("  style (ms)", "style_ms_per_frame"),
+        row("  layout (ms)", "layout_ms_per_frame"),
+        row("layouts", "layouts_per_frame", ratios=False),
+        row("main thread tasks, wall (ms)", "task_ms_per_frame"),
+        ("in all", "", "", "", "", ""),
+        count("frames over 50 ms", "frames_over_50ms", "frames"),
+        count("long tasks (> 50 ms)", "long_tasks", ""),
+        count("long tasks, total ms", "long_task_ms", ""),
+    ])
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench.frontend", description=__doc__)
     p.add_argument("--studies", type=int, default=1000)
+    p.add_argument("--rounds", type=int, default=3,
+                   help="scroll-then-idle rounds, alternated so load changes fall on both")
     p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "frontend.json")
     args = p.parse_args(argv)
     if not (DIST / "index.html").is_file():
@@ -116,31 +182,13 @@ def main(argv: list[str] | None = None) -> int:
                         break
                 except httpx.HTTPError:
                     time.sleep(0.25)
-            page = page_metrics(base, key, args.studies)
+            page = page_metrics(base, key, args.studies, args.rounds)
         finally:
             os.killpg(proc.pid, signal.SIGTERM)
             proc.wait(timeout=30)
     result = {"bundle": sizes, "page": page, "studies": args.studies,
               "load_average_1min": os.getloadavg()[0], "cpus": os.cpu_count()}
-    rows = [
-        ("first page, gzip", f"{sizes['first_page_gzip'] / 1024:.1f} KiB"),
-        ("plot chunk (Plotly), gzip", f"{sizes['plot_chunk_gzip'] / 1024:.1f} KiB"),
-        *[(f"lazy chunk {k}, gzip", f"{v / 1024:.1f} KiB")
-          for k, v in sizes["lazy_chunks_gzip"].items() if not k.startswith("plotly")],
-        ("first contentful paint (sign-in page)", f"{page['fcp_signin_ms']:.0f} ms"),
-        ("first contentful paint (studies, signed in)", f"{page['fcp_studies_ms']:.0f} ms"),
-        (f"{args.studies} studies listed after", f"{page['list_ready_ms']:.0f} ms"),
-        ("table rows in the DOM", f"{page['rows_in_dom']}"),
-        ("scroll to the end: frames", f"{page['frames']}"),
-        ("frame time p50 / p95 / max", f"{page['frame_p50_ms']:.1f} / {page['frame_p95_ms']:.1f} / "
-                                       f"{page['frame_max_ms']:.1f} ms"),
-        ("frames over 50 ms (jank)", f"{page['frames_over_50ms']}"),
-        ("idle page: frame time p50", f"{page['idle_frame_p50_ms']:.1f} ms"),
-        ("machine load (1 min) / CPUs", f"{result['load_average_1min']:.1f} / {result['cpus']}"),
-    ]
-    width = max(len(r[0]) for r in rows)
-    for name, value in rows:
-        print(f"{name:<{width}}  {value}")
+    print_table(sizes, page, args.studies, result)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))
     print(f"wrote {args.out}")

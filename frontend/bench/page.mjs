@@ -1,5 +1,17 @@
 // The page side of bench/frontend.py: first contentful paint, the studies list filled, and
-// frame times while scrolling it to the end. Prints one JSON line.
+// what scrolling it costs, against a control measured in the same run. Prints one JSON line.
+//
+// A loaded machine stretches every frame, so frame times alone cannot say whether the list
+// janks. Each round therefore scrolls the whole list from top to bottom (300 px a frame),
+// then, as controls on the same page, as many frames of
+//   - the list filtered to a tenth of its studies ("bench study 00": 100), scrolled down and
+//     up at the same speed: a virtualised list costs the same per frame whatever its length;
+//   - the page idle: what the machine's load alone does to a frame;
+// all measured the same way: frame intervals (requestAnimationFrame), long tasks
+// (PerformanceObserver), and Chromium's own counters for the renderer's main thread (CPU
+// time, which waiting for a core does not inflate; script, style and layout time; the
+// number of layouts). Rounds repeat, so a change in the machine's load falls on all three.
+// The rows in the DOM are counted at every step of a scroll.
 import { mkdtempSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
@@ -8,6 +20,8 @@ import { chromium } from "playwright-core";
 const URL_ = process.env.BENCH_URL;
 const KEY = process.env.BENCH_KEY;
 const N = Number(process.env.BENCH_STUDIES ?? 1000);
+const ROUNDS = Number(process.env.BENCH_ROUNDS ?? 3);
+const STEP_PX = 300;
 
 const context = await chromium.launchPersistentContext(mkdtempSync(join(tmpdir(), "demdoe-bench-")), {
   executablePath: process.env.BENCH_CHROMIUM ?? "/usr/bin/chromium",
@@ -20,6 +34,76 @@ const fcp = (page) => page.evaluate(() => new Promise((ok) => {
   if (e) return ok(e.startTime);
   new PerformanceObserver((l) => ok(l.getEntries()[0].startTime)).observe({ type: "paint", buffered: true });
 }));
+
+/** Chromium's counters for the page (Performance.getMetrics): durations in ms, counts as is. */
+async function counters(cdp) {
+  const { metrics } = await cdp.send("Performance.getMetrics");
+  const m = Object.fromEntries(metrics.map((x) => [x.name, x.value]));
+  return {
+    thread_ms: m.ThreadTime * 1000, script_ms: m.ScriptDuration * 1000, style_ms: m.RecalcStyleDuration * 1000,
+    layout_ms: m.LayoutDuration * 1000, layouts: m.LayoutCount, style_recalcs: m.RecalcStyleCount, task_ms: m.TaskDuration * 1000,
+  };
+}
+
+/** One animation frame per entry of ``positions``, the list scrolled to it first (null: not
+ * scrolled); the intervals, long tasks and (when scrolling) the rows in the DOM at each step.
+ * The positions are fixed beforehand: reading the scroller's size in the loop would force a
+ * layout of its own each frame and be counted as the page's. */
+function frameLoop(page, positions) {
+  return page.evaluate(async (positions) => {
+    const el = document.querySelector(".scroller");
+    const long = [];
+    const obs = new PerformanceObserver((l) => long.push(...l.getEntries().map((e) => e.duration)));
+    obs.observe({ type: "longtask" });
+    const times = [];
+    const rows = [];
+    let last = performance.now();
+    for (const at of positions) {
+      if (at !== null) el.scrollTop = at;
+      await new Promise((r) => requestAnimationFrame(r));
+      const now = performance.now();
+      times.push(now - last);
+      last = now;
+      if (at !== null) rows.push(el.querySelectorAll("tbody tr:not([aria-hidden])").length);
+    }
+    await new Promise((r) => setTimeout(r, 0)); // the last long task reported
+    obs.disconnect();
+    return { times, rows, long };
+  }, positions);
+}
+
+async function measured(page, cdp, positions) {
+  const before = await counters(cdp);
+  const loop = await frameLoop(page, positions);
+  const after = await counters(cdp);
+  const per = Object.fromEntries(Object.keys(before).map((k) => [k, (after[k] - before[k]) / positions.length]));
+  return { ...loop, per_frame: per };
+}
+
+/** The scroller's range (px) as laid out now. */
+const range = (page) => page.evaluate(() => {
+  const el = document.querySelector(".scroller");
+  el.scrollTop = 0;
+  return el.scrollHeight - el.clientHeight;
+});
+
+/** ``frames`` positions STEP_PX apart, down from the top and back up, over ``max`` px. */
+function pingPong(max, frames) {
+  const out = [];
+  for (let at = 0, dir = 1; out.length < frames; ) {
+    at += dir * STEP_PX;
+    if (at >= max) { at = max; dir = -1; } else if (at <= 0) { at = 0; dir = 1; }
+    out.push(at);
+  }
+  return out;
+}
+
+const q = (xs, p) => {
+  const s = [...xs].sort((a, b) => a - b);
+  return s[Math.min(s.length - 1, Math.floor(p * s.length))];
+};
+const median = (xs) => q(xs, 0.5);
+
 try {
   const page = context.pages()[0] ?? (await context.newPage());
   await page.goto(URL_);
@@ -33,50 +117,59 @@ try {
   const fcpStudies = await fcp(page2);
   await page2.getByText(`${N} of ${N} studies`).waitFor({ timeout: 120_000 });
   const listReady = Date.now() - t0;
-  const rows = await page2.locator(".scroller tbody tr:not([aria-hidden])").count();
-  // BENCH_PROFILE=FILE: a CPU profile of the scroll (open it in Chromium's DevTools)
-  const cdp = process.env.BENCH_PROFILE ? await context.newCDPSession(page2) : null;
-  if (cdp) {
+  const rowsAtTop = await page2.locator(".scroller tbody tr:not([aria-hidden])").count();
+  const cdp = await context.newCDPSession(page2);
+  await cdp.send("Performance.enable");
+  const full = await range(page2);
+  const frames = Math.ceil(full / STEP_PX);
+  const down = Array.from({ length: frames }, (_, i) => Math.min(full, (i + 1) * STEP_PX));
+  const filter = page2.getByLabel("Filter by name");
+  // BENCH_PROFILE=FILE: a CPU profile of the rounds (open it in Chromium's DevTools)
+  if (process.env.BENCH_PROFILE) {
     await cdp.send("Profiler.enable");
     await cdp.send("Profiler.start");
   }
-  const frames = await page2.evaluate(async () => {
-    const el = document.querySelector(".scroller");
-    const times = [];
-    let last = performance.now();
-    for (let i = 0; i < 5000 && el.scrollTop + el.clientHeight < el.scrollHeight - 1; i++) {
-      el.scrollTop += 300;
-      await new Promise((r) => requestAnimationFrame(r));
-      const now = performance.now();
-      times.push(now - last);
-      last = now;
-    }
-    return times;
-  });
-  if (cdp) {
+  const rounds = [];
+  for (let r = 0; r < ROUNDS; r++) {
+    await filter.fill("");
+    await page2.getByText(`${N} of ${N} studies`).waitFor();
+    await range(page2);
+    await page2.waitForTimeout(200);
+    const scroll = await measured(page2, cdp, down);
+    const lastRow = await page2.locator(".scroller tbody tr:not([aria-hidden])").last().textContent();
+    if (!lastRow.includes("bench study 0000")) throw new Error(`the list did not reach its end: ${lastRow}`);
+    const idle = await measured(page2, cdp, down.map(() => null));
+    await filter.fill("bench study 00");
+    await page2.getByText(`${Math.min(N, 100)} of ${N} studies`).waitFor();
+    const short = await range(page2);
+    await page2.waitForTimeout(200);
+    const tenth = await measured(page2, cdp, pingPong(short, frames));
+    rounds.push({ scroll, tenth, idle });
+  }
+  if (process.env.BENCH_PROFILE) {
     const { profile } = await cdp.send("Profiler.stop");
     writeFileSync(process.env.BENCH_PROFILE, JSON.stringify(profile));
   }
-  // the same number of frames with nothing to do: what the machine gives an idle page
-  const idle = await page2.evaluate(async (n) => {
-    const times = [];
-    let last = performance.now();
-    for (let i = 0; i < n; i++) {
-      await new Promise((r) => requestAnimationFrame(r));
-      const now = performance.now();
-      times.push(now - last);
-      last = now;
-    }
-    return times.sort((a, b) => a - b)[Math.floor(n / 2)];
-  }, frames.length);
-  const lastRow = await page2.locator(".scroller tbody tr:not([aria-hidden])").last().textContent();
-  if (!lastRow.includes("bench study 0000")) throw new Error(`the list did not reach its end: ${lastRow}`);
-  const sorted = [...frames].sort((a, b) => a - b);
-  const q = (p) => sorted[Math.min(sorted.length - 1, Math.floor(p * sorted.length))];
+  const side = (k) => {
+    const times = rounds.flatMap((r) => r[k].times);
+    const long = rounds.flatMap((r) => r[k].long);
+    const per = (m) => median(rounds.map((r) => r[k].per_frame[m]));
+    return {
+      frames: times.length, frame_p50_ms: q(times, 0.5), frame_p95_ms: q(times, 0.95), frame_max_ms: Math.max(...times),
+      frames_over_50ms: times.filter((t) => t > 50).length, long_tasks: long.length, long_task_ms: long.reduce((a, b) => a + b, 0),
+      main_thread_cpu_ms_per_frame: per("thread_ms"), script_ms_per_frame: per("script_ms"), style_ms_per_frame: per("style_ms"),
+      layout_ms_per_frame: per("layout_ms"), layouts_per_frame: per("layouts"), task_ms_per_frame: per("task_ms"),
+    };
+  };
+  const rows = rounds.flatMap((r) => r.scroll.rows);
+  const tenthRows = rounds.flatMap((r) => r.tenth.rows);
   console.log(JSON.stringify({
-    fcp_signin_ms: fcpSignin, fcp_studies_ms: fcpStudies, list_ready_ms: listReady, rows_in_dom: rows,
-    frames: frames.length, frame_p50_ms: q(0.5), frame_p95_ms: q(0.95), frame_max_ms: sorted[sorted.length - 1],
-    frames_over_50ms: frames.filter((t) => t > 50).length, idle_frame_p50_ms: idle,
+    fcp_signin_ms: fcpSignin, fcp_studies_ms: fcpStudies, list_ready_ms: listReady, rows_in_dom: rowsAtTop,
+    rows_in_dom_scrolling_min: Math.min(...rows), rows_in_dom_scrolling_max: Math.max(...rows),
+    rounds: ROUNDS, frames_per_round: frames, scroll_px_per_frame: STEP_PX,
+    rows_in_dom_tenth_scrolling_max: Math.max(...tenthRows),
+    scroll: side("scroll"), tenth: side("tenth"), idle: side("idle"),
+    per_round: rounds.map((r) => Object.fromEntries(["scroll", "tenth", "idle"].map((k) => [k, { ...r[k].per_frame, frame_p50_ms: median(r[k].times) }]))),
   }));
 } finally {
   await context.close();

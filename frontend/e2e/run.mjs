@@ -167,6 +167,61 @@ await withPage(async (page, { shot, visit, api }) => {
   log(`optimum moved, same study, no runs repeated:\n   before ${before}\n   after  ${after}`);
   await shot("optimum-moved");
 
+  // --- NSGA-II: chosen on the tab, its front drawn as the API gives it, a point picked --------
+  // a small search (16 x 15) keeps the re-analysis short; both responses minimised now, so
+  // their objectives conflict and the front is a real trade-off
+  await page.locator("#opt-method").selectOption("nsga2");
+  await page.locator("#opt-population").fill("16");
+  await page.locator("#opt-generations").fill("15");
+  await page.getByRole("button", { name: "Re-optimise with these criteria" }).click();
+  const paretoFig = page.locator("figure.plot").filter({ has: page.locator("figcaption").getByText("Pareto front", { exact: true }) });
+  await paretoFig.locator(".scatterlayer .trace path.point").first().waitFor({ timeout: 90_000 });
+  await page.getByTestId("study-state").getByText("done").waitFor({ timeout: 90_000 });
+  const nsga = (await api("GET", `/studies/${studyId}/analysis`)).body.result;
+  check(nsga.method === "nsga2" && nsga.pareto?.length >= 3, `the API's NSGA-II analysis: ${nsga.method}, ${nsga.pareto?.length} points`);
+  const [ra, rb] = Object.keys(nsga.responses);
+  // Plotly's own traces (the graph div's data) and the markers it drew
+  const traces = await paretoFig.locator(".js-plotly-plot").evaluate((gd) => gd.data.map((t) => ({ name: t.name, x: [...t.x], y: [...t.y] })));
+  const same = (u, v) => Math.abs(u - v) <= 1e-9 * Math.max(1, Math.abs(v));
+  const front = traces[0];
+  check(front.x.length === nsga.pareto.length && nsga.pareto.every((p, i) => same(front.x[i], p.predictions[ra]) && same(front.y[i], p.predictions[rb])),
+    `the plotted front is not the API's: ${JSON.stringify(front)}`);
+  const drawn = await paretoFig.locator(".scatterlayer .trace").first().locator("path.point").count();
+  check(drawn === nsga.pareto.length, `${drawn} markers drawn for ${nsga.pareto.length} points`);
+  const star = traces[1];
+  check(star.name === `compromise (${nsga.compromise_rule})` && same(star.x[0], nsga.optimum.predictions[ra].value) && same(star.y[0], nsga.optimum.predictions[rb].value),
+    `the compromise marked: ${JSON.stringify(star)} for ${JSON.stringify(nsga.optimum.predictions)}`);
+  check((await paretoFig.locator(".scatterlayer .trace").nth(1).locator("path.point").count()) === 1, "the compromise's star is not drawn");
+  const optimumRows = await optimumFactors(page);
+  check(Object.entries(nsga.optimum.factors).every(([f, v]) => optimumRows.includes(`${f}factor${Number(v.toPrecision(5))}`)), `the optimum table is not the compromise: ${optimumRows}`);
+  log(`NSGA-II chosen on the tab: ${nsga.pareto.length} Pareto points plotted as the API gave them, the compromise (${nsga.compromise_rule}) starred and in the optimum table`);
+  // a click on the marker farthest from its neighbours (no other within Plotly's pick radius),
+  // other than the compromise's (its table would be the optimum's), the plot in view (the
+  // mouse works in the viewport's coordinates)
+  await paretoFig.scrollIntoViewIfNeeded();
+  const centres = await paretoFig.locator(".scatterlayer .trace").first().locator("path.point").evaluateAll((ps) => ps.map((p) => {
+    const r = p.getBoundingClientRect();
+    return [r.x + r.width / 2, r.y + r.height / 2];
+  }));
+  const gap = (i) => Math.min(...centres.filter((_, j) => j !== i).map(([x, y]) => Math.hypot(x - centres[i][0], y - centres[i][1])));
+  const isCompromise = (i) => same(front.x[i], star.x[0]) && same(front.y[i], star.y[0]);
+  const k = centres.map((_, i) => i).filter((i) => !isCompromise(i)).reduce((a, b) => (gap(b) > gap(a) ? b : a));
+  await page.mouse.move(centres[k][0], centres[k][1]);
+  await page.mouse.click(centres[k][0], centres[k][1]);
+  const pickedTable = page.getByRole("table", { name: `Pareto point ${k + 1}` });
+  await pickedTable.waitFor({ timeout: 10_000 });
+  check((await page.locator("#pareto-pick").inputValue()) === String(k), "the list does not name the clicked point");
+  const pickedRows = await pickedTable.locator("tbody tr").evaluateAll((trs) => trs.map((tr) => [...tr.querySelectorAll("td")].map((td) => td.textContent)));
+  const shownValue = (name) => Number(pickedRows.find((c) => c[0] === name)?.[2]);
+  const point = nsga.pareto[k];
+  check([...Object.entries(point.factors), ...Object.entries(point.predictions)].every(([n, v]) => Math.abs(shownValue(n) - v) <= 1e-4 * Math.abs(v)),
+    `point ${k + 1}'s table ${JSON.stringify(pickedRows)} is not the API's ${JSON.stringify(point)}`);
+  // the picked point ringed on the front
+  const ring = (await paretoFig.locator(".js-plotly-plot").evaluate((gd) => gd.data.map((t) => ({ name: t.name, x: [...t.x], y: [...t.y] }))))[2];
+  check(ring?.name === `picked: point ${k + 1}` && same(ring.x[0], point.predictions[ra]) && same(ring.y[0], point.predictions[rb]), `the ring: ${JSON.stringify(ring)}`);
+  log(`Pareto point ${k + 1} picked by a click on the plot: its setting shown (${Object.entries(point.factors).map(([f, v]) => `${f} ${Number(v.toPrecision(5))}`).join(", ")})`);
+  await visit("optimum-pareto", { keys: false });
+
   // --- measured data ------------------------------------------------------------------------
   await page.goto(`${URL_}/#/studies/${studyId}/measurements`);
   const csv = join(mkdtempSync(join(tmpdir(), "demdoe-e2e-")), "field.csv");

@@ -6,8 +6,10 @@ throwaway SQLite database), shared by both browser runs of this module.
 
 - frontend/e2e/run.mjs drives Debian's chromium through playwright-core: sign in, create a
   surrogate study, watch it complete, read ANOVA, turn a surface, change a goal and see the
-  optimum move, upload measured data, investigate a discrepancy (a synthetic study), cancel a
-  study, make a schedule with its cron previewed, create and revoke an API key.
+  optimum move, choose NSGA-II and read its Pareto front (plotted as the API gives it, a
+  point picked by a click), upload measured data, investigate a discrepancy (a synthetic
+  study), cancel a study, make a schedule with its cron previewed, create and revoke an API
+  key.
 - frontend/e2e/liggghts.mjs watches one smoke LIGGGHTS study (2 runs, the fewest the API
   takes on that backend) complete on the worker's real LIGGGHTS build: runs completed with
   their durations and DEM responses, then its analysis.
@@ -36,8 +38,8 @@ minutes on the loaded 2-core machine (liggghts.mjs waits up to 540 s for done)."
 def test_dashboard_end_to_end(dashboard_up: Dashboard, node: str, chromium: str) -> None:
     pages = run_browser("run.mjs", dashboard_up, node, chromium, BROWSER_RUN_S)
     for page in ("signin", "signin-wrong-key", "studies", "new-study", "study-runs", "analysis",
-                 "surfaces", "optimum", "optimum-moved", "measurements", "discrepancy",
-                 "schedules", "keys", "connection-lost"):
+                 "surfaces", "optimum", "optimum-moved", "optimum-pareto", "measurements",
+                 "discrepancy", "schedules", "keys", "connection-lost"):
         assert page in pages, f"no screenshot of {page}: {sorted(pages)}"
 
 
