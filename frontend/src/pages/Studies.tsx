@@ -29,20 +29,20 @@ export function Studies() {
       key: "name",
       label: "Name",
       value: (s) => s.name,
-      render: (s) => <a href={href({ page: "study", id: s.id, tab: "runs" })}>{s.name}</a>,
+      render: (s) => <a href={href({ page: "study", id: s.id, tab: "runs" })} title={s.name}>{s.name}</a>,
     },
-    { key: "state", label: "State", value: (s) => s.state, render: (s) => <span className={`state ${s.state}`}>{s.state}</span>, width: "7em" },
-    { key: "progress", label: "Progress", value: (s) => s.progress.percent_done, render: (s) => <StudyProgress study={s} />, width: "10em" },
+    { key: "state", label: "State", value: (s) => s.state, render: (s) => <span className={`state ${s.state}`}>{s.state}</span>, width: "7.5em" },
+    { key: "progress", label: "Progress", value: (s) => s.progress.percent_done, render: (s) => <StudyProgress study={s} />, width: "11em" },
     { key: "eta", label: "ETA", value: (s) => (s.state === "running" ? s.progress.estimated_remaining_s : null), render: eta, width: "7.5em" },
     { key: "done", label: "Runs done", value: (s) => s.progress.counts.completed ?? 0, numeric: true, render: (s) => `${s.progress.counts.completed ?? 0} / ${s.n_runs}`, width: "6.5em" },
     { key: "failed", label: "Failed", value: failedRuns, numeric: true, width: "5.5em" },
-    { key: "created", label: "Created", value: (s) => s.created_at, render: (s) => when(s.created_at), width: "14.5em" },
+    { key: "created", label: "Created", value: (s) => s.created_at, render: (s) => when(s.created_at), width: "13em" },
     { key: "schedule", label: "Schedule", value: (s) => s.schedule_id ?? null, render: (s) => (s.schedule_id ? `#${s.schedule_id}` : "–"), width: "6.5em" },
     {
       key: "actions",
       label: "Actions",
       value: () => null,
-      width: "24em",
+      width: "21em",
       render: (s) => (
         <span className="actions">
           <ConfirmButton
