@@ -31,11 +31,13 @@ from solver.adaptive.acquisition import (
 from solver.adaptive.choice import fit_response
 from solver.adaptive.posterior import Posterior
 from solver.design.coding import to_actual
+from solver.design.d_optimal import coordinate_exchange
 from solver.errors import InputError
 from solver.optimize.constraints import to_coded_constraints
 from solver.optimize.models import ResponseModels
 from solver.optimize.search import desirability_search
 from solver.optimize.starts import space_filling
+from solver.rsm.terms import model_terms
 from solver.study.adaptive_options import Acquisition, Tolerance
 from solver.study.schema import DesignType, Study
 
@@ -44,6 +46,9 @@ LOCAL_SD = 0.15  # coded units
 CANDIDATES = 2000  # points the acquisition is evaluated on, per pick
 SAMPLES = 256  # Monte-Carlo draws of the GP posteriors
 DEFAULT_MAX_BATCH = 8
+
+Placement = Literal["ei", "alternate"]
+PLACEMENTS: tuple[Placement, ...] = ("ei", "alternate")
 
 
 @dataclass(frozen=True)
@@ -217,9 +222,10 @@ def _candidates(k: int, n: int, centre: NDArray[np.float64], rng: np.random.Gene
 
 
 def next_batch(study: Study, obs: Sequence[Observation], size: int, last: Checkpoint,
-               s: Settings) -> NDArray[np.float64]:
+               s: Settings, placement: Placement = "ei") -> NDArray[np.float64]:
     """``size`` points by greedy batch selection: each pick's responses are assumed to come
-    out at the GP means ("kriging believer") before the next pick."""
+    out at the GP means ("kriging believer") before the next pick. With ``alternate`` the
+    D-optimal picks come first, the acquisition's after them."""
     x, ys = _arrays(study, obs)
     ranges = _ranges(ys)
     seed = s.seed * 7919 + len(obs)
@@ -232,7 +238,20 @@ def next_batch(study: Study, obs: Sequence[Observation], size: int, last: Checkp
     picks: list[NDArray[np.float64]] = []
     x_all = x.copy()
     y_all = np.column_stack([ys[r.name] for r in study.responses])
-    for i in range(size):
+    n_d = _d_optimal_count(obs, size, placement)
+    if n_d:
+        new = _d_optimal_points(x_all, n_d, seed)
+        if constraints.count:
+            new = new[constraints.satisfied(new, tol=1e-9)]
+        for pick in new:
+            picks.append(pick)
+            fake = np.array([gp.predict(pick[None, :])[0] for gp in gps])
+            x_all = np.vstack([x_all, pick])
+            y_all = np.vstack([y_all, fake])
+        if len(new):
+            gps = [gp.conditioned(x_all, y_all[:, j]) for j, gp in enumerate(gps)]
+            models = ResponseModels.from_study(study, gps, ranges)
+    for i in range(len(picks), size):
         cand = _candidates(len(study.factors), s.candidates, optimum.coded, rng, seed + i)
         if constraints.count:
             ok = constraints.satisfied(cand, tol=1e-9)
@@ -261,6 +280,25 @@ def next_batch(study: Study, obs: Sequence[Observation], size: int, last: Checkp
     return np.array(picks)
 
 
+def _d_optimal_count(obs: Sequence[Observation], size: int, placement: Placement) -> int:
+    """How many of the batch's ``size`` picks go to the quadratic's D-criterion: none, or
+    (``alternate``) every other pick of the study after the initial design, counted over
+    the whole study so that batches of one alternate too and a restarted service agrees."""
+    if placement == "ei":
+        return 0
+    first = len(obs) - sum(o.batch == 0 for o in obs)
+    return sum((first + i) % 2 == 0 for i in range(size))
+
+
+def _d_optimal_points(x: NDArray[np.float64], n: int, seed: int) -> NDArray[np.float64]:
+    """``n`` runs that, added to ``x``, maximise det(X'X) of the quadratic model: the
+    project's D-optimal augmentation (coordinate exchange over -1, 0, +1)."""
+    terms = model_terms(x.shape[1], "quadratic")
+    new, _ = coordinate_exchange(x, np.ones(len(x), dtype=np.int64), n, terms, new_block=1,
+                                 starts=4, seed=seed)
+    return new
+
+
 def _screen(models: ResponseModels, gps: Sequence[Posterior], cand: NDArray[np.float64],
             n: int) -> NDArray[np.intp]:
     """The ``n`` candidates with the highest optimistic D (mean + 2 sd per response, in
@@ -275,19 +313,25 @@ def _screen(models: ResponseModels, gps: Sequence[Posterior], cand: NDArray[np.f
 
 
 def decide(study: Study, observations: Sequence[Observation], *, spent: int, free: int,
-           cache: Cache | None = None) -> Decision:
+           cache: Cache | None = None, placement: Placement = "ei") -> Decision:
     """The next step of the adaptive study after ``observations`` (completed runs).
 
     ``cache`` may keep the checkpoints' optima between calls (a pure speed-up: each is a
     function of its runs). One BLAS thread, as in :mod:`solver.pipeline`: the matrices are
     tiny and threads only contend.
+
+    ``placement``: ``ei`` (every pick by the acquisition: what a study does) or
+    ``alternate`` (every other pick D-optimal for the quadratic, the project's coordinate
+    exchange, the rest by the acquisition). ``alternate`` is reachable only from
+    ``bench.adaptive --placement``: measured and not adopted (docs/adaptive.md).
     """
     with threadpool_limits(limits=1, user_api="blas"):
-        return _decide(study, observations, spent=spent, free=free, cache=cache)
+        return _decide(study, observations, spent=spent, free=free, cache=cache,
+                       placement=placement)
 
 
 def _decide(study: Study, observations: Sequence[Observation], *, spent: int, free: int,
-            cache: Cache | None) -> Decision:
+            cache: Cache | None, placement: Placement) -> Decision:
     s = settings_of(study)
     if not observations:
         raise InputError("no completed run to learn from: every run of the study failed",
@@ -307,7 +351,7 @@ def _decide(study: Study, observations: Sequence[Observation], *, spent: int, fr
                         f"the budget of {s.budget} simulations is spent; the optimum was not "
                         "yet stable within the tolerances", optimum,
                         [c.optimum for c in cps], s.acquisition)
-    points = next_batch(study, observations, size, cps[-1], s)
+    points = next_batch(study, observations, size, cps[-1], s, placement)
     return Decision("run", points, "explore",
                     f"{len(points)} run(s) chosen by {s.acquisition.upper()}", optimum,
                     [c.optimum for c in cps], s.acquisition)

@@ -271,3 +271,35 @@ def test_cli_refuses_a_bad_adaptive_study_with_exit_2_and_one_line(
     err = capsys.readouterr().err.strip()
     assert code == 2
     assert len(err.splitlines()) == 1 and match in err
+
+
+def test_alternate_placement_takes_every_other_run_d_optimal_for_the_quadratic() -> None:
+    """``bench.adaptive --placement alternate``: the first pick after the initial design
+    maximises det(X'X) of the quadratic over the 3^k grid (the project's coordinate
+    exchange), the next one is the acquisition's, as with the default placement."""
+    import itertools
+
+    from solver.rsm.terms import model_matrix, model_terms
+
+    study = _quadratic_study(budget=20, seed=3)
+    x0 = build_design(study).coded
+    obs = [Observation(tuple(x), {"y": float(y)}, 0)
+           for x, y in zip(x0, _truth(study, x0), strict=True)]
+    terms = model_terms(2, "quadratic")
+
+    def logdet(extra: np.ndarray) -> float:
+        f = model_matrix(np.vstack([x0, extra]), terms)
+        return float(np.linalg.slogdet(f.T @ f)[1])
+
+    grid = np.array(list(itertools.product((-1.0, 0.0, 1.0), repeat=2)))
+    dec = decide(study, obs, spent=len(obs), free=2, placement="alternate")
+    ei = decide(study, obs, spent=len(obs), free=1)
+    assert dec.points.shape == (2, 2)
+    assert any(np.allclose(dec.points[0], g) for g in grid)
+    assert logdet(dec.points[0]) == pytest.approx(max(logdet(g) for g in grid))
+    assert logdet(dec.points[0]) > logdet(ei.points[0])
+    more = obs + [Observation(tuple(dec.points[0]), {"y": float(_truth(study, dec.points[:1])[0])},
+                              1)]
+    np.testing.assert_array_equal(
+        decide(study, more, spent=len(more), free=1, placement="alternate").points,
+        decide(study, more, spent=len(more), free=1).points)
