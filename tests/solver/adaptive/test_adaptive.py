@@ -298,8 +298,8 @@ def test_alternate_placement_takes_every_other_run_d_optimal_for_the_quadratic()
     assert any(np.allclose(dec.points[0], g) for g in grid)
     assert logdet(dec.points[0]) == pytest.approx(max(logdet(g) for g in grid))
     assert logdet(dec.points[0]) > logdet(ei.points[0])
-    more = obs + [Observation(tuple(dec.points[0]), {"y": float(_truth(study, dec.points[:1])[0])},
-                              1)]
+    run = Observation(tuple(dec.points[0]), {"y": float(_truth(study, dec.points[:1])[0])}, 1)
+    more = [*obs, run]
     np.testing.assert_array_equal(
         decide(study, more, spent=len(more), free=1, placement="alternate").points,
         decide(study, more, spent=len(more), free=1).points)
