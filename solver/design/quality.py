@@ -27,6 +27,7 @@ Definitions (the ones Design-Expert and JMP report):
 
 from __future__ import annotations
 
+import functools
 import math
 import string
 from collections.abc import Sequence
@@ -201,6 +202,27 @@ def _leverage(x: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(np.sum(u[:, :rank] ** 2, axis=1), dtype=float)
 
 
+@functools.lru_cache(maxsize=16)
+def _region_sample(
+    region: Region, k: int, n_points: int, seed: int, terms: tuple[Term, ...]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The model matrices of the region's seeded points (:func:`region_points`: the uniform
+    sample, and the extra points), kept read-only for the next design judged on the same
+    region and model.
+
+    They depend on the region, the model and the seed only, not on the design, and
+    computing them was most of a judgement's time (an API preview's: about two thirds of
+    its CPU for a 4-factor quadratic). A model matrix is computed row by row, so the same
+    rows give the same numbers cached or afresh (tests/test_design_quality.py compares the
+    two bit for bit).
+    """
+    uniform, special = region_points(region, k, n_points=n_points, seed=seed)
+    f_uniform, f_special = model_matrix(uniform, terms), model_matrix(special, terms)
+    f_uniform.setflags(write=False)
+    f_special.setflags(write=False)
+    return f_uniform, f_special
+
+
 def design_quality(
     coded: NDArray[np.float64],
     terms: Sequence[Term],
@@ -264,10 +286,11 @@ def design_quality(
             f"{int((~inside).sum())} run(s) lie outside the {region.shape} of radius "
             f"{region.radius:.4g}: G-efficiency may exceed 100 %"
         )
-    uniform, special = region_points(region, k, n_points=n_points, seed=seed)
-    special = np.vstack([special, coded[inside]])  # the maximum is often at a design point
-    spv_u = _spv(x, xtx_inv, model_matrix(uniform, terms))
-    spv_all = np.concatenate([spv_u, _spv(x, xtx_inv, model_matrix(special, terms))])
+    f_uniform, f_special = _region_sample(region, k, n_points, seed, tuple(map(tuple, terms)))
+    # the maximum is often at a design point: the runs inside the region are points too
+    f_special = np.vstack([f_special, model_matrix(coded[inside], terms)])
+    spv_u = _spv(x, xtx_inv, f_uniform)
+    spv_all = np.concatenate([spv_u, _spv(x, xtx_inv, f_special)])
     spv_max = float(spv_all.max())
     return DesignQuality(
         n_runs=n,

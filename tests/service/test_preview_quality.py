@@ -46,3 +46,25 @@ def test_preview_warns_of_a_model_the_design_cannot_estimate(svc: Service) -> No
     assert sorted(got["aliased"]) == ["A^2", "B^2", "C^2"]
     assert got["d_efficiency"] == 0 and got["g_efficiency"] is None
     assert any("aliased terms" in w for w in got["warnings"]), got["warnings"]
+
+
+def test_a_preview_judged_from_the_region_cache_answers_the_same_bytes(svc: Service) -> None:
+    """The region's model matrices are cached between judgements (solver/design/quality.py,
+    the preview's CPU under load): a preview judged afresh and the same one judged from the
+    cache answer byte for byte alike, for each design type and model order tried."""
+    from solver.design.quality import _region_sample
+
+    docs = []
+    for design, order in (({}, "auto"), ({"type": "central_composite"}, "quadratic"),
+                          ({"type": "central_composite", "placement": "face_centred"}, "2fi")):
+        doc = surrogate_document()
+        doc["design"] = {**doc["design"], **design}
+        doc["model"] = {"order": order}
+        docs.append(doc)
+    for doc in docs:
+        _region_sample.cache_clear()
+        fresh = svc.client.post("/studies/preview", json=doc, headers=svc.headers("alice"))
+        assert fresh.status_code == 200, fresh.text
+        cached = svc.client.post("/studies/preview", json=doc, headers=svc.headers("alice"))
+        assert _region_sample.cache_info().hits == 1
+        assert cached.content == fresh.content

@@ -178,3 +178,34 @@ def test_to_dict_is_json(make_study: MakeStudy) -> None:
     assert out["terms"][:4] == ["Intercept", "A", "B", "C"]
     assert set(out["scaled_prediction_variance"]) == {"min", "mean", "max", "region"}
     assert len(out["leverage"]) == 15
+
+
+def test_prediction_variance_from_the_region_cache_is_the_fresh_one_bit_for_bit(
+    make_study: MakeStudy,
+) -> None:
+    """The region's points' model matrices are kept between judgements (a preview's CPU):
+    the SPV figures equal, exactly, those of the model matrix of all points stacked and
+    computed afresh, on the first judgement and on the cached ones, for the cube and the
+    sphere, a design with runs outside the region and one without."""
+    from solver.design.quality import (
+        _region_sample,
+        in_region,
+        region_points,
+        scaled_prediction_variance,
+    )
+
+    cases = [(d, "quadratic", Region("cube", 1.0)) for d in _designs(make_study)]
+    cases += [(build_design(make_study(3, type="box_behnken")).coded, "quadratic",
+               Region("sphere", math.sqrt(2.0))),
+              (_irregular_design(), "2fi", Region("sphere", 1.0))]  # runs outside
+    _region_sample.cache_clear()
+    for coded, order, region in cases * 2:  # the second pass all from the cache
+        terms = model_terms(coded.shape[1], order)
+        q = design_quality(coded, terms, region=region)
+        uniform, special = region_points(region, coded.shape[1], n_points=4000, seed=0)
+        points = np.vstack([special, coded[in_region(coded, region)]])
+        spv_u = scaled_prediction_variance(coded, terms, uniform)
+        spv_all = np.concatenate([spv_u, scaled_prediction_variance(coded, terms, points)])
+        assert (q.spv_min, q.spv_mean, q.spv_max) == (
+            float(spv_all.min()), float(spv_u.mean()), float(spv_all.max()))
+    assert _region_sample.cache_info().hits >= len(cases)
