@@ -211,10 +211,11 @@ def _region_sample(
     region and model.
 
     They depend on the region, the model and the seed only, not on the design, and
-    computing them was most of a judgement's time (an API preview's: about two thirds of
-    its CPU for a 4-factor quadratic). A model matrix is computed row by row, so the same
-    rows give the same numbers cached or afresh (tests/test_design_quality.py compares the
-    two bit for bit).
+    computing them was most of a judgement's time, which was most of an API preview's CPU
+    (a 3-factor Box-Behnken for the quadratic: 11.4 ms afresh, 1.9 ms with these kept;
+    docs/service.md, Load). A model matrix is computed row by row, so the same rows give
+    the same numbers cached or afresh (tests/solver/design/test_design_quality.py compares
+    the two bit for bit).
     """
     uniform, special = region_points(region, k, n_points=n_points, seed=seed)
     f_uniform, f_special = model_matrix(uniform, terms), model_matrix(special, terms)
