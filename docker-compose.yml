@@ -37,7 +37,7 @@ services:
       <<: *demdoe-env
       DEMDOE_REQUIRE_SOLVER: "false"
     ports:
-      - "8000:8000"
+      - "${DEMDOE_PORT:-8000}:8000"  # the host's port (DEMDOE_PORT=8080 docker compose up)
     volumes:
       - runs:/data/runs
     depends_on:
