@@ -72,6 +72,8 @@ services:
     environment:
       <<: *demdoe-env
     command: ["demdoe", "worker", "--queues", "analysis", "--concurrency", "1"]
+    healthcheck:
+      disable: true  # the image's check asks for the API's /health, which only api serves
     volumes:
       - runs:/data/runs
     depends_on:
@@ -87,6 +89,8 @@ services:
     environment:
       <<: *demdoe-env
     command: ["demdoe", "beat"]
+    healthcheck:
+      disable: true  # as for analysis
     depends_on:
       redis:
         condition: service_healthy
