@@ -372,7 +372,8 @@ def _smoke(report: Report, svc: Service, workers: int, timeout_s: float) -> None
             runs = client.get(f"/studies/{sid}/runs").raise_for_status().json()
             analysis = client.get(f"/studies/{sid}/analysis")
             report.studies[name] = {
-                "id": sid, "state": states[name]["state"], "counts": states[name]["counts"],
+                "id": sid, "state": states[name]["state"],
+                "counts": states[name]["progress"]["counts"],
                 "runs": len(runs),
                 "completed": sum(r["state"] == "completed" for r in runs),
                 "results_finite": all(r["result"] is not None and _finite(r["result"])
