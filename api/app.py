@@ -52,7 +52,7 @@ def create_app(settings: Settings | None = None, *, migrate: bool = True) -> Fas
     for module in (studies, criteria, runs, results, confirmation, events, schedules, health,
                    discrepancy, keys):
         app.include_router(module.router)
-    static.install(app)
+    static.install(app, settings.dashboard_dir or static.DIST)
     app.add_middleware(FiniteNumbers)  # inside the size limit: it buffers the body
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
     app.add_middleware(AllowOptions, router=app.router)

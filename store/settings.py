@@ -97,6 +97,11 @@ class Settings(BaseSettings):
         default=1 << 30, gt=0, description="largest run directory files.zip sends"
     )
     api_docs: bool = Field(default=True, description="serve /docs and /redoc")
+    dashboard_dir: Path | None = Field(
+        default=None, description="the dashboard's built bundle, served at /; unset: "
+        "frontend/dist of the source checkout (an installed package has none: the API image "
+        "sets this to the bundle its first stage built)",
+    )
     max_concurrent_writes: int | None = Field(
         default=None, ge=1, description="writing requests at once (default: 4 on SQLite, 16)"
     )

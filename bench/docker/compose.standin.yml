@@ -1,7 +1,8 @@
 # Used by `python -m bench.docker` only, on top of docker-compose.yml, where no image
 # registry answers: the services' images come from stand-ins built on this machine from
 # Debian's archive (Dockerfile.redis, Dockerfile.postgres, and the Python base the check
-# makes with debootstrap), so that docker-compose.yml itself is what runs.
+# makes with debootstrap; Dockerfile.node for the API image's dashboard stage), so that
+# docker-compose.yml itself is what runs.
 services:
   redis:
     image: demdoe-standin/redis:7
@@ -11,6 +12,7 @@ services:
     build:
       args:
         BASE: demdoe-standin/python:3.11-bookworm
+        NODE_BASE: demdoe-standin/node:20
   worker:
     build:
       args:
@@ -20,7 +22,9 @@ services:
     build:
       args:
         BASE: demdoe-standin/python:3.11-bookworm
+        NODE_BASE: demdoe-standin/node:20
   beat:
     build:
       args:
         BASE: demdoe-standin/python:3.11-bookworm
+        NODE_BASE: demdoe-standin/node:20
