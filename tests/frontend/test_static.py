@@ -69,3 +69,19 @@ def test_plotly_is_a_chunk_of_its_own_off_the_first_page() -> None:
     assert marker in plotly.read_text(errors="replace")
     for f in first:
         assert marker not in f.read_text(errors="replace"), f.name
+
+
+def test_the_setting_names_the_bundle_an_installed_package_serves(tmp_path: Path) -> None:
+    """An installed package has no frontend/dist beside it: DEMDOE_DASHBOARD_DIR (the API
+    image sets it) names the bundle create_app serves."""
+    from api.app import create_app
+    from store.settings import Settings
+
+    dist = tmp_path / "bundle"
+    (dist / "assets").mkdir(parents=True)
+    (dist / "index.html").write_text("<!doctype html><title>from the setting</title>")
+    (dist / "assets" / "index-xyz.js").write_text("console.log(2)")
+    settings = Settings(database_url=f"sqlite:///{tmp_path}/demdoe.db", dashboard_dir=dist)
+    client = TestClient(create_app(settings, migrate=False))
+    assert "from the setting" in client.get("/").text
+    assert client.get("/assets/index-xyz.js").text == "console.log(2)"

@@ -66,7 +66,26 @@ def test_images_take_their_base_as_an_argument_defaulting_to_the_official_one() 
     for dockerfile in DOCKERFILES:
         lines = dockerfile.read_text().splitlines()
         assert "ARG BASE=python:3.11-slim-bookworm" in lines, dockerfile.name
-        assert [line for line in lines if line.startswith("FROM ")] == ["FROM ${BASE}"]
+        froms = [line for line in lines if line.startswith("FROM ")]
+        assert froms[-1] == "FROM ${BASE}", dockerfile.name
+        if dockerfile.name == "Dockerfile.api":
+            # the dashboard's build stage, from the official Node image (Vite 8: >= 20.19)
+            assert "ARG NODE_BASE=node:20-bookworm-slim" in lines
+            assert froms == ["FROM ${NODE_BASE} AS dashboard", "FROM ${BASE}"]
+        else:
+            assert froms == ["FROM ${BASE}"], dockerfile.name
+
+
+def test_the_api_image_serves_the_bundle_its_first_stage_builds() -> None:
+    """The built dist lands where DEMDOE_DASHBOARD_DIR points (an installed package has no
+    frontend/dist beside it), and the host's node_modules or dist never enter the build."""
+    lines = (ROOT / "deploy" / "Dockerfile.api").read_text().splitlines()
+    final = lines[lines.index("FROM ${BASE}"):]
+    assert "WORKDIR /app" in final
+    assert "COPY --from=dashboard /frontend/dist ./frontend/dist" in final
+    assert any("DEMDOE_DASHBOARD_DIR=/app/frontend/dist" in line for line in final)
+    ignored = (ROOT / ".dockerignore").read_text().splitlines()
+    assert {"frontend/node_modules", "frontend/dist"} <= set(ignored)
 
 
 def _config(*files: Path) -> dict[str, Any]:
@@ -89,7 +108,14 @@ def test_the_standin_override_swaps_only_images_and_bases() -> None:
         if "image" in svc:
             assert svc["image"].startswith("demdoe-standin/"), name
         else:
-            assert svc["build"]["args"]["BASE"].startswith("demdoe-standin/"), name
+            args = svc["build"]["args"]
+            assert args["BASE"].startswith("demdoe-standin/"), name
+            # every base argument the service's Dockerfile takes is given a stand-in
+            dockerfile = (ROOT / svc["build"]["dockerfile"]).read_text()
+            for arg in ("BASE", "NODE_BASE"):
+                if f"ARG {arg}=" in dockerfile:
+                    assert args[arg].startswith("demdoe-standin/"), (name, arg)
+            assert {k for k in args if k.endswith("BASE")} <= {"BASE", "NODE_BASE"}, name
         # apart from image and build arguments, the user's service as it is
         strip = {k: v for k, v in svc.items() if k not in ("image", "build")}
         assert strip == {k: v for k, v in user[name].items() if k not in ("image", "build")}
