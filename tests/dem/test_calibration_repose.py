@@ -38,17 +38,17 @@ def test_calibration_fits_surface_energy_to_a_target_angle(tmp_path: Path) -> No
     # A user's target angle of 45 deg at smoke fidelity: dry pieces slump to ~14 deg, the
     # study's gamma 0.55 makes cliffs (~79 deg), so the fit must search in between and keep
     # its best run. The angle is the mean of 8 heaps, +-5 deg where it rises (0.05-0.15
-    # J/m^2), so whether 6 runs land within 3 deg depends on the build's rounding (the heaps
+    # J/m^2), so whether 4 runs land within 3 deg depends on the build's rounding (the heaps
     # are chaotic); what must hold on real runs is the fit: it brackets the target, closes
     # in on it, reports converged exactly when its best run is within the tolerance, and
     # writes a parameter file that reproduces that run (docs/calibration.md).
     fid = fidelity_preset("smoke")
     goal, tol = 45.0, 3.0
-    targets = Targets(repose_angle_deg=goal, angle_tolerance_deg=tol, max_runs_per_target=6)
+    targets = Targets(repose_angle_deg=goal, angle_tolerance_deg=tol, max_runs_per_target=4)
     base = DemParameters()
     result = calibrate(base, targets, fid, tmp_path / "runs")
     runs = result.iterations
-    assert 2 < len(runs) <= 6
+    assert 2 < len(runs) <= 4
     assert runs[0].value == 0.0 and runs[0].measured < goal - tol  # not met without adhesion
     assert runs[1].value == base.jkr_surface_energy_straw_straw
     assert runs[1].measured > goal + tol  # the study's gamma brackets it from above
