@@ -16,14 +16,21 @@ def _study(svc: Service, sid: int) -> dict[str, Any]:
     return body
 
 
+def _analysed_study(svc: Service) -> tuple[int, dict[str, Any]]:
+    """A surrogate study of alice's, run to its analysis: its id and that first analysis."""
+    h = svc.headers("alice")
+    r = svc.client.post("/studies", json=surrogate_document(cost_s=0.02), headers=h)
+    assert r.status_code == 201, r.text
+    sid: int = r.json()["id"]
+    wait_for(lambda: _study(svc, sid)["state"] == "done", 120, "the study and its analysis")
+    first: dict[str, Any] = svc.client.get(f"/studies/{sid}/analysis", headers=h).json()
+    return sid, first
+
+
 @pytest.mark.timeout(180)
 def test_new_goals_move_the_optimum_without_a_clone_or_a_run(live: Service) -> None:
     h = live.headers("alice")
-    r = live.client.post("/studies", json=surrogate_document(cost_s=0.02), headers=h)
-    assert r.status_code == 201, r.text
-    sid = r.json()["id"]
-    wait_for(lambda: _study(live, sid)["state"] == "done", 120, "the study and its analysis")
-    first = live.client.get(f"/studies/{sid}/analysis", headers=h).json()
+    sid, first = _analysed_study(live)
     doc_before = _study(live, sid)["document"]
     runs_before = live.client.get(f"/studies/{sid}/runs", headers=h).json()
 
@@ -77,11 +84,7 @@ def test_new_goals_move_the_optimum_without_a_clone_or_a_run(live: Service) -> N
 @pytest.mark.timeout(180)
 def test_nsga2_chosen_in_place_gives_a_pareto_front(live: Service) -> None:
     h = live.headers("alice")
-    r = live.client.post("/studies", json=surrogate_document(cost_s=0.02), headers=h)
-    assert r.status_code == 201, r.text
-    sid = r.json()["id"]
-    wait_for(lambda: _study(live, sid)["state"] == "done", 120, "the study and its analysis")
-    first = live.client.get(f"/studies/{sid}/analysis", headers=h).json()
+    sid, first = _analysed_study(live)
     assert first["result"]["method"] == "desirability" and "pareto" not in first["result"]
     doc_before = _study(live, sid)["document"]
     names = [{"name": x["name"]} for x in doc_before["responses"]]

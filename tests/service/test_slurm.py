@@ -346,9 +346,11 @@ def _computing(run_directory: Path) -> bool:
         return False
 
 
-def _orphaned_jobs(svc: Service, sid: int) -> dict[int, str]:
-    """Both runs' jobs computing, then ``kill -9`` of the simulation worker's main process:
-    its watchers die with it and the jobs, which Slurm runs, outlive them. Each run's job."""
+def _orphaned_study(svc: Service) -> tuple[int, dict[int, str]]:
+    """A two-run study of 120 s runs, both runs' jobs computing, then ``kill -9`` of the
+    simulation worker's main process: its watchers die with it and the jobs, which Slurm
+    runs, outlive them. The study's id and each run's job."""
+    sid = svc.submit(two_run_document(cost_s=120.0))
     wait_for(lambda: all((p := _process(svc, sid, n)) and p.get("state") == "RUNNING"
                          and _computing(current_dir(svc.settings.runs_root, sid, n))
                          for n in (1, 2)), 90, "both runs' jobs to compute")
@@ -358,7 +360,7 @@ def _orphaned_jobs(svc: Service, sid: int) -> dict[int, str]:
     os.kill(victim.pid, signal.SIGKILL)
     victim.wait()
     assert all(_squeue_state(j) == "RUNNING" for j in jobs.values())  # they outlive it
-    return jobs
+    return sid, jobs
 
 
 def _orphan_bound(svc: Service) -> float:
@@ -400,8 +402,7 @@ def test_a_cancelled_study_s_job_whose_watcher_died_is_cancelled_by_the_sweeper(
     within :func:`_orphan_bound` (the jobs would otherwise compute their 120 s)."""
     svc = slurm_svc
     monkeypatch.setenv("DEMDOE_SLURM_ENABLED", "1")
-    sid = svc.submit(two_run_document(cost_s=120.0))
-    jobs = _orphaned_jobs(svc, sid)
+    sid, jobs = _orphaned_study(svc)
     r = svc.client.post(f"/studies/{sid}/cancel", headers=svc.headers("alice"))
     assert r.status_code == 200 and r.json()["state"] == "cancelled"
     swept, took = _swept_until_gone(svc, sid)
@@ -423,8 +424,7 @@ def test_an_abandoned_run_s_job_whose_watcher_died_is_cancelled_by_the_sweeper(
     claims are now gone (they would otherwise compute their 120 s)."""
     svc = slurm_svc
     monkeypatch.setenv("DEMDOE_SLURM_ENABLED", "1")
-    sid = svc.submit(two_run_document(cost_s=120.0))
-    jobs = _orphaned_jobs(svc, sid)
+    sid, jobs = _orphaned_study(svc)
     one_try = svc.settings.model_copy(update={"max_retries": 0})
     swept, took = _swept_until_gone(svc, sid, one_try)
     print(f"\nSlurm orphaned jobs of abandoned runs: worker killed to jobs gone {took:.1f} s "
@@ -446,8 +446,7 @@ def test_a_deleted_study_s_jobs_whose_watchers_died_are_cancelled_by_the_sweeper
     are gone). The sweeper finds no claim holding the jobs and cancels them."""
     svc = slurm_svc
     monkeypatch.setenv("DEMDOE_SLURM_ENABLED", "1")
-    sid = svc.submit(two_run_document(cost_s=120.0))
-    jobs = _orphaned_jobs(svc, sid)
+    sid, jobs = _orphaned_study(svc)
     r = svc.client.delete(f"/studies/{sid}", headers=svc.headers("alice"))
     assert r.status_code == 204, r.text
     assert svc.client.get(f"/studies/{sid}", headers=svc.headers("alice")).status_code == 404
