@@ -12,9 +12,12 @@ a small GET's CPU time went to two things this module avoids:
   selects on a plain connection (read-only: on SQLite it never waits for a writer, on
   PostgreSQL it runs in autocommit), and the read models take the rows as they come.
 
-The answer is left to FastAPI: for a ``response_model`` it checks the model (an instance of
-that model passes at once) and dumps it straight to JSON bytes in pydantic's core; doing
-that here instead saved about 2 us of some 10-20 us per answer (timeit, FastAPI 0.168).
+A study's answer is built here as bytes (``StudyOut.json_of``): its stored document is
+passed on as pydantic's JSON of it, stored beside it (store/answers.py), instead of
+decoded and encoded again (about 230 us per 2 kB document). Other answers are left to
+FastAPI: for a ``response_model`` it checks the model (an instance of that model passes at
+once) and dumps it straight to JSON bytes in pydantic's core; doing that here instead
+saved about 2 us of some 10-20 us per answer (timeit, FastAPI 0.168).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TypeVar
 
+from fastapi import Response
 from sqlalchemy import Connection
 from starlette.concurrency import run_in_threadpool
 
@@ -49,3 +53,9 @@ async def read(settings: Settings, work: Callable[[Connection], T]) -> T:
 
     return await run_in_threadpool(run)
 
+
+
+def answer(body: bytes) -> Response:
+    """A 200 of JSON bytes built as FastAPI would have built them from the route's
+    ``response_model`` (the same body and ``content-type``), which it sends as they are."""
+    return Response(content=body, media_type="application/json")

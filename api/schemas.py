@@ -42,8 +42,10 @@ class StudyOut(BaseModel):
     document: dict[str, Any]
 
     @classmethod
-    def of(cls, row: StudyRow | Row[*tuple[Any, ...]], progress: dict[str, Any]) -> StudyOut:
-        """From an ORM row or a Core row of ``store.studies.SHOWN`` (the hot reads)."""
+    def of(cls, row: StudyRow | Row[*tuple[Any, ...]], progress: dict[str, Any],
+           document: dict[str, Any] | None = None) -> StudyOut:
+        """From an ORM row or a Core row of ``store.studies.SHOWN`` (the hot reads);
+        ``document`` in place of the row's (:meth:`json_of`'s empty one)."""
         return cls(
             id=row.id,
             name=row.name,
@@ -55,8 +57,34 @@ class StudyOut(BaseModel):
             created_at=row.created_at,
             finished_at=row.finished_at,
             progress=ProgressOut(**progress),
-            document=row.document,
+            document=row.document if document is None else document,
         )
+
+    @classmethod
+    def json_of(cls, row: Row[*tuple[Any, ...]], progress: dict[str, Any]) -> bytes:
+        """The answer's bytes for a Core row of ``store.studies.SHOWN``: exactly pydantic's
+        JSON of :meth:`of`, with the row's stored ``document_json`` (store/answers.py)
+        spliced in where pydantic would have written the document again.
+
+        ``document`` is the model's last field, so the model with an empty document ends
+        in ``"document":{}}``, and the stored text takes the ``{}``'s place. A row without
+        that text (stored where it could not be written, or by code before migration 0011
+        since) takes the old path: its decoded document through pydantic, as before.
+        """
+        if row.document_json is None:
+            return _to_json(cls.of(row, progress))
+        head = _to_json(cls.of(row, progress, document={}))
+        if not head.endswith(_EMPTY_LAST):  # a field after the document: say so, loudly
+            raise AssertionError("StudyOut.document is no longer the last field")
+        return b"".join((head[:-3], row.document_json.encode(), b"}"))
+
+
+_EMPTY_LAST = b'"document":{}}'
+
+
+def _to_json(model: BaseModel) -> bytes:
+    """Pydantic's JSON of ``model``: what FastAPI answers for it as a response model."""
+    return model.__pydantic_serializer__.to_json(model)
 
 
 class StudyPage(BaseModel):
@@ -64,6 +92,15 @@ class StudyPage(BaseModel):
     total: int
     limit: int
     offset: int
+
+    @classmethod
+    def json_of(cls, items: list[bytes], total: int, limit: int, offset: int) -> bytes:
+        """The page's bytes from its studies' (:meth:`StudyOut.json_of`): pydantic's JSON
+        of the page without them, ``{"items":[],...}``, with them between the brackets."""
+        empty = _to_json(cls(items=[], total=total, limit=limit, offset=offset))
+        if not empty.startswith(b'{"items":[]'):  # a field before the items: say so
+            raise AssertionError("StudyPage.items is no longer the first field")
+        return b"".join((empty[:10], b",".join(items), empty[10:]))
 
 
 class RunOut(BaseModel):

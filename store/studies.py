@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import Connection, Row, Select, bindparam, func, insert, select
+from sqlalchemy import Connection, Row, Select, bindparam, case, func, insert, null, select
 from sqlalchemy.orm import Session
 
 from solver.design import DesignMatrix, build_design
@@ -166,15 +166,23 @@ def _progress(
 _STUDIES = StudyRow.__table__.c
 SHOWN = (_STUDIES.id, _STUDIES.name, _STUDIES.owner, _STUDIES.state, _STUDIES.n_runs,
          _STUDIES.stop_reason, _STUDIES.schedule_id, _STUDIES.created_at, _STUDIES.finished_at,
-         _STUDIES.document)
+         _STUDIES.document_json)
 """The columns a study's read model shows, read by Core selects on the API's hot GETs
-(api/reads.py): no ORM instance per row."""
+(api/reads.py): no ORM instance per row. With them comes ``document``: decoded only for a
+row without its ``document_json`` (:func:`shown_study`)."""
+
+_DOCUMENT_IF_NEEDED = case(
+    (_STUDIES.document_json.is_(None), _STUDIES.document), else_=null()
+).label("document")
+"""The stored document where the row has no answer's JSON of it (store/answers.py), else
+NULL: decoding it is the cost the JSON spares, and the row is read in one query either way."""
 
 
 @functools.cache
-def _shown(by_owner: bool, by_state: bool, page: bool) -> Select[Any]:
+def _shown(by_owner: bool, by_state: bool, page: bool, whole: bool) -> Select[Any]:
     """The hot reads' statements, built once each (see :data:`_PROGRESS`)."""
-    stmt = select(*SHOWN, func.count().over().label("matching")) if page else select(*SHOWN)
+    columns = (*SHOWN, _STUDIES.document if whole else _DOCUMENT_IF_NEEDED)
+    stmt = select(*columns, func.count().over().label("matching")) if page else select(*columns)
     if not page:
         stmt = stmt.where(_STUDIES.id == bindparam("study_id"))
     if by_owner:
@@ -191,10 +199,15 @@ def _params(**values: Any) -> dict[str, Any]:
     return {k: v for k, v in values.items() if v is not None}
 
 
-def shown_study(conn: Connection, study_id: int, owner: str | None) -> Row[*tuple[Any, ...]] | None:
+def shown_study(
+    conn: Connection, study_id: int, owner: str | None, *, whole: bool = False
+) -> Row[*tuple[Any, ...]] | None:
     """The study's :data:`SHOWN` columns, or None when it is missing or (``owner`` given)
-    another owner's: the caller answers both alike (api/access.py)."""
-    stmt = _shown(owner is not None, False, False)
+    another owner's: the caller answers both alike (api/access.py).
+
+    Its ``document`` is decoded only where ``document_json`` is NULL, unless ``whole``
+    (an answer built as a model, e.g. a creation's, needs it)."""
+    stmt = _shown(owner is not None, False, False, whole)
     return conn.execute(stmt, _params(study_id=study_id, owner=owner)).first()
 
 
@@ -202,8 +215,8 @@ def shown_page(
     conn: Connection, owner: str | None, state: str | None, limit: int, offset: int
 ) -> tuple[list[Row[*tuple[Any, ...]]], int]:
     """A page of studies (newest first) and how many match, in one query (a window count);
-    a page past the end costs a second query for the count."""
-    stmt = _shown(owner is not None, state is not None, True)
+    a page past the end costs a second query for the count. Documents as :func:`shown_study`'s."""
+    stmt = _shown(owner is not None, state is not None, True, False)
     params = _params(owner=owner, state=state)
     rows = list(conn.execute(stmt, {**params, "limit": limit, "offset": offset}))
     if rows:

@@ -23,7 +23,9 @@ from sqlalchemy import (
     UniqueConstraint,
 )
 from sqlalchemy.engine import Dialect
-from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, validates
+
+from store.answers import document_json
 
 
 class UTCDateTime(TypeDecorator[datetime]):
@@ -114,8 +116,18 @@ class Study(Base):
     analysis_token: Mapped[str | None] = mapped_column(String(64), default=None)
     analysis_lease_expires_at: Mapped[datetime | None] = mapped_column(default=None)
     analysis_attempts: Mapped[int] = mapped_column(Integer, default=0)
+    # The document as the API answers it (migration 0011, store/answers.py), spliced into
+    # the hot GETs' answers; NULL where it could not be written (those take the old path).
+    document_json: Mapped[str | None] = mapped_column(Text, default=None)
 
     __table_args__ = (NO_REUSE,)
+
+    @validates("document")
+    def _answered_as(self, _key: str, document: dict[str, Any]) -> dict[str, Any]:
+        """Every write of the document writes its answer's JSON too, in the same row and
+        so the same transaction (creation, re-optimisation's new criteria, any other)."""
+        self.document_json = document_json(document)
+        return document
 
 
 class Run(Base):

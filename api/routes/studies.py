@@ -99,24 +99,32 @@ async def list_studies(
     state: StudyState | None = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
     offset: Offset = 0,
-) -> StudyPage:
-    def page(conn: Connection) -> StudyPage:
+) -> Response:
+    """Answered as the bytes pydantic would write for the page (the response model stays
+    the documented one), with each study's stored document JSON spliced in
+    (``StudyOut.json_of``)."""
+
+    def page(conn: Connection) -> bytes:
         rows, total = shown_page(conn, None if who.is_admin else who.owner,
                                  None if state is None else state.value, limit, offset)
-        return StudyPage(items=studies_out(conn, rows), total=total, limit=limit, offset=offset)
+        found = progress_many(conn, rows)
+        items = [StudyOut.json_of(r, found[r.id].as_dict()) for r in rows]
+        return StudyPage.json_of(items, total, limit, offset)
 
-    return await reads.read(settings, page)
+    return reads.answer(await reads.read(settings, page))
 
 
 @router.get("/{study_id}", response_model=StudyOut, summary="A study, its state and progress")
-async def get_study(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> StudyOut:
-    def one(conn: Connection) -> StudyOut:
+async def get_study(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> Response:
+    """Answered as :func:`list_studies`'s items are."""
+
+    def one(conn: Connection) -> bytes:
         row = shown_study(conn, study_id, None if who.is_admin else who.owner)
         if row is None:
             raise not_found("study")
-        return study_out(conn, row)
+        return StudyOut.json_of(row, progress(conn, row).as_dict())
 
-    return await reads.read(settings, one)
+    return reads.answer(await reads.read(settings, one))
 
 
 @router.post("/{study_id}/cancel", response_model=StudyOut, summary="Cancel a running study")
@@ -238,7 +246,7 @@ def _create(
         # session it was a second write transaction, which on SQLite queued again behind
         # every writer (py-spy under load: half of a creation's wait for the lock).
         with reads.reading(settings) as conn:
-            row = shown_study(conn, sid, None)
+            row = shown_study(conn, sid, None, whole=True)
             if row is None:  # deleted in the instant since its commit
                 raise not_found("study")
             return study_out(conn, row)
