@@ -100,10 +100,9 @@ async def list_studies(
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
     offset: Offset = 0,
 ) -> Response:
-    """Answered as the bytes pydantic would write for the page (the response model stays
-    the documented one), with each study's stored document JSON spliced in
-    (``StudyOut.json_of``)."""
-
+    # Answered as the bytes pydantic would write for the page, with each study's stored
+    # document JSON spliced in (StudyOut.json_of); the response model stays the documented
+    # one. A comment, not a docstring: FastAPI would publish that in the OpenAPI document.
     def page(conn: Connection) -> bytes:
         rows, total = shown_page(conn, None if who.is_admin else who.owner,
                                  None if state is None else state.value, limit, offset)
@@ -116,8 +115,7 @@ async def list_studies(
 
 @router.get("/{study_id}", response_model=StudyOut, summary="A study, its state and progress")
 async def get_study(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> Response:
-    """Answered as :func:`list_studies`'s items are."""
-
+    # answered as list_studies's items are
     def one(conn: Connection) -> bytes:
         row = shown_study(conn, study_id, None if who.is_admin else who.owner)
         if row is None:

@@ -61,6 +61,7 @@ def test_new_goals_move_the_optimum_without_a_clone_or_a_run(live: Service) -> N
     wait_for(lambda: _study(live, sid)["state"] == "done", 60, "the new analysis")
     second = live.client.get(f"/studies/{sid}/analysis", headers=h).json()
     assert second["id"] > first["id"] and second["status"] == "ok", second["error"]
+    assert _study(live, sid)["document"] == r.json()["document"]  # its stored answer JSON too
     responses = {x["name"]: x for x in _study(live, sid)["document"]["responses"]}
     assert responses["chopping_rate"]["goal"] == "minimize"
     assert responses["chopping_rate"]["importance"] == 5
