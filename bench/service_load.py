@@ -12,7 +12,10 @@ the API costs when the wall-clock figures mostly say how busy the machine was.
 ``--code LABEL=PYTHONPATH`` (repeatable) runs other versions of the code (a ``git archive``
 of another commit) in the same run, interleaved ``--rounds`` times, and prints medians and
 ratios to the first: a before/after measured at the same moment of a shared machine.
-Prints a table and writes JSON (``--out``). Usage: python -m bench.service_load
+``--routes get_study,list_studies`` measures each named request alone instead of the mix,
+one window of ``--seconds`` each on the same API process, for its API CPU per request (what
+one route costs, which the mix's total cannot say). Prints a table and writes JSON
+(``--out``). Usage: python -m bench.service_load
 """
 
 from __future__ import annotations
@@ -103,10 +106,11 @@ def _document(cost_s: float) -> dict[str, Any]:
 async def _client(
     base: str, key: str, studies: list[int], stop_at: float, cost_s: float, seed: int,
     out: dict[str, list[float]], statuses: dict[str, dict[int, int]], errors: list[str],
+    mix: tuple[tuple[str, int], ...] = MIX,
 ) -> None:
     rng = random.Random(seed)
-    names = [m for m, _ in MIX]
-    weights = [w for _, w in MIX]
+    names = [m for m, _ in mix]
+    weights = [w for _, w in mix]
     headers = {"X-API-Key": key}
     limits = httpx.Limits(max_connections=1, max_keepalive_connections=1)
     async with httpx.AsyncClient(base_url=base, headers=headers, limits=limits,
@@ -170,9 +174,10 @@ def _key(env: dict[str, str], owner: str, code: str) -> str:
 
 def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: int,
             tmp: Path, api_workers: int | None = 1, code: tuple[str, str] = ("this", str(ROOT)),
-            warmup_s: float = 0.0) -> dict[str, Any]:
+            warmup_s: float = 0.0, routes: tuple[str, ...] = ()) -> dict[str, Any]:
     """One database, one version of the code (``code``: label and PYTHONPATH; a label
-    ``NAME@N`` runs that code with N API processes)."""
+    ``NAME@N`` runs that code with N API processes); ``routes``: each of these requests
+    alone, one window each, instead of the mix."""
     label, pythonpath = code
     if "@" in label:
         api_workers = int(label.rpartition("@")[2])
@@ -221,18 +226,26 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
             errors: list[str] = []
 
             async def all_clients(span: float, out: dict[str, list[float]],
-                                  statuses: dict[str, dict[int, int]], errors: list[str]) -> None:
+                                  statuses: dict[str, dict[int, int]], errors: list[str],
+                                  mix: tuple[tuple[str, int], ...] = MIX) -> None:
                 stop_at = time.monotonic() + span
                 await asyncio.gather(*(
-                    _client(base, key, studies, stop_at, cost_s, i, out, statuses, errors)
+                    _client(base, key, studies, stop_at, cost_s, i, out, statuses, errors, mix)
                     for i in range(clients)
                 ))
 
             if warmup_s > 0:  # every API process started and its first requests served
                 asyncio.run(all_clients(warmup_s, defaultdict(list), defaultdict(dict), []))
+            route_cpu: dict[str, float] = {}
             t0 = time.monotonic()
             cpu0 = _cpu_s(procs[0].pid)
-            asyncio.run(all_clients(seconds, out, statuses, errors))
+            if not routes:
+                asyncio.run(all_clients(seconds, out, statuses, errors))
+            for route in routes:  # each alone: the API's CPU over its window is its own
+                before, n_before = _cpu_s(procs[0].pid), len(out[route])
+                asyncio.run(all_clients(seconds, out, statuses, errors, ((route, 1),)))
+                route_cpu[route] = round(1000 * (_cpu_s(procs[0].pid) - before)
+                                         / max(1, len(out[route]) - n_before), 2)
             wall = time.monotonic() - t0
             api_cpu = _cpu_s(procs[0].pid) - cpu0
             with httpx.Client(base_url=base, headers={"X-API-Key": key}, timeout=30) as c:
@@ -252,8 +265,10 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
             "p99_ms": _ms(_pct(out[k], 0.99)),
             "mean_ms": _ms(statistics.fmean(out[k]) if out[k] else None),
             "statuses": {str(c): n for c, n in sorted(statuses[k].items())},
+            **({"api_cpu_ms_per_request": route_cpu[k]} if k in route_cpu else {}),
         }
         for k, _ in MIX
+        if not routes or k in routes
     }
     return {
         "code": label,
@@ -272,6 +287,7 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
         "errors": len(errors),
         "error_kinds": sorted(set(errors))[:10],
         "refused_503": refused,
+        "routes_alone": list(routes),
         "by_request": rows,
     }
 
@@ -281,12 +297,14 @@ def _ms(v: float | None) -> float | None:
 
 
 def _table(results: list[dict[str, Any]]) -> str:
-    lines = [f"{'code':<8}{'db':<11}{'request':<14}{'n':>7}{'p50 ms':>9}{'p99 ms':>9}  statuses"]
+    lines = [f"{'code':<8}{'db':<11}{'request':<14}{'n':>7}{'p50 ms':>9}{'p99 ms':>9}"
+             f"{'API CPU ms':>12}  statuses"]
     for res in results:
         head = f"{res['code']:<8}{res['database']:<11}"
         for k, row in res["by_request"].items():
+            cpu = row.get("api_cpu_ms_per_request", "")  # a route measured alone
             lines.append(f"{head}{k:<14}{row['n']:>7}{row['p50_ms'] or 0:>9}"
-                         f"{row['p99_ms'] or 0:>9}  {row['statuses']}")
+                         f"{row['p99_ms'] or 0:>9}{cpu:>12}  {row['statuses']}")
         lines.append(
             f"{head}{'ALL':<14}{res['requests']:>7}  {res['requests_per_s']} "
             f"req/s, GET p50 {res['get_p50_ms']} ms p99 {res['get_p99_ms']} ms, "
@@ -307,13 +325,7 @@ def _ratios(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
     for db in dict.fromkeys(r["database"] for r in results):
         codes = list(dict.fromkeys(r["code"] for r in results if r["database"] == db))
         by = {c: [r for r in results if r["database"] == db and r["code"] == c] for c in codes}
-        metrics = {
-            "requests_per_s": lambda r: r["requests_per_s"],
-            "get_p50_ms": lambda r: r["get_p50_ms"],
-            "get_p99_ms": lambda r: r["get_p99_ms"],
-            "create_p50_ms": lambda r: r["by_request"]["create"]["p50_ms"],
-            "api_cpu_ms_per_request": lambda r: r["api_cpu_ms_per_request"],
-        }
+        metrics = _metrics(results[0])
         for c in codes:
             row: dict[str, Any] = {"database": db, "code": c, "rounds": len(by[c])}
             for name, get in metrics.items():
@@ -326,12 +338,27 @@ def _ratios(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def _metrics(result: dict[str, Any]) -> dict[str, Any]:
+    """What the ratios compare: the mix's figures, or each route's measured alone."""
+    routes = result.get("routes_alone") or []
+    if routes:
+        return {f"{k}_cpu_ms": (lambda r, k=k: r["by_request"][k]["api_cpu_ms_per_request"])
+                for k in routes} | {
+            f"{k}_p50_ms": (lambda r, k=k: r["by_request"][k]["p50_ms"]) for k in routes}
+    return {
+        "requests_per_s": lambda r: r["requests_per_s"],
+        "get_p50_ms": lambda r: r["get_p50_ms"],
+        "get_p99_ms": lambda r: r["get_p99_ms"],
+        "create_p50_ms": lambda r: r["by_request"]["create"]["p50_ms"],
+        "api_cpu_ms_per_request": lambda r: r["api_cpu_ms_per_request"],
+    }
+
+
 def _ratio_table(rows: list[dict[str, Any]]) -> str:
-    names = ("requests_per_s", "get_p50_ms", "get_p99_ms", "create_p50_ms",
-             "api_cpu_ms_per_request")
+    names = [k for k in rows[0] if k not in ("database", "code", "rounds") and "_vs_" not in k]
     lines = [f"{'db':<11}{'code':<8}" + "".join(f"{n:>26}" for n in names)]
     for row in rows:
-        first = next(k for k in row if k.startswith("requests_per_s_vs_")).split("_vs_")[1]
+        first = next(k for k in row if "_vs_" in k).split("_vs_")[1]
         cells = "".join(
             "{:>26}".format(f"{row[n]} (x{row[n + '_vs_' + first]})") for n in names
         )
@@ -366,9 +393,15 @@ def main(argv: list[str] | None = None) -> int:
                    help="seconds of load before the measured window (not counted): every "
                    "API process has started and imported by then")
     p.add_argument("--rounds", type=int, default=1, help="runs of each (database, code)")
+    p.add_argument("--routes", default="",
+                   help="comma-separated requests of the mix (" + ", ".join(k for k, _ in MIX)
+                   + ") to measure each alone, a window of --seconds each, instead of the mix")
     p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "service_load.json")
     args = p.parse_args(argv)
     codes = args.code or [("this", str(ROOT))]
+    routes = tuple(r for r in args.routes.split(",") if r)
+    if unknown := set(routes) - {k for k, _ in MIX}:
+        p.error(f"--routes: no such request {sorted(unknown)}")
     results = []
     with tempfile.TemporaryDirectory(prefix="demdoe-load-") as tmp:
         for kind in args.databases.split(","):
@@ -376,7 +409,7 @@ def main(argv: list[str] | None = None) -> int:
                 for code in codes:
                     results.append(run_one(kind, args.clients, args.seconds, args.cost,
                                            args.studies, Path(tmp), args.api_workers, code,
-                                           args.warmup))
+                                           args.warmup, routes))
                     print(_table(results[-1:]), flush=True)
     print(_table(results))
     ratios = _ratios(results)
