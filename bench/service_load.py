@@ -65,8 +65,8 @@ def _free_port() -> int:
 
 @contextmanager
 def _database(kind: str, tmp: Path) -> Iterator[str]:
-    if kind == "sqlite":
-        yield f"sqlite:///{tmp / 'load.db'}"
+    if kind == "sqlite":  # a file per run: another code's migrations never meet this one
+        yield f"sqlite:///{tmp / f'load-{uuid.uuid4().hex[:8]}.db'}"
         return
     name = f"demdoe_load_{uuid.uuid4().hex[:8]}"
     with psycopg.connect(PG_ADMIN, autocommit=True) as conn:
