@@ -54,7 +54,6 @@ async def read(settings: Settings, work: Callable[[Connection], T]) -> T:
     return await run_in_threadpool(run)
 
 
-
 def answer(body: bytes) -> Response:
     """A 200 of JSON bytes built as FastAPI would have built them from the route's
     ``response_model`` (the same body and ``content-type``), which it sends as they are."""

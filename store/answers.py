@@ -13,7 +13,7 @@ This is the one definition of those bytes: the table's ``document`` setter calls
 every write (``store/tables.py``), and migration 0011 calls it for the rows stored before.
 If the answer's type for a document changed, this would have to change with it, and a
 migration would have to write the column again (the byte-for-byte tests in
-``tests/service/test_api.py`` compare it with pydantic's answer).
+``tests/service/test_answer_json.py`` compare the answers with pydantic's).
 """
 
 from __future__ import annotations

@@ -127,7 +127,8 @@ def empty_db(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
 
 def test_migration_0011_backfills_the_answer_json_of_existing_rows(empty_db: str) -> None:
     """Rows stored at 0010 (more than one batch of them) get the JSON their answers would
-    have; a document pydantic cannot write (a lone surrogate) stays NULL, for the old path."""
+    have; a document pydantic cannot write (a lone surrogate) stays NULL, for the old path;
+    after an interrupted run (the column there, a row written) it ends the backfill."""
     upgrade(empty_db, "0010")
     docs = [ODD[i % len(ODD)] | {"i": i} for i in range(1203)]
     docs[700] = {"bad": "\ud800"}
@@ -136,12 +137,16 @@ def test_migration_0011_backfills_the_answer_json_of_existing_rows(empty_db: str
                   "'2026-12-01 00:00:00')")
     with session_scope(empty_db) as s:
         s.execute(insert, [{"d": json.dumps(d)} for d in docs])
+        # as an interrupted run of 0011 leaves it: the column added, some rows written
+        s.execute(text("ALTER TABLE studies ADD COLUMN document_json TEXT"))
+        s.execute(text("UPDATE studies SET document_json = 'kept' WHERE id = 2"))
     upgrade(empty_db)
     with session_scope(empty_db) as s:
         rows = s.scalars(select(Study).order_by(Study.id)).all()
         assert [r.document for r in rows] == docs
         assert rows[700].document_json is None
-        for r in rows[:700] + rows[701:]:
+        assert rows[1].document_json == "kept"  # written before: not done again
+        for r in rows[:1] + rows[2:700] + rows[701:]:
             answer = _json(StudyOut.of(r, progress(s, r).as_dict()))
             assert r.document_json is not None
             assert answer.endswith(b'"document":' + r.document_json.encode() + b"}")

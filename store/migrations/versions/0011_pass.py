@@ -9,8 +9,9 @@ rebuild, which would drop SQLite's AUTOINCREMENT of 0002) and is committed at on
 PostgreSQL's exclusive lock of the ALTER is not held while the rows are written; then the
 rows are read and written in batches of :data:`BATCH` by id (memory bounded), each batch
 one UPDATE committed on its own, so a writer waits for one batch at most and an interrupted
-backfill keeps what it wrote (a row left NULL is answered by the old path, and running this
-again does not redo the rows done). A document that cannot be serialised stays NULL.
+backfill keeps what it wrote: a row left NULL is answered by the old path, and the next
+start runs this again (the version is stamped only at the end), which finds the column
+there and writes only the rows still NULL. A document that cannot be serialised stays NULL.
 
 Revision ID: 0011
 Revises: 0010
@@ -37,7 +38,9 @@ _studies = sa.table(
 
 
 def upgrade() -> None:
-    op.add_column("studies", sa.Column("document_json", sa.Text(), nullable=True))
+    columns = {c["name"] for c in sa.inspect(op.get_bind()).get_columns("studies")}
+    if "document_json" not in columns:  # else an interrupted run of this added it
+        op.add_column("studies", sa.Column("document_json", sa.Text(), nullable=True))
     with op.get_context().autocommit_block():
         backfill(op.get_bind())
 
