@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # Installs everything the tests need (idempotent) and runs the whole suite:
 # lint (ruff), types (mypy), then pytest. Extra arguments go to pytest.
+# pytest runs in DEMDOE_TEST_WORKERS processes (default 2, pytest-xdist), a test module
+# whole on one of them (--dist loadfile: module fixtures such as a shared LIGGGHTS run or
+# a one-node Slurm are made once); `-n 0` among the arguments runs it in this process.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
@@ -15,4 +18,5 @@ venv="${DEMDOE_VENV:-$here/.venv}"
 echo "== ruff"; "$venv/bin/ruff" check .
 echo "== mypy"; "$venv/bin/mypy"
 echo "== dashboard"; DEMDOE_PYTHON="$venv/bin/python" bash scripts/frontend.sh --test
-echo "== pytest"; "$venv/bin/python" -m pytest "$@"
+echo "== pytest"
+"$venv/bin/python" -m pytest -n "${DEMDOE_TEST_WORKERS:-2}" --dist loadfile "$@"
