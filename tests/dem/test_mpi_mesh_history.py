@@ -1,4 +1,4 @@
-"""A mesh contact's history survives an atom moved to another rank between two ``run``s.
+"""A contact's history survives an atom moved to another rank between two ``run``s.
 
 LIGGGHTS keeps a sphere's contacts with a mesh wall in slots
 (``FixContactHistoryMesh``). When the sphere slides from one triangle onto the next, the new
@@ -16,6 +16,14 @@ The deck below makes that state on purpose: spheres held on a tessellated floor 
 triangles within one ``run``, with a skin large enough that nothing re-neighbours on the
 way. ``displace_atoms ... move 0 0 0`` then migrates them and a short run follows. On one
 rank nothing migrates; on two, the forces (tangential history included) must be the same.
+
+A pair contact (sphere against sphere) keeps its history in the neighbour list between two
+``pre_exchange`` calls, which ``migrate_atoms`` neither sends nor keeps in step with the atoms
+it renumbers: two touching spheres that changed rank at a ``displace_atoms`` started their
+friction again from zero (9.88e-3 N serial, -1.33e-4 N on 2 ranks). Patch 0008 stores it first,
+as ``delete_atoms`` does; the second deck slides two touching spheres past each other in z
+while both cross y = 0, then displaces them twice (the second call must keep what the first
+stored).
 """
 
 from __future__ import annotations
@@ -57,18 +65,32 @@ def _floor_stl(path: Path, half: float = 0.05) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def _data(path: Path) -> None:
-    z = RADIUS - OVERLAP
+def _data(path: Path, centres: list[tuple[float, float]]) -> None:
+    """One sphere of type 1 at each (x, z), all at y = START_Y."""
     atoms = [f"{i + 1} 1 {2 * RADIUS!r} 1000.0 {x!r} {START_Y!r} {z!r}"
-             for i, x in enumerate(SPHERES_X)]
+             for i, (x, z) in enumerate(centres)]
     path.write_text("\n".join([
         "demdoe mesh history test", "", f"{len(atoms)} atoms", "2 atom types", "",
         "-0.05 0.05 xlo xhi", "-0.05 0.05 ylo yhi", "-0.01 0.03 zlo zhi", "",
         "Atoms", "", *atoms, ""]))
 
 
-def _deck(workdir: Path, processors: str) -> Path:
+FLOOR = f"""fix floor all mesh/surface file floor.stl type 2
+fix walls all wall/gran model hertz tangential history mesh n_meshes 1 meshes floor
+fix slide all move linear 0.0 {SPEED!r} 0.0"""
+"""The mesh deck: every sphere slides on the floor of triangles along +y."""
+
+PAIR_SLIP = 0.1  # m/s along z of the second sphere against the first: 0.7 mm in the slide
+PAIR = f"""group first id 1
+group second id 2
+fix slide_first first move linear 0.0 {SPEED!r} 0.0
+fix slide_second second move linear 0.0 {SPEED!r} {PAIR_SLIP!r}"""
+"""The pair deck: two touching spheres slide along +y, the second past the first in z."""
+
+
+def _deck(workdir: Path, processors: str, motion: str, displacements: int) -> Path:
     deck = workdir / "in.slide"
+    displace = "displace_atoms all move 0 0 0 units box\n" * displacements
     deck.write_text(f"""units si
 atom_style granular
 atom_modify map array sort 0 0
@@ -85,26 +107,32 @@ fix m_cor all property/global coefficientRestitution peratomtypepair 2 0.5 0.5 0
 fix m_mu all property/global coefficientFriction peratomtypepair 2 0.5 0.5 0.5 0.5
 pair_style gran model hertz tangential history
 pair_coeff * *
-fix floor all mesh/surface file floor.stl type 2
-fix walls all wall/gran model hertz tangential history mesh n_meshes 1 meshes floor
-fix slide all move linear 0.0 {SPEED!r} 0.0
+{motion}
 timestep {DT!r}
 thermo_style custom step atoms
 thermo 100
 run {SLIDE_STEPS}
-displace_atoms all move 0 0 0 units box
-run 1
+{displace}run 1
 write_dump all custom forces.txt id x y {" ".join(FORCE)} modify sort id format "%d{" %.17g" * 5}"
 """)
     return deck
 
 
-def _run(workdir: Path, binary: Path, mpirun: str | None = None) -> dict[int, list[float]]:
+def _run(workdir: Path, binary: Path, mpirun: str | None = None, *, pair: bool = False,
+         ) -> dict[int, list[float]]:
+    """Run the mesh deck (or the pair deck) on one rank, or on two with ``mpirun``; each
+    sphere's id -> x, y and force."""
     workdir.mkdir()
-    _floor_stl(workdir / "floor.stl")
-    _data(workdir / "data")
+    if pair:
+        touching = 2 * RADIUS - OVERLAP
+        _data(workdir / "data", [(0.0, 0.01), (touching, 0.01)])
+        motion, displacements = PAIR, 2
+    else:
+        _floor_stl(workdir / "floor.stl")
+        _data(workdir / "data", [(x, RADIUS - OVERLAP) for x in SPHERES_X])
+        motion, displacements = FLOOR, 1
     launcher = (mpirun, "-np", "2", "--allow-run-as-root", "--oversubscribe") if mpirun else ()
-    deck = _deck(workdir, "1 2 1" if mpirun else "1 1 1")
+    deck = _deck(workdir, "1 2 1" if mpirun else "1 1 1", motion, displacements)
     run_liggghts(deck, workdir, timeout_s=120, binary=binary, launcher=launcher)
     rows = [line.split() for line in (workdir / "forces.txt").read_text().splitlines()[9:]]
     return {int(r[0]): [float(v) for v in r[1:]] for r in rows}
@@ -126,4 +154,26 @@ def test_slid_spheres_keep_their_mesh_contacts_when_moved_to_the_other_rank(
     mpi_log = (tmp_path / "mpi" / "log.liggghts").read_text()
     assert "1 by 2 by 1 MPI processor grid" in mpi_log
     # the slide re-neighboured nowhere: only displace_atoms moved the spheres between ranks
+    assert mpi_log.count("Neighbor list builds = 0") == 2
+
+
+def test_touching_spheres_keep_their_friction_when_moved_to_the_other_rank(
+    binaries: tuple[Path, Path, str], tmp_path: Path
+) -> None:
+    serial, mpi, mpirun = binaries
+    one = _run(tmp_path / "serial", serial, pair=True)
+    two = _run(tmp_path / "mpi", mpi, mpirun, pair=True)
+    assert sorted(one) == sorted(two) == [1, 2]
+    for sphere, (x, y, fx, fy, fz) in one.items():
+        assert y > 0.0, "both spheres must end on the second rank's side"
+        assert abs(fx) > 0.0, "and still press on each other"
+        # the slip along z builds a friction force from the contact's history (0.29 of the
+        # normal force); after a reset, one step's slip gives 0.035 of it (without patch 0008
+        # on 2 ranks: fz 9.24e-4 N against 8.09e-3 N, docs/cluster.md)
+        assert abs(fz) > 0.1 * abs(fx), (sphere, fx, fz)
+        assert two[sphere][:2] == [x, y]
+        assert two[sphere][2:] == pytest.approx([fx, fy, fz], rel=1e-12)
+    assert one[1][4] == pytest.approx(-one[2][4]), "equal and opposite"
+    mpi_log = (tmp_path / "mpi" / "log.liggghts").read_text()
+    assert "1 by 2 by 1 MPI processor grid" in mpi_log
     assert mpi_log.count("Neighbor list builds = 0") == 2
