@@ -70,4 +70,30 @@ describe("DataTable", () => {
     expect([...new Set(rendered)].sort((a, b) => a - b)).toEqual(Array.from({ length: 5 }, (_, i) => first + i));
     vi.restoreAllMocks();
   });
+
+  it("virtual: each row is placed at its own offset, the body as tall as the whole list", () => {
+    const many = Array.from({ length: 1000 }, (_, i) => ({ id: i, name: `study ${i}`, p: i }));
+    vi.spyOn(HTMLElement.prototype, "clientHeight", "get").mockReturnValue(370);
+    vi.spyOn(HTMLElement.prototype, "clientWidth", "get").mockReturnValue(1000);
+    const cols: Column<R>[] = [{ ...columns[0], width: "20em" }, columns[1]];
+    render(<DataTable caption="T" columns={cols} rows={many} rowKey={(r) => r.id} virtual height={370} />);
+    const table = screen.getByRole("table");
+    expect(table).toHaveAttribute("aria-rowcount", "1001"); // the header and every study
+    expect(table.style.getPropertyValue("--columns")).toBe("20em minmax(0, 1fr)");
+    const scroller = screen.getByRole("region", { name: "T" });
+    act(() => {
+      scroller.scrollTop = 37 * 500;
+      fireEvent.scroll(scroller);
+    });
+    expect(table.querySelector("tbody")).toHaveStyle({ height: `${37 * 1000}px` });
+    const body = within(scroller).getAllByRole("row").slice(1);
+    expect(body.length).toBeLessThan(40);
+    for (const tr of body) {
+      const index = Number(tr.getAttribute("aria-rowindex")) - 2; // 1 is the header
+      expect(tr).toHaveTextContent(`study ${index}`);
+      expect(tr.style.transform).toBe(`translateY(${index * 37}px)`);
+    }
+    expect(body.map((tr) => tr.textContent)).toContain("study 500500");
+    vi.restoreAllMocks();
+  });
 });

@@ -1,12 +1,16 @@
 // A table that sorts by any column (click or Enter on its header) and copies itself to the
 // clipboard as CSV. With `virtual`, only the rows in view are in the DOM, so a list of
 // thousands of studies scrolls without jank: a scroll step renders only the rows that come
-// into view (each row is memoised on its data and the columns), and the table's layout is
-// fixed (column widths from the columns, not from the rows in view), so the rows that change
-// do not make the browser measure every cell again, nor the columns jump as they change.
+// into view (each row is memoised on its data, the columns and its offset), and no row's
+// layout depends on another's: the body is as tall as all its rows (ROW_PX each, the height
+// the virtualiser assumes, so nothing is measured), each row sits at its offset by a
+// transform, one grid line of the table's column template (widths from the columns, not
+// from the rows in view), and is contained (styles.css, `table.virtual`), so a row coming
+// into view is laid out alone and a row leaving moves nothing. The rows keep the table's
+// roles, with aria-rowcount / aria-rowindex saying where in the whole list they are.
 // Measured by bench/frontend.py (docs/dashboard.md).
 import { useVirtualizer } from "@tanstack/react-virtual";
-import { type ReactNode, memo, useMemo, useRef, useState } from "react";
+import { type CSSProperties, type ReactNode, memo, useMemo, useRef, useState } from "react";
 import { type Cell, toCsv } from "../csv";
 
 export interface Column<T> {
@@ -30,6 +34,7 @@ interface Props<T> {
   empty?: string;
 }
 
+/** a virtual table's row height, px: styles.css's `table.virtual tbody tr` says the same */
 const ROW_PX = 37;
 
 const blank = (v: Cell) => v === null || v === undefined || v === "";
@@ -47,16 +52,23 @@ interface RowProps<T> {
   row: T;
   columns: Column<T>[];
   className?: string;
-  height?: number;
+  /** a virtual row's index in the whole (sorted) list; its offset is index * ROW_PX */
+  index?: number;
 }
 
-/** One body row; it renders again only when its row, the columns or its class change (a
- * scroll step leaves the rows still in view alone). */
-const BodyRow = memo(function BodyRow<T>({ row, columns, className, height }: RowProps<T>) {
+/** One body row; it renders again only when its row, the columns, its class or its place
+ * change (a scroll step leaves the rows still in view alone). */
+const BodyRow = memo(function BodyRow<T>({ row, columns, className, index }: RowProps<T>) {
+  const virtual = index !== undefined;
   return (
-    <tr className={className} style={height ? { height } : undefined}>
+    <tr
+      className={className}
+      style={virtual ? { transform: `translateY(${index * ROW_PX}px)` } : undefined}
+      role={virtual ? "row" : undefined}
+      aria-rowindex={virtual ? index + 2 : undefined}
+    >
       {columns.map((c) => (
-        <td key={c.key} className={c.numeric ? "num" : undefined}>
+        <td key={c.key} className={c.numeric ? "num" : undefined} role={virtual ? "cell" : undefined}>
           {c.render ? c.render(row) : String(c.value(row) ?? "–")}
         </td>
       ))}
@@ -87,10 +99,11 @@ export function DataTable<T>(props: Props<T>) {
     initialRect: { width: 1000, height },
   });
   const items = virtual ? virtualizer.getVirtualItems() : null;
-  const shown = items ? items.map((i) => sorted[i.index]) : sorted;
-  const padTop = items && items.length ? items[0].start : 0;
-  const padBottom =
-    items && items.length ? virtualizer.getTotalSize() - items[items.length - 1].end : 0;
+  // a virtual table's grid columns: a width or a share of the rest (as table-layout: fixed)
+  const template = useMemo(
+    () => ({ "--columns": columns.map((c) => c.width ?? "minmax(0, 1fr)").join(" ") }) as CSSProperties,
+    [columns],
+  );
 
   function toggle(key: string) {
     setSort((s) => (s && s.key === key ? { key, dir: s.dir === 1 ? -1 : 1 } : { key, dir: 1 }));
@@ -127,21 +140,22 @@ export function DataTable<T>(props: Props<T>) {
         role="region"
         aria-label={caption}
       >
-        <table className={virtual ? "fixed" : undefined}>
+        <table
+          className={virtual ? "virtual" : undefined}
+          style={virtual ? template : undefined}
+          role={virtual ? "table" : undefined}
+          aria-rowcount={virtual ? sorted.length + 1 : undefined}
+        >
           <caption className="visually-hidden">{caption}</caption>
-          {virtual && (
-            <colgroup>
-              {columns.map((c) => <col key={c.key} style={c.width ? { width: c.width } : undefined} />)}
-            </colgroup>
-          )}
-          <thead>
-            <tr>
+          <thead role={virtual ? "rowgroup" : undefined}>
+            <tr role={virtual ? "row" : undefined} aria-rowindex={virtual ? 1 : undefined}>
               {columns.map((c) => {
                 const dir = sort?.key === c.key ? sort.dir : 0;
                 return (
                   <th
                     key={c.key}
                     scope="col"
+                    role={virtual ? "columnheader" : undefined}
                     aria-sort={dir === 1 ? "ascending" : dir === -1 ? "descending" : "none"}
                     className={c.numeric ? "num" : undefined}
                   >
@@ -154,23 +168,16 @@ export function DataTable<T>(props: Props<T>) {
               })}
             </tr>
           </thead>
-          <tbody>
-            {padTop > 0 && (
-              <tr aria-hidden="true" style={{ height: padTop }}>
-                <td colSpan={columns.length} />
-              </tr>
-            )}
-            {shown.map((r) => (
-              <BodyRow key={rowKey(r)} row={r} columns={columns} className={props.rowClass?.(r)} height={virtual ? ROW_PX : undefined} />
-            ))}
-            {padBottom > 0 && (
-              <tr aria-hidden="true" style={{ height: padBottom }}>
-                <td colSpan={columns.length} />
-              </tr>
-            )}
+          <tbody role={virtual ? "rowgroup" : undefined} style={items && sorted.length ? { height: virtualizer.getTotalSize() } : undefined}>
+            {items
+              ? items.map((i) => {
+                  const r = sorted[i.index];
+                  return <BodyRow key={rowKey(r)} row={r} columns={columns} className={props.rowClass?.(r)} index={i.index} />;
+                })
+              : sorted.map((r) => <BodyRow key={rowKey(r)} row={r} columns={columns} className={props.rowClass?.(r)} />)}
             {sorted.length === 0 && (
-              <tr>
-                <td colSpan={columns.length} className="muted">
+              <tr className="empty" role={virtual ? "row" : undefined}>
+                <td colSpan={columns.length} className="muted" role={virtual ? "cell" : undefined}>
                   {props.empty ?? "Nothing yet."}
                 </td>
               </tr>
