@@ -194,6 +194,11 @@ try {
     await builds[0].cdp.send("Profiler.enable");
     await builds[0].cdp.send("Profiler.start");
   }
+  // BENCH_TRACE=FILE: a Chromium trace (devtools.timeline) of the rounds on this build, e.g.
+  // for the renderer's paint and layout per frame (open it in DevTools' Performance panel)
+  if (process.env.BENCH_TRACE) {
+    await builds[0].cdp.send("Tracing.start", { categories: "devtools.timeline,disabled-by-default-devtools.timeline", transferMode: "ReturnAsStream" });
+  }
   const rounds = builds.map(() => []);
   for (let r = 0; r < ROUNDS; r++) {
     const order = r % 2 ? [...builds.keys()].reverse() : [...builds.keys()];
@@ -202,6 +207,19 @@ try {
   if (process.env.BENCH_PROFILE) {
     const { profile } = await builds[0].cdp.send("Profiler.stop");
     writeFileSync(process.env.BENCH_PROFILE, JSON.stringify(profile));
+  }
+  if (process.env.BENCH_TRACE) {
+    const done = new Promise((ok) => builds[0].cdp.once("Tracing.tracingComplete", ok));
+    await builds[0].cdp.send("Tracing.end");
+    const { stream } = await done;
+    const chunks = [];
+    for (;;) {
+      const { data, eof, base64Encoded } = await builds[0].cdp.send("IO.read", { handle: stream });
+      chunks.push(base64Encoded ? Buffer.from(data, "base64").toString() : data);
+      if (eof) break;
+    }
+    await builds[0].cdp.send("IO.close", { handle: stream });
+    writeFileSync(process.env.BENCH_TRACE, chunks.join(""));
   }
   console.log(JSON.stringify({
     fcp_signin_ms: fcpSignin, fcp_studies_ms: builds[0].fcpStudies, list_ready_ms: builds[0].listReady,
