@@ -61,13 +61,13 @@ describe("DataTable", () => {
     expect(first).toBeLessThan(40); // 10 rows in view and the overscan, not 1000
     rendered.length = 0;
     act(() => {
-      scroller.scrollTop = 37 * 5; // five rows down
+      scroller.scrollTop = 37 * 3; // three rows down
       fireEvent.scroll(scroller);
     });
-    expect(shown()[0]).toHaveTextContent("study 0"); // still within the overscan
-    expect(shown().length).toBe(first + 5);
-    // the rows already in the DOM were not rendered again: only the five new ones
-    expect([...new Set(rendered)].sort((a, b) => a - b)).toEqual(Array.from({ length: 5 }, (_, i) => first + i));
+    expect(shown()[0]).toHaveTextContent("study 0"); // still within the overscan (4 rows)
+    expect(shown().length).toBe(first + 3);
+    // the rows already in the DOM were not rendered again: only the three new ones
+    expect([...new Set(rendered)].sort((a, b) => a - b)).toEqual(Array.from({ length: 3 }, (_, i) => first + i));
     vi.restoreAllMocks();
   });
 

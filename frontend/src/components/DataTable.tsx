@@ -94,7 +94,9 @@ export function DataTable<T>(props: Props<T>) {
     count: sorted.length,
     getScrollElement: () => scroller.current,
     estimateSize: () => ROW_PX,
-    overscan: 10,
+    // rows beyond the view each side: a scroll renders in its own event (flushSync), so a
+    // wide margin only adds rows to every frame's layout and paint (4 measured better than 10)
+    overscan: 4,
     enabled: virtual,
     initialRect: { width: 1000, height },
   });
