@@ -3,7 +3,9 @@
 # lint (ruff), types (mypy), then pytest. Extra arguments go to pytest.
 # pytest runs in DEMDOE_TEST_WORKERS processes (default 2, pytest-xdist), a test module
 # whole on one of them (--dist loadfile: module fixtures such as a shared LIGGGHTS run or
-# a one-node Slurm are made once); `-n 0` among the arguments runs it in this process.
+# a one-node Slurm are made once), in the order collected (--no-loadscope-reorder: xdist
+# would start with the modules of most tests and leave the LIGGGHTS modules of few, long
+# tests to the end, one process idle); `-n 0` among the arguments runs it in this process.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
@@ -19,4 +21,4 @@ echo "== ruff"; "$venv/bin/ruff" check .
 echo "== mypy"; "$venv/bin/mypy"
 echo "== dashboard"; DEMDOE_PYTHON="$venv/bin/python" bash scripts/frontend.sh --test
 echo "== pytest"
-"$venv/bin/python" -m pytest -n "${DEMDOE_TEST_WORKERS:-2}" --dist loadfile "$@"
+"$venv/bin/python" -m pytest -n "${DEMDOE_TEST_WORKERS:-2}" --dist loadfile --no-loadscope-reorder "$@"

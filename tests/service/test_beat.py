@@ -119,6 +119,16 @@ def test_schedules_list_their_next_five_firings_and_a_cron_previews(svc: Service
     assert r.status_code == 401
 
 
+def _of_schedule(svc: Service, sched_id: int, started: list[int]) -> list[int]:
+    """The studies of ``started`` that schedule ``sched_id`` fired. A tick fires every due
+    schedule of the database, and the session's other tests leave hourly schedules that
+    fall due when the suite runs across the hour."""
+    with session_scope(svc.settings.database_url, readonly=True) as s:
+        mine = set(s.scalars(select(StudyRow.id).where(
+            StudyRow.id.in_(started), StudyRow.schedule_id == sched_id)))
+    return [sid for sid in started if sid in mine]
+
+
 def test_beat_fires_a_missed_window_once(svc: Service) -> None:
     h = svc.headers("alice")
     body = {
@@ -134,9 +144,10 @@ def test_beat_fires_a_missed_window_once(svc: Service) -> None:
         assert row is not None
         row.next_fire_at = datetime.now(UTC) - timedelta(days=3)
     app = client(svc.settings)
-    started = tick(app, svc.settings)
+    started = _of_schedule(svc, sched["id"], tick(app, svc.settings))
     assert len(started) == 1
-    assert tick(app, svc.settings) == []  # the next window is in the future now
+    # the next window is in the future now
+    assert _of_schedule(svc, sched["id"], tick(app, svc.settings)) == []
     with session_scope(svc.settings.database_url) as s:
         row = s.get(Schedule, sched["id"])
         assert row is not None and row.next_fire_at is not None
