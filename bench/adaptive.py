@@ -43,6 +43,7 @@ from threadpoolctl import threadpool_limits
 
 from solver import pipeline
 from solver.adaptive import Observation, decide
+from solver.adaptive.choice import DEFAULT_RULE, RULES, Rule
 from solver.adaptive.loop import PLACEMENTS, Cache, Placement
 from solver.backends.surrogate import SurrogateBackend
 from solver.data import read_results
@@ -251,7 +252,8 @@ def adaptive_study(p: Problem, seed: int, batch: int = 1, initial: str = "lhs") 
 
 
 def run_adaptive(p: Problem, seed: int, d_star: float, batch: int = 1,
-                 initial: str = "lhs", placement: Placement = "ei") -> dict[str, Any]:
+                 initial: str = "lhs", placement: Placement = "ei",
+                 rule: Rule = DEFAULT_RULE) -> dict[str, Any]:
     study = adaptive_study(p, seed, batch, initial)
     rng = np.random.default_rng(20_000 + seed)
     x0 = build_design(study).coded
@@ -263,7 +265,8 @@ def run_adaptive(p: Problem, seed: int, d_star: float, batch: int = 1,
     trace: list[tuple[int, float]] = []
     b = 0
     while True:
-        dec = decide(study, obs, spent=len(obs), free=batch, cache=cache, placement=placement)
+        dec = decide(study, obs, spent=len(obs), free=batch, cache=cache, placement=placement,
+                     rule=rule)
         assert dec.optimum is not None
         trace.append((len(obs), true_d(p, dec.optimum.coded)))
         if dec.action == "stop":
@@ -320,13 +323,13 @@ def _problem(name: str) -> tuple[Problem, float]:
     return _PROBLEM_CACHE[name]
 
 
-def _seed_row(job: tuple[str, int, str, Placement]) -> dict[str, Any]:
-    name, seed, initial, placement = job
+def _seed_row(job: tuple[str, int, str, Placement, Rule]) -> dict[str, Any]:
+    name, seed, initial, placement, rule = job
     p, d_star = _problem(name)
     with threadpool_limits(limits=1, user_api="blas"):
         c0 = time.process_time()
         d_bbd = run_bbd(p, seed)
-        ad = run_adaptive(p, seed, d_star, initial=initial, placement=placement)
+        ad = run_adaptive(p, seed, d_star, initial=initial, placement=placement, rule=rule)
     return {"seed": seed, "bbd_true_d": d_bbd,
             "bbd_within_1pct": d_bbd >= (1 - WITHIN) * d_star, **ad,
             "cpu_s": time.process_time() - c0}
@@ -334,14 +337,14 @@ def _seed_row(job: tuple[str, int, str, Placement]) -> dict[str, Any]:
 
 def bench(problems: list[str], seeds: int, workers: int = 1,
           rows_file: Path | None = None, initial: str = "lhs",
-          placement: Placement = "ei") -> dict[str, Any]:
+          placement: Placement = "ei", rule: Rule = DEFAULT_RULE) -> dict[str, Any]:
     out: dict[str, Any] = {"budget": BUDGET, "within": WITHIN, "goal_runs": GOAL_RUNS,
-                           "initial": initial, "placement": placement,
+                           "initial": initial, "placement": placement, "choice": rule,
                            "seeds": seeds, "workers": workers, "problems": {}}
     for name in problems:
         p, d_star = _problem(name)
         t0 = time.perf_counter()
-        jobs = [(name, seed, initial, placement) for seed in range(seeds)]
+        jobs = [(name, seed, initial, placement, rule) for seed in range(seeds)]
         rows = []
         done: Iterator[dict[str, Any]]
         with contextlib.ExitStack() as stack:
@@ -436,6 +439,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--placement", choices=PLACEMENTS, default="ei",
                     help="the adaptive study's picks: all by the acquisition (what a study "
                          "does), or every other one D-optimal for the quadratic")
+    ap.add_argument("--choice", choices=RULES, default=DEFAULT_RULE,
+                    help="how each response's surrogate is chosen (solver.adaptive.choice): "
+                         "what a study does is the default")
     ap.add_argument("--oracle", action="store_true",
                     help="only the informed-placement reference: a quadratic fit to runs "
                          "placed around the true optimum (it knows where that is), "
@@ -460,7 +466,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {args.out}")
         return 0
     doc = bench(problems, args.seeds, max(args.workers, 1), args.rows, args.initial,
-                args.placement)
+                args.placement, args.choice)
     print(_table(doc))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     clean = json.loads(json.dumps(doc, default=float).replace("Infinity", "null"))

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import linalg, stats
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
@@ -44,6 +45,27 @@ def press_residuals(f: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[n
     return np.asarray(e / (1.0 - h), dtype=float)
 
 
+def press_logpdf(f: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Leave-one-out log predictive density of each run under a least-squares fit: the
+    fit without run i predicts it as Student's t on n - p - 1 degrees of freedom, centred
+    at y_i - e_i / (1 - h_ii) with scale s_(i) / sqrt(1 - h_ii), s_(i)^2 the residual mean
+    square without the run. Unlike PRESS it charges a fit that is unsure of its own noise
+    (few residual degrees of freedom: heavy tails), so it can be set against a GP's
+    leave-one-out density on equal terms. -inf where a run has leverage 1 or there is no
+    residual degree of freedom left without it."""
+    n, p = f.shape
+    q, _ = np.linalg.qr(f)
+    h = np.sum(q**2, axis=1)
+    e = y - q @ (q.T @ y)
+    df = n - p - 1
+    if df < 1 or np.any(h > 1 - 1e-9):
+        return np.full(n, -np.inf)
+    sse = float(e @ e)
+    s2_i = np.maximum((sse - e**2 / (1.0 - h)) / df, 1e-300)
+    scale = np.sqrt(s2_i / (1.0 - h))
+    return np.asarray(stats.t.logpdf(e / (1.0 - h), df, scale=scale), dtype=float)
+
+
 def press(f: NDArray[np.float64], y: NDArray[np.float64]) -> float:
     """Leave-one-out squared error of a least-squares fit (PRESS)."""
     return float(np.sum(press_residuals(f, y) ** 2))
@@ -67,6 +89,10 @@ def trend_terms(x: NDArray[np.float64], y: NDArray[np.float64]) -> list[Term]:
         if best is None or score < best[0]:
             best = (score, terms)
     return best[1] if best is not None else model_terms(k, "mean")
+
+
+def _chol_solve(chol: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.asarray(linalg.cho_solve((chol, True), b), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -126,6 +152,43 @@ class GaussianProcess:
             gp.fit(x[keep], y[keep] - f[keep] @ beta)
             pred = float(gp.predict(x[i:i + 1])[0] + f[i] @ beta)
             out[i] = y[i] - pred
+        return out
+
+    def loo_logpdf(self, x_coded: NDArray[np.float64], y: NDArray[np.float64]
+                   ) -> NDArray[np.float64]:
+        """Leave-one-out log predictive density of each run, kernel kept: universal
+        kriging without the run (the trend's coefficients by generalised least squares
+        and their uncertainty in the variance, so a GP on a quadratic trend pays for the
+        trend's ten coefficients as the least-squares quadratic does in
+        ``press_logpdf``), Gaussian, noise included."""
+        x = np.atleast_2d(np.asarray(x_coded, dtype=float))
+        y = np.asarray(y, dtype=float)
+        kernel = self.regressor.kernel_
+        scale2 = float(np.asarray(self.regressor._y_train_std).ravel()[0]) ** 2
+        cov = scale2 * np.asarray(kernel(x), dtype=float)  # white noise on the diagonal
+        prior = scale2 * np.asarray(kernel.diag(x), dtype=float)
+        white = self.noise_variance
+        f = model_matrix(x, self.terms)
+        out = np.empty(len(y))
+        for i in range(len(y)):
+            keep = np.arange(len(y)) != i
+            chol = np.linalg.cholesky(cov[np.ix_(keep, keep)])
+            kinv_f = _chol_solve(chol, f[keep])
+            kinv_y = _chol_solve(chol, y[keep])
+            kx = cov[keep, i]  # cross-covariance: no white noise between distinct runs
+            kinv_k = _chol_solve(chol, kx)
+            gram = f[keep].T @ kinv_f
+            try:
+                gram_inv = np.linalg.inv(gram)
+            except np.linalg.LinAlgError:
+                out[i] = -np.inf
+                continue
+            beta = gram_inv @ (f[keep].T @ kinv_y)
+            mean = f[i] @ beta + kinv_k @ (y[keep] - f[keep] @ beta)
+            u = f[i] - f[keep].T @ kinv_k
+            var = prior[i] - kx @ kinv_k + u @ gram_inv @ u
+            var = max(float(var), white, 1e-300)
+            out[i] = float(stats.norm.logpdf(y[i], mean, np.sqrt(var)))
         return out
 
     def mean_sd(self, x_coded: NDArray[np.float64]

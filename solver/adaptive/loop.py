@@ -28,7 +28,7 @@ from solver.adaptive.acquisition import (
     expected_improvement_d,
     pareto_front,
 )
-from solver.adaptive.choice import fit_response
+from solver.adaptive.choice import DEFAULT_RULE, Rule, fit_response
 from solver.adaptive.posterior import Posterior
 from solver.design.coding import to_actual
 from solver.design.d_optimal import coordinate_exchange
@@ -136,9 +136,9 @@ def _ranges(ys: Mapping[str, NDArray[np.float64]]) -> dict[str, tuple[float, flo
 
 
 def fit_models(study: Study, obs: Sequence[Observation], ranges: Mapping[str, tuple[float, float]],
-               seed: int) -> tuple[list[Posterior], ResponseModels]:
+               seed: int, rule: Rule = DEFAULT_RULE) -> tuple[list[Posterior], ResponseModels]:
     x, ys = _arrays(study, obs)
-    gps = [fit_response(r.name, x, ys[r.name], seed=seed) for r in study.responses]
+    gps = [fit_response(r.name, x, ys[r.name], seed=seed, rule=rule) for r in study.responses]
     return gps, ResponseModels.from_study(study, gps, ranges)
 
 
@@ -162,8 +162,9 @@ class Checkpoint:
 
 
 def _checkpoint(study: Study, obs: Sequence[Observation],
-                ranges: Mapping[str, tuple[float, float]], seed: int) -> Checkpoint:
-    gps, models = fit_models(study, obs, ranges, seed)
+                ranges: Mapping[str, tuple[float, float]], seed: int,
+                rule: Rule = DEFAULT_RULE) -> Checkpoint:
+    gps, models = fit_models(study, obs, ranges, seed, rule)
     x, _ = _arrays(study, obs)
     return Checkpoint(_optimum(study, models, x, seed, gps), tuple(gps))
 
@@ -177,12 +178,12 @@ def recommend(study: Study, obs: Sequence[Observation],
                            s.seed).optimum
 
 
-CacheKey = tuple[int, tuple[tuple[str, float, float], ...]]
+CacheKey = tuple[int, tuple[tuple[str, float, float], ...], str]
 Cache = MutableMapping[CacheKey, Checkpoint]
 
 
 def checkpoints(study: Study, obs: Sequence[Observation], count: int,
-                cache: Cache | None = None) -> list[Checkpoint]:
+                cache: Cache | None = None, rule: Rule = DEFAULT_RULE) -> list[Checkpoint]:
     """The optimum after each of the last ``count`` batches (oldest first); desirability
     limits that default to the observed range use the range of *all* runs, so every
     checkpoint is judged on the same scale."""
@@ -192,10 +193,10 @@ def checkpoints(study: Study, obs: Sequence[Observation], count: int,
     out = []
     for b in batches:
         prefix = [o for o in obs if o.batch <= b]
-        key = (len(prefix), tuple((n, lo, hi) for n, (lo, hi) in sorted(ranges.items())))
+        key = (len(prefix), tuple((n, lo, hi) for n, (lo, hi) in sorted(ranges.items())), rule)
         cp = cache.get(key) if cache is not None else None
         if cp is None:
-            cp = _checkpoint(study, prefix, ranges, seed)
+            cp = _checkpoint(study, prefix, ranges, seed, rule)
             if cache is not None:
                 cache[key] = cp
         out.append(cp)
@@ -313,7 +314,8 @@ def _screen(models: ResponseModels, gps: Sequence[Posterior], cand: NDArray[np.f
 
 
 def decide(study: Study, observations: Sequence[Observation], *, spent: int, free: int,
-           cache: Cache | None = None, placement: Placement = "ei") -> Decision:
+           cache: Cache | None = None, placement: Placement = "ei",
+           rule: Rule = DEFAULT_RULE) -> Decision:
     """The next step of the adaptive study after ``observations`` (completed runs).
 
     ``cache`` may keep the checkpoints' optima between calls (a pure speed-up: each is a
@@ -324,20 +326,23 @@ def decide(study: Study, observations: Sequence[Observation], *, spent: int, fre
     ``alternate`` (every other pick D-optimal for the quadratic, the project's coordinate
     exchange, the rest by the acquisition). ``alternate`` is reachable only from
     ``bench.adaptive --placement``: measured and not adopted (docs/adaptive.md).
+
+    ``rule``: how each response's surrogate is chosen (``solver.adaptive.choice``); a study
+    uses the default, the others are reachable from ``bench.adaptive --choice``.
     """
     with threadpool_limits(limits=1, user_api="blas"):
         return _decide(study, observations, spent=spent, free=free, cache=cache,
-                       placement=placement)
+                       placement=placement, rule=rule)
 
 
 def _decide(study: Study, observations: Sequence[Observation], *, spent: int, free: int,
-            cache: Cache | None, placement: Placement) -> Decision:
+            cache: Cache | None, placement: Placement, rule: Rule) -> Decision:
     s = settings_of(study)
     if not observations:
         raise InputError("no completed run to learn from: every run of the study failed",
                          field="runs", hint="look at the runs' logs")
     tol = s.tolerance
-    cps = checkpoints(study, observations, tol.patience + 1, cache)
+    cps = checkpoints(study, observations, tol.patience + 1, cache, rule)
     optimum = cps[-1].optimum
     if is_stable([c.optimum for c in cps], tol):
         return Decision("stop", np.empty((0, len(study.factors))), "stable",

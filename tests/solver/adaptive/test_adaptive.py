@@ -303,3 +303,120 @@ def test_alternate_placement_takes_every_other_run_d_optimal_for_the_quadratic()
     np.testing.assert_array_equal(
         decide(study, more, spent=len(more), free=1, placement="alternate").points,
         decide(study, more, spent=len(more), free=1).points)
+
+
+def _lhs(n: int, k: int, seed: int) -> np.ndarray:
+    from scipy.stats import qmc
+
+    return 2.0 * qmc.LatinHypercube(d=k, seed=seed).random(n) - 1.0
+
+
+def _bumps(x: np.ndarray) -> np.ndarray:
+    """A smooth, noise-free, multimodal response in three factors (Hartmann-like)."""
+    centres = np.array([[-0.5, 0.2, 0.6], [0.6, -0.4, -0.3], [0.1, 0.7, -0.7]])
+    depth = np.array([1.0, 1.3, 0.8])
+    sq = np.sum((x[:, None, :] - centres[None, :, :]) ** 2, axis=2)
+    return np.asarray(-np.sum(depth * np.exp(-sq / 0.6), axis=1))
+
+
+def test_leave_one_out_densities_of_the_quadratic_and_the_gp_are_the_brute_force_ones() -> None:
+    """``press_logpdf``: the fit without run i predicts it as Student's t (n - p - 1 df,
+    scale s_(i) sqrt(1 + f_i'(X_(i)'X_(i))^-1 f_i)). ``loo_logpdf``: universal kriging is
+    the limit of simple kriging with a vague prior on the trend's coefficients (the trend's
+    covariance tau^2 F F' added, tau large), conditioned by the textbook Gaussian formulas."""
+    from solver.adaptive.gp import press_logpdf
+    from solver.rsm.terms import model_matrix, model_terms
+
+    rng = np.random.default_rng(7)
+    x = rng.uniform(-1, 1, (14, 2))
+    y = 3 - x[:, 0] ** 2 - 2 * x[:, 1] ** 2 + 0.5 * x[:, 0] + rng.normal(0, 0.3, 14)
+    f = model_matrix(x, model_terms(2, "quadratic"))
+    brute = []
+    for i in range(14):
+        keep = np.arange(14) != i
+        b = np.linalg.lstsq(f[keep], y[keep], rcond=None)[0]
+        e = y[keep] - f[keep] @ b
+        df = 13 - f.shape[1]
+        var = (e @ e / df) * (1 + f[i] @ np.linalg.inv(f[keep].T @ f[keep]) @ f[i])
+        brute.append(stats.t.logpdf(y[i], df, loc=f[i] @ b, scale=np.sqrt(var)))
+    np.testing.assert_allclose(press_logpdf(f, y), brute, rtol=1e-9)
+
+    gp = GaussianProcess.fit("y", x, np.sin(3 * x[:, 0]) + x[:, 1] ** 2, seed=0)
+    yy = np.sin(3 * x[:, 0]) + x[:, 1] ** 2
+    scale2 = float(np.asarray(gp.regressor._y_train_std).ravel()[0]) ** 2
+    ft = model_matrix(x, gp.terms)
+    cov = scale2 * gp.regressor.kernel_(x) + 1e6 * ft @ ft.T
+    limit = []
+    for i in range(14):
+        keep = np.arange(14) != i
+        w = np.linalg.solve(cov[np.ix_(keep, keep)], cov[keep, i])
+        mean = w @ yy[keep]
+        var = cov[i, i] - cov[keep, i] @ w
+        limit.append(stats.norm.logpdf(yy[i], mean, np.sqrt(var)))
+    np.testing.assert_allclose(gp.loo_logpdf(x, yy), limit, rtol=1e-4, atol=1e-4)
+
+
+def test_lack_of_fit_test_passes_noisy_bowls_and_catches_a_multimodal_response() -> None:
+    """``rule="lof"``: residuals of a quadratic truth seen through noise are independent,
+    so the REML likelihood ratio stays below chi-squared(k + 1)'s 95 % point in most of
+    twelve noise draws (expected about 0.6 of 12 above it); a smooth noise-free response
+    with three basins, on enough runs (the test has little power on 17 scattered runs: the
+    record in docs/adaptive.md), leaves correlated residuals and is given the GP."""
+    from threadpoolctl import threadpool_limits
+
+    from solver.adaptive.choice import fit_response
+    from solver.adaptive.lack_of_fit import likelihood_ratio
+    from solver.rsm.terms import model_matrix, model_terms
+
+    def bowl(x: np.ndarray) -> np.ndarray:
+        return 90 - 3 * x[:, 0] ** 2 - 2 * (x[:, 1] - 0.3) ** 2 + x[:, 0] * x[:, 2] + 2 * x[:, 2]
+
+    critical = stats.chi2.ppf(0.95, 4)
+    rng = np.random.default_rng(0)
+    with threadpool_limits(limits=1, user_api="blas"):
+        x = _lhs(17, 3, seed=1)
+        f = model_matrix(x, model_terms(3, "quadratic"))
+        ratios = [likelihood_ratio(x, f, bowl(x) + rng.normal(0, 0.7, 17)) for _ in range(12)]
+        assert sum(r >= critical for r in ratios) <= 2
+        noisy = bowl(x) + rng.normal(0, 0.7, 17)
+        assert fit_response("y", x, noisy, rule="lof").kind == "quadratic"
+        x = _lhs(30, 3, seed=2)
+        assert likelihood_ratio(x, model_matrix(x, model_terms(3, "quadratic")),
+                                _bumps(x)) > 1.5 * critical
+        assert fit_response("y", x, _bumps(x), rule="lof").kind == "gp"
+        assert fit_response("y", x, bowl(x) + rng.normal(0, 0.7, 30),
+                            rule="lof").kind == "quadratic"
+
+
+def test_stacking_weight_and_the_averaged_posterior() -> None:
+    """The weight maximises sum log(w p_q + (1 - w) p_gp): where the optimum is inside
+    (0, 1) the derivative sum (p_q - p_gp) / (w p_q + (1 - w) p_gp) is zero; one model
+    better at every run takes all the weight. The averaged posterior's mean is the weighted
+    mean, its variance the mixture's."""
+    from solver.adaptive.averaged import AveragedPosterior
+    from solver.adaptive.choice import stacking_weight
+    from solver.adaptive.quadratic import QuadraticPosterior
+    from solver.rsm.terms import model_terms
+
+    rng = np.random.default_rng(3)
+    lq, lg = rng.normal(-1, 0.6, 15), rng.normal(-1, 0.6, 15)
+    w = stacking_weight(lq, lg)
+    pq, pg = np.exp(lq), np.exp(lg)
+    assert 0 < w < 1
+    assert np.sum((pq - pg) / (w * pq + (1 - w) * pg)) == pytest.approx(0.0, abs=1e-4)
+    assert stacking_weight(lg + 1.0, lg) == 1.0 and stacking_weight(lq, lq + 1.0) == 0.0
+    x = rng.uniform(-1, 1, (14, 2))
+    y = 3 - x[:, 0] ** 2 + np.sin(4 * x[:, 1]) + rng.normal(0, 0.1, 14)
+    quad = QuadraticPosterior.fit_to("y", x, y, tuple(model_terms(2, "quadratic")))
+    gp = GaussianProcess.fit("y", x, y)
+    avg = AveragedPosterior("y", quad, gp, 0.3)
+    probe = rng.uniform(-1, 1, (5, 2))
+    (mq, sq), (mg, sg) = quad.mean_sd(probe), gp.mean_sd(probe)
+    mean, sd = avg.mean_sd(probe)
+    np.testing.assert_allclose(mean, 0.3 * mq + 0.7 * mg)
+    draws = np.where(rng.uniform(size=(200_000, 1)) < 0.3,
+                     mq + sq * rng.standard_normal((200_000, 5)),
+                     mg + sg * rng.standard_normal((200_000, 5)))
+    np.testing.assert_allclose(sd, draws.std(axis=0), rtol=0.02)
+    believed = avg.conditioned(np.vstack([x, probe[:1]]), np.append(y, mean[0]))
+    assert isinstance(believed, AveragedPosterior) and believed.weight == 0.3
