@@ -253,7 +253,8 @@ def adaptive_study(p: Problem, seed: int, batch: int = 1, initial: str = "lhs") 
 
 def run_adaptive(p: Problem, seed: int, d_star: float, batch: int = 1,
                  initial: str = "lhs", placement: Placement = "ei",
-                 rule: Rule = DEFAULT_RULE) -> dict[str, Any]:
+                 rule: Rule = DEFAULT_RULE, optimum_rule: Rule | None = None
+                 ) -> dict[str, Any]:
     study = adaptive_study(p, seed, batch, initial)
     rng = np.random.default_rng(20_000 + seed)
     x0 = build_design(study).coded
@@ -266,7 +267,7 @@ def run_adaptive(p: Problem, seed: int, d_star: float, batch: int = 1,
     b = 0
     while True:
         dec = decide(study, obs, spent=len(obs), free=batch, cache=cache, placement=placement,
-                     rule=rule)
+                     rule=rule, optimum_rule=optimum_rule)
         assert dec.optimum is not None
         trace.append((len(obs), true_d(p, dec.optimum.coded)))
         if dec.action == "stop":
@@ -323,13 +324,14 @@ def _problem(name: str) -> tuple[Problem, float]:
     return _PROBLEM_CACHE[name]
 
 
-def _seed_row(job: tuple[str, int, str, Placement, Rule]) -> dict[str, Any]:
-    name, seed, initial, placement, rule = job
+def _seed_row(job: tuple[str, int, str, Placement, Rule, Rule | None]) -> dict[str, Any]:
+    name, seed, initial, placement, rule, optimum_rule = job
     p, d_star = _problem(name)
     with threadpool_limits(limits=1, user_api="blas"):
         c0 = time.process_time()
         d_bbd = run_bbd(p, seed)
-        ad = run_adaptive(p, seed, d_star, initial=initial, placement=placement, rule=rule)
+        ad = run_adaptive(p, seed, d_star, initial=initial, placement=placement, rule=rule,
+                          optimum_rule=optimum_rule)
     return {"seed": seed, "bbd_true_d": d_bbd,
             "bbd_within_1pct": d_bbd >= (1 - WITHIN) * d_star, **ad,
             "cpu_s": time.process_time() - c0}
@@ -337,14 +339,16 @@ def _seed_row(job: tuple[str, int, str, Placement, Rule]) -> dict[str, Any]:
 
 def bench(problems: list[str], seeds: int, workers: int = 1,
           rows_file: Path | None = None, initial: str = "lhs",
-          placement: Placement = "ei", rule: Rule = DEFAULT_RULE) -> dict[str, Any]:
+          placement: Placement = "ei", rule: Rule = DEFAULT_RULE,
+          optimum_rule: Rule | None = None) -> dict[str, Any]:
     out: dict[str, Any] = {"budget": BUDGET, "within": WITHIN, "goal_runs": GOAL_RUNS,
                            "initial": initial, "placement": placement, "choice": rule,
+                           "optimum_choice": optimum_rule or rule,
                            "seeds": seeds, "workers": workers, "problems": {}}
     for name in problems:
         p, d_star = _problem(name)
         t0 = time.perf_counter()
-        jobs = [(name, seed, initial, placement, rule) for seed in range(seeds)]
+        jobs = [(name, seed, initial, placement, rule, optimum_rule) for seed in range(seeds)]
         rows = []
         done: Iterator[dict[str, Any]]
         with contextlib.ExitStack() as stack:
@@ -442,6 +446,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--choice", choices=RULES, default=DEFAULT_RULE,
                     help="how each response's surrogate is chosen (solver.adaptive.choice): "
                          "what a study does is the default")
+    ap.add_argument("--optimum-choice", choices=RULES, default=None,
+                    help="the rule for the surrogates the optimum (recommendation) is found "
+                         "on, if not --choice's; --choice's surrogates still place the runs")
     ap.add_argument("--oracle", action="store_true",
                     help="only the informed-placement reference: a quadratic fit to runs "
                          "placed around the true optimum (it knows where that is), "
@@ -466,7 +473,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {args.out}")
         return 0
     doc = bench(problems, args.seeds, max(args.workers, 1), args.rows, args.initial,
-                args.placement, args.choice)
+                args.placement, args.choice, args.optimum_choice)
     print(_table(doc))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     clean = json.loads(json.dumps(doc, default=float).replace("Infinity", "null"))

@@ -21,7 +21,9 @@ study, nothing tuned per problem:
 - ``lof``: the lack-of-fit test of ``solver.adaptive.lack_of_fit``: the quadratic unless
   its residuals carry spatial structure, twice the REML log-likelihood gain of a Matern
   process over independent noise above the 95 % point of chi-squared on k + 1 degrees of
-  freedom (the process's variance and k length scales; the textbook level, not tuned).
+  freedom (the process's variance and k length scales; the textbook level, not tuned),
+  once the residuals have k + 2 degrees of freedom (more than the process has parameters,
+  which could otherwise fit them whatever they are); before that ``one_se``.
   Leave-one-out cannot make this call with 12-17 runs in three factors: leaving out a run
   of leverage near 1 sends the quadratic far off, so its PRESS is inflated where the
   quadratic is right, while a GP's noise estimate from so few runs is near zero (it
@@ -105,12 +107,12 @@ def fit_response(name: str, x_coded: NDArray[np.float64], y: NDArray[np.float64]
     if len(y) < len(terms) + 2:
         return gp
     f = model_matrix(x, terms)
-    if rule == "one_se":
-        chosen = quadratic_preferred(press_residuals(f, y), gp.loo_residuals(x, y))
-        return QuadraticPosterior.fit_to(name, x, y, terms) if chosen else gp
-    if rule == "lof":
+    if rule == "lof" and len(y) - len(terms) >= x.shape[1] + 2:
         critical = float(stats.chi2.ppf(LOF_LEVEL, x.shape[1] + 1))
         chosen = likelihood_ratio(x, f, y, seed=seed) < critical
+        return QuadraticPosterior.fit_to(name, x, y, terms) if chosen else gp
+    if rule in ("one_se", "lof"):
+        chosen = quadratic_preferred(press_residuals(f, y), gp.loo_residuals(x, y))
         return QuadraticPosterior.fit_to(name, x, y, terms) if chosen else gp
     lq, lg = press_logpdf(f, y), gp.loo_logpdf(x, y)
     if rule == "density":

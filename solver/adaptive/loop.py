@@ -163,10 +163,15 @@ class Checkpoint:
 
 def _checkpoint(study: Study, obs: Sequence[Observation],
                 ranges: Mapping[str, tuple[float, float]], seed: int,
-                rule: Rule = DEFAULT_RULE) -> Checkpoint:
+                rule: Rule = DEFAULT_RULE, optimum_rule: Rule | None = None) -> Checkpoint:
+    """The surrogates chosen by ``rule`` (they place the next runs) and the optimum of
+    those chosen by ``optimum_rule`` (the same unless another is given)."""
     gps, models = fit_models(study, obs, ranges, seed, rule)
+    rec, rec_models = gps, models
+    if optimum_rule is not None and optimum_rule != rule:
+        rec, rec_models = fit_models(study, obs, ranges, seed, optimum_rule)
     x, _ = _arrays(study, obs)
-    return Checkpoint(_optimum(study, models, x, seed, gps), tuple(gps))
+    return Checkpoint(_optimum(study, rec_models, x, seed, rec), tuple(gps))
 
 
 def recommend(study: Study, obs: Sequence[Observation],
@@ -178,12 +183,13 @@ def recommend(study: Study, obs: Sequence[Observation],
                            s.seed).optimum
 
 
-CacheKey = tuple[int, tuple[tuple[str, float, float], ...], str]
+CacheKey = tuple[int, tuple[tuple[str, float, float], ...], str, str]
 Cache = MutableMapping[CacheKey, Checkpoint]
 
 
 def checkpoints(study: Study, obs: Sequence[Observation], count: int,
-                cache: Cache | None = None, rule: Rule = DEFAULT_RULE) -> list[Checkpoint]:
+                cache: Cache | None = None, rule: Rule = DEFAULT_RULE,
+                optimum_rule: Rule | None = None) -> list[Checkpoint]:
     """The optimum after each of the last ``count`` batches (oldest first); desirability
     limits that default to the observed range use the range of *all* runs, so every
     checkpoint is judged on the same scale."""
@@ -193,10 +199,11 @@ def checkpoints(study: Study, obs: Sequence[Observation], count: int,
     out = []
     for b in batches:
         prefix = [o for o in obs if o.batch <= b]
-        key = (len(prefix), tuple((n, lo, hi) for n, (lo, hi) in sorted(ranges.items())), rule)
+        key = (len(prefix), tuple((n, lo, hi) for n, (lo, hi) in sorted(ranges.items())), rule,
+               optimum_rule or rule)
         cp = cache.get(key) if cache is not None else None
         if cp is None:
-            cp = _checkpoint(study, prefix, ranges, seed, rule)
+            cp = _checkpoint(study, prefix, ranges, seed, rule, optimum_rule)
             if cache is not None:
                 cache[key] = cp
         out.append(cp)
@@ -315,7 +322,7 @@ def _screen(models: ResponseModels, gps: Sequence[Posterior], cand: NDArray[np.f
 
 def decide(study: Study, observations: Sequence[Observation], *, spent: int, free: int,
            cache: Cache | None = None, placement: Placement = "ei",
-           rule: Rule = DEFAULT_RULE) -> Decision:
+           rule: Rule = DEFAULT_RULE, optimum_rule: Rule | None = None) -> Decision:
     """The next step of the adaptive study after ``observations`` (completed runs).
 
     ``cache`` may keep the checkpoints' optima between calls (a pure speed-up: each is a
@@ -329,20 +336,23 @@ def decide(study: Study, observations: Sequence[Observation], *, spent: int, fre
 
     ``rule``: how each response's surrogate is chosen (``solver.adaptive.choice``); a study
     uses the default, the others are reachable from ``bench.adaptive --choice``.
+    ``optimum_rule``: the rule for the surrogates the optimum is found on (the stopping
+    rule's and the report's), when it is not ``rule`` (``bench.adaptive --optimum-choice``).
     """
     with threadpool_limits(limits=1, user_api="blas"):
         return _decide(study, observations, spent=spent, free=free, cache=cache,
-                       placement=placement, rule=rule)
+                       placement=placement, rule=rule, optimum_rule=optimum_rule)
 
 
 def _decide(study: Study, observations: Sequence[Observation], *, spent: int, free: int,
-            cache: Cache | None, placement: Placement, rule: Rule) -> Decision:
+            cache: Cache | None, placement: Placement, rule: Rule,
+            optimum_rule: Rule | None) -> Decision:
     s = settings_of(study)
     if not observations:
         raise InputError("no completed run to learn from: every run of the study failed",
                          field="runs", hint="look at the runs' logs")
     tol = s.tolerance
-    cps = checkpoints(study, observations, tol.patience + 1, cache, rule)
+    cps = checkpoints(study, observations, tol.patience + 1, cache, rule, optimum_rule)
     optimum = cps[-1].optimum
     if is_stable([c.optimum for c in cps], tol):
         return Decision("stop", np.empty((0, len(study.factors))), "stable",
