@@ -23,7 +23,9 @@ study, nothing tuned per problem:
   process over independent noise above the 95 % point of chi-squared on k + 1 degrees of
   freedom (the process's variance and k length scales; the textbook level, not tuned),
   once the residuals have k + 2 degrees of freedom (more than the process has parameters,
-  which could otherwise fit them whatever they are); before that ``one_se``.
+  which could otherwise fit them whatever they are); before that ``one_se``. ``lof25``:
+  the same test at the 25 % level (the GP on weaker evidence of structure: a missed
+  multimodal response costs far more than a missed bowl).
   Leave-one-out cannot make this call with 12-17 runs in three factors: leaving out a run
   of leverage near 1 sends the quadratic far off, so its PRESS is inflated where the
   quadratic is right, while a GP's noise estimate from so few runs is near zero (it
@@ -51,9 +53,9 @@ from solver.adaptive.posterior import Posterior
 from solver.adaptive.quadratic import QuadraticPosterior
 from solver.rsm.terms import model_matrix, model_terms
 
-Rule = Literal["one_se", "density", "lof", "stack"]
-RULES: tuple[Rule, ...] = ("one_se", "density", "lof", "stack")
-LOF_LEVEL = 0.95
+Rule = Literal["one_se", "density", "lof", "lof25", "stack"]
+RULES: tuple[Rule, ...] = ("one_se", "density", "lof", "lof25", "stack")
+LOF_LEVELS: dict[str, float] = {"lof": 0.95, "lof25": 0.75}  # 1 - the test's level
 DEFAULT_RULE: Rule = "one_se"
 WEIGHT_FLOOR = 1e-3  # a stacking weight below this (or above 1 - it) is a pick
 
@@ -107,11 +109,11 @@ def fit_response(name: str, x_coded: NDArray[np.float64], y: NDArray[np.float64]
     if len(y) < len(terms) + 2:
         return gp
     f = model_matrix(x, terms)
-    if rule == "lof" and len(y) - len(terms) >= x.shape[1] + 2:
-        critical = float(stats.chi2.ppf(LOF_LEVEL, x.shape[1] + 1))
+    if rule in LOF_LEVELS and len(y) - len(terms) >= x.shape[1] + 2:
+        critical = float(stats.chi2.ppf(LOF_LEVELS[rule], x.shape[1] + 1))
         chosen = likelihood_ratio(x, f, y, seed=seed) < critical
         return QuadraticPosterior.fit_to(name, x, y, terms) if chosen else gp
-    if rule in ("one_se", "lof"):
+    if rule in ("one_se", *LOF_LEVELS):
         chosen = quadratic_preferred(press_residuals(f, y), gp.loo_residuals(x, y))
         return QuadraticPosterior.fit_to(name, x, y, terms) if chosen else gp
     lq, lg = press_logpdf(f, y), gp.loo_logpdf(x, y)
