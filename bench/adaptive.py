@@ -43,7 +43,7 @@ from threadpoolctl import threadpool_limits
 
 from solver import pipeline
 from solver.adaptive import Observation, decide
-from solver.adaptive.choice import DEFAULT_RULE, RULES, Rule
+from solver.adaptive.choice import DEFAULT_OPTIMUM_RULE, DEFAULT_RULE, RULES, Rule
 from solver.adaptive.loop import PLACEMENTS, Cache, Placement
 from solver.backends.surrogate import SurrogateBackend
 from solver.data import read_results
@@ -253,7 +253,7 @@ def adaptive_study(p: Problem, seed: int, batch: int = 1, initial: str = "lhs") 
 
 def run_adaptive(p: Problem, seed: int, d_star: float, batch: int = 1,
                  initial: str = "lhs", placement: Placement = "ei",
-                 rule: Rule = DEFAULT_RULE, optimum_rule: Rule | None = None
+                 rule: Rule = DEFAULT_RULE, optimum_rule: Rule = DEFAULT_OPTIMUM_RULE
                  ) -> dict[str, Any]:
     study = adaptive_study(p, seed, batch, initial)
     rng = np.random.default_rng(20_000 + seed)
@@ -324,7 +324,7 @@ def _problem(name: str) -> tuple[Problem, float]:
     return _PROBLEM_CACHE[name]
 
 
-def _seed_row(job: tuple[str, int, str, Placement, Rule, Rule | None]) -> dict[str, Any]:
+def _seed_row(job: tuple[str, int, str, Placement, Rule, Rule]) -> dict[str, Any]:
     name, seed, initial, placement, rule, optimum_rule = job
     p, d_star = _problem(name)
     with threadpool_limits(limits=1, user_api="blas"):
@@ -340,10 +340,10 @@ def _seed_row(job: tuple[str, int, str, Placement, Rule, Rule | None]) -> dict[s
 def bench(problems: list[str], seeds: int, workers: int = 1,
           rows_file: Path | None = None, initial: str = "lhs",
           placement: Placement = "ei", rule: Rule = DEFAULT_RULE,
-          optimum_rule: Rule | None = None) -> dict[str, Any]:
+          optimum_rule: Rule = DEFAULT_OPTIMUM_RULE) -> dict[str, Any]:
     out: dict[str, Any] = {"budget": BUDGET, "within": WITHIN, "goal_runs": GOAL_RUNS,
                            "initial": initial, "placement": placement, "choice": rule,
-                           "optimum_choice": optimum_rule or rule,
+                           "optimum_choice": optimum_rule,
                            "seeds": seeds, "workers": workers, "problems": {}}
     for name in problems:
         p, d_star = _problem(name)
@@ -446,9 +446,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--choice", choices=RULES, default=DEFAULT_RULE,
                     help="how each response's surrogate is chosen (solver.adaptive.choice): "
                          "what a study does is the default")
-    ap.add_argument("--optimum-choice", choices=RULES, default=None,
+    ap.add_argument("--optimum-choice", choices=RULES, default=DEFAULT_OPTIMUM_RULE,
                     help="the rule for the surrogates the optimum (recommendation) is found "
-                         "on, if not --choice's; --choice's surrogates still place the runs")
+                         "on; --choice's surrogates place the runs")
     ap.add_argument("--oracle", action="store_true",
                     help="only the informed-placement reference: a quadratic fit to runs "
                          "placed around the true optimum (it knows where that is), "

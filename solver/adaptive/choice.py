@@ -56,7 +56,8 @@ from solver.rsm.terms import model_matrix, model_terms
 Rule = Literal["one_se", "density", "lof", "lof25", "stack"]
 RULES: tuple[Rule, ...] = ("one_se", "density", "lof", "lof25", "stack")
 LOF_LEVELS: dict[str, float] = {"lof": 0.95, "lof25": 0.75}  # 1 - the test's level
-DEFAULT_RULE: Rule = "one_se"
+DEFAULT_RULE: Rule = "one_se"  # the surrogates that place the next runs
+DEFAULT_OPTIMUM_RULE: Rule = "lof25"  # those the optimum is found on (docs/adaptive.md)
 WEIGHT_FLOOR = 1e-3  # a stacking weight below this (or above 1 - it) is a pick
 
 

@@ -28,7 +28,7 @@ from solver.adaptive.acquisition import (
     expected_improvement_d,
     pareto_front,
 )
-from solver.adaptive.choice import DEFAULT_RULE, Rule, fit_response
+from solver.adaptive.choice import DEFAULT_OPTIMUM_RULE, DEFAULT_RULE, Rule, fit_response
 from solver.adaptive.posterior import Posterior
 from solver.design.coding import to_actual
 from solver.design.d_optimal import coordinate_exchange
@@ -163,12 +163,13 @@ class Checkpoint:
 
 def _checkpoint(study: Study, obs: Sequence[Observation],
                 ranges: Mapping[str, tuple[float, float]], seed: int,
-                rule: Rule = DEFAULT_RULE, optimum_rule: Rule | None = None) -> Checkpoint:
+                rule: Rule = DEFAULT_RULE, optimum_rule: Rule = DEFAULT_OPTIMUM_RULE
+                ) -> Checkpoint:
     """The surrogates chosen by ``rule`` (they place the next runs) and the optimum of
-    those chosen by ``optimum_rule`` (the same unless another is given)."""
+    those chosen by ``optimum_rule``."""
     gps, models = fit_models(study, obs, ranges, seed, rule)
     rec, rec_models = gps, models
-    if optimum_rule is not None and optimum_rule != rule:
+    if optimum_rule != rule:
         rec, rec_models = fit_models(study, obs, ranges, seed, optimum_rule)
     x, _ = _arrays(study, obs)
     return Checkpoint(_optimum(study, rec_models, x, seed, rec), tuple(gps))
@@ -189,7 +190,7 @@ Cache = MutableMapping[CacheKey, Checkpoint]
 
 def checkpoints(study: Study, obs: Sequence[Observation], count: int,
                 cache: Cache | None = None, rule: Rule = DEFAULT_RULE,
-                optimum_rule: Rule | None = None) -> list[Checkpoint]:
+                optimum_rule: Rule = DEFAULT_OPTIMUM_RULE) -> list[Checkpoint]:
     """The optimum after each of the last ``count`` batches (oldest first); desirability
     limits that default to the observed range use the range of *all* runs, so every
     checkpoint is judged on the same scale."""
@@ -200,7 +201,7 @@ def checkpoints(study: Study, obs: Sequence[Observation], count: int,
     for b in batches:
         prefix = [o for o in obs if o.batch <= b]
         key = (len(prefix), tuple((n, lo, hi) for n, (lo, hi) in sorted(ranges.items())), rule,
-               optimum_rule or rule)
+               optimum_rule)
         cp = cache.get(key) if cache is not None else None
         if cp is None:
             cp = _checkpoint(study, prefix, ranges, seed, rule, optimum_rule)
@@ -322,7 +323,7 @@ def _screen(models: ResponseModels, gps: Sequence[Posterior], cand: NDArray[np.f
 
 def decide(study: Study, observations: Sequence[Observation], *, spent: int, free: int,
            cache: Cache | None = None, placement: Placement = "ei",
-           rule: Rule = DEFAULT_RULE, optimum_rule: Rule | None = None) -> Decision:
+           rule: Rule = DEFAULT_RULE, optimum_rule: Rule = DEFAULT_OPTIMUM_RULE) -> Decision:
     """The next step of the adaptive study after ``observations`` (completed runs).
 
     ``cache`` may keep the checkpoints' optima between calls (a pure speed-up: each is a
@@ -334,10 +335,10 @@ def decide(study: Study, observations: Sequence[Observation], *, spent: int, fre
     exchange, the rest by the acquisition). ``alternate`` is reachable only from
     ``bench.adaptive --placement``: measured and not adopted (docs/adaptive.md).
 
-    ``rule``: how each response's surrogate is chosen (``solver.adaptive.choice``); a study
-    uses the default, the others are reachable from ``bench.adaptive --choice``.
-    ``optimum_rule``: the rule for the surrogates the optimum is found on (the stopping
-    rule's and the report's), when it is not ``rule`` (``bench.adaptive --optimum-choice``).
+    ``rule``: how each response's surrogate is chosen for placing the next runs
+    (``solver.adaptive.choice``), ``optimum_rule`` for finding the optimum (the stopping
+    rule's, the report's); a study uses the defaults, the others are reachable from
+    ``bench.adaptive --choice`` and ``--optimum-choice``.
     """
     with threadpool_limits(limits=1, user_api="blas"):
         return _decide(study, observations, spent=spent, free=free, cache=cache,
@@ -346,7 +347,7 @@ def decide(study: Study, observations: Sequence[Observation], *, spent: int, fre
 
 def _decide(study: Study, observations: Sequence[Observation], *, spent: int, free: int,
             cache: Cache | None, placement: Placement, rule: Rule,
-            optimum_rule: Rule | None) -> Decision:
+            optimum_rule: Rule) -> Decision:
     s = settings_of(study)
     if not observations:
         raise InputError("no completed run to learn from: every run of the study failed",

@@ -356,7 +356,8 @@ def test_leave_one_out_densities_of_the_quadratic_and_the_gp_are_the_brute_force
     np.testing.assert_allclose(gp.loo_logpdf(x, yy), limit, rtol=1e-4, atol=1e-4)
 
 
-def test_lack_of_fit_test_passes_noisy_bowls_and_catches_a_multimodal_response() -> None:
+@pytest.mark.parametrize("rule", ["lof", "lof25"])
+def test_lack_of_fit_test_passes_noisy_bowls_and_catches_a_multimodal_response(rule: str) -> None:
     """``rule="lof"``: residuals of a quadratic truth seen through noise are independent,
     so the REML likelihood ratio stays below chi-squared(k + 1)'s 95 % point in most of
     twelve noise draws (expected about 0.6 of 12 above it); a smooth noise-free response
@@ -371,21 +372,21 @@ def test_lack_of_fit_test_passes_noisy_bowls_and_catches_a_multimodal_response()
     def bowl(x: np.ndarray) -> np.ndarray:
         return 90 - 3 * x[:, 0] ** 2 - 2 * (x[:, 1] - 0.3) ** 2 + x[:, 0] * x[:, 2] + 2 * x[:, 2]
 
-    critical = stats.chi2.ppf(0.95, 4)
+    critical = stats.chi2.ppf(0.95 if rule == "lof" else 0.75, 4)
     rng = np.random.default_rng(0)
     with threadpool_limits(limits=1, user_api="blas"):
         x = _lhs(17, 3, seed=1)
         f = model_matrix(x, model_terms(3, "quadratic"))
         ratios = [likelihood_ratio(x, f, bowl(x) + rng.normal(0, 0.7, 17)) for _ in range(12)]
-        assert sum(r >= critical for r in ratios) <= 2
+        assert sum(r >= critical for r in ratios) <= (2 if rule == "lof" else 6)
         noisy = bowl(x) + rng.normal(0, 0.7, 17)
-        assert fit_response("y", x, noisy, rule="lof").kind == "quadratic"
+        assert fit_response("y", x, noisy, rule=rule).kind == "quadratic"  # type: ignore[arg-type]
         x = _lhs(30, 3, seed=2)
         assert likelihood_ratio(x, model_matrix(x, model_terms(3, "quadratic")),
                                 _bumps(x)) > 1.5 * critical
-        assert fit_response("y", x, _bumps(x), rule="lof").kind == "gp"
+        assert fit_response("y", x, _bumps(x), rule=rule).kind == "gp"  # type: ignore[arg-type]
         assert fit_response("y", x, bowl(x) + rng.normal(0, 0.7, 30),
-                            rule="lof").kind == "quadratic"
+                            rule=rule).kind == "quadratic"  # type: ignore[arg-type]
 
 
 def test_stacking_weight_and_the_averaged_posterior() -> None:
@@ -420,3 +421,30 @@ def test_stacking_weight_and_the_averaged_posterior() -> None:
     np.testing.assert_allclose(sd, draws.std(axis=0), rtol=0.02)
     believed = avg.conditioned(np.vstack([x, probe[:1]]), np.append(y, mean[0]))
     assert isinstance(believed, AveragedPosterior) and believed.weight == 0.3
+
+
+def test_the_optimum_can_be_found_on_surrogates_of_another_rule() -> None:
+    """``decide(..., optimum_rule=...)``: the optimum (and the models it reports) come from
+    the rule given (by default ``lof25``), the next runs from the GP that ``one_se`` keeps. With the runs of a
+    noisy bowl in two factors (12 runs: the lack-of-fit test has its k + 2 = 4 residual
+    degrees of freedom; a noise draw where ``one_se`` keeps the GP) the optimum is the
+    quadratic's; 20 runs of a wavy surface keep the GP (a surface wavier than the runs'
+    spacing resolves looks like noise to the test: sin(5 a) cos(4 b) passes it on these
+    runs)."""
+    from solver.adaptive.choice import fit_response
+
+    study = _quadratic_study(budget=30, seed=2)
+    x = _lhs(12, 2, seed=1)
+    rng = np.random.default_rng(3)
+    noisy = _truth(study, x) + rng.normal(0, 0.6, 12)
+    obs = [Observation(tuple(p), {"y": float(v)}, 0) for p, v in zip(x, noisy, strict=True)]
+    assert fit_response("y", x, noisy, seed=2).kind == "gp"  # what one_se keeps here
+    plain = decide(study, obs, spent=12, free=1, optimum_rule="one_se")
+    split = decide(study, obs, spent=12, free=1)  # the default: lof25
+    assert plain.optimum.models == {"y": "gp"}
+    assert split.optimum.models == {"y": "quadratic"}
+    assert abs(split.optimum.desirability - plain.optimum.desirability) > 1e-6
+    x = _lhs(20, 2, seed=1)
+    wavy = 5 + 4 * np.sin(2 * x[:, 0]) * np.cos(2 * x[:, 1])
+    obs = [Observation(tuple(p), {"y": float(v)}, 0) for p, v in zip(x, wavy, strict=True)]
+    assert decide(study, obs, spent=20, free=1).optimum.models == {"y": "gp"}
