@@ -425,12 +425,12 @@ def test_stacking_weight_and_the_averaged_posterior() -> None:
 
 def test_the_optimum_can_be_found_on_surrogates_of_another_rule() -> None:
     """``decide(..., optimum_rule=...)``: the optimum (and the models it reports) come from
-    the rule given (by default ``lof25``), the next runs from the GP that ``one_se`` keeps. With the runs of a
-    noisy bowl in two factors (12 runs: the lack-of-fit test has its k + 2 = 4 residual
-    degrees of freedom; a noise draw where ``one_se`` keeps the GP) the optimum is the
-    quadratic's; 20 runs of a wavy surface keep the GP (a surface wavier than the runs'
-    spacing resolves looks like noise to the test: sin(5 a) cos(4 b) passes it on these
-    runs)."""
+    the rule given (by default ``lof25``), the next runs from the GP that ``one_se``
+    keeps. With the runs of a noisy bowl in two factors (12 runs: the lack-of-fit test
+    has its k + 2 = 4 residual degrees of freedom; a noise draw where ``one_se`` keeps the
+    GP) the optimum is the quadratic's; 20 runs of a wavy surface keep the GP (a surface
+    wavier than the runs' spacing resolves looks like noise to the test: sin(5 a) cos(4 b)
+    passes it on these runs)."""
     from solver.adaptive.choice import fit_response
 
     study = _quadratic_study(budget=30, seed=2)
