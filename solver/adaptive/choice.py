@@ -1,5 +1,9 @@
 """Which surrogate each response gets: the quadratic, the Gaussian process, or the two
-averaged, by how well each predicts left-out runs.
+averaged.
+
+A study uses two rules (``DEFAULT_RULE`` for the surrogates that place the next runs,
+``DEFAULT_OPTIMUM_RULE`` for those its optimum is found on); the others exist to be
+measured (``bench.adaptive --choice/--optimum-choice``, docs/adaptive.md).
 
 A practitioner fits the second-order model first and looks at its prediction error; a
 response that is a noisy bowl is best described by it, one that is not (several optima, a
@@ -25,7 +29,8 @@ study, nothing tuned per problem:
   once the residuals have k + 2 degrees of freedom (more than the process has parameters,
   which could otherwise fit them whatever they are); before that ``one_se``. ``lof25``:
   the same test at the 25 % level (the GP on weaker evidence of structure: a missed
-  multimodal response costs far more than a missed bowl).
+  multimodal response costs far more than a missed bowl; the level was chosen after the
+  5 % level lost two hartmann3 seeds of 16, docs/adaptive.md).
   Leave-one-out cannot make this call with 12-17 runs in three factors: leaving out a run
   of leverage near 1 sends the quadratic far off, so its PRESS is inflated where the
   quadratic is right, while a GP's noise estimate from so few runs is near zero (it

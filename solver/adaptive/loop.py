@@ -177,7 +177,7 @@ def _checkpoint(study: Study, obs: Sequence[Observation],
 
 def recommend(study: Study, obs: Sequence[Observation],
               ranges: Mapping[str, tuple[float, float]] | None = None) -> Optimum:
-    """The optimum of the GP means fitted to ``obs``."""
+    """The optimum of the surrogates' means fitted to ``obs`` (the default rules')."""
     s = settings_of(study)
     with threadpool_limits(limits=1, user_api="blas"):
         return _checkpoint(study, obs, ranges or _ranges(_arrays(study, obs)[1]),
