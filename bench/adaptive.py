@@ -340,15 +340,17 @@ def _seed_row(job: tuple[str, int, str, Placement, Rule, Rule]) -> dict[str, Any
 def bench(problems: list[str], seeds: int, workers: int = 1,
           rows_file: Path | None = None, initial: str = "lhs",
           placement: Placement = "ei", rule: Rule = DEFAULT_RULE,
-          optimum_rule: Rule = DEFAULT_OPTIMUM_RULE) -> dict[str, Any]:
+          optimum_rule: Rule = DEFAULT_OPTIMUM_RULE, first_seed: int = 0) -> dict[str, Any]:
     out: dict[str, Any] = {"budget": BUDGET, "within": WITHIN, "goal_runs": GOAL_RUNS,
                            "initial": initial, "placement": placement, "choice": rule,
                            "optimum_choice": optimum_rule,
-                           "seeds": seeds, "workers": workers, "problems": {}}
+                           "seeds": seeds, "first_seed": first_seed, "workers": workers,
+                           "problems": {}}
     for name in problems:
         p, d_star = _problem(name)
         t0 = time.perf_counter()
-        jobs = [(name, seed, initial, placement, rule, optimum_rule) for seed in range(seeds)]
+        jobs = [(name, seed, initial, placement, rule, optimum_rule)
+                for seed in range(first_seed, first_seed + seeds)]
         rows = []
         done: Iterator[dict[str, Any]]
         with contextlib.ExitStack() as stack:
@@ -431,6 +433,8 @@ def _table(doc: dict[str, Any]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=50)
+    ap.add_argument("--first-seed", type=int, default=0,
+                    help="seeds first-seed .. first-seed + seeds - 1 (to add seeds to a run)")
     ap.add_argument("--problems", default=",".join(PROBLEMS))
     ap.add_argument("--workers", type=int, default=1,
                     help="processes over the seeds (the machine is shared: keep it small)")
@@ -473,7 +477,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {args.out}")
         return 0
     doc = bench(problems, args.seeds, max(args.workers, 1), args.rows, args.initial,
-                args.placement, args.choice, args.optimum_choice)
+                args.placement, args.choice, args.optimum_choice, args.first_seed)
     print(_table(doc))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     clean = json.loads(json.dumps(doc, default=float).replace("Infinity", "null"))
