@@ -98,7 +98,9 @@ def test_a_retried_run_works_in_a_new_directory_and_its_files_are_the_last_attem
         return None
 
     no = min(lost)
-    run = wait_for(settled, 90, "the study to finish")
+    # a bound, not a speed check: the session's workers may still be running other modules'
+    # studies (90 s ran out once under two pytest processes at load 5-7)
+    run = wait_for(settled, 300, "the study to finish")
     assert run["state"] == "abandoned"
     first = attempt_dir(root, sid, no, 1)
     first_log = (first / "surrogate.log").read_text()

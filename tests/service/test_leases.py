@@ -48,6 +48,7 @@ pytestmark = pytest.mark.timeout(240)
 
 LEASE_S = 5.0  # above the hard time limit of the hung-run test (1 + 2 x 1 s)
 BEAT_S = 0.5
+LAST_LEASE_S = 30.0  # a lease the beat cannot see expire while a test sweeps by itself
 
 # The bounds of the waits below: what the code promises, from the settings set here, plus
 # one margin for a loaded machine (the suite's workers, beat and database on 2 cores, at
@@ -218,15 +219,20 @@ def test_a_lease_that_expires_on_the_last_attempt_abandons_the_run(leased: Servi
     for k in range(svc.settings.max_retries + 1):  # every attempt's holder went silent
         if k:  # past the previous lease (a live one is never taken: the claim would be None)
             time.sleep(0.05)
+        # the last claim's lease outlives this test's own sweep below: the module's beat
+        # sweeps every BEAT_S by the clock and would otherwise abandon it first (seen under
+        # two pytest processes: the test's sweep found nothing)
+        lease = LAST_LEASE_S if k == svc.settings.max_retries else 0.01
         with session_scope(url) as s:
-            last = run_store.claim(s, run_id, token=f"t{k}", worker="gone", lease_s=0.01)
+            last = run_store.claim(s, run_id, token=f"t{k}", worker="gone", lease_s=lease)
     assert last is not None and last.attempt == svc.settings.max_retries + 1
     # which attempt's Slurm job the sweeper would leave alone (worker/slurm.py)
     keys = {(sid, 1, k) for k in range(1, last.tries + 1)}
     before = utcnow() - timedelta(seconds=60)  # every lease was live then
     with session_scope(url, readonly=True) as s:
         assert held_attempts(s, keys, before) == {(sid, 1, last.tries)}  # the last claim's
-    swept = expire_leases(client(svc.settings), svc.settings, utcnow() + timedelta(seconds=1))
+    swept = expire_leases(client(svc.settings), svc.settings,
+                          utcnow() + timedelta(seconds=LAST_LEASE_S + 1))
     assert swept.abandoned == [(sid, 1)] and swept.requeued == []
     with session_scope(url, readonly=True) as s:
         assert held_attempts(s, keys, before) == set()  # abandoned: its job is an orphan
