@@ -282,6 +282,24 @@ def services(
 
 
 @pytest.fixture(params=BACKENDS)
+def empty_database(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
+    """A database of the test's own with no schema yet, once on SQLite and once on
+    PostgreSQL (dropped after): for a test that looks at every row in it or migrates it."""
+    if request.param == "sqlite":
+        yield f"sqlite:///{tmp_path / 'demdoe.db'}"
+        return
+    name = f"demdoe_test_own_{uuid.uuid4().hex[:10]}"
+    with psycopg.connect(PG_ADMIN, autocommit=True, connect_timeout=5) as conn:
+        conn.execute(f'CREATE DATABASE "{name}"')
+    yield f"postgresql+psycopg://postgres@127.0.0.1:5432/{name}"
+    from store.db import dispose_all
+
+    dispose_all()
+    with psycopg.connect(PG_ADMIN, autocommit=True) as conn:
+        conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+@pytest.fixture(params=BACKENDS)
 def svc(request: pytest.FixtureRequest, services: Callable[[str], Service]) -> Service:
     """The service environment, once on SQLite and once on PostgreSQL."""
     return services(request.param)

@@ -8,23 +8,19 @@ from __future__ import annotations
 
 import json
 import uuid
-from collections.abc import Iterator
 from datetime import UTC, datetime, timedelta
-from pathlib import Path
 from typing import Any
 
-import psycopg
-import pytest
 from pydantic import TypeAdapter
 from sqlalchemy import select, text, update
 
 from api.schemas import StudyOut, StudyPage
-from store.db import dispose_all, session_scope
+from store.db import session_scope
 from store.keys import create_key
 from store.migrate import upgrade
 from store.studies import progress
 from store.tables import Study
-from tests.service.conftest import BACKENDS, PG_ADMIN, Service
+from tests.service.conftest import Service
 
 ODD: list[dict[str, Any]] = [
     {"name": "Häcksler µm — 刀 \U0001f600", "unit": "m³/h", "note": "\u2028 tab\t nl\n"},
@@ -110,38 +106,23 @@ def _surrogate() -> dict[str, Any]:
     return surrogate_document()
 
 
-@pytest.fixture(params=BACKENDS)
-def empty_db(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
-    """A database of its own with no schema yet."""
-    if request.param == "sqlite":
-        yield f"sqlite:///{tmp_path / 'old.db'}"
-        return
-    name = f"demdoe_pass_{uuid.uuid4().hex[:10]}"
-    with psycopg.connect(PG_ADMIN, autocommit=True) as conn:
-        conn.execute(f'CREATE DATABASE "{name}"')
-    yield f"postgresql+psycopg://postgres@127.0.0.1:5432/{name}"
-    dispose_all()
-    with psycopg.connect(PG_ADMIN, autocommit=True) as conn:
-        conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
-
-
-def test_migration_0011_backfills_the_answer_json_of_existing_rows(empty_db: str) -> None:
+def test_migration_0011_backfills_the_answer_json_of_existing_rows(empty_database: str) -> None:
     """Rows stored at 0010 (more than one batch of them) get the JSON their answers would
     have; a document pydantic cannot write (a lone surrogate) stays NULL, for the old path;
     after an interrupted run (the column there, a row written) it ends the backfill."""
-    upgrade(empty_db, "0010")
+    upgrade(empty_database, "0010")
     docs = [ODD[i % len(ODD)] | {"i": i} for i in range(1203)]
     docs[700] = {"bad": "\ud800"}
     insert = text("INSERT INTO studies (owner, name, document, state, n_runs, "
                   "cancel_requested, created_at) VALUES ('o', 'n', :d, 'done', 0, false, "
                   "'2026-12-01 00:00:00')")
-    with session_scope(empty_db) as s:
+    with session_scope(empty_database) as s:
         s.execute(insert, [{"d": json.dumps(d)} for d in docs])
         # as an interrupted run of 0011 leaves it: the column added, some rows written
         s.execute(text("ALTER TABLE studies ADD COLUMN document_json TEXT"))
         s.execute(text("UPDATE studies SET document_json = 'kept' WHERE id = 2"))
-    upgrade(empty_db)
-    with session_scope(empty_db) as s:
+    upgrade(empty_database)
+    with session_scope(empty_database) as s:
         rows = s.scalars(select(Study).order_by(Study.id)).all()
         assert [r.document for r in rows] == docs
         assert rows[700].document_json is None

@@ -8,52 +8,34 @@ to the API.
 from __future__ import annotations
 
 import uuid
-from collections.abc import Iterator
 from datetime import timedelta
 from pathlib import Path
 
-import psycopg
-import pytest
 import redis
 from fastapi.testclient import TestClient
 from sqlalchemy import select
 
 from api.app import create_app
-from store.db import dispose_all, session_scope
+from store.db import session_scope
 from store.dispatch import client
 from store.keys import create_key
 from store.migrate import upgrade
 from store.tables import Run, utcnow
-from tests.service.conftest import BACKENDS, PG_ADMIN, make_settings
+from tests.service.conftest import make_settings
 from tests.service.helpers import surrogate_document
 from worker.sweeper import live_task_ids, sweep
 
 DEAD_REDIS = "redis://127.0.0.1:1/0"
 
 
-@pytest.fixture(params=BACKENDS)
-def fresh_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
-    """A database of its own: the sweep below looks at every queued run in it."""
-    if request.param == "sqlite":
-        yield f"sqlite:///{tmp_path / 'demdoe.db'}"
-        return
-    name = f"demdoe_test_outage_{uuid.uuid4().hex[:8]}"
-    with psycopg.connect(PG_ADMIN, autocommit=True, connect_timeout=5) as conn:
-        conn.execute(f'CREATE DATABASE "{name}"')
-    yield f"postgresql+psycopg://postgres@127.0.0.1:5432/{name}"
-    dispose_all()
-    with psycopg.connect(PG_ADMIN, autocommit=True) as conn:
-        conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
-
-
 def test_a_study_posted_while_redis_is_down_is_stored_and_sent_by_the_sweeper(
-    fresh_url: str, tmp_path: Path, redis_client: redis.Redis
+    empty_database: str, tmp_path: Path, redis_client: redis.Redis
 ) -> None:
     prefix = f"demdoe-test-outage-{uuid.uuid4().hex[:8]}"
-    up = make_settings(fresh_url, tmp_path / "runs", prefix, sweep_grace_s=30.0)
+    up = make_settings(empty_database, tmp_path / "runs", prefix, sweep_grace_s=30.0)
     down = up.model_copy(update={"redis_url": DEAD_REDIS})
-    upgrade(fresh_url)
-    with session_scope(fresh_url) as s:
+    upgrade(empty_database)
+    with session_scope(empty_database) as s:
         key = create_key(s, "alice-outage")
     api = TestClient(create_app(down, migrate=False))
     r = api.post("/studies", json=surrogate_document(), headers={"X-API-Key": key})
@@ -69,7 +51,7 @@ def test_a_study_posted_while_redis_is_down_is_stored_and_sent_by_the_sweeper(
         swept = sweep(client(up), up, now=utcnow() + timedelta(seconds=31))
         assert swept.runs == [(sid, n) for n in range(1, 18)]
         live = live_task_ids(redis_client, [up.simulation_queue], prefix)
-        with session_scope(fresh_url) as s:
+        with session_scope(empty_database) as s:
             runs = s.scalars(select(Run).where(Run.study_id == sid)).all()
             assert all(r.state == "queued" for r in runs)
         assert len(live) == 17
@@ -78,9 +60,9 @@ def test_a_study_posted_while_redis_is_down_is_stored_and_sent_by_the_sweeper(
 
 
 def test_a_database_that_does_not_answer_is_503_not_500(
-    fresh_url: str, tmp_path: Path
+    empty_database: str, tmp_path: Path
 ) -> None:
-    if fresh_url.startswith("sqlite"):
+    if empty_database.startswith("sqlite"):
         dead = f"sqlite:///{tmp_path / 'no-such-dir' / 'demdoe.db'}"
     else:
         dead = "postgresql+psycopg://postgres@127.0.0.1:1/demdoe?connect_timeout=2"
@@ -99,7 +81,7 @@ def test_a_database_that_does_not_answer_is_503_not_500(
 
 
 def test_a_failed_run_whose_retry_message_was_lost_is_sent_again(
-    fresh_url: str, tmp_path: Path, redis_client: redis.Redis
+    empty_database: str, tmp_path: Path, redis_client: redis.Redis
 ) -> None:
     from solver.study import study_from_mapping
     from store import runs as run_store
@@ -107,14 +89,14 @@ def test_a_failed_run_whose_retry_message_was_lost_is_sent_again(
     from store.studies import create_study
 
     prefix = f"demdoe-test-retry-{uuid.uuid4().hex[:8]}"
-    settings = make_settings(fresh_url, tmp_path / "runs", prefix, sweep_grace_s=30.0)
-    upgrade(fresh_url)
-    with session_scope(fresh_url) as s:
+    settings = make_settings(empty_database, tmp_path / "runs", prefix, sweep_grace_s=30.0)
+    upgrade(empty_database)
+    with session_scope(empty_database) as s:
         row = create_study(s, "alice", study_from_mapping(surrogate_document()), max_runs=100)
         sid = row.id
         run_id = s.scalar(select(Run.id).where(Run.study_id == sid, Run.run_no == 1))
     assert run_id is not None
-    with session_scope(fresh_url) as s:
+    with session_scope(empty_database) as s:
         claim = run_store.claim(s, run_id, token="t", worker="w")
         assert claim is not None
         run_store.fail(s, claim, reason="transient", log_tail="", final=False, duration_s=1.0,
