@@ -40,7 +40,7 @@ from tests.service.conftest import Service, make_settings
 from tests.service.helpers import ROOT, surrogate_document
 from tests.service.test_discrepancy_api import _document as _synthetic_document
 from tests.service.test_discrepancy_api import _measured
-from tests.service.test_outages import DEAD_REDIS, fresh_url  # noqa: F401 (a fixture)
+from tests.service.test_outages import DEAD_REDIS
 from worker.sweeper import sweep
 
 
@@ -183,15 +183,15 @@ def test_a_key_whose_study_was_deleted_is_409(svc: Service) -> None:
 
 
 def test_a_202_is_replayed_as_202_and_beat_purges_expired_keys(
-    fresh_url: str, tmp_path: Path, redis_client: redis.Redis  # noqa: F811
+    empty_database: str, tmp_path: Path, redis_client: redis.Redis
 ) -> None:
     """Redis down: the first answer is 202 (stored, sent later), and so is its replay; the
     sweeper that sends the runs once Redis is back also deletes the key once expired."""
     prefix = f"demdoe-test-idem-{uuid.uuid4().hex[:8]}"
-    up = make_settings(fresh_url, tmp_path / "runs", prefix, sweep_grace_s=30.0,
+    up = make_settings(empty_database, tmp_path / "runs", prefix, sweep_grace_s=30.0,
                        idempotency_ttl_s=10.0)
-    upgrade(fresh_url)
-    with session_scope(fresh_url) as s:
+    upgrade(empty_database)
+    with session_scope(empty_database) as s:
         headers = {"X-API-Key": create_key(s, "alice-idem"), "Idempotency-Key": "k-202"}
     api = TestClient(create_app(up.model_copy(update={"redis_url": DEAD_REDIS}), migrate=False))
     first = api.post("/studies", json=surrogate_document(), headers=headers)
@@ -201,11 +201,11 @@ def test_a_202_is_replayed_as_202_and_beat_purges_expired_keys(
     assert again.json()["id"] == first.json()["id"] and again.headers["Idempotent-Replayed"]
     try:
         assert sweep(client(up), up).runs == []  # within grace and ttl: the key stays
-        with session_scope(fresh_url) as s:
+        with session_scope(empty_database) as s:
             assert s.scalar(select(func.count()).select_from(IdempotencyKey)) == 1
         swept = sweep(client(up), up, now=utcnow() + timedelta(seconds=31))
         assert len(swept.runs) == 17
-        with session_scope(fresh_url) as s:
+        with session_scope(empty_database) as s:
             assert s.scalar(select(func.count()).select_from(IdempotencyKey)) == 0
             assert s.scalar(select(func.count()).select_from(Study)) == 1
     finally:
