@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from solver.dem.binary import liggghts_binary
-from solver.dem.cost import MODEL_FILE, estimate, fit
+from solver.dem.cost import MODEL_FILE, CostModel, estimate, fit
 from solver.dem.model.plan import plan_run
 from solver.dem.model.prepare import prepare_run
 from solver.dem.model.spec import RunSpec, parse_spec
@@ -34,6 +34,7 @@ from solver.dem.parallel import decompose
 from solver.dem.post.analyse import analyse
 from solver.dem.runner import run_liggghts
 from solver.dem.simulate import expected_particle_steps
+from solver.errors import InputError
 
 RESULTS = Path(__file__).resolve().parent / "results"
 _BREAKDOWN_RE = re.compile(r"^(Pair|Bond|Kspce|Neigh|Comm|Outpt|Modify|Other)\s+time \(%\) = "
@@ -100,6 +101,64 @@ def past_run(run_dir: Path) -> dict[str, Any]:
             "from": str(run_dir)}
 
 
+def _check(r: dict[str, Any], model: CostModel) -> dict[str, Any]:
+    pred = estimate(parse_spec(r["spec"]), model, r["ranks"]).wall_s
+    return {"fidelity": r["fidelity"], "seed": r["seed"], "ranks": r["ranks"],
+            "predicted_s": pred, "measured_s": r["wall_s"],
+            "error_pct": 100.0 * (pred - r["wall_s"]) / r["wall_s"]}
+
+
+def prediction_checks(runs: list[dict[str, Any]], model: CostModel) -> list[dict[str, Any]]:
+    """Each run's predicted against measured wall time, by the model fitted on all of them."""
+    return [_check(r, model) for r in runs]
+
+
+def held_out_checks(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each seed's runs predicted by a model fitted without that seed (a planned run is one
+    the model has not seen; in-sample errors flatter it). Empty with fewer than two seeds."""
+    seeds = sorted({r["seed"] for r in runs})
+    out: list[dict[str, Any]] = []
+    if len(seeds) < 2:
+        return out
+    for seed in seeds:
+        rest = [r for r in runs if r["seed"] != seed]
+        try:
+            model = fit(rest, source=f"without seed {seed}")
+        except InputError:
+            continue
+        out += [_check(r, model) for r in runs if r["seed"] == seed
+                and r["fidelity"] in model.rates]
+    return out
+
+
+def totals(checks: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Predicted against measured summed over the runs of each fidelity and rank count: what
+    a plan of those runs back to back would have said of their total."""
+    groups = sorted({(c["fidelity"], c["ranks"]) for c in checks})
+    out = []
+    for fid, n in groups:
+        group = [c for c in checks if c["fidelity"] == fid and c["ranks"] == n]
+        pred = sum(c["predicted_s"] for c in group)
+        meas = sum(c["measured_s"] for c in group)
+        out.append({"fidelity": fid, "ranks": n, "runs": len(group), "predicted_s": pred,
+                    "measured_s": meas, "error_pct": 100.0 * (pred - meas) / meas})
+    return out
+
+
+def _print_checks(checks: list[dict[str, Any]], held_out: list[dict[str, Any]]) -> None:
+    for label, rows in (("fitted on all runs", checks),
+                        ("each seed held out of the fit", held_out)):
+        if not rows:
+            continue
+        worst = max(abs(c["error_pct"]) for c in rows)
+        print(f"predicted vs measured wall, {label}: worst run {worst:.1f} % over {len(rows)} "
+              f"runs ({'within' if worst <= 25 else 'outside'} 25 %)")
+        for t in totals(rows):
+            print(f"  {t['fidelity']} on {t['ranks']} rank(s), {t['runs']} runs in all: "
+                  f"predicted {t['predicted_s']:.1f} s, measured {t['measured_s']:.1f} s "
+                  f"({t['error_pct']:+.1f} %)")
+
+
 def welch_t(a: list[float], b: list[float]) -> float | None:
     if len(a) < 2 or len(b) < 2:
         return None
@@ -152,17 +211,13 @@ def main(argv: list[str] | None = None) -> int:
 
     model = fit(runs, source=f"python -m bench.scale on {len(runs)} runs, "
                 f"{time.strftime('%Y-%m-%d', time.gmtime())}")
-    print(f"\nmodel: rates {model.rates}, serial fraction {model.serial_fraction:.3f}, "
-          f"overhead {model.overhead_s:.2f} s; S(2) = {model.speedup(2):.2f}")
-    checks = []
-    for r in runs:
-        pred = estimate(parse_spec(r["spec"]), model, r["ranks"]).wall_s
-        checks.append({"fidelity": r["fidelity"], "seed": r["seed"], "ranks": r["ranks"],
-                       "predicted_s": pred, "measured_s": r["wall_s"],
-                       "error_pct": 100.0 * (pred - r["wall_s"]) / r["wall_s"]})
-    worst = max(abs(c["error_pct"]) for c in checks)
-    print(f"predicted vs measured wall: worst {worst:.1f} % over {len(checks)} runs "
-          f"({'within' if worst <= 25 else 'outside'} 25 %)")
+    shares = ", ".join(f"{k} {a:.3f} (S(2) = {model.speedup(2, k):.2f})"
+                       for k, a in model.serial_fractions.items()) or "none measured"
+    print(f"\nmodel: rates {model.rates}, serial fractions: {shares}; "
+          f"overhead {model.overhead_s:.2f} s")
+    checks = prediction_checks(runs, model)
+    held_out = held_out_checks(runs)
+    _print_checks(checks, held_out)
 
     agreement = []
     rank_counts = sorted({r["ranks"] for r in runs})
@@ -185,7 +240,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {name:<32} {cells}  t {t if t is None else round(t, 2)}")
 
     out = {"runs": runs, "model": model.as_dict(), "prediction": checks,
-           "agreement": agreement}
+           "prediction_held_out": held_out, "totals": totals(checks),
+           "totals_held_out": totals(held_out), "agreement": agreement}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=2) + "\n")
     print(f"\nwrote {args.out}")

@@ -79,7 +79,8 @@ def plan_study(study_path: Path, *, cores: int, nodes: int, fidelity: str | None
                              hint=f"--cores {e.ranks} or more, or a smaller simulation.run.cores")
         runs.append({"run": int(design.run_order[i]), "factors": actual, "ranks": e.ranks,
                      "particle_steps": e.particle_steps, "wall_s": e.wall_s,
-                     "core_hours": e.core_hours, "rate_measured_at": e.rate_fidelity})
+                     "core_hours": e.core_hours, "rate_measured_at": e.rate_fidelity,
+                     "scaling_measured_at": e.scaling_fidelity})
     per_node = min(cores // r["ranks"] for r in runs)
     slots = per_node * nodes
     wall = schedule([r["wall_s"] for r in runs], slots)
@@ -118,6 +119,12 @@ def _plan(args: argparse.Namespace) -> int:
         if extrapolated:
             print(f"note: no rate measured at {doc['fidelity']}; used the rate of "
                   f"{', '.join(sorted(extrapolated))} (python -m bench.scale measures)")
+        scaled = {str(r["scaling_measured_at"]) for r in doc["runs"] if r["ranks"] > 1}
+        if scaled - {doc["fidelity"]}:
+            print(f"note: no 1- against 2-rank runs measured at {doc['fidelity']}; the "
+                  f"speedup of its multi-rank runs uses the serial share measured at "
+                  f"{', '.join(sorted(scaled)).replace('None', 'no fidelity (none gained)')}, "
+                  f"and past 2 ranks it is extrapolated")
         if deadline is not None:
             print(f"finishes {finish:%Y-%m-%d %H:%M} UTC; deadline {deadline:%Y-%m-%d %H:%M} "
                   f"UTC: {'fits' if doc['fits'] else 'does not fit'}")

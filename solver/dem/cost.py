@@ -3,18 +3,24 @@
 The model is the simplest one the measurements support (``python -m bench.scale`` fits it
 and writes ``cost_model.json`` next to this module):
 
-    wall(N) = overhead + W / (rate_fidelity x S(N)),   S(N) = N / (1 + a (N - 1))
+    wall(N) = overhead + W / (rate_f x S_f(N)),   S_f(N) = N / (1 + a_f (N - 1))
 
-W is the run's particle-steps, known from its plan (``expected_particle_steps``); rate is
-particle-steps per second on one rank, measured per fidelity (a preset's straw density and
-mesh work differ, so its rate does); ``a`` is the serial share that two ranks show
-(Amdahl's law: S(2) = 2 / (1 + a)). A fidelity without a measured rate takes the rate of
-the measured one nearest in sphere size, and the estimate says so.
+W is the run's particle-steps, known from its plan (``expected_particle_steps``); rate_f is
+particle-steps per second on one rank, measured per fidelity f (a preset's straw density and
+mesh work differ, so its rate does); a_f is the serial share that two ranks show at that
+fidelity (Amdahl's law: S(2) = 2 / (1 + a)). It is per fidelity because it is not one
+number: a small deck's ranks exchange about as much as a large one's while each has less to
+compute (measured 2026-12-25: a = 1.67 at smoke, 2 ranks slower than one; 0.43 at bench,
+twice as wide). a is not capped at 1, so the model predicts the slower run it measured
+rather than an optimistic "no gain". Only 1 and 2 ranks are measured, so S(N) past 2 is the
+law's extrapolation. A fidelity without a measured rate or share takes the one measured at
+the nearest fidelity (sphere size, then chamber width), and the estimate says which.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,30 +33,50 @@ from solver.dem.simulate import expected_particle_steps
 from solver.errors import InputError
 
 MODEL_FILE = Path(__file__).resolve().parent / "cost_model.json"
-SCHEMA = "demdoe.cost-model/1"
+SCHEMA = "demdoe.cost-model/2"
+UNMEASURED_SERIAL_FRACTION = 1.0  # no 2-rank run at all: assume a second rank gains nothing
+
+
+def nearest_fidelity(name: str, measured: list[str]) -> str:
+    """``name`` if it was measured, else the measured fidelity nearest in sphere size, then in
+    chamber width (the two that set a deck's work per sphere and its share of messages)."""
+    if name in measured:
+        return name
+    want = fidelity(name)
+
+    def distance(k: str) -> tuple[float, float, str]:
+        have = fidelity(k)
+        return (abs(have.sphere_radius_mm - want.sphere_radius_mm),
+                abs(math.log(have.width_m / want.width_m)), k)
+
+    return min(measured, key=distance)
 
 
 @dataclass(frozen=True)
 class CostModel:
     rates: dict[str, float]  # fidelity -> particle-steps/s on one rank
-    serial_fraction: float
+    serial_fractions: dict[str, float]  # fidelity -> a, where 1 and 2 ranks were both run
     overhead_s: float
     source: str
 
-    def speedup(self, ranks: int) -> float:
-        return ranks / (1.0 + self.serial_fraction * (ranks - 1))
-
     def rate_for(self, name: str) -> tuple[float, str]:
         """(rate, the fidelity it was measured at) for fidelity ``name``."""
-        if name in self.rates:
-            return self.rates[name], name
-        radius = fidelity(name).sphere_radius_mm
-        nearest = min(self.rates, key=lambda k: (abs(fidelity(k).sphere_radius_mm - radius),
-                                                 -self.rates[k]))
-        return self.rates[nearest], nearest
+        at = nearest_fidelity(name, sorted(self.rates))
+        return self.rates[at], at
+
+    def serial_fraction_for(self, name: str) -> tuple[float, str | None]:
+        """(a, the fidelity it was measured at; None: never measured) for ``name``."""
+        if not self.serial_fractions:
+            return UNMEASURED_SERIAL_FRACTION, None
+        at = nearest_fidelity(name, sorted(self.serial_fractions))
+        return self.serial_fractions[at], at
+
+    def speedup(self, ranks: int, name: str) -> float:
+        a = self.serial_fraction_for(name)[0]
+        return ranks / (1.0 + a * (ranks - 1))
 
     def as_dict(self) -> dict[str, Any]:
-        return {"schema": SCHEMA, "rates": self.rates, "serial_fraction": self.serial_fraction,
+        return {"schema": SCHEMA, "rates": self.rates, "serial_fractions": self.serial_fractions,
                 "overhead_s": self.overhead_s, "source": self.source}
 
 
@@ -62,6 +88,7 @@ class Estimate:
     ranks: int
     particle_steps: float
     rate_fidelity: str  # where the rate was measured (differs: extrapolated)
+    scaling_fidelity: str | None  # where the serial share was measured (None: never)
 
     @property
     def core_hours(self) -> float:
@@ -74,24 +101,29 @@ def load_model(path: Path | None = None) -> CostModel:
     try:
         data = json.loads(path.read_text())
         if data.get("schema") != SCHEMA:
-            raise ValueError(f"schema {data.get('schema')!r}")
+            raise ValueError(f"schema {data.get('schema')!r}, not {SCHEMA!r}")
         rates = {str(k): float(v) for k, v in data["rates"].items()}
         if not rates or min(rates.values()) <= 0:
             raise ValueError("no positive rates")
-        return CostModel(rates=rates, serial_fraction=float(data["serial_fraction"]),
+        fractions = {str(k): float(v) for k, v in data["serial_fractions"].items()}
+        if any(not math.isfinite(v) or v < 0 for v in fractions.values()):
+            raise ValueError("a serial fraction is negative or not finite")
+        for name in [*rates, *fractions]:
+            fidelity(name)  # an unknown fidelity name: InputError naming it
+        return CostModel(rates=rates, serial_fractions=fractions,
                          overhead_s=float(data["overhead_s"]), source=str(data["source"]))
-    except (OSError, ValueError, KeyError, TypeError) as err:
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, InputError) as err:
         raise InputError(f"no usable cost model at {path}: {err}", field="cost_model",
                          hint="python -m bench.scale --write-model fits one") from None
 
 
 def fit(runs: list[dict[str, Any]], source: str) -> CostModel:
-    """Fit rates (one-rank runs per fidelity), the serial fraction (the mean of what every
-    pair of 1- and 2-rank runs of a fidelity gives) and the overhead (the smallest
-    non-LIGGGHTS time seen). ``runs``: dicts with fidelity, ranks, particle_steps, wall_s,
-    liggghts_s."""
+    """Fit each fidelity's rate (its one-rank runs) and serial fraction (from its mean 1- and
+    2-rank times per particle-step; never below 0, above 1 when two ranks are slower) and the
+    overhead (the smallest non-LIGGGHTS time seen). ``runs``: dicts with fidelity, ranks,
+    particle_steps, wall_s, liggghts_s."""
     rates: dict[str, float] = {}
-    fractions: list[float] = []
+    fractions: dict[str, float] = {}
     for name in sorted({r["fidelity"] for r in runs}):
         one = [r for r in runs if r["fidelity"] == name and r["ranks"] == 1]
         two = [r for r in runs if r["fidelity"] == name and r["ranks"] == 2]
@@ -101,12 +133,12 @@ def fit(runs: list[dict[str, Any]], source: str) -> CostModel:
         if two:
             t1 = sum(r["liggghts_s"] / r["particle_steps"] for r in one) / len(one)
             t2 = sum(r["liggghts_s"] / r["particle_steps"] for r in two) / len(two)
-            fractions.append(min(1.0, max(0.0, 2.0 * t2 / t1 - 1.0)))
+            fractions[name] = max(0.0, 2.0 * t2 / t1 - 1.0)
     if not rates:
         raise InputError("no one-rank runs to fit a rate from", field="runs")
     overhead = min(max(0.0, r["wall_s"] - r["liggghts_s"]) for r in runs)
-    fraction = sum(fractions) / len(fractions) if fractions else 1.0
-    return CostModel(rates=rates, serial_fraction=fraction, overhead_s=overhead, source=source)
+    return CostModel(rates=rates, serial_fractions=fractions, overhead_s=overhead,
+                     source=source)
 
 
 def estimate(spec: RunSpec, model: CostModel, ranks: int | None = None) -> Estimate:
@@ -117,8 +149,9 @@ def estimate(spec: RunSpec, model: CostModel, ranks: int | None = None) -> Estim
     n = decompose(plan, ranks if ranks is not None else requested_ranks(spec, here=False)).ranks
     work = expected_particle_steps(plan)
     rate, measured_at = model.rate_for(spec.fidelity)
-    wall = model.overhead_s + work / (rate * model.speedup(n))
-    return Estimate(wall_s=wall, ranks=n, particle_steps=work, rate_fidelity=measured_at)
+    wall = model.overhead_s + work / (rate * model.speedup(n, spec.fidelity))
+    return Estimate(wall_s=wall, ranks=n, particle_steps=work, rate_fidelity=measured_at,
+                    scaling_fidelity=model.serial_fraction_for(spec.fidelity)[1])
 
 
 def study_run_estimates(study: Any, fidelity_name: str | None = None,

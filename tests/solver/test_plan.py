@@ -21,16 +21,17 @@ STUDY = ROOT / "examples" / "chopper_smoke_study.yaml"
 
 
 def _model_file(tmp_path: Path, **over: object) -> Path:
-    doc = {"schema": "demdoe.cost-model/1", "rates": {"smoke": 1.0e6, "bench": 2.0e6},
-           "serial_fraction": 0.25, "overhead_s": 3.0, "source": "test"}
+    doc = {"schema": "demdoe.cost-model/2", "rates": {"smoke": 1.0e6, "bench": 2.0e6},
+           "serial_fractions": {"smoke": 0.25}, "overhead_s": 3.0, "source": "test"}
     doc.update(over)
     path = tmp_path / "cost.json"
     path.write_text(json.dumps(doc))
     return path
 
 
-def test_fit_recovers_the_rates_and_serial_share_it_was_made_with() -> None:
-    rate, a = 1.5e6, 0.3
+@pytest.mark.parametrize("a", [0.3, 1.7])  # 1.7: two ranks slower than one, as at smoke
+def test_fit_recovers_the_rates_and_serial_share_it_was_made_with(a: float) -> None:
+    rate = 1.5e6
     runs = []
     for w in (2.0e7, 3.0e7):
         t1 = w / rate
@@ -40,9 +41,11 @@ def test_fit_recovers_the_rates_and_serial_share_it_was_made_with() -> None:
                      "liggghts_s": t1 * (1 + a) / 2, "wall_s": t1 * (1 + a) / 2 + 2.5})
     model = fit(runs, "synthetic")
     assert model.rates["smoke"] == pytest.approx(rate, rel=1e-12)
-    assert model.serial_fraction == pytest.approx(a, rel=1e-12)
+    assert model.serial_fractions == {"smoke": pytest.approx(a, rel=1e-12)}
     assert model.overhead_s == pytest.approx(2.0)
-    assert model.speedup(2) == pytest.approx(2 / 1.3)
+    assert model.speedup(2, "smoke") == pytest.approx(2 / (1 + a))
+    # bench has no runs: it takes smoke's share (the nearest measured), and says so
+    assert model.serial_fraction_for("bench") == (pytest.approx(a, rel=1e-12), "smoke")
     with pytest.raises(InputError):
         fit([r for r in runs if r["ranks"] == 2], "no serial runs")
 
@@ -60,7 +63,35 @@ def test_estimate_is_work_over_rate_times_amdahl(tmp_path: Path) -> None:
     assert e.core_hours == pytest.approx(e.wall_s * 2 / 3600)
     # the study preset has no measured rate: the nearest in sphere size is used, and said
     study = estimate(spec.model_copy(update={"fidelity": "study", "cores": None}), model)
-    assert study.rate_fidelity in {"smoke", "bench"} and study.ranks == 32
+    # smoke and bench share a sphere size; bench is the nearer in width
+    assert study.rate_fidelity == "bench" and study.ranks == 32
+    assert study.scaling_fidelity == "smoke"  # the one fidelity with a measured share
+    assert study.wall_s == pytest.approx(
+        3.0 + study.particle_steps / (2.0e6 * 32 / (1 + 0.25 * 31)))
+
+
+def test_each_fidelity_has_its_own_serial_share() -> None:
+    """A small deck's second rank can cost more than it saves while a wider deck's pays: one
+    share for all would get one of them wrong."""
+    runs = []
+    for name, a in (("smoke", 1.7), ("bench", 0.4)):
+        w, rate = 3.0e7, 3.0e6
+        runs.append({"fidelity": name, "ranks": 1, "particle_steps": w, "liggghts_s": w / rate,
+                     "wall_s": w / rate + 1.0})
+        runs.append({"fidelity": name, "ranks": 2, "particle_steps": w,
+                     "liggghts_s": w / rate * (1 + a) / 2, "wall_s": w / rate * (1 + a) / 2 + 1.0})
+    model = fit(runs, "synthetic")
+    assert model.speedup(2, "smoke") == pytest.approx(2 / 2.7)
+    assert model.speedup(2, "bench") == pytest.approx(2 / 1.4)
+    assert model.serial_fraction_for("study") == (pytest.approx(0.4), "bench")
+
+
+def test_a_model_file_of_the_old_schema_or_a_bad_share_is_refused(tmp_path: Path) -> None:
+    for over in ({"schema": "demdoe.cost-model/1"}, {"serial_fractions": {"smoke": -0.5}},
+                 {"serial_fractions": {"nowhere": 0.5}}):
+        with pytest.raises(InputError) as caught:
+            load_model(_model_file(tmp_path, **over))
+        assert caught.value.field == "cost_model"
 
 
 def test_a_chamber_too_narrow_for_the_ranks_is_refused() -> None:
@@ -123,7 +154,7 @@ def test_plan_refuses_runs_larger_than_a_node(tmp_path: Path,
 def test_the_shipped_model_loads() -> None:
     model = load_model()
     assert isinstance(model, CostModel) and "smoke" in model.rates
-    assert 0.0 <= model.serial_fraction <= 1.0
+    assert model.serial_fractions and min(model.serial_fractions.values()) >= 0.0
 
 
 def test_a_study_asking_more_ranks_than_its_chamber_takes_is_refused() -> None:
