@@ -3,12 +3,16 @@
 For each database (a throwaway SQLite file and a throwaway PostgreSQL database on
 127.0.0.1:5432) it migrates, starts ``demdoe serve`` and one simulation worker (surrogate
 runs of ``--cost`` s, so the studies really run and write while the API is read), creates 20
-studies, then lets ``--clients`` asyncio clients (httpx, one connection each, 127.0.0.1 only)
-loop for ``--seconds`` over a mix of requests: GET a study, list studies, list a study's
-runs, preview a document, create a study. Each request has a 10 s timeout; a timeout or a
+studies, then lets ``--clients`` asyncio clients (one keep-alive HTTP/1.1 connection each,
+a minimal client of the bench's own, 127.0.0.1 only) loop for ``--seconds`` over a mix of
+requests: GET a study, list studies, list a study's runs, preview a document, create a
+study. Each request has a 10 s timeout; a timeout or a
 5xx counts as an error, a 503 with Retry-After as a refusal (SQLite may shed load that way).
 The API process's CPU time per request is reported too: on a shared machine it says what
-the API costs when the wall-clock figures mostly say how busy the machine was.
+the API costs when the wall-clock figures mostly say how busy the machine was; and where
+the whole machine's CPU went per request (the API, the bench's clients, the simulation
+worker, the rest: databases, Redis, other processes), with the ceiling the API's own CPU
+sets on the requests/s of this many cores.
 ``--code LABEL=PYTHONPATH`` (repeatable) runs other versions of the code (a ``git archive``
 of another commit) in the same run, interleaved ``--rounds`` times, and prints medians and
 ratios to the first: a before/after measured at the same moment of a shared machine.
@@ -103,6 +107,56 @@ def _document(cost_s: float) -> dict[str, Any]:
     return surrogate_document(cost_s=cost_s)
 
 
+class _Http:
+    """One keep-alive HTTP/1.1 connection to the API over asyncio streams. The bench's
+    clients share this machine's cores with the API: httpx cost about 4.6 ms of CPU a
+    request here (more than half the API's own), so the clients speak just enough HTTP
+    (requests with Content-Length, answers with Content-Length) to leave the cores to what
+    is measured. An answer without Content-Length, or a closed connection, raises
+    ConnectionError (counted as an error); the connection is opened again."""
+
+    def __init__(self, host: str, port: int, key: str) -> None:
+        self.host, self.port = host, port
+        self.head = f"Host: {host}:{port}\r\nX-API-Key: {key}\r\n"
+        self.reader: asyncio.StreamReader | None = None
+        self.writer: asyncio.StreamWriter | None = None
+
+    async def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            self.reader = self.writer = None
+
+    async def request(self, method: str, path: str, body: bytes | None = None) -> int:
+        if self.writer is None:
+            self.reader, self.writer = await asyncio.open_connection(self.host, self.port)
+        assert self.reader is not None
+        extra = ("" if body is None else
+                 f"Content-Type: application/json\r\nContent-Length: {len(body)}\r\n")
+        self.writer.write(f"{method} {path} HTTP/1.1\r\n{self.head}{extra}\r\n".encode()
+                          + (body or b""))
+        try:
+            status_line = await self.reader.readuntil(b"\r\n")
+            head = await self.reader.readuntil(b"\r\n\r\n")
+        except (asyncio.IncompleteReadError, ConnectionError) as err:
+            await self.close()
+            raise ConnectionError(f"no answer: {err}") from None
+        length, close = None, False
+        for line in head.split(b"\r\n"):
+            name, _, value = line.partition(b":")
+            name = name.strip().lower()
+            if name == b"content-length":
+                length = int(value)
+            elif name == b"connection" and value.strip().lower() == b"close":
+                close = True
+        if length is None:
+            await self.close()
+            raise ConnectionError("an answer without Content-Length")
+        await self.reader.readexactly(length)
+        if close:
+            await self.close()
+        return int(status_line.split(b" ", 2)[1])
+
+
 async def _client(
     base: str, key: str, studies: list[int], stop_at: float, cost_s: float, seed: int,
     out: dict[str, list[float]], statuses: dict[str, dict[int, int]], errors: list[str],
@@ -111,32 +165,36 @@ async def _client(
     rng = random.Random(seed)
     names = [m for m, _ in mix]
     weights = [w for _, w in mix]
-    headers = {"X-API-Key": key}
-    limits = httpx.Limits(max_connections=1, max_keepalive_connections=1)
-    async with httpx.AsyncClient(base_url=base, headers=headers, limits=limits,
-                                 timeout=10.0) as client:
+    host, _, port = base.removeprefix("http://").partition(":")
+    conn = _Http(host, int(port), key)
+    document = json.dumps(_document(cost_s)).encode()
+    try:
         while time.monotonic() < stop_at:
             kind = rng.choices(names, weights)[0]
             sid = rng.choice(studies)
             t0 = time.perf_counter()
             try:
                 if kind == "get_study":
-                    r = await client.get(f"/studies/{sid}")
+                    call = conn.request("GET", f"/studies/{sid}")
                 elif kind == "list_studies":
-                    r = await client.get("/studies", params={"limit": 20})
+                    call = conn.request("GET", "/studies?limit=20")
                 elif kind == "list_runs":
-                    r = await client.get(f"/studies/{sid}/runs")
+                    call = conn.request("GET", f"/studies/{sid}/runs")
                 elif kind == "preview":
-                    r = await client.post("/studies/preview", json=_document(cost_s))
+                    call = conn.request("POST", "/studies/preview", document)
                 else:
-                    r = await client.post("/studies", json=_document(cost_s))
-            except httpx.HTTPError as err:
+                    call = conn.request("POST", "/studies", document)
+                status = await asyncio.wait_for(call, timeout=10.0)
+            except (TimeoutError, ConnectionError, OSError) as err:
+                await conn.close()
                 errors.append(f"{kind}: {type(err).__name__}")
                 continue
             out[kind].append(time.perf_counter() - t0)
-            statuses[kind][r.status_code] = statuses[kind].get(r.status_code, 0) + 1
-            if r.status_code >= 500 and r.status_code != 503:
-                errors.append(f"{kind}: {r.status_code}")
+            statuses[kind][status] = statuses[kind].get(status, 0) + 1
+            if status >= 500 and status != 503:
+                errors.append(f"{kind}: {status}")
+    finally:
+        await conn.close()
 
 
 def _cpu_s(pid: int) -> float:
@@ -152,6 +210,30 @@ def _cpu_s(pid: int) -> float:
         if stat.parent.name == str(pid) or fields[1] == str(pid):
             total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
     return total
+
+
+def _machine_busy_s() -> float:
+    """CPU seconds the whole machine has spent busy (every core, everything but idle and
+    I/O wait), from /proc/stat."""
+    fields = [int(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    return (sum(fields[:8]) - fields[3] - fields[4]) / os.sysconf("SC_CLK_TCK")
+
+
+def _self_cpu_s() -> float:
+    """CPU seconds of this process: the load generator's 64 clients."""
+    t = os.times()
+    return t.user + t.system
+
+
+def _cpu_split(before: dict[str, float], after: dict[str, float], requests: int,
+               cores: int) -> dict[str, float]:
+    """Where the machine's CPU went over the window, ms per request: the API, the bench's
+    own clients, the simulation worker and everything else (PostgreSQL, Redis, other
+    processes), and the ceiling in requests/s were the API alone on every core."""
+    per = {k: 1000.0 * (after[k] - before[k]) / max(requests, 1) for k in before}
+    per["other"] = per.pop("machine") - per["api"] - per["clients"] - per["worker"]
+    per["api_alone_on_every_core_req_s"] = cores * 1000.0 / max(per["api"], 1e-9)
+    return {k: round(v, 2) for k, v in per.items()}
 
 
 def _pct(values: list[float], q: float) -> float | None:
@@ -237,8 +319,14 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
             if warmup_s > 0:  # every API process started and its first requests served
                 asyncio.run(all_clients(warmup_s, defaultdict(list), defaultdict(dict), []))
             route_cpu: dict[str, float] = {}
+
+            def cpu_now() -> dict[str, float]:
+                return {"api": _cpu_s(procs[0].pid), "clients": _self_cpu_s(),
+                        "worker": _cpu_s(procs[1].pid), "machine": _machine_busy_s()}
+
             t0 = time.monotonic()
-            cpu0 = _cpu_s(procs[0].pid)
+            split0 = cpu_now()
+            cpu0 = split0["api"]
             if not routes:
                 asyncio.run(all_clients(seconds, out, statuses, errors))
             for route in routes:  # each alone: the API's CPU over its window is its own
@@ -247,7 +335,8 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
                 route_cpu[route] = round(1000 * (_cpu_s(procs[0].pid) - before)
                                          / max(1, len(out[route]) - n_before), 2)
             wall = time.monotonic() - t0
-            api_cpu = _cpu_s(procs[0].pid) - cpu0
+            split1 = cpu_now()
+            api_cpu = split1["api"] - cpu0
             with httpx.Client(base_url=base, headers={"X-API-Key": key}, timeout=30) as c:
                 running = sum(
                     1 for sid in studies
@@ -282,6 +371,7 @@ def run_one(kind: str, clients: int, seconds: float, cost_s: float, n_studies: i
         "api_cpu_s": round(api_cpu, 2),
         "load_average": os.getloadavg()[0],
         "api_cpu_ms_per_request": round(1000 * api_cpu / max(total, 1), 2),
+        "cpu_ms_per_request": _cpu_split(split0, split1, total, os.cpu_count() or 1),
         "get_p50_ms": _ms(_pct(gets, 0.5)),
         "get_p99_ms": _ms(_pct(gets, 0.99)),
         "errors": len(errors),
@@ -311,6 +401,13 @@ def _table(results: list[dict[str, Any]]) -> str:
             f"errors {res['errors']}, 503 {res['refused_503']}, "
             f"API CPU {res['api_cpu_ms_per_request']} ms/request, "
             f"studies running at end {res['studies_running_at_end']}"
+        )
+        c = res["cpu_ms_per_request"]
+        lines.append(
+            f"{head}{'CPU':<14}ms a request: API {c['api']}, the bench's clients "
+            f"{c['clients']}, simulation worker {c['worker']}, the rest (databases, Redis, "
+            f"other processes) {c['other']}; the API alone on every core would cap at "
+            f"{c['api_alone_on_every_core_req_s']:.0f} req/s"
         )
     return "\n".join(lines)
 
