@@ -4,7 +4,10 @@
 #  1. the reference stubble-chopper study on its published results: run sheet, analysis with
 #     ANOVA, optimum, HTML report (out/reference/);
 #  2. a study simulated end to end: every design point of examples/chopper_smoke_study.yaml
-#     run in LIGGGHTS at smoke fidelity, then analysed and optimised (out/chopper-smoke/).
+#     run in LIGGGHTS at smoke fidelity, then analysed and optimised (out/chopper-smoke/);
+#  3. the dashboard left being served: `demdoe up` in the background on a database of its
+#     own (out/dashboard/, an admin key to sign in with there); DEMDOE_DEMO_SERVE=0 skips it,
+#     `bash scripts/serve_dashboard.sh --stop` stops it.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
@@ -21,3 +24,6 @@ mkdir -p "$out"
   --out "$here/out/chopper-smoke" > "$here/out/chopper-smoke.txt"
 echo "demo: published-data study in $out (runsheet.csv, report.html, optimum.json)"
 echo "demo: simulated study in $here/out/chopper-smoke (results.csv, analysis.json, report.html, runs/)"
+if [ "${DEMDOE_DEMO_SERVE:-1}" != 0 ]; then
+  bash scripts/serve_dashboard.sh
+fi

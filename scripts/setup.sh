@@ -18,7 +18,8 @@ sudo_cmd=()
 [ "$(id -u)" -eq 0 ] || sudo_cmd=(sudo)
 
 # --- system packages --------------------------------------------------------------------
-apt_packages=(python3 python3-venv python3-dev build-essential git ca-certificates)
+# redis-server: `demdoe up` (and the demo's dashboard) start a local Redis when none answers
+apt_packages=(python3 python3-venv python3-dev build-essential git ca-certificates redis-server)
 # the tests also check docker-compose.yml with Debian's compose client (no engine needed)
 [ "$dev" -eq 1 ] && apt_packages+=(docker-compose)
 missing=()
