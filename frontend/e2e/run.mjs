@@ -107,7 +107,7 @@ await withPage(async (page, { shot, visit, api }) => {
   for (const h of ["Fit summary", "Fit statistics", "Coefficients", "Equations", "Diagnostics"]) {
     await page.getByRole("heading", { name: h, exact: true }).waitFor();
   }
-  const diagnostics = ["Normal plot of residuals", "Residuals vs predicted", "Residuals vs run order", "Predicted vs actual", "Cook's distance"];
+  const diagnostics = ["Normal plot of residuals", "Residuals vs predicted", "Residuals vs run order", "Predicted vs actual", "Cook's distance", "Box-Cox"];
   const figures = await page.locator("figure.plot figcaption").allTextContents();
   check(diagnostics.every((d) => figures.includes(d)), `diagnostics plots: ${figures.join(" | ")}`);
   // every figure drawn by Plotly, not only laid out
@@ -224,7 +224,23 @@ await withPage(async (page, { shot, visit, api }) => {
 
   // --- measured data ------------------------------------------------------------------------
   await page.goto(`${URL_}/#/studies/${studyId}/measurements`);
-  const csv = join(mkdtempSync(join(tmpdir(), "demdoe-e2e-")), "field.csv");
+  // a CSV the API refuses (no clearance column): the page shows the API's own message, the
+  // one it gives the same CSV asked directly
+  const tmp = mkdtempSync(join(tmpdir(), "demdoe-e2e-"));
+  const badText = "rotor_speed,forward_speed,chopping_rate,throwing_cv\n2000,1.0,95.1,10.2\n";
+  const direct = await page.evaluate(async ([p, body, key]) => {
+    const res = await fetch(p, { method: "POST", headers: { "X-API-Key": key, "Content-Type": "text/csv" }, body });
+    return { status: res.status, body: await res.json() };
+  }, [`/studies/${studyId}/measurements`, badText, KEY]);
+  check(direct.status === 422 && direct.body.detail?.message, `the bad CSV asked directly: ${JSON.stringify(direct)}`);
+  writeFileSync(join(tmp, "bad.csv"), badText);
+  await page.locator("#measured-file").setInputFiles(join(tmp, "bad.csv"));
+  await page.getByRole("button", { name: "Upload", exact: true }).click();
+  const refusal = page.getByRole("alert").filter({ hasText: direct.body.detail.message });
+  await refusal.waitFor({ timeout: 15_000 });
+  log(`a CSV the API refuses: its message shown, ${(await refusal.textContent()).trim()}`);
+  await shot("measurements-refused");
+  const csv = join(tmp, "field.csv");
   writeFileSync(csv, "rotor_speed,forward_speed,clearance,chopping_rate,throwing_cv\n2000,1.0,10,95.1,10.2\n2100,1.1,11,96.3,10.0\n1900,0.9,9,93.8,10.6\n");
   await page.locator("#measured-file").setInputFiles(csv);
   await page.getByRole("button", { name: "Upload", exact: true }).click();
@@ -239,7 +255,8 @@ await withPage(async (page, { shot, visit, api }) => {
   check(confirmRowsText.length === 6 && /^\d of 6 measured means inside their interval/.test(summary), `confirmation: ${summary} | ${confirmRowsText.join(" | ")}`);
   log(`confirmation against measured data: ${summary}`);
   await page.getByRole("heading", { name: "Confirmation against measured data" }).scrollIntoViewIfNeeded();
-  await visit("optimum-confirmation", { keys: false });
+  // the Tab walk here too: the Pareto point's list and the measured set's are on the tab now
+  await visit("optimum-confirmation");
   await page.goto(`${URL_}/#/studies/${studyId}/measurements`);
   log("measured data uploaded");
   await visit("measurements");
@@ -361,8 +378,13 @@ await withPage(async (page, { shot, visit, api }) => {
   await page.route(/\/(studies|schedules)(\/|\?|$)/, refuse);
   await page.getByRole("link", { name: "Studies" }).click();
   await page.getByText("The connection to the API is lost").waitFor({ timeout: 15_000 });
+  await page.getByRole("button", { name: "Retry now" }).waitFor();
   await shot("connection-lost");
   await page.unroute(/\/(studies|schedules)(\/|\?|$)/, refuse);
+  // asked again at once: "Retry now" (the queries also retry on their own, with back-off, so
+  // one of them may answer first and lower the banner before the click)
+  const retryNow = page.getByRole("alert").filter({ hasText: "The connection to the API is lost" }).getByRole("button", { name: "Retry now" });
+  await retryNow.click({ timeout: 2000 }).catch(() => log("the banner went before Retry now was clicked"));
   await page.getByText("The connection to the API is lost").waitFor({ state: "hidden", timeout: 30_000 });
   await page.getByRole("link", { name: "Schedules" }).click();
   await page.getByRole("cell", { name: "nightly e2e", exact: true }).waitFor();

@@ -2,7 +2,7 @@
 import { useQueryClient } from "@tanstack/react-query";
 import { lazy, Suspense, useState } from "react";
 import { clearKey, getKey } from "./api/auth";
-import { useConnectionLost } from "./connection";
+import { ConnectionBanner } from "./components/ConnectionBanner";
 import { NewStudy } from "./pages/NewStudy";
 import { Keys } from "./pages/Keys";
 import { Schedules } from "./pages/Schedules";
@@ -16,7 +16,6 @@ const StudyPage = lazy(() => import("./pages/Study"));
 export function App() {
   const [key, setKeyState] = useState(getKey());
   const route = useRoute();
-  const lost = useConnectionLost();
   const qc = useQueryClient();
 
   if (!key) return <SignIn onSignedIn={() => setKeyState(getKey())} />;
@@ -53,11 +52,7 @@ export function App() {
           Sign out
         </button>
       </header>
-      {lost && (
-        <div className="banner" role="alert">
-          The connection to the API is lost. Retrying…
-        </div>
-      )}
+      <ConnectionBanner />
       <main id="main" tabIndex={-1}>
         {route.page === "studies" && <Studies />}
         {route.page === "new" && <NewStudy from={route.from} />}

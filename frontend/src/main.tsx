@@ -1,34 +1,11 @@
-import { MutationCache, QueryCache, QueryClient, QueryClientProvider } from "@tanstack/react-query";
+import { QueryClientProvider } from "@tanstack/react-query";
 import { StrictMode } from "react";
 import { createRoot } from "react-dom/client";
-import { ApiError } from "./api/client";
 import { App } from "./App";
-import { isNetworkError, setLost } from "./connection";
+import { makeQueryClient } from "./queryClient";
 import "./styles.css";
 
-const queryClient = new QueryClient({
-  queryCache: new QueryCache({
-    onError: (err) => setLost(isNetworkError(err)),
-    onSuccess: () => setLost(false),
-  }),
-  mutationCache: new MutationCache({ onError: (err) => setLost(isNetworkError(err)) }),
-  defaultOptions: {
-    queries: {
-      // an API answer (4xx) will not change by asking again; a lost connection may
-      retry: (count, err) => !(err instanceof ApiError) && count < 30,
-      retryDelay: (n) => Math.min(1000 * 2 ** n, 10_000),
-      refetchOnWindowFocus: false,
-    },
-  },
-});
-
-// A query that fails while it is still retrying raises the banner at once (onError above
-// comes only after the last retry); the next answer lowers it.
-queryClient.getQueryCache().subscribe((event) => {
-  if (event.type !== "updated") return;
-  if (event.action.type === "failed") setLost(isNetworkError(event.action.error));
-  if (event.action.type === "success") setLost(false);
-});
+const queryClient = makeQueryClient();
 
 createRoot(document.getElementById("root")!).render(
   <StrictMode>

@@ -12,6 +12,7 @@ declare module "vitest" {
   export interface ProvidedContext {
     apiUrl: string;
     apiKey: string;
+    adminKey: string;
   }
 }
 
@@ -48,6 +49,8 @@ export async function setup(project: TestProject) {
     DEMDOE_REQUIRE_SOLVER: "0",
   };
   const key = execFileSync(python(), ["-m", "api.cli", "apikey", "create", "--owner", "vitest"], { cwd: repo, env, encoding: "utf8" }).trim();
+  // an admin's key (the API keys page shows an admin every key and lets it pick role and owner)
+  const adminKey = execFileSync(python(), ["-m", "api.cli", "apikey", "create", "--owner", "vitest-admin", "--role", "admin"], { cwd: repo, env, encoding: "utf8" }).trim();
   const port = await freePort();
   server = spawn(python(), ["-m", "api.cli", "serve", "--port", String(port), "--log-level", "warning"], { cwd: repo, env, stdio: "inherit" });
   const url = `http://127.0.0.1:${port}`;
@@ -62,6 +65,7 @@ export async function setup(project: TestProject) {
   }
   project.provide("apiUrl", url);
   project.provide("apiKey", key);
+  project.provide("adminKey", adminKey);
 }
 
 export async function teardown() {

@@ -141,9 +141,23 @@ describe("the discrepancy tab against the API", () => {
     const err = await screen.findByRole("alert", {}, { timeout: 10_000 });
     expect(err.id).toBe("disc-measured-error");
     expect(err).toHaveTextContent("the study has no such measured data");
+    // the form refuses what the API's DiscrepancyIn would (seeds 1-64), beside the field,
+    // without asking: the API's earlier answer goes with the change
     fireEvent.change(screen.getByLabelText("Seeds per setting"), { target: { value: "0" } });
+    expect(screen.getByRole("alert")).toHaveAttribute("id", "disc-seeds-error");
+    expect(screen.getByRole("alert")).toHaveTextContent("must be a whole number from 1 to 64");
+    fireEvent.change(screen.getByLabelText("Settings held out"), { target: { value: "2.5" } });
+    expect(document.getElementById("disc-holdout-error")).toHaveTextContent("must be a whole number from 0 to 10000");
+    const asked = await api.GET("/studies/{study_id}/discrepancies", { params: { path: { study_id: study.id } } }).then(unwrap);
     fireEvent.click(screen.getByRole("button", { name: "Start investigation" }));
-    expect(await screen.findByText(/greater than or equal to 1/, {}, { timeout: 10_000 })).toHaveAttribute("id", "disc-seeds-error");
+    expect(document.getElementById("disc-seeds-error")).toBeInTheDocument();
+    expect((await api.GET("/studies/{study_id}/discrepancies", { params: { path: { study_id: study.id } } }).then(unwrap)).total).toBe(asked.total);
+    // and the API's own message when it is the API that refuses: seeds at the API's limit
+    // pass the form, a wrong measured set does not pass the API
+    fireEvent.change(screen.getByLabelText("Seeds per setting"), { target: { value: "64" } });
+    fireEvent.change(screen.getByLabelText("Settings held out"), { target: { value: "" } });
+    fireEvent.click(screen.getByRole("button", { name: "Start investigation" }));
+    expect((await screen.findByRole("alert", {}, { timeout: 10_000 })).id).toBe("disc-measured-error");
     unwrap(await api.DELETE("/studies/{study_id}", { params: { path: { study_id: study.id } } }));
   });
 });

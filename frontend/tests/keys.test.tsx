@@ -49,6 +49,34 @@ describe("the API keys page", () => {
     expect(rowOf(`ddk_${mine}_`)).toHaveTextContent("active");
   });
 
+  it("shows an admin every key with its owner, and makes one for another owner and role", async () => {
+    setKey(inject("adminKey"));
+    const user = inject("apiKey").split("_")[1];
+    wrap(<Keys onSignedOut={() => {}} />);
+    // the user's key is listed too, with its owner (only an admin sees an Owner column)
+    await screen.findByText(`ddk_${user}_…`, {}, { timeout: 10_000 });
+    const table = screen.getByRole("table", { name: "API keys" });
+    expect(within(table).getByRole("columnheader", { name: /Owner/ })).toBeInTheDocument();
+    expect(rowOf(`ddk_${user}_`)).toHaveTextContent("vitest");
+    expect(rowOf(`ddk_${inject("adminKey").split("_")[1]}_`)).toHaveTextContent("(this tab's key)");
+    fireEvent.change(screen.getByLabelText("Label"), { target: { value: "vitest for another" } });
+    fireEvent.change(screen.getByLabelText("Role"), { target: { value: "admin" } });
+    fireEvent.change(screen.getByLabelText("Owner"), { target: { value: "someone-else" } });
+    fireEvent.click(screen.getByRole("button", { name: "Create key" }));
+    const secret = (await screen.findByTestId("new-key", {}, { timeout: 10_000 })).textContent!;
+    expect(screen.getByRole("status", { name: "The new key" })).toHaveTextContent("for someone-else");
+    const prefix = secret.split("_")[1];
+    await screen.findByText(`ddk_${prefix}_…`, {}, { timeout: 10_000 });
+    expect(rowOf(`ddk_${prefix}_`)).toHaveTextContent("someone-else");
+    expect(rowOf(`ddk_${prefix}_`)).toHaveTextContent("admin");
+    // as the API has it: that owner's admin key
+    const listed = unwrap(await api.GET("/keys")).find((k) => k.prefix === prefix);
+    expect([listed?.owner, listed?.role]).toEqual(["someone-else", "admin"]);
+    fireEvent.click(within(rowOf(`ddk_${prefix}_`)).getByRole("button", { name: "Revoke" }));
+    fireEvent.click(within(rowOf(`ddk_${prefix}_`)).getByRole("button", { name: "Yes, revoke" }));
+    await vi.waitFor(() => expect(rowOf(`ddk_${prefix}_`)).toHaveTextContent("revoked"), { timeout: 10_000 });
+  });
+
   it("revokes the key in use only after saying it signs the tab out, then signs out", async () => {
     setKey(inject("apiKey"));
     const own = unwrap(await api.POST("/keys", { body: { label: "throwaway", role: "user", owner: null } }));

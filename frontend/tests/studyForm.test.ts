@@ -11,6 +11,19 @@ describe("the study form", () => {
     expect(fields).toEqual(expect.arrayContaining(["name", "factors.1.high", "factors.2.name", "responses.0.target", "responses.0.metric"]));
   });
 
+  it("checks a response's criteria as the API's schema does", () => {
+    const f = blankForm();
+    f.responses[0] = { ...f.responses[0], goal: "target", lower: "1", upper: "5", target: "7", weight: "0.05", importance: "2.5" };
+    const fields = toDocument(f).errors.map((e) => `${e.field}: ${e.message}`);
+    expect(fields).toEqual(expect.arrayContaining([
+      "responses.0.target: target must not be above upper",
+      "responses.0.weight: weight must be from 0.1 to 10",
+      "responses.0.importance: must be a whole number from 1 to 5",
+    ]));
+    f.responses[0] = { ...f.responses[0], goal: "in_range", lower: "1", upper: "", target: "", weight: "1", importance: "3" };
+    expect(toDocument(f).errors.map((e) => e.field)).toContain("responses.0.upper");
+  });
+
   it("places an API error at the deepest field shown", () => {
     const shown = ["factors", "factors.0", "factors.0.low", "simulation"];
     expect(placeError("factors.0.low", shown)).toBe("factors.0.low");

@@ -38,8 +38,9 @@ minutes on the loaded 2-core machine (liggghts.mjs waits up to 540 s for done)."
 def test_dashboard_end_to_end(dashboard_up: Dashboard, node: str, chromium: str) -> None:
     pages = run_browser("run.mjs", dashboard_up, node, chromium, BROWSER_RUN_S)
     for page in ("signin", "signin-wrong-key", "studies", "new-study", "study-runs", "analysis",
-                 "surfaces", "optimum", "optimum-moved", "optimum-pareto", "measurements",
-                 "discrepancy", "schedules", "keys", "connection-lost"):
+                 "surfaces", "optimum", "optimum-moved", "optimum-pareto", "optimum-confirmation",
+                 "measurements", "measurements-refused", "discrepancy", "schedules", "keys",
+                 "connection-lost"):
         assert page in pages, f"no screenshot of {page}: {sorted(pages)}"
 
 

@@ -12,15 +12,9 @@ export interface FactorRow {
   extra: Doc; // keys the form does not edit (symbol, column, levels), kept as they were
 }
 
-export interface ResponseRow {
+export interface ResponseRow extends CriteriaText {
   name: string;
   unit: string;
-  goal: string;
-  lower: string;
-  upper: string;
-  target: string;
-  weight: string;
-  importance: string;
   metric: string; // the LIGGGHTS output this response is read from
   extra: Doc;
 }
@@ -162,14 +156,61 @@ function number(v: string, field: string, errors: FieldError[], required = true)
   return n;
 }
 
-function integer(v: string, field: string, errors: FieldError[], min: number, max: number): number | undefined {
-  const n = number(v, field, errors, false);
+/** A whole number from `min` to `max` as typed (blank: undefined, an error if `required`),
+ * with the message the forms show beside the field. */
+export function integer(v: string, field: string, errors: FieldError[], min: number, max: number, required = false): number | undefined {
+  const n = number(v, field, errors, required);
   if (n === undefined) return undefined;
   if (!Number.isInteger(n) || n < min || n > max) {
     errors.push({ field, message: `must be a whole number from ${min} to ${max}` });
     return undefined;
   }
   return n;
+}
+
+/** A response's optimisation criteria as typed (numbers as strings; blank: not given). */
+export interface CriteriaText {
+  goal: string;
+  lower: string;
+  upper: string;
+  target: string;
+  weight: string;
+  importance: string;
+}
+
+/** The criteria as the document holds them (a blank number left out). */
+export interface Criteria {
+  goal: string;
+  lower?: number;
+  upper?: number;
+  target?: number;
+  weight?: number;
+  importance?: number;
+}
+
+/** A response's criteria, checked as the API's Response schema checks them
+ * (solver/study/schema.py: a goal's limits, upper above lower, a target within them, the
+ * weight's and importance's ranges), the errors named `${prefix}.lower` and so on. One
+ * check for both forms that edit criteria: the New study form and the Optimum tab's. A
+ * target is read only for goal "target" (the only goal that shows it). */
+export function parseCriteria(r: CriteriaText, prefix: string, errors: FieldError[]): Criteria {
+  const p = prefix;
+  const out: Criteria = { goal: r.goal };
+  const lower = number(r.lower, `${p}.lower`, errors, r.goal === "in_range");
+  const upper = number(r.upper, `${p}.upper`, errors, r.goal === "in_range");
+  const target = r.goal === "target" ? number(r.target, `${p}.target`, errors) : undefined;
+  if (lower !== undefined) out.lower = lower;
+  if (upper !== undefined) out.upper = upper;
+  if (target !== undefined) out.target = target;
+  if (lower !== undefined && upper !== undefined && !(upper > lower)) errors.push({ field: `${p}.upper`, message: `upper (${upper}) must be greater than lower (${lower})` });
+  if (target !== undefined && lower !== undefined && target < lower) errors.push({ field: `${p}.target`, message: "target must not be below lower" });
+  if (target !== undefined && upper !== undefined && target > upper) errors.push({ field: `${p}.target`, message: "target must not be above upper" });
+  const w = number(r.weight, `${p}.weight`, errors, false);
+  if (w !== undefined && (w < 0.1 || w > 10)) errors.push({ field: `${p}.weight`, message: "weight must be from 0.1 to 10" });
+  if (w !== undefined) out.weight = w;
+  const imp = integer(r.importance, `${p}.importance`, errors, 1, 5);
+  if (imp !== undefined) out.importance = imp;
+  return out;
 }
 
 /** The document and the problems found before the API is asked. */
@@ -218,20 +259,8 @@ export function toDocument(f: FormState): { doc: Doc; errors: FieldError[] } {
     const p = `responses.${i}`;
     if (!IDENT.test(r.name)) errors.push({ field: `${p}.name`, message: "must start with a letter and hold only letters, digits and '_' (at most 64)" });
     names.push(r.name);
-    const out: Doc = { ...r.extra, name: r.name, goal: r.goal };
+    const out: Doc = { ...r.extra, name: r.name, ...parseCriteria(r, p, errors) };
     if (r.unit) out.unit = r.unit;
-    const lower = number(r.lower, `${p}.lower`, errors, r.goal === "in_range");
-    const upper = number(r.upper, `${p}.upper`, errors, r.goal === "in_range");
-    const target = number(r.target, `${p}.target`, errors, r.goal === "target");
-    if (lower !== undefined) out.lower = lower;
-    if (upper !== undefined) out.upper = upper;
-    if (target !== undefined && r.goal === "target") out.target = target;
-    if (lower !== undefined && upper !== undefined && !(upper > lower)) errors.push({ field: `${p}.upper`, message: `upper (${upper}) must be greater than lower (${lower})` });
-    const w = number(r.weight, `${p}.weight`, errors, false);
-    if (w !== undefined && (w < 0.1 || w > 10)) errors.push({ field: `${p}.weight`, message: "weight must be from 0.1 to 10" });
-    if (w !== undefined) out.weight = w;
-    const imp = integer(r.importance, `${p}.importance`, errors, 1, 5);
-    if (imp !== undefined) out.importance = imp;
     if (f.backend === "liggghts") {
       if (!r.metric.trim()) errors.push({ field: `${p}.metric`, message: "name the simulation output this response is read from" });
       metrics[r.name] = r.metric.trim();

@@ -13,6 +13,7 @@ import { num, pValue, when } from "../../format";
 import {
   type Candidate, type DetectRow, type DiscrepancyDoc, type GapRow, detectRows, gapRows, reasonText, shrinkText, strengthText,
 } from "../../model/discrepancy";
+import { type FieldError, integer } from "../../model/studyForm";
 import { Plot } from "../../plots/Plot";
 
 // waiting: the investigation's own runs are being simulated (it is queued again when they are in)
@@ -72,12 +73,18 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
   const [holdout, setHoldout] = useState("");
   const [effects, setEffects] = useState("");
   const [calibration, setCalibration] = useState<"batched" | "brent">("batched");
+  // what the API's DiscrepancyIn would refuse (api/routes/discrepancy.py), checked before it
+  // is asked and shown beside the field; the API's own answer still shows when it disagrees
+  const formErrors: FieldError[] = [];
+  const seedsN = integer(seeds, "seeds", formErrors, 1, 64, true);
+  const holdoutN = integer(holdout, "holdout", formErrors, 0, 10_000);
+  const [tried, setTried] = useState(false);
   const start = useMutation({
     mutationFn: async () => {
       const body = {
-        seeds: Number(seeds),
+        seeds: seedsN!,
         measurement_id: measurement ? Number(measurement) : null,
-        holdout: holdout.trim() === "" ? null : Number(holdout),
+        holdout: holdoutN ?? null,
         effects: effects.trim() === "" ? null : effects.split(",").map((e) => e.trim()).filter(Boolean),
         calibration,
       };
@@ -121,8 +128,12 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
       ),
     },
   ];
-  const err = start.error instanceof ApiError ? start.error : null;
-  const errFor = (f: string) => (err && err.field?.split(".")[0] === f ? err : null);
+  const apiErr = start.error instanceof ApiError ? start.error : null;
+  // the form's own error for a field first (once a start was tried, or as soon as it is
+  // typed wrong), else the API's
+  const formErr = (f: string) => (tried || formErrors.some((e) => e.field === f && !e.message.startsWith("a number is required")) ? formErrors.find((e) => e.field === f) : undefined);
+  const errFor = (f: string): { message: string; hint?: string | null } | null =>
+    formErr(f) ?? (apiErr && apiErr.field?.split(".")[0] === f ? apiErr : null);
   const fieldError = (f: string) => {
     const e = errFor(f);
     return e ? (
@@ -132,7 +143,7 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
       </span>
     ) : null;
   };
-  const placed = ["measurement_id", "measured", "seeds", "holdout", "effects", "calibration"].some((f) => errFor(f));
+  const placed = ["measurement_id", "measured", "seeds", "holdout", "effects", "calibration"].some((f) => apiErr && apiErr.field?.split(".")[0] === f);
   const row = shownId === null ? (items ? null : undefined) : latest.data;
   const busy = items?.[0] ? ACTIVE.includes(items[0].state) : false;
 
@@ -148,7 +159,8 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
         className="row"
         onSubmit={(e) => {
           e.preventDefault();
-          start.mutate();
+          setTried(true);
+          if (formErrors.length === 0) start.mutate();
         }}
       >
         <div className={`field ${errFor("measurement_id") || errFor("measured") ? "has-error" : ""}`}>
@@ -166,12 +178,12 @@ export function DiscrepancyTab({ study }: { study: StudyOut }) {
         </div>
         <div className={`field ${errFor("seeds") ? "has-error" : ""}`}>
           <label htmlFor="disc-seeds">Seeds per setting</label>
-          <input id="disc-seeds" inputMode="numeric" value={seeds} onChange={(e) => setSeeds(e.target.value)} aria-invalid={errFor("seeds") ? true : undefined} />
+          <input id="disc-seeds" inputMode="numeric" value={seeds} onChange={(e) => { start.reset(); setSeeds(e.target.value); }} aria-invalid={errFor("seeds") ? true : undefined} aria-describedby={errFor("seeds") ? "disc-seeds-error" : undefined} />
           {fieldError("seeds")}
         </div>
         <div className={`field ${errFor("holdout") ? "has-error" : ""}`}>
           <label htmlFor="disc-holdout">Settings held out</label>
-          <input id="disc-holdout" inputMode="numeric" placeholder="a third" value={holdout} onChange={(e) => setHoldout(e.target.value)} aria-invalid={errFor("holdout") ? true : undefined} />
+          <input id="disc-holdout" inputMode="numeric" placeholder="a third" value={holdout} onChange={(e) => { start.reset(); setHoldout(e.target.value); }} aria-invalid={errFor("holdout") ? true : undefined} aria-describedby={errFor("holdout") ? "disc-holdout-error" : undefined} />
           {fieldError("holdout")}
         </div>
         <div className={`field ${errFor("effects") ? "has-error" : ""}`}>

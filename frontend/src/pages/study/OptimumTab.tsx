@@ -6,14 +6,14 @@
 // study's document and analyses it again from the runs it has (no runs repeated).
 import { useMutation, useQueryClient } from "@tanstack/react-query";
 import { useCallback, useMemo, useState } from "react";
-import { type StudyOut, api, unwrap } from "../../api/client";
+import { ApiError, type StudyOut, api, unwrap } from "../../api/client";
 import { type Column, DataTable } from "../../components/DataTable";
 import { ErrorText } from "../../components/ErrorText";
 import { num } from "../../format";
 import type { AnalysisDoc, FactorDoc, Solution } from "../../model/analysis";
 import { individual, overall } from "../../model/desirability";
 import { grid, modelOf, toActual } from "../../model/surface";
-import { GOALS } from "../../model/studyForm";
+import { type CriteriaText, type FieldError, GOALS, parseCriteria, placeError } from "../../model/studyForm";
 import { COMPROMISES, type OptimizerForm, optimizerChange, optimizerErrors, optimizerForm } from "../../model/optimizer";
 import { Plot, plotText } from "../../plots/Plot";
 import { AnalysisState } from "./AnalysisTab";
@@ -25,6 +25,28 @@ export function OptimumTab({ study, analysis }: { study: StudyOut; analysis: Ana
 }
 
 type Resp = { name: string; goal?: string; lower?: number | null; upper?: number | null; target?: number | null; weight?: number; importance?: number } & Record<string, unknown>;
+
+/** A response's criteria as the form holds them: numbers as typed, so "84." or "-" can be
+ * typed on the way to a number (each keystroke is not read back through Number). */
+type CriterionText = CriteriaText & { name: string };
+const CRITERIA_KEYS = ["lower", "upper", "target", "weight", "importance"] as const;
+
+function criteriaText(responses: Resp[]): CriterionText[] {
+  const text = (v: unknown) => (v === null || v === undefined ? "" : String(v));
+  return responses.map((r) => ({
+    name: r.name, goal: r.goal ?? "none", lower: text(r.lower), upper: text(r.upper), target: text(r.target),
+    weight: text(r.weight), importance: text(r.importance),
+  }));
+}
+
+/** The criteria as the request sends them, and what the API would refuse (checked as the New
+ * study form checks a response: parseCriteria), each named as the API names it
+ * (responses.0.upper). */
+function readCriteria(rows: CriterionText[]): { criteria: (Resp & { goal: string })[]; errors: FieldError[] } {
+  const errors: FieldError[] = [];
+  const criteria = rows.map((r, i) => ({ name: r.name, ...parseCriteria(r, `responses.${i}`, errors) }));
+  return { criteria, errors };
+}
 
 function SolutionTable({ s, caption }: { s: Solution; caption: string }) {
   const rows = [
@@ -43,8 +65,9 @@ function SolutionTable({ s, caption }: { s: Solution; caption: string }) {
 }
 
 function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
-  const original = (study.document.responses ?? []) as Resp[];
-  const [criteria, setCriteria] = useState<Resp[]>(() => structuredClone(original));
+  const original = useMemo(() => (study.document.responses ?? []) as Resp[], [study.document.responses]);
+  const [typed, setTyped] = useState<CriterionText[]>(() => criteriaText(original));
+  const { criteria, errors: critErrors } = useMemo(() => readCriteria(typed), [typed]);
   const originalOptimizer = useMemo(() => optimizerForm(study.document.optimizer), [study.document.optimizer]);
   const [optimizer, setOptimizer] = useState<OptimizerForm>(originalOptimizer);
   const optErrors = optimizerErrors(optimizer);
@@ -72,13 +95,36 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
       ),
     onSuccess: (s) => {
       setPicked(null); // a new front: the old point's number means another point
+      setTyped(criteriaText(s.document.responses as Resp[])); // as the API stored them
       qc.setQueryData(["study", study.id], s);
       qc.invalidateQueries({ queryKey: ["analysis", study.id] });
       qc.invalidateQueries({ queryKey: ["studies"] });
     },
   });
   const changed =
-    JSON.stringify(criteria) !== JSON.stringify(original) || JSON.stringify(optimizer) !== JSON.stringify(originalOptimizer);
+    JSON.stringify(typed) !== JSON.stringify(criteriaText(original)) || JSON.stringify(optimizer) !== JSON.stringify(originalOptimizer);
+  // where each error goes: the form's own, else the API's when it disagrees (its field, e.g.
+  // responses.0.upper, or responses.0 for the response as a whole), beside that field
+  const apiErr = reoptimise.error instanceof ApiError && reoptimise.error.field ? reoptimise.error : null;
+  const critShown = typed.flatMap((_, i) => [`responses.${i}`, ...["goal", ...CRITERIA_KEYS].map((k) => `responses.${i}.${k}`)]);
+  const apiPlace = apiErr ? placeError(apiErr.field, critShown) : "";
+  const critErrAt = (path: string): FieldError[] => [
+    ...critErrors.filter((e) => e.field === path),
+    ...(apiErr && apiPlace === path ? [{ field: path, message: apiErr.message, hint: apiErr.hint }] : []),
+  ];
+  const critMsg = (path: string) => {
+    const es = critErrAt(path);
+    return es.length ? (
+      <span id={`crit-${path.replace(/\./g, "-")}-error`} className="field-error" role="alert">
+        {es.map((e, i) => (
+          <span key={i}>
+            {e.message}
+            {e.hint ? <span className="hint"> ({e.hint})</span> : null}
+          </span>
+        ))}
+      </span>
+    ) : null;
+  };
   const opt = doc.optimum;
   const names = useMemo(() => Object.keys(doc.responses), [doc.responses]);
 
@@ -117,7 +163,7 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
     const imp = criteria.map((c) => c.importance ?? 3);
     const D = {
       predict: (x: Record<string, number>) =>
-        overall(criteria.map((c, i) => (models[i] ? individual(models[i]!.predict(x), c, observed[i]) : null)), imp),
+        overall(criteria.map((c, i) => (models[i] ? individual(models[i]!.predict(x), { ...c, weight_upper: original[i]?.weight_upper as number | null | undefined }, observed[i]) : null)), imp),
     };
     const { xs, z } = grid(D, fx.name, fy.name, opt.factors_coded, 41);
     return {
@@ -127,23 +173,30 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
       ],
       layout: { title: { text: "Desirability (criteria as edited below)" }, xaxis: { title: { text: fx.name } }, yaxis: { title: { text: fy.name } }, showlegend: false },
     };
-  }, [criteria, doc, opt, factors, dx, dy]);
+  }, [criteria, original, doc, opt, factors, dx, dy]);
 
-  const setField = (i: number, key: string, raw: string) => {
-    setCriteria((c) => {
-      const next = structuredClone(c);
-      if (key === "goal") next[i].goal = raw;
-      else if (raw.trim() === "") delete next[i][key];
-      else next[i][key] = Number(raw);
-      return next;
-    });
+  const setField = (i: number, key: "goal" | (typeof CRITERIA_KEYS)[number], raw: string) => {
+    if (reoptimise.error) reoptimise.reset(); // the API's answer was to the criteria as they were
+    setTyped((c) => c.map((r, j) => (j === i ? { ...r, [key]: raw } : r)));
   };
-  const cell = (i: number, key: string, label: string) => (
-    <div className="field">
-      <label htmlFor={`crit-${i}-${key}`}>{label}</label>
-      <input id={`crit-${i}-${key}`} inputMode="decimal" value={criteria[i][key] === undefined || criteria[i][key] === null ? "" : String(criteria[i][key])} onChange={(e) => setField(i, key, e.target.value)} />
-    </div>
-  );
+  const cell = (i: number, key: (typeof CRITERIA_KEYS)[number], label: string) => {
+    const path = `responses.${i}.${key}`;
+    const has = critErrAt(path).length > 0;
+    return (
+      <div className={`field ${has ? "has-error" : ""}`}>
+        <label htmlFor={`crit-${i}-${key}`}>{label}</label>
+        <input
+          id={`crit-${i}-${key}`}
+          inputMode="decimal"
+          value={typed[i][key]}
+          aria-invalid={has || undefined}
+          aria-describedby={has ? `crit-${path.replace(/\./g, "-")}-error` : undefined}
+          onChange={(e) => setField(i, key, e.target.value)}
+        />
+        {critMsg(path)}
+      </div>
+    );
+  };
 
   return (
     <section>
@@ -226,18 +279,20 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
       <form
         onSubmit={(e) => {
           e.preventDefault();
-          if (optErrors.length === 0) reoptimise.mutate({ rs: criteria, o: optimizer });
+          if (optErrors.length === 0 && critErrors.length === 0) reoptimise.mutate({ rs: criteria, o: optimizer });
         }}
       >
-        {criteria.map((c, i) => (
+        {typed.map((c, i) => (
           <fieldset key={c.name}>
             <legend>{c.name}</legend>
+            {critMsg(`responses.${i}`)}
             <div className="row">
               <div className="field">
                 <label htmlFor={`crit-${i}-goal`}>Goal</label>
-                <select id={`crit-${i}-goal`} value={c.goal ?? "none"} onChange={(e) => setField(i, "goal", e.target.value)}>
+                <select id={`crit-${i}-goal`} value={c.goal} onChange={(e) => setField(i, "goal", e.target.value)}>
                   {GOALS.map((g) => <option key={g}>{g}</option>)}
                 </select>
+                {critMsg(`responses.${i}.goal`)}
               </div>
               {cell(i, "lower", "Lower")}
               {cell(i, "upper", "Upper")}
@@ -290,9 +345,9 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
             )}
           </div>
         </fieldset>
-        <ErrorText error={reoptimise.error} />
+        {!apiPlace && <ErrorText error={reoptimise.error} />}
         {study.state === "analysing" && <p role="status">Re-optimising…</p>}
-        <button type="submit" disabled={!changed || optErrors.length > 0 || reoptimise.isPending || study.state === "analysing"}>
+        <button type="submit" disabled={!changed || optErrors.length > 0 || critErrors.length > 0 || reoptimise.isPending || study.state === "analysing"}>
           Re-optimise with these criteria
         </button>
       </form>
