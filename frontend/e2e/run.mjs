@@ -126,6 +126,10 @@ await withPage(async (page, { shot, visit, api }) => {
   await yTitle.waitFor({ timeout: 30_000 });
   const yText = await yTitle.textContent();
   check(yText === "clearance (<i>cm</i>)" && (await yTitle.locator("tspan[style*='italic']").count()) === 0, `the contour's y title: ${yText}`);
+  // the 3-D surface's WebGL titles read tags but no entity: given the unit with every tag
+  // broken by a zero-width space (plotText3d), never the contour's entities
+  const sceneY = await page.locator(".plot").first().locator(".js-plotly-plot").evaluate((gd) => gd.layout.scene.yaxis.title.text);
+  check(sceneY === "clearance (<\u200bi>cm<\u200b/i>)", `the surface's y title: ${JSON.stringify(sceneY)}`);
   log(`a unit typed as markup is shown as text: ${yText}`);
   const gl = page.locator(".plot .gl-container canvas, .plot canvas").first();
   await gl.waitFor({ timeout: 30_000 });

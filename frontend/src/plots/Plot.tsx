@@ -17,6 +17,14 @@ export function plotText(s: string): string {
   return s.replace(/&/g, "&amp;").replace(/</g, "&lt;").replace(/>/g, "&gt;");
 }
 
+/** A user's text for a 3-D scene's axis title. WebGL scenes draw their titles another way
+ * (vectorize-text): they read `<b>`, `<i>`, `<br>`, `<sub>` and `<sup>` as markup and decode
+ * no entity, so plotText's `&lt;` would show as typed entities. A zero-width space after every
+ * "<" makes no tag of it and shows the text as typed. */
+export function plotText3d(s: string): string {
+  return s.replace(/</g, "<\u200b");
+}
+
 export interface PlotProps {
   data: unknown[];
   layout?: Record<string, unknown>;

@@ -6,7 +6,7 @@ import { num } from "../../format";
 import type { AnalysisDoc, FactorDoc } from "../../model/analysis";
 import { intervalModel } from "../../model/intervals";
 import { grid, modelOf, toActual, toCoded } from "../../model/surface";
-import { Plot, plotText } from "../../plots/Plot";
+import { Plot, plotText, plotText3d } from "../../plots/Plot";
 import { AnalysisState, ResponsePicker } from "./AnalysisTab";
 import { useRuns } from "./RunsTab";
 import type { AnalysisQuery } from "./useAnalysis";
@@ -54,13 +54,15 @@ function Surfaces({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
     }
     const piText = pi ? "<br>95% PI %{customdata[0]:.4g} to %{customdata[1]:.4g}" : "";
     const hover = `${fx.name} %{x:.4g}<br>${fy.name} %{y:.4g}<br>${r.response} %{z:.4g}${piText}<extra>predicted</extra>`;
-    const unit = (f: FactorDoc) => plotText(`${f.name}${f.unit ? ` (${f.unit})` : ""}`);
+    const label = (f: FactorDoc) => `${f.name}${f.unit ? ` (${f.unit})` : ""}`;
+    const unit = (f: FactorDoc) => plotText(label(f));
+    const unit3d = (f: FactorDoc) => plotText3d(label(f));
     return {
       surface: [
         { type: "surface", x: ax, y: ay, z, customdata: pi ?? undefined, colorscale: "Viridis", hovertemplate: hover, colorbar: { title: { text: r.response } } },
         { type: "scatter3d", mode: "markers", x: px, y: py, z: pz, marker: { size: 4, color: "#a4161a" }, name: "design points", hovertemplate: `measured %{z:.4g}<extra>run</extra>` },
       ],
-      surfaceLayout: { title: { text: `${r.response}: surface` }, scene: { xaxis: { title: { text: unit(fx) } }, yaxis: { title: { text: unit(fy) } }, zaxis: { title: { text: r.response } } }, showlegend: false },
+      surfaceLayout: { title: { text: `${r.response}: surface` }, scene: { xaxis: { title: { text: unit3d(fx) } }, yaxis: { title: { text: unit3d(fy) } }, zaxis: { title: { text: r.response } } }, showlegend: false },
       contour: [
         { type: "contour", x: ax, y: ay, z, customdata: pi ?? undefined, colorscale: "Viridis", contours: { showlabels: true }, hovertemplate: hover },
         { type: "scatter", mode: "markers", x: px, y: py, marker: { color: "#a4161a", size: 8, symbol: "circle-open" }, name: "design points", hoverinfo: "skip" },
