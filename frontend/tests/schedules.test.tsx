@@ -54,6 +54,33 @@ describe("schedules", () => {
     expect(cell.closest("td")).toHaveTextContent(`(${num(est.core_hours_per_firing, 3)} a firing × 1;`);
   });
 
+  it("disables, enables and deletes a schedule (asked twice), as the API then has it", async () => {
+    setKey(inject("apiKey"));
+    const f = blankForm();
+    f.name = "vitest toggled";
+    f.backend = "surrogate";
+    f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 1 });
+    const made = unwrap(
+      await api.POST("/schedules", { body: { name: "vitest-toggled", cron: "0 3 * * *", timezone: "UTC", template: toDocument(f).doc, enabled: true } }),
+    );
+    const get = async () => api.GET("/schedules/{schedule_id}", { params: { path: { schedule_id: made.id } } });
+    wrap(<Schedules />);
+    const rowOf = () => screen.getAllByRole("row").find((r) => r.textContent?.includes("vitest-toggled"))!;
+    await screen.findByRole("list", { name: "Next firings of vitest-toggled" }, { timeout: 10_000 });
+    fireEvent.click(within(rowOf()).getByRole("button", { name: "Disable" }));
+    await within(rowOf()).findByRole("button", { name: "Enable" }, { timeout: 10_000 });
+    expect(unwrap(await get()).enabled).toBe(false);
+    // a disabled schedule fires never: no firings listed
+    expect(screen.queryByRole("list", { name: "Next firings of vitest-toggled" })).toBeNull();
+    fireEvent.click(within(rowOf()).getByRole("button", { name: "Enable" }));
+    await screen.findByRole("list", { name: "Next firings of vitest-toggled" }, { timeout: 10_000 });
+    expect(unwrap(await get()).enabled).toBe(true);
+    fireEvent.click(within(rowOf()).getByRole("button", { name: "Delete" }));
+    fireEvent.click(within(rowOf()).getByRole("button", { name: "Yes, delete" }));
+    await vi.waitFor(() => expect(screen.queryByText("vitest-toggled")).toBeNull(), { timeout: 10_000 });
+    expect((await get()).response.status).toBe(404);
+  });
+
   it("shows the template's estimate at the cron's rate on the form", async () => {
     setKey(inject("apiKey"));
     const f = blankForm();
