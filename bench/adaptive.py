@@ -19,7 +19,8 @@ which the adaptive recommendation's true D is within 1 % of the true optimum's D
 Box-Behnken reaches it at 17 runs or never.
 
     .venv/bin/python -m bench.adaptive [--seeds 50] [--problems reference,hartmann3,...]
-                                       [--initial lhs|factorial] [--placement ei|alternate]
+                                       [--initial lhs|factorial]
+                                       [--placement ei|alternate|quad_d|quad_i]
                                        [--out bench/results/adaptive.json]
 """
 
@@ -446,7 +447,10 @@ def main(argv: list[str] | None = None) -> int:
                          "(2k + 2 runs) or the 2^k factorial with one centre point")
     ap.add_argument("--placement", choices=PLACEMENTS, default="ei",
                     help="the adaptive study's picks: all by the acquisition (what a study "
-                         "does), or every other one D-optimal for the quadratic")
+                         "does), every other one D-optimal for the quadratic (alternate), "
+                         "or, while every placing surrogate is the quadratic, its D-optimal "
+                         "augmentation (quad_d) or its local I-optimal one around the "
+                         "predicted optimum (quad_i)")
     ap.add_argument("--choice", choices=RULES, default=DEFAULT_RULE,
                     help="how each response's surrogate is chosen (solver.adaptive.choice): "
                          "what a study does is the default")

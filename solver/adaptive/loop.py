@@ -37,7 +37,7 @@ from solver.optimize.constraints import to_coded_constraints
 from solver.optimize.models import ResponseModels
 from solver.optimize.search import desirability_search
 from solver.optimize.starts import space_filling
-from solver.rsm.terms import model_terms
+from solver.rsm.terms import model_matrix, model_terms
 from solver.study.adaptive_options import Acquisition, Tolerance
 from solver.study.schema import DesignType, Study
 
@@ -47,8 +47,11 @@ CANDIDATES = 2000  # points the acquisition is evaluated on, per pick
 SAMPLES = 256  # Monte-Carlo draws of the GP posteriors
 DEFAULT_MAX_BATCH = 8
 
-Placement = Literal["ei", "alternate"]
-PLACEMENTS: tuple[Placement, ...] = ("ei", "alternate")
+I_REGION_HALF_WIDTH = 0.5  # coded: the region of interest of ``quad_i`` around the optimum
+I_REGION_POINTS = 256  # Sobol' points its average prediction variance is taken over
+
+Placement = Literal["ei", "alternate", "quad_d", "quad_i"]
+PLACEMENTS: tuple[Placement, ...] = ("ei", "alternate", "quad_d", "quad_i")
 
 
 @dataclass(frozen=True)
@@ -234,7 +237,9 @@ def next_batch(study: Study, obs: Sequence[Observation], size: int, last: Checkp
                s: Settings, placement: Placement = "ei") -> NDArray[np.float64]:
     """``size`` points by greedy batch selection: each pick's responses are assumed to come
     out at the GP means ("kriging believer") before the next pick. With ``alternate`` the
-    D-optimal picks come first, the acquisition's after them."""
+    D-optimal picks come first, the acquisition's after them. With ``quad_d`` / ``quad_i``
+    a pick made while every response's placing surrogate is the quadratic is the
+    quadratic's own augmentation (:func:`_quadratic_pick`), the others the acquisition's."""
     x, ys = _arrays(study, obs)
     ranges = _ranges(ys)
     seed = s.seed * 7919 + len(obs)
@@ -265,21 +270,28 @@ def next_batch(study: Study, obs: Sequence[Observation], size: int, last: Checkp
         if constraints.count:
             ok = constraints.satisfied(cand, tol=1e-9)
             cand = cand[ok] if ok.any() else cand
-        means = np.column_stack([gp.predict(x_all) for gp in gps])
-        if s.acquisition == "ehvi":
-            act = models.active
-            front = pareto_front(models.individual_d(means)[:, act])
-            screen = _screen(models, gps, cand, s.samples // 4)
-            score = expected_hypervolume_improvement(models, gps, cand[screen], front,
-                                                     z[: max(16, s.samples // 4)])
-            cand = cand[screen]
-        else:
-            best = float(np.max(models.overall_d(means)))
-            score = expected_improvement_d(models, gps, cand, best, z)
-        if not np.max(score) > 0:  # nothing to gain anywhere: fill the emptiest space
-            dist = np.min(np.linalg.norm(cand[:, None, :] - x_all[None, :, :], axis=2), axis=1)
-            score = dist
-        pick = cand[int(np.argmax(score))]
+        chosen: NDArray[np.float64] | None = None
+        if placement in ("quad_d", "quad_i") and all(gp.kind == "quadratic" for gp in gps):
+            chosen = _quadratic_pick(x_all, cand, optimum.coded, placement, seed + i)
+            if constraints.count and not constraints.satisfied(chosen[None, :], tol=1e-9)[0]:
+                chosen = None  # a D-optimal grid point outside the constraints
+        if chosen is None:
+            means = np.column_stack([gp.predict(x_all) for gp in gps])
+            if s.acquisition == "ehvi":
+                act = models.active
+                front = pareto_front(models.individual_d(means)[:, act])
+                screen = _screen(models, gps, cand, s.samples // 4)
+                score = expected_hypervolume_improvement(models, gps, cand[screen], front,
+                                                         z[: max(16, s.samples // 4)])
+                cand = cand[screen]
+            else:
+                best = float(np.max(models.overall_d(means)))
+                score = expected_improvement_d(models, gps, cand, best, z)
+            if not np.max(score) > 0:  # nothing to gain anywhere: fill the emptiest space
+                dist = np.min(np.linalg.norm(cand[:, None, :] - x_all[None, :, :], axis=2), axis=1)
+                score = dist
+            chosen = cand[int(np.argmax(score))]
+        pick = chosen
         picks.append(pick)
         fake = np.array([gp.predict(pick[None, :])[0] for gp in gps])
         x_all = np.vstack([x_all, pick])
@@ -293,7 +305,7 @@ def _d_optimal_count(obs: Sequence[Observation], size: int, placement: Placement
     """How many of the batch's ``size`` picks go to the quadratic's D-criterion: none, or
     (``alternate``) every other pick of the study after the initial design, counted over
     the whole study so that batches of one alternate too and a restarted service agrees."""
-    if placement == "ei":
+    if placement != "alternate":
         return 0
     first = len(obs) - sum(o.batch == 0 for o in obs)
     return sum((first + i) % 2 == 0 for i in range(size))
@@ -306,6 +318,37 @@ def _d_optimal_points(x: NDArray[np.float64], n: int, seed: int) -> NDArray[np.f
     new, _ = coordinate_exchange(x, np.ones(len(x), dtype=np.int64), n, terms, new_block=1,
                                  starts=4, seed=seed)
     return new
+
+
+def _quadratic_pick(x: NDArray[np.float64], cand: NDArray[np.float64],
+                    centre: NDArray[np.float64], placement: Placement, seed: int
+                    ) -> NDArray[np.float64]:
+    """The next run as response-surface practice would add it once the quadratic is
+    judged adequate: ``quad_d`` the run that maximises det(X'X) of the quadratic over the
+    3^k grid (the D-optimal augmentation of ``demdoe augment``), ``quad_i`` the candidate
+    (``cand``, which already satisfy the constraints) that most lowers the quadratic's
+    average prediction variance over the region of interest, the box of half-width
+    ``I_REGION_HALF_WIDTH`` around the predicted optimum ``centre`` (I-optimality, local:
+    the recommendation is read there). Expected improvement on a quadratic posterior keeps
+    sampling at its optimum, which pins the bowl less well (docs/adaptive.md). The caller
+    checks the D-optimal run against the constraints (and falls back to the acquisition)."""
+    if placement == "quad_d":
+        return np.asarray(_d_optimal_points(x, 1, seed)[0], dtype=float)
+    k = x.shape[1]
+    terms = model_terms(k, "quadratic")
+    info = model_matrix(x, terms)
+    inv = np.linalg.pinv(info.T @ info)
+    lo = np.maximum(centre - I_REGION_HALF_WIDTH, -1.0)
+    hi = np.minimum(centre + I_REGION_HALF_WIDTH, 1.0)
+    unit = (space_filling(I_REGION_POINTS, k, seed=seed, sampler="sobol") + 1.0) / 2.0
+    region = model_matrix(lo + unit * (hi - lo), terms)
+    rows = model_matrix(cand, terms)
+    # adding run c lowers sum_z f_z'(M + f_c f_c')^-1 f_z by sum_z (f_z' M^-1 f_c)^2
+    # / (1 + f_c' M^-1 f_c) (Sherman-Morrison): the candidate with the largest drop
+    cross = region @ inv @ rows.T
+    lever = np.einsum("ij,jk,ik->i", rows, inv, rows)
+    drop = np.sum(cross**2, axis=0) / (1.0 + lever)
+    return np.asarray(cand[int(np.argmax(drop))], dtype=float)
 
 
 def _screen(models: ResponseModels, gps: Sequence[Posterior], cand: NDArray[np.float64],
@@ -332,7 +375,10 @@ def decide(study: Study, observations: Sequence[Observation], *, spent: int, fre
 
     ``placement``: ``ei`` (every pick by the acquisition: what a study does) or
     ``alternate`` (every other pick D-optimal for the quadratic, the project's coordinate
-    exchange, the rest by the acquisition). ``alternate`` is reachable only from
+    exchange, the rest by the acquisition), ``quad_d`` / ``quad_i`` (while every
+    response's placing surrogate is the quadratic, each pick is the quadratic's D-optimal
+    augmentation, or the one that most lowers its average prediction variance around the
+    predicted optimum; otherwise the acquisition's). These are reachable only from
     ``bench.adaptive --placement``: measured and not adopted (docs/adaptive.md).
 
     ``rule``: how each response's surrogate is chosen for placing the next runs

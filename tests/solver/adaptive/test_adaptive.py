@@ -448,3 +448,62 @@ def test_the_optimum_can_be_found_on_surrogates_of_another_rule() -> None:
     wavy = 5 + 4 * np.sin(2 * x[:, 0]) * np.cos(2 * x[:, 1])
     obs = [Observation(tuple(p), {"y": float(v)}, 0) for p, v in zip(x, wavy, strict=True)]
     assert decide(study, obs, spent=20, free=1).optimum.models == {"y": "gp"}
+
+
+def test_quadratic_placements_augment_the_quadratic_once_it_places_the_runs() -> None:
+    """``bench.adaptive --placement quad_d | quad_i``: while every placing surrogate is the
+    quadratic (``rule="lof25"`` on 12 noisy runs of a bowl in two factors, as in the test
+    above), each pick is the quadratic's own augmentation: ``quad_d`` the grid point that
+    maximises det(X'X), ``quad_i`` a run that lowers the quadratic's average prediction
+    variance over the box of half-width 0.5 around the predicted optimum more than the
+    acquisition's pick does and nearly as much as the best point of a fine grid (computed
+    here by inverting X'X afresh). Where the GP places the runs (``one_se`` here) both are
+    the acquisition's picks."""
+    import itertools
+
+    from solver.rsm.terms import model_matrix, model_terms
+
+    study = _quadratic_study(budget=30, seed=2)
+    x = _lhs(12, 2, seed=1)
+    rng = np.random.default_rng(3)
+    noisy = _truth(study, x) + rng.normal(0, 0.6, 12)
+    obs = [Observation(tuple(p), {"y": float(v)}, 0) for p, v in zip(x, noisy, strict=True)]
+    terms = model_terms(2, "quadratic")
+
+    def logdet(extra: np.ndarray) -> float:
+        f = model_matrix(np.vstack([x, extra]), terms)
+        return float(np.linalg.slogdet(f.T @ f)[1])
+
+    lof = {"rule": "lof25", "optimum_rule": "lof25"}
+    ei = decide(study, obs, spent=12, free=1, **lof)
+    assert ei.optimum.models == {"y": "quadratic"}
+    grid3 = np.array(list(itertools.product((-1.0, 0.0, 1.0), repeat=2)))
+    d = decide(study, obs, spent=12, free=2, placement="quad_d", **lof)
+    assert d.points.shape == (2, 2)
+    assert any(np.allclose(d.points[0], g) for g in grid3)
+    assert logdet(d.points[0]) == pytest.approx(max(logdet(g) for g in grid3))
+    assert logdet(np.vstack([d.points[0], d.points[1]])) == pytest.approx(
+        max(logdet(np.vstack([d.points[0], g])) for g in grid3))
+
+    centre = ei.optimum.coded
+    lo, hi = np.maximum(centre - 0.5, -1.0), np.minimum(centre + 0.5, 1.0)
+    axes = [np.linspace(a, b, 21) for a, b in zip(lo, hi, strict=True)]
+    region = model_matrix(np.array(list(itertools.product(*axes))), terms)
+
+    def average_variance(extra: np.ndarray) -> float:
+        f = model_matrix(np.vstack([x, extra]), terms)
+        inv = np.linalg.inv(f.T @ f)
+        return float(np.mean(np.einsum("ij,jk,ik->i", region, inv, region)))
+
+    i_opt = decide(study, obs, spent=12, free=2, placement="quad_i", **lof)
+    assert i_opt.points.shape == (2, 2)
+    assert np.max(np.abs(i_opt.points[0] - i_opt.points[1])) > 1e-3
+    fine = np.array(list(itertools.product(np.linspace(-1, 1, 41), repeat=2)))
+    best = min(average_variance(g[None, :]) for g in fine)
+    assert average_variance(i_opt.points[:1]) < average_variance(ei.points)
+    assert average_variance(i_opt.points[:1]) <= 1.05 * best
+
+    for placement in ("quad_d", "quad_i"):  # one_se keeps the GP for this draw
+        np.testing.assert_array_equal(
+            decide(study, obs, spent=12, free=1, placement=placement).points,
+            decide(study, obs, spent=12, free=1).points)
