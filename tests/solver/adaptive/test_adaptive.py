@@ -501,7 +501,7 @@ def test_quadratic_placements_augment_the_quadratic_once_it_places_the_runs() ->
     fine = np.array(list(itertools.product(np.linspace(-1, 1, 41), repeat=2)))
     best = min(average_variance(g[None, :]) for g in fine)
     assert average_variance(i_opt.points[:1]) < average_variance(ei.points)
-    assert average_variance(i_opt.points[:1]) <= 1.05 * best
+    assert average_variance(i_opt.points[:1]) <= 1.02 * best
 
     for placement in ("quad_d", "quad_i"):  # one_se keeps the GP for this draw
         np.testing.assert_array_equal(
