@@ -9,11 +9,12 @@ same moment may pass one over the limit. Event streams are counted per API proce
 
 from __future__ import annotations
 
+import functools
 import weakref
 from typing import Any
 
 from fastapi import HTTPException, status
-from sqlalchemy import func, select
+from sqlalchemy import BindParameter, Select, String, bindparam, func, select
 from sqlalchemy.orm import Session
 
 from api.estimates import ScheduleCost
@@ -36,19 +37,25 @@ def too_many(field: str, message: str, hint: str, retry_after_s: int = RETRY_AFT
     )
 
 
+@functools.cache
+def _counts() -> Select[int, int]:
+    """The owner's running studies and queued runs in one statement, built once: building
+    it on every creation (two subqueries, a join, and their cache key) was about half of
+    the check's CPU time (cProfile; docs/service.md, "A creation's API CPU")."""
+    owner: BindParameter[str] = bindparam("owner", type_=String)
+    running_q = select(func.count()).select_from(StudyRow).where(
+        StudyRow.owner == owner,
+        StudyRow.state.in_([StudyState.running.value, StudyState.analysing.value]),
+    )
+    return select(running_q.scalar_subquery(), queued_runs_query(owner).scalar_subquery())
+
+
 def check_new_runs(session: Session, settings: Settings, owner: str, new_runs: int,
                    *, new_study: bool) -> None:
     """Refuse a new study (or a run queued again) past the owner's quotas.
 
     Both counts come from one statement (one round trip on every creation)."""
-    running_q = select(func.count()).select_from(StudyRow).where(
-        StudyRow.owner == owner,
-        StudyRow.state.in_([StudyState.running.value, StudyState.analysing.value]),
-    )
-    queued_q = queued_runs_query(owner)
-    counts = session.execute(
-        select(running_q.scalar_subquery(), queued_q.scalar_subquery())
-    ).one()
+    counts = session.execute(_counts(), {"owner": owner}).one()
     running, queued = int(counts[0] or 0), int(counts[1] or 0)
     if new_study and running >= settings.max_running_studies:
         raise too_many(

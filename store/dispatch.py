@@ -10,11 +10,11 @@ from __future__ import annotations
 import contextlib
 import secrets
 from collections.abc import Callable, Iterable
+from typing import Any
 
 from celery import Celery
 from kombu.exceptions import KombuError
 from kombu.exceptions import OperationalError as KombuOperationalError
-from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from solver.backends import get_backend
@@ -22,8 +22,7 @@ from solver.design import build_design
 from solver.study import Study, study_from_mapping
 from store.db import session_scope
 from store.settings import Settings
-from store.studies import create_study
-from store.tables import Run
+from store.studies import store_study
 
 SIMULATE_TASK = "demdoe.simulate_run"
 ANALYSE_TASK = "demdoe.analyse_study"
@@ -101,40 +100,99 @@ def enqueue_runs(
     document: dict[str, object],
     *,
     nonce: str | None,
+    limits: tuple[float, float, float] | None = None,
 ) -> int:
     """Send one simulation task per (run id, run no); returns how many were sent.
+    ``limits`` are :func:`time_limits` of ``document``, when the caller has them already.
 
     The messages of a study go to Redis in one pipeline (kombu's publish batch): sent one by
     one, a 17-run study waited for 17 round trips, which was half of ``POST /studies``'s
     time under load. A batch that fails part-way is what a loop failing part-way was: the
     runs not sent stay queued in the database and beat's sweeper sends them.
     """
-    _, soft, hard = time_limits(settings, document)
+    _, soft, hard = limits if limits is not None else time_limits(settings, document)
+    messages = _RunMessages(app, settings, study_id, nonce, soft, hard)
     sent = 0
     with app.producer_or_acquire() as producer:  # one connection for the whole study
         batch = getattr(producer, "batch", None)  # kombu >= 5.7
         try:
             with batch() if batch is not None else contextlib.nullcontext():
                 for run_id, run_no in runs:
-                    app.send_task(
-                        SIMULATE_TASK,
-                        args=[run_id],
-                        task_id=run_task_id(settings.queue_prefix, study_id, run_no, nonce),
-                        queue=settings.simulation_queue,
-                        soft_time_limit=soft,
-                        time_limit=hard,
-                        producer=producer,
-                        # Sent to the queue by name (Redis needs no declared binding for
-                        # that; workers declare what they consume): declaring it for
-                        # every message was a tenth of a creation's CPU time.
-                        declare=[],
-                    )
+                    messages.send(producer, run_id, run_no)
                     sent += 1
         except KombuError as err:
             if isinstance(err, KombuOperationalError):
                 raise
             raise KombuOperationalError(f"sending the runs failed: {err}") from err
     return sent
+
+
+class _RunMessages:
+    """A study's run messages, each what ``app.send_task(SIMULATE_TASK, args=[run_id],
+    task_id=..., queue=..., soft_time_limit=..., time_limit=..., declare=[])`` sends.
+
+    ``send_task`` per run spent most of its time on what is the same for every run of a
+    study: its options and routing, the message's headers, a result object nobody reads
+    (docs/service.md, "Where a creation's API CPU goes"). Where ``send_task`` adds nothing
+    of its own per message (:meth:`is_plain`: the API's and beat's client app), the message is
+    built once per study by Celery's ``create_task_message`` and copied for each run with
+    what differs (the task id, the run id and their echoes ``root_id``, ``argsrepr`` and
+    ``correlation_id``), then sent by Celery's own ``send_task_message`` (its routing,
+    retry policy and signals); elsewhere (a worker's task sending runs) it is
+    ``send_task``. tests/service/test_creation.py compares each message with
+    ``send_task``'s for the same run.
+    """
+
+    def __init__(self, app: Celery, settings: Settings, study_id: int, nonce: str | None,
+                 soft: float, hard: float) -> None:
+        self.app, self.settings, self.study_id, self.nonce = app, settings, study_id, nonce
+        self.soft, self.hard = soft, hard
+        self.plain = self.is_plain(app)
+        if self.plain:
+            # The message as send_task builds it: the sending thread's reply_to,
+            # ignore_result unset (None), the other arguments at their defaults.
+            self.headers, self.properties, self.body, _ = app.amqp.create_task_message(
+                "", SIMULATE_TASK, [], None, reply_to=app.thread_oid, time_limit=hard,
+                soft_time_limit=soft, ignore_result=None,
+            )
+            self.backend, self.send_message = app.backend, app.amqp.send_task_message
+
+    @staticmethod
+    def is_plain(app: Celery) -> bool:
+        """Whether ``send_task`` would add nothing per message: no task of that name
+        registered in ``app`` (its options would be merged in; the same look-up as
+        ``send_task``'s), no task routes, not inside a worker's task (its ids would be
+        the messages' root and parent), no task-sent events."""
+        return (
+            app._tasks.get(SIMULATE_TASK) is None
+            and not app.amqp.routes
+            and app.current_worker_task is None
+            and not app.conf.task_send_sent_event
+        )
+
+    def send(self, producer: Any, run_id: int, run_no: int) -> None:
+        task_id = run_task_id(self.settings.queue_prefix, self.study_id, run_no, self.nonce)
+        queue = self.settings.simulation_queue
+        # Sent to the queue by name (Redis needs no declared binding for that; workers
+        # declare what they consume): declaring it for every message was a tenth of a
+        # creation's CPU time.
+        if not self.plain:
+            self.app.send_task(
+                SIMULATE_TASK, args=[run_id], task_id=task_id, queue=queue,
+                soft_time_limit=self.soft, time_limit=self.hard, producer=producer,
+                declare=[],
+            )
+            return
+        args = [run_id]
+        # repr, not Celery's saferepr (a fifth of this method's time): the same text for a
+        # list of one int, which saferepr neither shortens nor nests
+        headers = {**self.headers, "id": task_id, "root_id": task_id, "argsrepr": repr(args)}
+        properties = {**self.properties, "correlation_id": task_id}
+        body = (args, *self.body[1:])
+        self.backend.on_task_call(producer, task_id)  # as send_task's (no-op without results)
+        with producer.connection._reraise_as_library_errors():
+            self.send_message(producer, SIMULATE_TASK, (headers, properties, body, None),
+                              queue=queue, declare=[])
 
 
 def enqueue_analysis(app: Celery, settings: Settings, study_id: int) -> None:
@@ -185,14 +243,14 @@ def submit_study(
     # it will be stored (the stored JSON is what workers and the sweeper read back): an
     # error here is the user's 4xx with nothing stored.
     get_backend(study)
-    time_limits(settings, study.model_dump(mode="json", exclude_defaults=False))
+    limits = time_limits(settings, study.model_dump(mode="json", exclude_defaults=False))
     design = build_design(study)
     with contextlib.ExitStack() as stack:
         if session is None:
             session = stack.enter_context(session_scope(settings.database_url))
         if before_write is not None:
             before_write(session, design.n_runs)
-        row = create_study(
+        new = store_study(
             session,
             owner,
             study,
@@ -200,21 +258,14 @@ def submit_study(
             schedule_id=schedule_id,
             name=name,
             design=design,
+            task_nonce=(nonce := new_task_nonce()),
         )
-        row.task_nonce = nonce = new_task_nonce()
-        study_id = row.id
-        document = row.document
-        runs = [
-            (run_id, run_no)
-            for run_id, run_no in session.execute(
-                select(Run.id, Run.run_no).where(Run.study_id == study_id).order_by(Run.run_no)
-            )
-        ]
+        study_id, document, runs = new.row.id, new.row.document, new.runs
         if before_commit is not None:
             before_commit(session, study_id)
         session.commit()
     try:
-        enqueue_runs(app, settings, study_id, runs, document, nonce=nonce)
+        enqueue_runs(app, settings, study_id, runs, document, nonce=nonce, limits=limits)
     except (KombuOperationalError, ConnectionError, OSError) as err:
         raise BrokerUnavailable(study_id, err) from err
     return study_id

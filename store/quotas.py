@@ -17,8 +17,9 @@ from store.states import RunState
 from store.tables import Run, Study
 
 
-def queued_runs_query(owner: str) -> Any:
-    """SELECT count of the owner's queued runs (a statement, to combine with others)."""
+def queued_runs_query(owner: Any) -> Any:
+    """SELECT count of the owner's queued runs (a statement, to combine with others);
+    ``owner`` is a name or a ``bindparam`` (a statement built once)."""
     return select(func.count()).select_from(Run).join(Study, Study.id == Run.study_id).where(
         Study.owner == owner, Run.state == RunState.queued.value)
 

@@ -34,9 +34,34 @@ def create_study(
     schedule_id: int | None = None,
     name: str | None = None,
     design: DesignMatrix | None = None,
+    task_nonce: str | None = None,
 ) -> StudyRow:
     """Store ``study`` and one queued run per design point (not yet enqueued); ``design``
     is the study's own (:func:`build_design`), when the caller built it already."""
+    return store_study(session, owner, study, max_runs=max_runs, schedule_id=schedule_id,
+                       name=name, design=design, task_nonce=task_nonce).row
+
+
+@dataclass(frozen=True)
+class NewStudy:
+    row: StudyRow
+    runs: list[tuple[int, int]]
+    """(run id, run no) of each run stored, in run order: what its messages carry."""
+
+
+def store_study(
+    session: Session,
+    owner: str,
+    study: Study,
+    *,
+    max_runs: int,
+    schedule_id: int | None = None,
+    name: str | None = None,
+    design: DesignMatrix | None = None,
+    task_nonce: str | None = None,
+) -> NewStudy:
+    """:func:`create_study`, with the new runs' ids. ``task_nonce`` goes into the study's
+    INSERT (set after it, it cost an UPDATE per creation)."""
     design = design if design is not None else build_design(study)
     n = len(design.run_order)
     if n > max_runs:
@@ -52,6 +77,7 @@ def create_study(
         state=StudyState.running.value,
         n_runs=n,
         schedule_id=schedule_id,
+        task_nonce=task_nonce,
     )
     session.add(row)
     session.flush()
@@ -77,7 +103,13 @@ def create_study(
         session.execute(insert(Run), run_rows)
     events.record(session, row.id, "study", StudyState.running.value)
     session.flush()
-    return row
+    runs = [(int(i), int(no)) for i, no in session.execute(_NEW_RUNS, {"study_id": row.id})]
+    return NewStudy(row, runs)
+
+
+_NEW_RUNS = (select(Run.id, Run.run_no).where(Run.study_id == bindparam("study_id"))
+             .order_by(Run.run_no))
+"""Built once (see :data:`_PROGRESS`)."""
 
 
 @dataclass(frozen=True)
