@@ -60,7 +60,7 @@ def options_from_request(request: dict[str, Any]) -> Options:
 
 
 def register(app: Celery, settings: Settings) -> None:
-    @app.task(bind=True, name=discrepancies.DISCREPANCY_TASK, acks_late=True,
+    @app.task(bind=True, shared=False, name=discrepancies.DISCREPANCY_TASK, acks_late=True,
               reject_on_worker_lost=True, autoretry_for=(OperationalError,),
               retry_backoff=True, max_retries=5)
     def investigate_discrepancy(self: Task, discrepancy_id: int) -> str:

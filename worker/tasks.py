@@ -59,8 +59,13 @@ def register(app: Celery, settings: Settings) -> None:
     # with Slurm, time spent pending in the cluster's queue must not count as the run's
     base = slurm.watcher_request(settings) if slurm.SlurmSettings().enabled else Request
 
+    # shared=False on every task: Celery's default (shared) registers each decorated task on
+    # every app finalized later in the process, the first one's winning by name, so a second
+    # app (another settings' worker app, as in the tests) would run the first app's task,
+    # bound to the first app's settings and database
     @app.task(
         bind=True,
+        shared=False,
         name=SIMULATE_TASK,
         Request=releasing_request(base, lambda run_id, prefix: _release_run(
             app, settings, run_id, prefix)),
@@ -91,6 +96,7 @@ def register(app: Celery, settings: Settings) -> None:
 
     @app.task(
         bind=True,
+        shared=False,
         name=ANALYSE_TASK,
         Request=releasing_request(Request, lambda study_id, prefix: _release_analysis(
             app, settings, study_id, prefix)),

@@ -334,13 +334,20 @@ def test_a_claim_that_meets_a_database_outage_is_retried_a_bounded_number_of_tim
     """The simulation task's claim retried on ``OperationalError`` (Celery's autoretry) gives
     up after ``CLAIM_RETRIES``: a database that stays down does not keep a delivery retrying
     for ever (it used to have ``max_retries=None``); the run stays ``queued`` for the
-    sweeper. Celery's eager mode runs each retry at once, ignoring the backoff."""
+    sweeper. Celery's eager mode runs each retry at once, ignoring the backoff.
+
+    Another worker app made first in the process, on a database that answers, must not lend
+    this one its task: Celery's shared tasks did, and the claim then found no run 1 there
+    and answered "skipped" (seen in CI after test_creation's worker apps)."""
     from celery.signals import task_retry
 
     from store.dispatch import SIMULATE_TASK
     from worker.app import make_app
     from worker.tasks import CLAIM_RETRIES
 
+    other_url = f"sqlite:///{tmp_path / 'other.db'}"
+    upgrade(other_url)
+    make_app(make_settings(other_url, tmp_path / "other", "y")).finalize()
     settings = make_settings("postgresql+psycopg://postgres@127.0.0.1:1/none?connect_timeout=1",
                              tmp_path, "x")
     app = make_app(settings)
