@@ -206,9 +206,18 @@ def test_a_superseded_holder_stops_and_its_late_return_writes_nothing(leased: Se
     assert final.result is None or final.result.get("chopping_rate") != 1.0
 
 
-def test_a_lease_that_expires_on_the_last_attempt_abandons_the_run(leased: Service) -> None:
-    svc = leased
-    url = svc.settings.database_url
+def test_a_lease_that_expires_on_the_last_attempt_abandons_the_run(
+    empty_database: str, tmp_path: Path, redis_client: redis.Redis
+) -> None:
+    """On a database of its own with the module's lease settings and no beat or worker: the
+    module's beat (every BEAT_S) and workers, on `leased`'s database, swept the 0.01 s leases
+    between this test's claims and re-sent the run, so a claim met a live lease (None; seen
+    under two pytest processes at load 6-8)."""
+    url = empty_database
+    settings = make_settings(url, tmp_path / "runs", f"demdoe-test-lastlease-{os.getpid()}",
+                             lease_s=LEASE_S, beat_interval_s=BEAT_S, sweep_grace_s=30.0,
+                             max_retries=2, soft_margin_s=1.0)
+    upgrade(url)
     study = study_from_mapping(surrogate_document())
     with session_scope(url) as s:
         row = create_study(s, "alice-leases", study, max_runs=100)
@@ -216,30 +225,29 @@ def test_a_lease_that_expires_on_the_last_attempt_abandons_the_run(leased: Servi
         run_id = s.scalar(select(Run.id).where(Run.study_id == sid, Run.run_no == 1))
     assert run_id is not None
     last = None
-    for k in range(svc.settings.max_retries + 1):  # every attempt's holder went silent
+    for k in range(settings.max_retries + 1):  # every attempt's holder went silent
         if k:  # past the previous lease (a live one is never taken: the claim would be None)
             time.sleep(0.05)
-        # the last claim's lease outlives this test's own sweep below: the module's beat
-        # sweeps every BEAT_S by the clock and would otherwise abandon it first (seen under
-        # two pytest processes: the test's sweep found nothing)
-        lease = LAST_LEASE_S if k == svc.settings.max_retries else 0.01
+        lease = LAST_LEASE_S if k == settings.max_retries else 0.01
         with session_scope(url) as s:
             last = run_store.claim(s, run_id, token=f"t{k}", worker="gone", lease_s=lease)
-    assert last is not None and last.attempt == svc.settings.max_retries + 1
+    assert last is not None and last.attempt == settings.max_retries + 1
     # which attempt's Slurm job the sweeper would leave alone (worker/slurm.py)
     keys = {(sid, 1, k) for k in range(1, last.tries + 1)}
     before = utcnow() - timedelta(seconds=60)  # every lease was live then
     with session_scope(url, readonly=True) as s:
         assert held_attempts(s, keys, before) == {(sid, 1, last.tries)}  # the last claim's
-    swept = expire_leases(client(svc.settings), svc.settings,
-                          utcnow() + timedelta(seconds=LAST_LEASE_S + 1))
+    try:
+        swept = expire_leases(client(settings), settings,
+                              utcnow() + timedelta(seconds=LAST_LEASE_S + 1))
+    finally:
+        redis_client.delete(settings.simulation_queue, settings.analysis_queue)
     assert swept.abandoned == [(sid, 1)] and swept.requeued == []
     with session_scope(url, readonly=True) as s:
         assert held_attempts(s, keys, before) == set()  # abandoned: its job is an orphan
-    (run,) = [r for r in _runs(svc, sid) if r.run_no == 1]
-    assert run.state == "abandoned" and "lease expired" in (run.reason or "")
-    with session_scope(url) as s:
-        assert run_store.cancel_study(s, sid)
+        run = s.scalar(select(Run).where(Run.study_id == sid, Run.run_no == 1))
+        assert run is not None
+        assert run.state == "abandoned" and "lease expired" in (run.reason or "")
 
 
 def test_a_run_killed_by_the_hard_time_limit_is_abandoned_with_the_reason(
