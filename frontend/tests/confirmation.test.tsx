@@ -1,15 +1,14 @@
 // Confirmation against measured data on the Optimum tab: the rows as the API's document
 // gives them, and the tab against the real API (tests/api-server.ts, no worker: the study has
 // no analysis, and the API's refusal is what the tab shows).
-import { QueryClient, QueryClientProvider } from "@tanstack/react-query";
-import { render, screen } from "@testing-library/react";
-import type { ReactNode } from "react";
+import { screen } from "@testing-library/react";
 import { describe, expect, inject, it, vi } from "vitest";
 import { setKey } from "../src/api/auth";
 import { makeClient, unwrap } from "../src/api/client";
 import { Confirmation, confirmRows } from "../src/pages/study/Confirmation";
 import synthetic from "./fixtures/synthetic_study.json";
 import measuredCsv from "./fixtures/discrepancy_measured.csv?raw";
+import { wrap } from "./wrap";
 
 vi.mock("../src/api/client", async (orig) => {
   const real = await orig<typeof import("../src/api/client")>();
@@ -18,10 +17,6 @@ vi.mock("../src/api/client", async (orig) => {
 
 const api = makeClient(inject("apiUrl"));
 
-function wrap(node: ReactNode) {
-  const qc = new QueryClient({ defaultOptions: { queries: { retry: false } } });
-  return render(<QueryClientProvider client={qc}>{node}</QueryClientProvider>);
-}
 
 describe("confirmation against measured data", () => {
   it("has a row per measured setting and response, and one for a setting outside the box", () => {

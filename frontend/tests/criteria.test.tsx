@@ -1,9 +1,7 @@
 // The Optimum tab's criteria form: numbers kept as typed, checked before the API is asked as
 // the API checks them (parseCriteria, the New study form's check), and the API's own refusal
 // shown beside the field it names when it disagrees. Against the real API (api-server.ts).
-import { QueryClient, QueryClientProvider } from "@tanstack/react-query";
-import { fireEvent, render, screen } from "@testing-library/react";
-import type { ReactNode } from "react";
+import { fireEvent, screen } from "@testing-library/react";
 import { describe, expect, inject, it, vi } from "vitest";
 import { setKey } from "../src/api/auth";
 import { ApiError, type StudyOut, makeClient, unwrap } from "../src/api/client";
@@ -11,6 +9,7 @@ import { type FieldError, blankForm, parseCriteria, toDocument } from "../src/mo
 import { OptimumTab } from "../src/pages/study/OptimumTab";
 import type { AnalysisQuery } from "../src/pages/study/useAnalysis";
 import nsga2 from "./fixtures/reference_nsga2.json";
+import { wrap } from "./wrap";
 
 vi.mock("../src/api/client", async (orig) => {
   const real = await orig<typeof import("../src/api/client")>();
@@ -18,10 +17,6 @@ vi.mock("../src/api/client", async (orig) => {
 });
 const api = makeClient(inject("apiUrl"));
 
-function wrap(node: ReactNode) {
-  const qc = new QueryClient({ defaultOptions: { queries: { retry: false } } });
-  return render(<QueryClientProvider client={qc}>{node}</QueryClientProvider>);
-}
 
 // the reference study as the tab reads it (as in pareto.test.tsx)
 const reference = {

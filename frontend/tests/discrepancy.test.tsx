@@ -1,9 +1,7 @@
 // The Discrepancy tab: the workflow's own documents (tests/fixtures/README.md) rendered, and
 // the tab against the real API (tests/api-server.ts): a request the API refuses shows the
 // API's message beside the field it names.
-import { QueryClient, QueryClientProvider } from "@tanstack/react-query";
-import { fireEvent, render, screen, within } from "@testing-library/react";
-import type { ReactNode } from "react";
+import { fireEvent, screen, within } from "@testing-library/react";
 import { describe, expect, inject, it, vi } from "vitest";
 import { setKey } from "../src/api/auth";
 import { makeClient, unwrap } from "../src/api/client";
@@ -14,6 +12,7 @@ import named from "./fixtures/discrepancy.json";
 import agree from "./fixtures/discrepancy_agree.json";
 import synthetic from "./fixtures/synthetic_study.json";
 import measuredCsv from "./fixtures/discrepancy_measured.csv?raw";
+import { wrap } from "./wrap";
 
 // plotly.js itself draws nothing in jsdom (no canvas) and takes seconds to load there; the
 // chart's figure is read from what the page hands it
@@ -31,10 +30,6 @@ const api = makeClient(inject("apiUrl"));
 const namedDoc = named as unknown as DiscrepancyDoc;
 const agreeDoc = agree as unknown as DiscrepancyDoc;
 
-function wrap(node: ReactNode) {
-  const qc = new QueryClient({ defaultOptions: { queries: { retry: false } } });
-  return render(<QueryClientProvider client={qc}>{node}</QueryClientProvider>);
-}
 
 const cells = (table: HTMLElement) =>
   within(table).getAllByRole("row").slice(1).map((r) => within(r).getAllByRole("cell").map((c) => c.textContent));

@@ -1,12 +1,11 @@
 // The API keys page against the real API (tests/api-server.ts): list (no secrets), create
 // (the secret shown once), revoke; the key in use only after its own warning, then signed out.
-import { QueryClient, QueryClientProvider } from "@tanstack/react-query";
-import { fireEvent, render, screen, within } from "@testing-library/react";
-import type { ReactNode } from "react";
+import { fireEvent, screen, within } from "@testing-library/react";
 import { describe, expect, inject, it, vi } from "vitest";
 import { setKey } from "../src/api/auth";
 import { makeClient, unwrap } from "../src/api/client";
 import { Keys } from "../src/pages/Keys";
+import { wrap } from "./wrap";
 
 vi.mock("../src/api/client", async (orig) => {
   const real = await orig<typeof import("../src/api/client")>();
@@ -15,10 +14,6 @@ vi.mock("../src/api/client", async (orig) => {
 
 const api = makeClient(inject("apiUrl"));
 
-function wrap(node: ReactNode) {
-  const qc = new QueryClient({ defaultOptions: { queries: { retry: false } } });
-  return render(<QueryClientProvider client={qc}>{node}</QueryClientProvider>);
-}
 
 const rowOf = (text: string) => screen.getAllByRole("row").find((r) => r.textContent?.includes(text))!;
 

@@ -2,9 +2,7 @@
 // README.md): the compromise is the optimum shown, and any point of the Pareto front can be
 // picked from the list (a click on the plot picks the same way), its setting and predictions
 // shown as the document gives them.
-import { QueryClient, QueryClientProvider } from "@tanstack/react-query";
-import { fireEvent, render, screen, within } from "@testing-library/react";
-import type { ReactNode } from "react";
+import { fireEvent, screen, within } from "@testing-library/react";
 import { describe, expect, inject, it, vi } from "vitest";
 import { setKey } from "../src/api/auth";
 import type { StudyOut } from "../src/api/client";
@@ -13,16 +11,13 @@ import { optimizerChange, optimizerForm } from "../src/model/optimizer";
 import { OptimumTab } from "../src/pages/study/OptimumTab";
 import type { AnalysisQuery } from "../src/pages/study/useAnalysis";
 import nsga2 from "./fixtures/reference_nsga2.json";
+import { wrap } from "./wrap";
 
 vi.mock("../src/api/client", async (orig) => {
   const real = await orig<typeof import("../src/api/client")>();
   return { ...real, api: real.makeClient(inject("apiUrl")) };
 });
 
-function wrap(node: ReactNode) {
-  const qc = new QueryClient({ defaultOptions: { queries: { retry: false } } });
-  return render(<QueryClientProvider client={qc}>{node}</QueryClientProvider>);
-}
 
 // the reference study (examples/reference_study.yaml) as the tab reads it
 const study = {

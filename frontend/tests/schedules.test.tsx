@@ -1,9 +1,7 @@
 // Schedules' fire times against the real API (tests/api-server.ts): the list shows the five
 // the API computed, and the New study form previews the cron as typed, with the API's own
 // error beside the cron field.
-import { QueryClient, QueryClientProvider } from "@tanstack/react-query";
-import { fireEvent, render, screen, within } from "@testing-library/react";
-import type { ReactNode } from "react";
+import { fireEvent, screen, within } from "@testing-library/react";
 import { describe, expect, inject, it, vi } from "vitest";
 import { setKey } from "../src/api/auth";
 import { makeClient, unwrap } from "../src/api/client";
@@ -12,6 +10,7 @@ import { num } from "../src/format";
 import { blankForm, toDocument } from "../src/model/studyForm";
 import { NewStudy } from "../src/pages/NewStudy";
 import { Schedules } from "../src/pages/Schedules";
+import { wrap } from "./wrap";
 
 vi.mock("../src/api/client", async (orig) => {
   const real = await orig<typeof import("../src/api/client")>();
@@ -20,10 +19,6 @@ vi.mock("../src/api/client", async (orig) => {
 
 const api = makeClient(inject("apiUrl"));
 
-function wrap(node: ReactNode) {
-  const qc = new QueryClient({ defaultOptions: { queries: { retry: false } } });
-  return render(<QueryClientProvider client={qc}>{node}</QueryClientProvider>);
-}
 
 describe("schedules", () => {
   it("lists each schedule's next five firings as the API computed them", async () => {

@@ -1,13 +1,12 @@
 // The Studies list against the real API (tests/api-server.ts): filtered by state (the API's
 // own filter, GET /studies?state=) and by name, each study with its state and runs.
-import { QueryClient, QueryClientProvider } from "@tanstack/react-query";
-import { fireEvent, render, screen, within } from "@testing-library/react";
-import type { ReactNode } from "react";
+import { fireEvent, screen, within } from "@testing-library/react";
 import { describe, expect, inject, it, vi } from "vitest";
 import { setKey } from "../src/api/auth";
 import { type StudyOut, makeClient, unwrap } from "../src/api/client";
 import { blankForm, toDocument } from "../src/model/studyForm";
 import { Studies } from "../src/pages/Studies";
+import { wrap } from "./wrap";
 
 vi.mock("../src/api/client", async (orig) => {
   const real = await orig<typeof import("../src/api/client")>();
@@ -15,10 +14,6 @@ vi.mock("../src/api/client", async (orig) => {
 });
 const api = makeClient(inject("apiUrl"));
 
-function wrap(node: ReactNode) {
-  const qc = new QueryClient({ defaultOptions: { queries: { retry: false } } });
-  return render(<QueryClientProvider client={qc}>{node}</QueryClientProvider>);
-}
 
 async function make(name: string): Promise<StudyOut> {
   const f = blankForm();
