@@ -18,14 +18,14 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from solver.backends.base import ATTEMPT_PREFIX  # the backends read the layout too
+from solver.backends.base import ATTEMPT_PREFIX, run_name  # the backends read the layout too
 
 REPORT_FILE = "report.html"  # the study's HTML report, in the study directory
 
 
 def run_dir(root: Path, study_id: int, run_no: int) -> Path:
     """The run's directory: its attempts' directories (or, stored before them, its files)."""
-    return Path(root) / f"study-{int(study_id):06d}" / f"run-{int(run_no):04d}"
+    return Path(root) / f"study-{int(study_id):06d}" / run_name(run_no)
 
 
 def attempt_dir(root: Path, study_id: int, run_no: int, attempt: int) -> Path:

@@ -35,6 +35,13 @@ class SimulationBackend(Protocol):
 ATTEMPT_PREFIX = "attempt-"
 
 
+def run_name(run_no: int) -> str:
+    """A study's run ``run_no`` by name, ``run-0003``: its directory's name in the service
+    (``store.rundirs``) and what seeds its noise (:func:`run_identity`), so the CLI and the
+    service give a run the same seed."""
+    return f"run-{int(run_no):04d}"
+
+
 def run_identity(run_dir: Path) -> tuple[str, int | None]:
     """(the run's name, the attempt number or ``None``) of a run directory.
 

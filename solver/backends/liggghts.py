@@ -3,13 +3,26 @@
 The study's ``simulation`` block (validated by :mod:`solver.dem.model.study_block`) maps the
 study's factors to the run specification and its responses to simulation outputs; this
 backend only translates between those names and :func:`solver.dem.simulate.simulate`.
+
+Each run gets a seed of its own (:func:`run_seed`), drawn from the study's seed (the
+block's ``run.seed``, else the run specification's default) and the run's name. A DEM run
+is deterministic per seed, so with one seed for every run the replicated centre points of a
+design were the same run repeated: identical responses, no pure error, a lack-of-fit test
+with nothing to test against, and the same run paid for five times. Seeded by the run's
+name, replicates scatter as real trials do, a retried run (a new attempt directory of the
+same run) keeps its seed, and the CLI and the service (both name runs ``run-NNNN`` by run
+number) give a study's run the same seed.
 """
 
 from __future__ import annotations
 
 import threading
+import zlib
 from pathlib import Path
 
+import numpy as np
+
+from solver.backends.base import run_identity
 from solver.dem.model.plan import plan_run
 from solver.dem.model.study_block import SimulationBlock, point_spec, simulation_block
 from solver.dem.parallel import decompose, requested_ranks
@@ -53,6 +66,7 @@ class LiggghtsBackend:
         self, point: dict[str, float], run_dir: Path, cancel: threading.Event | None = None
     ) -> dict[str, float]:
         spec = point_spec(self._study, self._block, point)
+        spec = spec.model_copy(update={"seed": run_seed(spec.seed, run_identity(run_dir)[0])})
         result = simulate(spec, run_dir, cancel=cancel)
         out: dict[str, float] = {}
         for response, output in self._block.responses.items():
@@ -65,6 +79,14 @@ class LiggghtsBackend:
                 )
             out[response] = float(value)
         return out
+
+
+def run_seed(study_seed: int, run_name: str) -> int:
+    """The seed of the run called ``run_name`` (:func:`solver.backends.base.run_name`): a
+    function of the study's seed and the run's name only, in the run specification's range
+    [0, 2**31 - 1]."""
+    rng = np.random.default_rng([study_seed, zlib.crc32(run_name.encode())])
+    return int(rng.integers(0, 2**31 - 1, endpoint=True))
 
 
 def _corners(study: Study) -> list[dict[str, float]]:

@@ -99,6 +99,8 @@ def _point(job: tuple[dict[str, Any], str]) -> dict[str, Any]:
 
 def _run(args: argparse.Namespace) -> int:
     from solver import pipeline
+    from solver.backends.base import run_name
+    from solver.backends.liggghts import run_seed
     from solver.cli import text
     from solver.cli.commands import write_report
     from solver.data.results import read_results
@@ -118,6 +120,9 @@ def _run(args: argparse.Namespace) -> int:
     for i in range(design.n_runs):
         actual = {f.name: float(design.actual[i, j]) for j, f in enumerate(study.factors)}
         spec = point_spec(study, block, actual)
+        # the run's own seed, as the service's LIGGGHTS backend gives it
+        spec = spec.model_copy(update={"seed": run_seed(
+            spec.seed, run_name(int(design.run_order[i])))})
         run_dir = out / "runs" / f"run{int(design.run_order[i]):03d}-{spec.key()}"
         rows.append({"run": int(design.run_order[i]), "block": int(design.block[i]),
                      "actual": actual, "dir": run_dir})

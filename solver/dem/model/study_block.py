@@ -9,6 +9,9 @@ DEM model); this model validates it when a study is to be simulated:
       factors: {rotor_speed: rotor_speed_rpm}      # optional; default by factor name
       run: {seed: 3, physics: {air_drag: {enabled: true}}}   # any other RunSpec field
 
+``run.seed`` is the study's seed: each run's own is drawn from it and the run's name
+(:func:`solver.backends.liggghts.run_seed`), so replicated points are independent trials.
+
 Every study response must map to a numeric simulation output and every factor to one of
 the three factor fields of the run specification.
 """
