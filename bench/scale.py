@@ -2,11 +2,23 @@
 cost model fitted from the rates, and serial against MPI on every response.
 
     python -m bench.scale [--fidelity smoke] [--seeds 1 2 3] [--ranks 1 2] [--write-model]
+    python -m bench.scale --fidelity study --window 1500 --seeds 1 2 --ranks 1 2
+
+``--window STEPS`` runs each deck for its first STEPS steps only (``bench.dem``'s
+truncation: the rest of the release loop and the final dump dropped): a fidelity whose
+whole run does not fit on this machine (the study preset: 262,080 spheres, 4.4 million
+steps) gets a measured rate and 2-rank share all the same. A window's particle-steps are
+what LIGGGHTS reports per ``run`` (steps x atoms, every sphere resident from step 0 in the
+default parked feed, as the model's particle-steps count them) and its time the loop time
+of those runs, so set-up (reading 262,080 spheres and their bonds) is not in the rate; a
+window run has no responses and is left out of the wall-time checks (its spec is the whole
+run's).
 
 For each seed the same run specification runs on every rank count (serial build for 1 rank,
 MPI build with the width split for more). Printed: wall time, particle-steps/s, speedup and
-the breakdown (pair, bond, neigh, comm, outpt, other: the sum over the deck's ``run``
-commands of LIGGGHTS' seconds; LIGGGHTS 3.8 has no Modify row, its fixes, the mesh walls
+the breakdown (pair, bond, neigh, comm, outpt, modify, other: the sum over the deck's
+``run`` commands of LIGGGHTS' seconds; LIGGGHTS 3.8 prints a Modify row only under
+``modify_timing on``, which a window's deck sets: in a whole run the fixes, the mesh walls
 above all, are in Other); then the fitted model (solver/dem/cost.py) with each run's
 predicted against measured wall time; then every scalar response, mean and standard
 deviation over the seeds per rank count, with Welch's t. ``--write-model`` stores the model
@@ -18,13 +30,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
 import statistics
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
+from bench.dem import log_timing, truncate_deck
 from solver.dem.binary import liggghts_binary
 from solver.dem.cost import MODEL_FILE, CostModel, estimate, fit
 from solver.dem.model.plan import plan_run
@@ -37,16 +49,13 @@ from solver.dem.simulate import expected_particle_steps
 from solver.errors import InputError
 
 RESULTS = Path(__file__).resolve().parent / "results"
-_BREAKDOWN_RE = re.compile(r"^(Pair|Bond|Kspce|Neigh|Comm|Outpt|Modify|Other)\s+time \(%\) = "
-                           r"([-+\d.eE]+)", re.MULTILINE)
 
 
 def breakdown(log_text: str) -> dict[str, float]:
-    """Seconds per LIGGGHTS task, summed over every ``run`` of the log."""
-    out: dict[str, float] = {}
-    for name, seconds in _BREAKDOWN_RE.findall(log_text):
-        out[name.lower()] = out.get(name.lower(), 0.0) + float(seconds)
-    return out
+    """Seconds per LIGGGHTS task, summed over every ``run`` of the log (``modify`` only where
+    the deck says ``modify_timing on``, as a window's does; else the fixes are in other)."""
+    tasks: dict[str, float] = log_timing(log_text)["tasks_s"]
+    return tasks
 
 
 def _spec(fidelity: str, seed: int, ranks: int, simulated_time_s: float | None) -> RunSpec:
@@ -79,6 +88,36 @@ def one_run(spec: RunSpec, work: Path) -> dict[str, Any]:
             "responses": responses}
 
 
+def window_run(spec: RunSpec, work: Path, steps: int) -> dict[str, Any]:
+    """The run's first ``steps`` steps on its ranks (the same decomposition and binary as a
+    whole run), timed by LIGGGHTS' loop times: particle-steps, seconds and breakdown of the
+    window alone. ``particle_steps`` and ``liggghts_s`` are the window's, so :func:`fit`
+    takes its rate and share as it takes a whole run's."""
+    run_dir = work / f"{spec.fidelity}-s{spec.seed}-n{spec.cores}-w{steps}"
+    t0 = time.monotonic()
+    prep = prepare_run(spec, run_dir)
+    text, ran = truncate_deck(prep.deck.read_text(), steps)
+    deck = run_dir / "in.window"
+    deck.write_text(text)
+    ranks = decompose(prep.plan)
+    outcome = run_liggghts(deck, run_dir, timeout_s=7200, binary=liggghts_binary(ranks.flavour),
+                           launcher=ranks.launcher(), log_name="log.window")
+    log = outcome.log_path.read_text(errors="replace")
+    timing = log_timing(log)
+    segments = [sg for sg in timing["segments"] if sg[1] > 0]
+    loop_s = sum(t for t, _, _ in segments)
+    window_ps = float(sum(st * atoms for _, st, atoms in segments))
+    if ran < steps or loop_s <= 0:
+        raise SystemExit(f"{run_dir}: the window ran {ran} of {steps} steps")
+    return {"fidelity": spec.fidelity, "seed": spec.seed, "ranks": spec.cores,
+            "wall_s": time.monotonic() - t0, "spec": spec.canonical(), "window_steps": ran,
+            "setup_s": outcome.wall_time_s - loop_s, "liggghts_s": loop_s,
+            "particle_steps": window_ps, "particle_steps_per_s": window_ps / loop_s,
+            "ms_per_step": 1000.0 * loop_s / ran,
+            "whole_run_particle_steps": expected_particle_steps(prep.plan),
+            "breakdown_s": timing["tasks_s"], "fixes_s": timing["fixes_s"], "responses": {}}
+
+
 def past_run(run_dir: Path) -> dict[str, Any]:
     """A completed run made elsewhere (``demdoe simulate``, the service, a cluster), from its
     result.json: the same record as :func:`one_run` (no breakdown if its deck had
@@ -109,8 +148,9 @@ def _check(r: dict[str, Any], model: CostModel) -> dict[str, Any]:
 
 
 def prediction_checks(runs: list[dict[str, Any]], model: CostModel) -> list[dict[str, Any]]:
-    """Each run's predicted against measured wall time, by the model fitted on all of them."""
-    return [_check(r, model) for r in runs]
+    """Each whole run's predicted against measured wall time, by the model fitted on all of
+    them (a window is not a whole run: its time says nothing of the whole run's wall)."""
+    return [_check(r, model) for r in runs if "window_steps" not in r]
 
 
 def held_out_checks(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -127,7 +167,7 @@ def held_out_checks(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
         except InputError:
             continue
         out += [_check(r, model) for r in runs if r["seed"] == seed
-                and r["fidelity"] in model.rates]
+                and r["fidelity"] in model.rates and "window_steps" not in r]
     return out
 
 
@@ -175,6 +215,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, nargs="*", default=[1, 2, 3])
     p.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
     p.add_argument("--simulated-time", type=float, default=None, help="override, s")
+    p.add_argument("--window", type=int, default=None, metavar="STEPS",
+                   help="run only each deck's first STEPS steps (rate and share of a fidelity "
+                   "too large to run whole here)")
     p.add_argument("--work", type=Path, default=None, help="keep run directories here")
     p.add_argument("--from-runs", type=Path, nargs="*", default=[],
                    help="completed run directories made elsewhere, added to the fit")
@@ -192,24 +235,28 @@ def main(argv: list[str] | None = None) -> int:
     for fid in args.fidelity:
         for seed in args.seeds:
             for n in args.ranks:
-                runs.append(one_run(_spec(fid, seed, n, args.simulated_time), work))
+                spec = _spec(fid, seed, n, args.simulated_time)
+                runs.append(window_run(spec, work, args.window) if args.window
+                            else one_run(spec, work))
                 r = runs[-1]
                 print(f"{fid} seed {seed} ranks {n}: {r['liggghts_s']:.1f} s, "
                       f"{r['particle_steps_per_s']:.3g} particle-steps/s", flush=True)
 
     print(f"\n{'fidelity':<8} {'seed':>4} {'ranks':>5} {'wall s':>8} {'ps/s':>9} "
-          f"{'speedup':>7}  breakdown s (pair bond neigh comm outpt other)")
+          f"{'speedup':>7}  breakdown s (pair bond neigh comm outpt modify other)")
     for r in runs:
         base = [x for x in runs if x["fidelity"] == r["fidelity"] and x["seed"] == r["seed"]
                 and x["ranks"] == 1]
         speedup = base[0]["liggghts_s"] / r["liggghts_s"] if base else float("nan")
         b = r["breakdown_s"]
         parts = " ".join(f"{b.get(k, 0.0):6.1f}" for k in
-                         ("pair", "bond", "neigh", "comm", "outpt", "other"))
+                         ("pair", "bond", "neigh", "comm", "outpt", "modify", "other"))
         print(f"{r['fidelity']:<8} {r['seed']:>4} {r['ranks']:>5} {r['liggghts_s']:>8.1f} "
               f"{r['particle_steps_per_s']:>9.3g} {speedup:>7.2f}  {parts}")
 
-    model = fit(runs, source=f"python -m bench.scale on {len(runs)} runs, "
+    windows = sorted({(r["fidelity"], r["window_steps"]) for r in runs if "window_steps" in r})
+    windowed = "".join(f", {fid} from its first {steps} steps" for fid, steps in windows)
+    model = fit(runs, source=f"python -m bench.scale on {len(runs)} runs{windowed}, "
                 f"{time.strftime('%Y-%m-%d', time.gmtime())}")
     shares = ", ".join(f"{k} {a:.3f} (S(2) = {model.speedup(2, k):.2f})"
                        for k, a in model.serial_fractions.items()) or "none measured"

@@ -125,6 +125,11 @@ def _plan(args: argparse.Namespace) -> int:
                   f"speedup of its multi-rank runs uses the serial share measured at "
                   f"{', '.join(sorted(scaled)).replace('None', 'no fidelity (none gained)')}, "
                   f"and past 2 ranks it is extrapolated")
+        elif any(r["ranks"] > 2 for r in doc["runs"]):
+            print(f"note: 1 and 2 ranks were measured at {doc['fidelity']}; the speedup on "
+                  f"{max(r['ranks'] for r in doc['runs'])} ranks is Amdahl's law carried "
+                  f"past them (S(N) = N / (1 + a (N - 1)))")
+        print(f"cost model: {doc['model']['source']}")
         if deadline is not None:
             print(f"finishes {finish:%Y-%m-%d %H:%M} UTC; deadline {deadline:%Y-%m-%d %H:%M} "
                   f"UTC: {'fits' if doc['fits'] else 'does not fit'}")

@@ -140,6 +140,29 @@ def test_plan_of_the_smoke_study(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
     assert len(err) == 1 and "--deadline" in err[0]
 
 
+def test_plan_says_what_its_study_fidelity_figures_rest_on(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """Measured at the fidelity, 32 ranks are still an extrapolation from 2; not measured,
+    the rate and the share are another fidelity's. The output says which, and the model's
+    source (where a window-measured rate says so)."""
+    measured = _model_file(tmp_path, rates={"smoke": 1.0e6, "study": 1.2e7},
+                           serial_fractions={"smoke": 1.5, "study": 0.1},
+                           source="bench.scale, study from its first 1500 steps")
+    monkeypatch.setattr("solver.dem.cost.MODEL_FILE", measured)
+    assert main(["plan", str(STUDY), "--fidelity", "study", "--cores", "32"]) == 0
+    out = capsys.readouterr().out
+    assert "Amdahl's law carried past them" in out and "32 ranks" in out
+    assert "no rate measured" not in out and "no 1- against 2-rank" not in out
+    assert "cost model: bench.scale, study from its first 1500 steps" in out
+    monkeypatch.setattr("solver.dem.cost.MODEL_FILE", _model_file(tmp_path))
+    assert main(["plan", str(STUDY), "--fidelity", "study", "--cores", "32"]) == 0
+    out = capsys.readouterr().out
+    assert "no rate measured at study; used the rate of bench" in out
+    assert "no 1- against 2-rank runs measured at study" in out
+    assert "Amdahl's law carried past them" not in out
+
+
 def test_plan_refuses_runs_larger_than_a_node(tmp_path: Path,
                                               capsys: pytest.CaptureFixture[str]) -> None:
     study = tmp_path / "study.yaml"
