@@ -7,11 +7,12 @@ P + (v t, 0, 0), upstream. Placing stems without overlap in field coordinates is
 successive batches not overlap each other in the inlet either. Poses are random (seeded)
 inside the inlet box.
 
-LIGGGHTS 3.8 creates bonds only through ``read_data``. Staged (the presets' default,
-``feed_insertion``), each batch is its own data file read in at its release step at pose P
-(``read_data add``, with bonds by our patch 0006). Parked (the deck before), every stem is in
-the first data file at its field pose lifted clear above the machine, not integrated and
-touching nothing, and at its release time the deck moves its batch down by (-v t, 0, -lift).
+LIGGGHTS 3.8 creates bonds only through ``read_data``. Parked (the presets' default,
+``feed_insertion: parked``), every stem is in the first data file at its field pose lifted
+clear above the machine, not integrated, and at its release time the deck moves its batch
+down by (-v t, 0, -lift). Staged (opt-in, ``feed_insertion: staged``), each batch is its own
+data file read in at its release step at pose P (``read_data add``, with bonds by our patch
+0006).
 Either way the deck then gives the batch the field's velocity and adds it to the integrated
 group.
 """
