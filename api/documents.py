@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import copy
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from solver.backends import get_backend
 from solver.backends.document import document_schema
-from solver.design import build_design
+from solver.design import DesignMatrix, build_design
 from solver.design.capacity import check_runs_cover_model
 from solver.errors import InputError
 from solver.study import Study, study_from_mapping
@@ -25,19 +25,34 @@ from solver.study.text import check_document_text
 from store.settings import Settings
 
 
+class Designed(NamedTuple):
+    """A parsed study with the design :func:`parse` built to check it."""
+
+    study: Study
+    design: DesignMatrix
+
+
 def parse(document: Any, settings: Settings) -> Study:
     """The validated study; every path in it confined to the data root and made absolute.
 
     Text is checked first (NUL, lone surrogates, lengths), so no later error echoes it; a
     model order the design cannot fit is refused here, before anything is stored.
     """
+    return parse_designed(document, settings).study
+
+
+def parse_designed(document: Any, settings: Settings) -> Designed:
+    """:func:`parse`, with the study's design (:func:`build_design`): a preview and a
+    creation use that one instead of building it again (a design is deterministic, its
+    run order seeded, and its arrays read-only, so one serves every consumer)."""
     check_document_text(document)
     if isinstance(document, dict):
         document = confine_paths(document, settings)
     study = study_from_mapping(document)
     get_backend(study)
-    check_runs_cover_model(study, build_design(study))
-    return study
+    design = build_design(study)
+    check_runs_cover_model(study, design)
+    return Designed(study, design)
 
 
 def confine_paths(document: dict[str, Any], settings: Settings) -> dict[str, Any]:

@@ -16,7 +16,7 @@ from zoneinfo import ZoneInfo
 from croniter import CroniterBadDateError, croniter
 
 from solver.backends import SurrogateBackend, get_backend
-from solver.design import build_design
+from solver.design import DesignMatrix, build_design
 from solver.study import Study
 from store.tables import utcnow
 
@@ -31,11 +31,12 @@ class StudyCost:
     core_hours: float
 
 
-def study_cost(study: Study) -> StudyCost | None:
-    """The study's estimate, or None when its backend gives none."""
+def study_cost(study: Study, design: DesignMatrix | None = None) -> StudyCost | None:
+    """The study's estimate, or None when its backend gives none; ``design`` is the
+    study's own (:func:`build_design`), when the caller built it already."""
     backend = get_backend(study)
     if isinstance(backend, SurrogateBackend):
-        n = build_design(study).n_runs
+        n = (design if design is not None else build_design(study)).n_runs
         return StudyCost(run_s=backend.spec.cost_s, core_hours=n * backend.spec.cost_s / 3600)
     if hasattr(backend, "cores"):  # DEM: the measured cost model
         from solver.dem.cost import study_run_estimates  # the DEM model loads on demand

@@ -69,13 +69,41 @@ class FiniteNumbers:
 
     @staticmethod
     def _first_bad(body: bytes) -> str | None:
+        # The parser reports each non-finite number as it meets it, so a body without one
+        # (nearly every body) is not walked again: the walk, a generator and a path per
+        # node of the document, cost more than parsing it. Only a body with one is walked,
+        # for the first offending field in document order, as before.
+        seen = _NonFinite()
         try:
-            doc = json.loads(body)
+            doc = json.loads(body, parse_float=seen.number, parse_constant=seen.constant)
         except ValueError:  # not JSON: the route's own parser answers
+            return None
+        if not seen.any:
             return None
         for path in non_finite(doc):
             return ".".join(path) or "body"
         return None
+
+
+class _NonFinite:
+    """``json.loads`` hooks that parse numbers as the default parser does (``float`` of the
+    literal; ``NaN``, ``Infinity`` and ``-Infinity`` as ``float`` of their names) and note
+    whether any was not finite (a literal beyond 1.8e308 parses as infinite)."""
+
+    __slots__ = ("any",)
+
+    def __init__(self) -> None:
+        self.any = False
+
+    def number(self, literal: str) -> float:
+        value = float(literal)
+        if not math.isfinite(value):
+            self.any = True
+        return value
+
+    def constant(self, name: str) -> float:
+        self.any = True
+        return float(name)
 
 
 def _replay(messages: list[Message], then: Receive | None = None) -> Receive:

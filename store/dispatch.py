@@ -18,7 +18,7 @@ from kombu.exceptions import OperationalError as KombuOperationalError
 from sqlalchemy.orm import Session
 
 from solver.backends import get_backend
-from solver.design import build_design
+from solver.design import DesignMatrix, build_design
 from solver.study import Study, study_from_mapping
 from store.db import session_scope
 from store.settings import Settings
@@ -224,6 +224,7 @@ def submit_study(
     session: Session | None = None,
     before_write: Callable[[Session, int], None] | None = None,
     before_commit: Callable[[Session, int], None] | None = None,
+    design: DesignMatrix | None = None,
 ) -> int:
     """Store the study and its runs, commit, then enqueue one task per run.
 
@@ -232,6 +233,7 @@ def submit_study(
     write lock, so the design and the checks that need no database are done before it.
     ``before_commit(session, study_id)`` writes what must be stored in the study's own
     transaction (an API request's idempotency key): both or neither survive a crash.
+    ``design`` is the study's own (:func:`build_design`), when the caller built it already.
 
     ``session``, when given (an API request's), is committed here. The commit comes first so
     that a worker never receives a run it cannot find. A crash between the two leaves runs
@@ -243,8 +245,9 @@ def submit_study(
     # it will be stored (the stored JSON is what workers and the sweeper read back): an
     # error here is the user's 4xx with nothing stored.
     get_backend(study)
-    limits = time_limits(settings, study.model_dump(mode="json", exclude_defaults=False))
-    design = build_design(study)
+    stored = study.model_dump(mode="json", exclude_defaults=False)  # once: limits and row
+    limits = time_limits(settings, stored)
+    design = design if design is not None else build_design(study)
     with contextlib.ExitStack() as stack:
         if session is None:
             session = stack.enter_context(session_scope(settings.database_url))
@@ -259,6 +262,7 @@ def submit_study(
             name=name,
             design=design,
             task_nonce=(nonce := new_task_nonce()),
+            document=stored,
         )
         study_id, document, runs = new.row.id, new.row.document, new.runs
         if before_commit is not None:

@@ -59,9 +59,12 @@ def store_study(
     name: str | None = None,
     design: DesignMatrix | None = None,
     task_nonce: str | None = None,
+    document: dict[str, Any] | None = None,
 ) -> NewStudy:
     """:func:`create_study`, with the new runs' ids. ``task_nonce`` goes into the study's
-    INSERT (set after it, it cost an UPDATE per creation)."""
+    INSERT (set after it, it cost an UPDATE per creation). ``document`` is the study's
+    stored form (``study.model_dump(mode="json", exclude_defaults=False)``), when the
+    caller made it already."""
     design = design if design is not None else build_design(study)
     n = len(design.run_order)
     if n > max_runs:
@@ -73,7 +76,8 @@ def store_study(
     row = StudyRow(
         owner=owner,
         name=name or study.name,
-        document=study.model_dump(mode="json", exclude_defaults=False),
+        document=(document if document is not None
+                  else study.model_dump(mode="json", exclude_defaults=False)),
         state=StudyState.running.value,
         n_runs=n,
         schedule_id=schedule_id,
@@ -233,14 +237,47 @@ def _params(**values: Any) -> dict[str, Any]:
 
 def shown_study(
     conn: Connection, study_id: int, owner: str | None, *, whole: bool = False
-) -> Row[*tuple[Any, ...]] | None:
-    """The study's :data:`SHOWN` columns, or None when it is missing or (``owner`` given)
-    another owner's: the caller answers both alike (api/access.py).
+) -> tuple[Row[*tuple[Any, ...]], Progress] | None:
+    """The study's :data:`SHOWN` columns and its :func:`progress`, or None when it is
+    missing or (``owner`` given) another owner's: the caller answers both alike
+    (api/access.py).
 
-    Its ``document`` is decoded only where ``document_json`` is NULL, unless ``whole``
-    (an answer built as a model, e.g. a creation's, needs it)."""
-    stmt = _shown(owner is not None, False, False, whole)
-    return conn.execute(stmt, _params(study_id=study_id, owner=owner)).first()
+    One statement (:func:`_shown_progress`): the study's row joined to its runs' grouped
+    counts (:data:`_PROGRESS`'s groups), one row per group, so a GET of a study is one
+    round trip, not two. Its ``document`` is decoded only where ``document_json`` is NULL,
+    unless ``whole`` (an answer built as a model, e.g. a creation's, needs it)."""
+    now = utcnow()
+    rows = conn.execute(_shown_progress(owner is not None, whole),
+                        _params(study_id=study_id, owner=owner)).all()
+    if not rows:
+        return None
+    groups = [(shown_state(r.run_state, r.run_scheduler_state), int(r.run_count), r.run_mean)
+              for r in rows if r.run_state is not None]  # NULL: a study without runs
+    return rows[0], _progress(rows[0], groups, now)
+
+
+@functools.cache
+def _shown_progress(by_owner: bool, whole: bool) -> Select[Any]:
+    """:func:`_shown`'s statement for one study, LEFT JOINed to the groups of
+    :data:`_PROGRESS` for it (the same counts and means, computed by the same
+    aggregates); built once each."""
+    runs = Run.__table__.c
+    groups = (
+        select(runs.study_id, runs.state, runs.scheduler_state,
+               func.count().label("n"), func.avg(runs.duration_s).label("mean"))
+        .where(runs.study_id == bindparam("study_id"), runs.discrepancy_id.is_(None))
+        .group_by(runs.study_id, runs.state, runs.scheduler_state)
+        .subquery("progress_groups")
+    )
+    columns = (*SHOWN, _STUDIES.document if whole else _DOCUMENT_IF_NEEDED)
+    stmt = (
+        select(*columns, groups.c.state.label("run_state"),
+               groups.c.scheduler_state.label("run_scheduler_state"),
+               groups.c.n.label("run_count"), groups.c.mean.label("run_mean"))
+        .select_from(StudyRow.__table__.outerjoin(groups, groups.c.study_id == _STUDIES.id))
+        .where(_STUDIES.id == bindparam("study_id"))
+    )
+    return stmt.where(_STUDIES.owner == bindparam("owner")) if by_owner else stmt
 
 
 def shown_page(

@@ -9,6 +9,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Body, HTTPException, Query, Response, status
 from sqlalchemy import Connection, Row, select
 from sqlalchemy.orm import Session
+from starlette.concurrency import run_in_threadpool
 
 from api import documents, quotas, reads
 from api.access import not_found, owned_study
@@ -18,11 +19,18 @@ from api.idempotent import IdempotencyHeader, Keyed
 from api.params import Offset, StudyId
 from api.routing import AuthFirstRoute
 from api.schemas import CloneIn, DesignQualityOut, PreviewOut, StudyOut, StudyPage
-from solver.design import build_design, runsheet_columns, runsheet_rows, study_design_quality
+from solver.design import (
+    DesignMatrix,
+    runsheet_columns,
+    runsheet_rows,
+    study_design_quality,
+)
 from solver.study import Study
 from store import runs as run_store
+from store.db import session_scope
 from store.dispatch import BrokerUnavailable, enqueue_analysis, revoke_runs, submit_study
 from store.rundirs import study_dir
+from store.settings import Settings
 from store.states import RunState, StudyState
 from store.studies import progress, progress_many, shown_page, shown_study
 from store.tables import Run
@@ -55,20 +63,29 @@ def studies_out(
     summary="Create a study and queue its runs",
     responses={202: {"model": StudyOut, "description": BROKER_DOWN}},
 )
-def create_study(
+async def create_study(
     document: DocumentBody,
     who: PrincipalDep,
-    session: SessionDep,
     settings: SettingsDep,
     tasks: TasksDep,
     response: Response,
     idempotency_key: IdempotencyHeader = None,
 ) -> StudyOut:
-    keyed = Keyed.of(who.owner, idempotency_key, "study", "/studies", document)
-    if (done := keyed.replay(session, response, _answer)) is not None:
-        return done
-    study = documents.parse(document, settings)
-    return _create(tasks, settings, who.owner, study, session, response, keyed)
+    # Comments, not a docstring (FastAPI would publish it). The whole creation is one call
+    # on the thread pool, in a session of its own committed when it returns (before the
+    # answer is sent, as the request's session dependency did): as a sync route with that
+    # dependency it crossed to the pool four times (the session's opening and closing, the
+    # handler, the answer's check).
+    def work() -> StudyOut:
+        with session_scope(settings.database_url) as session:
+            keyed = Keyed.of(who.owner, idempotency_key, "study", "/studies", document)
+            if (done := keyed.replay(session, response, _answer)) is not None:
+                return done
+            study, design = documents.parse_designed(document, settings)
+            return _create(tasks, settings, who.owner, study, session, response, keyed,
+                           design)
+
+    return await run_in_threadpool(work)
 
 
 @router.post(
@@ -76,10 +93,15 @@ def create_study(
     response_model=PreviewOut,
     summary="The design a document would run, without storing anything",
 )
-def preview(document: DocumentBody, who: PrincipalDep, settings: SettingsDep) -> PreviewOut:
-    study = documents.parse(document, settings)
-    design = build_design(study)
-    cost = study_cost(study)
+async def preview(document: DocumentBody, who: PrincipalDep, settings: SettingsDep) -> PreviewOut:
+    # one call on the thread pool (as a sync route: two, the handler and the answer's check)
+    return await run_in_threadpool(_preview, document, settings)
+
+
+def _preview(document: dict[str, Any], settings: Settings) -> PreviewOut:
+    """The preview's answer: the document's design, run sheet, cost and quality."""
+    study, design = documents.parse_designed(document, settings)  # one design for all below
+    cost = study_cost(study, design)
     order, quality = study_design_quality(study, design.coded)
     return PreviewOut(
         n_runs=design.n_runs,
@@ -117,10 +139,11 @@ async def list_studies(
 async def get_study(study_id: StudyId, who: PrincipalDep, settings: SettingsDep) -> Response:
     # answered as list_studies's items are
     def one(conn: Connection) -> bytes:
-        row = shown_study(conn, study_id, None if who.is_admin else who.owner)
-        if row is None:
+        found = shown_study(conn, study_id, None if who.is_admin else who.owner)
+        if found is None:
             raise not_found("study")
-        return StudyOut.json_of(row, progress(conn, row).as_dict())
+        row, done = found
+        return StudyOut.json_of(row, done.as_dict())
 
     return reads.answer(await reads.read(settings, one))
 
@@ -233,21 +256,23 @@ def _create(
     session: SessionDep,
     response: Response,
     keyed: Keyed,
+    design: DesignMatrix | None = None,
 ) -> StudyOut:
     """Check the owner's quotas, store and send the study (with its key, in one
     transaction) and answer it; a concurrent duplicate that committed first is replayed
-    (``api/idempotent.py``)."""
+    (``api/idempotent.py``). ``design``: the study's, when parsing built it already."""
 
     def create() -> StudyOut:
-        sid = _submit(tasks, settings, owner, study, session, response, keyed)
+        sid = _submit(tasks, settings, owner, study, session, response, keyed, design)
         # Answered from a read-only connection after the commit: read in the request's
         # session it was a second write transaction, which on SQLite queued again behind
         # every writer (py-spy under load: half of a creation's wait for the lock).
         with reads.reading(settings) as conn:
-            row = shown_study(conn, sid, None, whole=True)
-            if row is None:  # deleted in the instant since its commit
+            found = shown_study(conn, sid, None, whole=True)
+            if found is None:  # deleted in the instant since its commit
                 raise not_found("study")
-            return study_out(conn, row)
+            row, done = found
+            return StudyOut.of(row, done.as_dict())
 
     return keyed.once(session, response, create, _answer)
 
@@ -260,6 +285,7 @@ def _submit(
     session: SessionDep,
     response: Response,
     keyed: Keyed,
+    design: DesignMatrix | None = None,
 ) -> int:
     """Store and send; when the broker is down the study is stored and answered 202: beat's
     sweeper sends its runs once the broker is back (docs/service.md, Recovery)."""
@@ -272,7 +298,8 @@ def _submit(
 
     try:
         return submit_study(tasks, settings, owner, study, session=session,
-                            before_write=within_quotas, before_commit=remember)
+                            before_write=within_quotas, before_commit=remember,
+                            design=design)
     except BrokerUnavailable as err:
         response.status_code = status.HTTP_202_ACCEPTED
         if keyed.claim is not None:  # a replay answers what the first request was answered

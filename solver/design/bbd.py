@@ -15,6 +15,8 @@ it; pydoe lists the last factor fastest.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -41,8 +43,13 @@ def _yates_within_blocks(points: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.vstack(out)
 
 
+@functools.cache
 def box_behnken_points(k: int) -> NDArray[np.float64]:
-    """The published design without centre points, in standard order."""
+    """The published design without centre points, in standard order; read-only.
+
+    Kept per ``k`` (it depends on nothing else): the Yates reordering row by row was about
+    a tenth of an API preview's CPU, and a preview built it twice (the design and its
+    quality region; docs/service.md, Load)."""
     if k not in CUSTOMARY_CENTER:
         raise InputError(f"Box-Behnken designs here cover 3 to 7 factors, not {k}",
                          field="factors")
@@ -52,7 +59,9 @@ def box_behnken_points(k: int) -> NDArray[np.float64]:
         from pydoe import bbdesign  # local: pydoe imports scipy.stats (start-up time)
 
         raw = np.asarray(bbdesign(k, center=0), dtype=float)
-    return _yates_within_blocks(raw)
+    points = _yates_within_blocks(raw)
+    points.setflags(write=False)
+    return points
 
 
 ORTHOGONAL_BLOCKS: dict[int, tuple[tuple[tuple[int, int], ...], ...]] = {

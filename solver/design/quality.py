@@ -31,7 +31,7 @@ import functools
 import math
 import string
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -233,8 +233,49 @@ def design_quality(
     n_points: int = 4000,
     seed: int = 0,
 ) -> DesignQuality:
-    """Quality of the design ``coded`` (n, k) for the model ``terms``; see module docstring."""
+    """Quality of the design ``coded`` (n, k) for the model ``terms``; see module docstring.
+
+    A judgement is a function of its arguments only, so the last ones are kept
+    (:func:`_judged`) and a design judged again is answered from there, a copy each time
+    (its lists and mappings the caller's own). An API preview is sent again for every edit
+    of a document and most edits (names, units, the simulation block) leave the design as
+    it was; judging it was most of a preview's CPU, the prediction variance over the
+    region's 8,000 points most of that (py-spy; docs/service.md, Load)."""
     coded = np.atleast_2d(np.asarray(coded, dtype=float))
+    judged = _judged(coded.tobytes(), coded.shape, tuple(map(tuple, terms)),
+                     None if symbols is None else tuple(symbols), region, n_points, seed)
+    return replace(judged, terms=list(judged.terms), vif=dict(judged.vif),
+                   leverage=list(judged.leverage), aliased=list(judged.aliased),
+                   warnings=list(judged.warnings))
+
+
+@functools.lru_cache(maxsize=64)
+def _judged(
+    data: bytes,
+    shape: tuple[int, ...],
+    terms: tuple[Term, ...],
+    symbols: tuple[str, ...] | None,
+    region: Region | None,
+    n_points: int,
+    seed: int,
+) -> DesignQuality:
+    """:func:`_design_quality` of the design whose float64 values are ``data`` (C order);
+    kept, never handed out (:func:`design_quality` copies it)."""
+    coded = np.frombuffer(data, dtype=float).reshape(shape)
+    return _design_quality(coded, terms, symbols=symbols, region=region, n_points=n_points,
+                           seed=seed)
+
+
+def _design_quality(
+    coded: NDArray[np.float64],
+    terms: Sequence[Term],
+    *,
+    symbols: Sequence[str] | None,
+    region: Region | None,
+    n_points: int,
+    seed: int,
+) -> DesignQuality:
+    """The judgement itself (:func:`design_quality`)."""
     n, k = coded.shape
     if any(len(t) != k for t in terms):
         raise ModelError(f"model terms are for another number of factors than the design's {k}",

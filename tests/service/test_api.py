@@ -163,6 +163,58 @@ def test_hot_reads_answer_as_the_other_routes_and_count_exactly(svc: Service) ->
     assert svc.client.get(f"/studies/{ids[0]}", headers=svc.headers("root")).content == got.content
 
 
+def test_a_study_and_its_progress_in_one_query_answer_as_two_did(svc: Service) -> None:
+    """GET /studies/{id} reads the study and its runs' grouped counts in one joined query
+    (store/studies.py::shown_study): its progress equals :func:`progress`'s (the grouped
+    query of a listing and the ORM routes) for runs in every state, a run whose cluster job
+    waits (counted queued), completed runs in two groups (two scheduler states) with
+    durations, and a study whose runs are gone (the join's NULL row: no counts)."""
+    from sqlalchemy import delete, update
+
+    from solver.study import study_from_mapping
+    from store.studies import create_study, progress
+    from store.tables import Run
+    from store.tables import Study as StudyRow
+
+    owner = f"dora-{uuid.uuid4().hex[:8]}"
+    with session_scope(svc.settings.database_url) as s:
+        h = {"X-API-Key": create_key(s, owner, "user")}
+        study = study_from_mapping(surrogate_document())
+        mixed = create_study(s, owner, study, max_runs=100).id  # stored, never sent
+        empty = create_study(s, owner, study, max_runs=100).id
+    plan: dict[int, dict[str, Any]] = {
+        1: {"state": "completed", "duration_s": 1.25},
+        2: {"state": "completed", "duration_s": 2.5},
+        3: {"state": "completed", "duration_s": 0.1, "scheduler_state": "COMPLETED"},
+        4: {"state": "running"},
+        5: {"state": "running", "scheduler_state": "PENDING"},  # shown queued
+        6: {"state": "failed"},
+        7: {"state": "abandoned"},
+        8: {"state": "cancelled"},
+    }
+    with session_scope(svc.settings.database_url) as s:
+        for run_no, values in plan.items():
+            s.execute(update(Run).where(Run.study_id == mixed, Run.run_no == run_no)
+                      .values(**values))
+        s.execute(delete(Run).where(Run.study_id == empty))
+    for sid in (mixed, empty):
+        got = svc.client.get(f"/studies/{sid}", headers=h)
+        assert got.status_code == 200, got.text
+        with session_scope(svc.settings.database_url, readonly=True) as s:
+            row = s.get(StudyRow, sid)
+            assert row is not None
+            want = progress(s, row).as_dict()
+        shown = got.json()["progress"]
+        assert abs(shown.pop("elapsed_s") - want.pop("elapsed_s")) < 5.0  # the clock moved
+        assert shown == want
+    counts = svc.client.get(f"/studies/{mixed}", headers=h).json()["progress"]["counts"]
+    assert counts == {"queued": 10, "running": 1, "completed": 3, "failed": 1,
+                      "abandoned": 1, "cancelled": 1}
+    assert svc.client.get(f"/studies/{empty}", headers=h).json()["progress"]["counts"] == {
+        k: 0 for k in counts}
+    assert svc.client.get(f"/studies/{mixed}", headers=svc.headers("bob")).status_code == 404
+
+
 def test_preview_shows_the_runsheet_without_storing(svc: Service) -> None:
     h = svc.headers("alice")
     before = svc.client.get("/studies?limit=1", headers=h).json()["total"]

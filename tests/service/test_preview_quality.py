@@ -51,8 +51,9 @@ def test_preview_warns_of_a_model_the_design_cannot_estimate(svc: Service) -> No
 def test_a_preview_judged_from_the_region_cache_answers_the_same_bytes(svc: Service) -> None:
     """The region's model matrices are cached between judgements (solver/design/quality.py,
     the preview's CPU under load): a preview judged afresh and the same one judged from the
-    cache answer byte for byte alike, for each design type and model order tried."""
-    from solver.design.quality import _region_sample
+    cache answer byte for byte alike, for each design type and model order tried; so
+    does the preview answered from the kept judgement of its design (``_judged``)."""
+    from solver.design.quality import _judged, _region_sample
 
     docs = []
     for design, order in (({}, "auto"), ({"type": "central_composite"}, "quadratic"),
@@ -63,8 +64,13 @@ def test_a_preview_judged_from_the_region_cache_answers_the_same_bytes(svc: Serv
         docs.append(doc)
     for doc in docs:
         _region_sample.cache_clear()
+        _judged.cache_clear()
         fresh = svc.client.post("/studies/preview", json=doc, headers=svc.headers("alice"))
         assert fresh.status_code == 200, fresh.text
+        _judged.cache_clear()
         cached = svc.client.post("/studies/preview", json=doc, headers=svc.headers("alice"))
         assert _region_sample.cache_info().hits == 1
         assert cached.content == fresh.content
+        kept = svc.client.post("/studies/preview", json=doc, headers=svc.headers("alice"))
+        assert _judged.cache_info().hits == 1
+        assert kept.content == fresh.content

@@ -188,6 +188,7 @@ def test_prediction_variance_from_the_region_cache_is_the_fresh_one_bit_for_bit(
     computed afresh, on the first judgement and on the cached ones, for the cube and the
     sphere, a design with runs outside the region and one without."""
     from solver.design.quality import (
+        _judged,
         _region_sample,
         in_region,
         region_points,
@@ -201,6 +202,7 @@ def test_prediction_variance_from_the_region_cache_is_the_fresh_one_bit_for_bit(
     _region_sample.cache_clear()
     for coded, order, region in cases * 2:  # the second pass all from the cache
         terms = model_terms(coded.shape[1], order)
+        _judged.cache_clear()  # judged anew (not the kept judgement), from the region cache
         q = design_quality(coded, terms, region=region)
         uniform, special = region_points(region, coded.shape[1], n_points=4000, seed=0)
         points = np.vstack([special, coded[in_region(coded, region)]])
@@ -209,3 +211,39 @@ def test_prediction_variance_from_the_region_cache_is_the_fresh_one_bit_for_bit(
         assert (q.spv_min, q.spv_mean, q.spv_max) == (
             float(spv_all.min()), float(spv_u.mean()), float(spv_all.max()))
     assert _region_sample.cache_info().hits >= len(cases)
+
+
+def test_a_design_judged_again_is_answered_as_afresh_and_a_copy_each_time(
+    make_study: MakeStudy,
+) -> None:
+    """Judgements are kept (solver/design/quality.py::_judged): a design judged again gives
+    exactly what judging it anew gives, for several designs, models and regions, each time
+    a copy (what a caller changes in one is not in the next); another design, model or
+    region is judged anew."""
+    from solver.design.quality import _judged
+
+    cases = [(d, "quadratic", None) for d in _designs(make_study)]
+    cases += [(build_design(make_study(3, type="box_behnken")).coded, "quadratic",
+               Region("sphere", math.sqrt(2.0))),
+              (_irregular_design(), "2fi", Region("sphere", 1.0))]
+    _judged.cache_clear()
+    for coded, order, region in cases:
+        terms = model_terms(coded.shape[1], order)
+        first = design_quality(coded, terms, region=region)
+        first.warnings.append("changed by a caller")
+        first.vif.clear()
+        first.leverage[0] = -1.0
+        again = design_quality(np.array(coded), list(terms), region=region)  # new objects
+        _judged.cache_clear()
+        fresh = design_quality(coded, terms, region=region)
+        assert again.to_dict() == fresh.to_dict()
+        assert "changed by a caller" not in again.warnings and again.vif
+    base = build_design(make_study(3, type="box_behnken")).coded
+    _judged.cache_clear()
+    design_quality(base, model_terms(3, "quadratic"))
+    design_quality(base, model_terms(3, "quadratic"))
+    design_quality(base, model_terms(3, "2fi"))
+    design_quality(base, model_terms(3, "quadratic"), region=Region("sphere", 1.5))
+    design_quality(base[:-1], model_terms(3, "quadratic"))
+    info = _judged.cache_info()
+    assert (info.hits, info.misses) == (1, 4)
