@@ -139,6 +139,42 @@ await withPage(async (page, { shot, visit, api }) => {
   await page.mouse.move(box.x + box.width / 2 + 120, box.y + box.height / 2 + 40, { steps: 8 });
   await page.mouse.up();
   log("surface turned by dragging");
+  // and by keys alone: a view button focused, Enter and the arrow keys turn the camera from
+  // where the drag left it, + zooms in (Plotly's own camera read back each time)
+  const surfaceGd = page.locator(".plot").first().locator(".js-plotly-plot");
+  const eye = () => surfaceGd.evaluate((gd) => ({ ...gd._fullLayout.scene.camera.eye }));
+  const polar = (e) => ({ r: Math.hypot(e.x, e.y, e.z), az: (Math.atan2(e.y, e.x) * 180) / Math.PI, el: (Math.asin(e.z / Math.hypot(e.x, e.y, e.z)) * 180) / Math.PI });
+  const waitEye = async (was) => {
+    for (const end = Date.now() + 10_000; Date.now() < end; await page.waitForTimeout(100)) {
+      const now = await eye();
+      if (now.x !== was.x || now.y !== was.y || now.z !== was.z) return now;
+    }
+    return eye();
+  };
+  const dragged = await eye();
+  await page.getByRole("button", { name: "Turn right", exact: true }).focus();
+  await page.keyboard.press("Enter");
+  const turned = await waitEye(dragged);
+  const [p0, p1] = [polar(dragged), polar(turned)];
+  const dAz = ((p1.az - p0.az + 540) % 360) - 180;
+  check(Math.abs(dAz - 15) < 0.5 && Math.abs(p1.r - p0.r) < 1e-6 * p0.r && Math.abs(p1.el - p0.el) < 0.5, `Turn right: ${JSON.stringify([p0, p1])}`);
+  await page.keyboard.press("ArrowUp");
+  const tiltedEye = await waitEye(turned);
+  const tilted = polar(tiltedEye);
+  check(Math.abs(tilted.el - Math.min(85, p1.el + 15)) < 0.5, `ArrowUp: ${JSON.stringify([p1, tilted])}`);
+  await page.keyboard.press("+");
+  const zoomed = polar(await waitEye(tiltedEye));
+  check(Math.abs(zoomed.r - 0.8 * tilted.r) < 1e-3 * tilted.r, `+ (zoom in): ${JSON.stringify([tilted, zoomed])}`);
+  const status = await page.getByRole("group", { name: /^View of / }).getByRole("status").textContent();
+  check(status.startsWith("View: azimuth"), `the view's live region: ${status}`);
+  // a slider moved: the figure is drawn again and keeps the camera where the keys left it
+  const kept = await eye();
+  await page.locator("#slider-forward_speed").fill("0.25");
+  await page.getByText("forward_speed = 1.05").waitFor();
+  await page.waitForTimeout(500);
+  const sliced = polar(await eye());
+  check(Math.abs(sliced.r - polar(kept).r) < 1e-6 && Math.abs(sliced.az - polar(kept).az) < 1e-3, `the camera after a slider move: ${JSON.stringify([polar(kept), sliced])}`);
+  log(`surface turned by keys: azimuth +${dAz.toFixed(1)}°, elevation ${p1.el.toFixed(1)}° -> ${tilted.el.toFixed(1)}°, distance ${tilted.r.toFixed(3)} -> ${zoomed.r.toFixed(3)}; kept across a slider move (${status})`);
   // the prediction and its 95 % interval at the cursor, on the contour
   const contour = await page.locator(".plot").nth(1).locator(".nsewdrag").first().boundingBox();
   await page.mouse.move(contour.x + contour.width * 0.4, contour.y + contour.height * 0.6);
@@ -339,8 +375,21 @@ await withPage(async (page, { shot, visit, api }) => {
   const row = page.getByRole("row").filter({ hasText: "e2e slow study" });
   await row.getByRole("button", { name: "Cancel" }).click();
   await row.getByRole("button", { name: "Yes, cancel" }).click();
-  await row.getByText("cancelled").waitFor({ timeout: 15_000 });
-  log("a running study cancelled from the list");
+  await row.getByText("cancelled", { exact: true }).waitFor({ timeout: 15_000 });
+  // its progress honest: the bar is the share of runs completed, the cancelled ones named.
+  // A run that was running when the study was cancelled settles a moment later, and the list
+  // shows what its last poll read: row and API are compared until they agree (40 s at most).
+  const bar = row.getByRole("progressbar");
+  let cancelledStudy, doneShare, rowAgrees = false;
+  for (const end = Date.now() + 40_000; !rowAgrees && Date.now() < end; ) {
+    cancelledStudy = (await api("GET", `/studies/${slow.body.id}`)).body;
+    doneShare = Math.floor((100 * (cancelledStudy.progress.counts.completed ?? 0)) / cancelledStudy.n_runs);
+    const text = await row.textContent();
+    rowAgrees = Number(await bar.getAttribute("value")) === doneShare && text.includes(`${cancelledStudy.progress.counts.cancelled} cancelled`) && text.includes("none (cancelled)");
+    if (!rowAgrees) await page.waitForTimeout(500);
+  }
+  check(rowAgrees, `the cancelled study's row: bar ${await bar.getAttribute("value")} for ${JSON.stringify(cancelledStudy.progress)}: ${await row.textContent()}`);
+  log(`a running study cancelled from the list: bar ${doneShare}% (the API's settled share ${cancelledStudy.progress.percent_done}%), ${cancelledStudy.progress.counts.cancelled} cancelled named, ETA none (cancelled)`);
   await visit("studies");
   // filtered by name; the cancelled study deleted from the list (asked twice); one cloned
   await page.getByLabel("Filter by name").fill("slow");

@@ -11,6 +11,7 @@ import { optimizerChange, optimizerForm } from "../src/model/optimizer";
 import { OptimumTab } from "../src/pages/study/OptimumTab";
 import type { AnalysisQuery } from "../src/pages/study/useAnalysis";
 import nsga2 from "./fixtures/reference_nsga2.json";
+import reference from "./fixtures/reference_optimum.json";
 import { wrap } from "./wrap";
 
 vi.mock("../src/api/client", async (orig) => {
@@ -64,6 +65,57 @@ describe("the NSGA-II optimum", () => {
     }
     fireEvent.change(pick, { target: { value: "" } });
     expect(screen.queryByRole("table", { name: /^Pareto point/ })).toBeNull();
+  });
+});
+
+describe("the NSGA-II optimum and the solutions listed", () => {
+  it("say which is the compromise, what the list ranks and how, consistently", () => {
+    setKey(inject("apiKey"));
+    wrap(<OptimumTab study={study} analysis={analysis} />);
+    const opt = nsga2.optimum;
+    const sols = nsga2.solutions;
+    // the document: the compromise first, then other front points by D; some have a higher D
+    expect(sols[0]).toEqual(opt);
+    const higher = sols.slice(1).filter((s) => s.desirability > opt.desirability);
+    expect(higher.length).toBeGreaterThan(0);
+    // the heading names the compromise and its rule, with the compromise's own D
+    expect(screen.getByRole("heading", { level: 2, name: `Optimum (NSGA-II compromise, ${nsga2.compromise_rule} rule): desirability D ${num(opt.desirability, 3)}` })).toBeInTheDocument();
+    const note = screen.getByTestId("compromise-note");
+    expect(note).toHaveTextContent("not the point of highest desirability");
+    expect(note).toHaveTextContent(`${higher.length} of the points listed below have a higher D (up to ${num(Math.max(...higher.map((s) => s.desirability)), 3)})`);
+    // the list says what it lists and how it is ranked
+    const title = "The compromise, then the Pareto points of highest desirability";
+    expect(screen.getByRole("heading", { level: 3, name: title })).toBeInTheDocument();
+    expect(screen.getByTestId("solutions-note")).toHaveTextContent(`rows 2 to ${sols.length} are the other points of the Pareto front with the highest overall desirability D, highest first`);
+    const rows = within(screen.getByRole("table", { name: title })).getAllByRole("row").slice(1);
+    expect(rows).toHaveLength(sols.length);
+    const cells = rows.map((r) => [...r.querySelectorAll("td")].map((td) => td.textContent ?? ""));
+    // row 1 is the optimum table's setting and D, named as the compromise and its front point
+    const front = (s: (typeof sols)[number]) => nsga2.pareto.findIndex((p) => Object.entries(s.factors_coded).every(([k, v]) => Math.abs(p.factors_coded[k as keyof typeof p.factors_coded] - v) < 1e-9));
+    expect(cells[0][1]).toBe(`compromise (Pareto point ${front(sols[0]) + 1})`);
+    expect(cells[0].at(-1)).toBe(num(opt.desirability, 3));
+    // the others: each a point of the front, by D highest first, as the heading's D
+    sols.slice(1).forEach((s, i) => {
+      expect(front(s)).toBeGreaterThanOrEqual(0);
+      expect(cells[i + 1][1]).toBe(`Pareto point ${front(s) + 1}`);
+      expect(cells[i + 1].at(-1)).toBe(num(s.desirability, 3));
+    });
+    const ds = sols.slice(1).map((s) => s.desirability);
+    expect(ds).toEqual([...ds].sort((a, b) => b - a));
+  });
+
+  it("under the desirability method: the optimum is the highest D and the list ranks by D", () => {
+    setKey(inject("apiKey"));
+    const desirability = { data: { status: "ok", result: reference }, error: null, isLoading: false } as unknown as AnalysisQuery;
+    wrap(<OptimumTab study={study} analysis={desirability} />);
+    expect(screen.getByRole("heading", { level: 2, name: `Optimum (highest desirability): desirability D ${num(reference.optimum.desirability, 3)}` })).toBeInTheDocument();
+    expect(screen.queryByTestId("compromise-note")).toBeNull();
+    expect(screen.getByTestId("solutions-note")).toHaveTextContent("Ranked by overall desirability D");
+    const rows = within(screen.getByRole("table", { name: "Top solutions, by desirability" })).getAllByRole("row").slice(1);
+    expect(rows.map((r) => r.querySelectorAll("td")[1].textContent)).toEqual(reference.solutions.map((_, i) => (i === 0 ? "optimum" : "local optimum")));
+    const ds = reference.solutions.map((s) => s.desirability);
+    expect(ds[0]).toBe(reference.optimum.desirability);
+    expect(Math.max(...ds)).toBe(ds[0]);
   });
 });
 

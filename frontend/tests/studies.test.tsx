@@ -4,8 +4,8 @@ import { fireEvent, screen, within } from "@testing-library/react";
 import { describe, expect, inject, it, vi } from "vitest";
 import { setKey } from "../src/api/auth";
 import { type StudyOut, makeClient, unwrap } from "../src/api/client";
-import { blankForm, toDocument } from "../src/model/studyForm";
 import { Studies } from "../src/pages/Studies";
+import { makeSurrogateStudy } from "./surrogateStudy";
 import { wrap } from "./wrap";
 
 vi.mock("../src/api/client", async (orig) => {
@@ -15,13 +15,7 @@ vi.mock("../src/api/client", async (orig) => {
 const api = makeClient(inject("apiUrl"));
 
 
-async function make(name: string): Promise<StudyOut> {
-  const f = blankForm();
-  f.name = name;
-  f.backend = "surrogate";
-  f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 0 });
-  return unwrap(await api.POST("/studies", { body: toDocument(f).doc as never }));
-}
+const make = (name: string): Promise<StudyOut> => makeSurrogateStudy(api, name);
 
 describe("the studies list", () => {
   it("filters by state as the API does, and by name", async () => {

@@ -27,13 +27,17 @@ export function useStudies(state?: string) {
   return useQuery({
     queryKey: ["studies", state ?? ""],
     queryFn: () => allStudies(state),
-    // poll while something runs; a long list less often (each poll reads every page)
-    refetchInterval: (q) => {
-      const data = q.state.data ?? [];
-      if (!data.some((s) => s.state === "running" || s.state === "analysing")) return false;
-      return Math.max(3000, data.length * 15);
-    },
+    refetchInterval: (q) => listPollMs(q.state.data ?? []),
   });
+}
+
+/** How often the studies list asks again: while something runs, or a study has runs still
+ * open (a run that was running when its study was cancelled settles a moment later, and the
+ * list would keep its old counts); a long list less often (each poll reads every page). */
+export function listPollMs(studies: readonly StudyOut[]): number | false {
+  const open = (s: StudyOut) => (s.progress.counts.running ?? 0) + (s.progress.counts.queued ?? 0) > 0;
+  if (!studies.some((s) => s.state === "running" || s.state === "analysing" || open(s))) return false;
+  return Math.max(3000, studies.length * 15);
 }
 
 /** POST /studies under the submission's Idempotency-Key. */

@@ -53,8 +53,33 @@ export interface ResponseAnalysis {
   equation_actual: string;
   diagnostics: RunDiagnostics[];
   diagnostics_limits: { outlier_t: number | null; cooks: number | null };
-  boxcox: { best_lambda: number | null; ci_low: number | null; ci_high: number | null; current_lambda: number; recommended: boolean; note: string; curve: { lambda: number[]; ln_residual_ss: number[] } } | null;
+  boxcox: BoxCox | null;
   warnings: { code: string; message: string }[];
+}
+
+/** The Box-Cox block (solver/rsm/boxcox.py): an end of the interval is null when the
+ * interval reaches past the range of λ the solver searched (the curve's first and last λ). */
+export interface BoxCox {
+  best_lambda: number | null;
+  ci_low: number | null;
+  ci_high: number | null;
+  current_lambda: number;
+  recommended: string;
+  recommended_lambda: number | null;
+  ci_method: string;
+  note: string;
+  curve: { lambda: number[]; ln_residual_ss: number[] };
+}
+
+/** The λ interval in words, an open end as such: "below -3 (open) to 2.859" when the
+ * interval reaches past the searched range at its low end (the API's null), never a blank. */
+export function boxcoxInterval(b: BoxCox, fmt: (v: number) => string): string {
+  const lams = b.curve.lambda.filter((v) => Number.isFinite(v));
+  const lo = lams.length ? Math.min(...lams) : null;
+  const hi = lams.length ? Math.max(...lams) : null;
+  const low = b.ci_low !== null ? fmt(b.ci_low) : lo !== null ? `below ${fmt(lo)} (open)` : "open";
+  const high = b.ci_high !== null ? fmt(b.ci_high) : hi !== null ? `above ${fmt(hi)} (open)` : "open";
+  return `${low} to ${high}`;
 }
 
 export interface Prediction {

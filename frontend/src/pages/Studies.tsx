@@ -6,7 +6,7 @@ import { useStudies, useStudyActions } from "../api/studies";
 import { type Column, DataTable } from "../components/DataTable";
 import { ConfirmButton } from "../components/Confirm";
 import { ErrorText } from "../components/ErrorText";
-import { StudyProgress, eta, failedRuns } from "../components/Progress";
+import { StudyProgress, eta, failedRuns, shares } from "../components/Progress";
 import { FINAL_STATES, when } from "../format";
 import { href, navigate } from "../router";
 
@@ -32,8 +32,8 @@ export function Studies() {
       render: (s) => <a href={href({ page: "study", id: s.id, tab: "runs" })} title={s.name}>{s.name}</a>,
     },
     { key: "state", label: "State", value: (s) => s.state, render: (s) => <span className={`state ${s.state}`}>{s.state}</span>, width: "7.5em" },
-    { key: "progress", label: "Progress", value: (s) => s.progress.percent_done, render: (s) => <StudyProgress study={s} />, width: "11em" },
-    { key: "eta", label: "ETA", value: (s) => (s.state === "running" ? s.progress.estimated_remaining_s : null), render: eta, width: "7.5em" },
+    { key: "progress", label: "Progress", value: (s) => shares(s).completed / Math.max(1, s.n_runs), render: (s) => <StudyProgress study={s} />, width: "14em" },
+    { key: "eta", label: "ETA", value: (s) => (s.state === "running" ? s.progress.estimated_remaining_s : null), render: eta, width: "8.5em" },
     { key: "done", label: "Runs done", value: (s) => s.progress.counts.completed ?? 0, numeric: true, render: (s) => `${s.progress.counts.completed ?? 0} / ${s.n_runs}`, width: "6.5em" },
     { key: "failed", label: "Failed", value: failedRuns, numeric: true, width: "5.5em" },
     { key: "created", label: "Created", value: (s) => s.created_at, render: (s) => when(s.created_at), width: "13em" },

@@ -7,7 +7,7 @@ import { followEvents } from "../api/sse";
 import { useStudyActions } from "../api/studies";
 import { ConfirmButton } from "../components/Confirm";
 import { ErrorText } from "../components/ErrorText";
-import { StudyProgress, eta, failedRuns } from "../components/Progress";
+import { StudyProgress, eta, progressText } from "../components/Progress";
 import { FINAL_STATES, duration, when } from "../format";
 import { href, navigate } from "../router";
 import { AnalysisTab } from "./study/AnalysisTab";
@@ -78,8 +78,8 @@ export default function StudyPage({ id, tab }: { id: number; tab: string }) {
           <StudyProgress study={s} /> <div className="muted">ETA {eta(s)}</div>
         </div>
         <div className="card">
-          {s.progress.counts.completed ?? 0} of {s.n_runs} runs done, {failedRuns(s)} failed
-          <div className="muted">{live ? "live" : `took ${duration(s.progress.elapsed_s)}`}</div>
+          <span data-testid="study-runs">{progressText(s)}</span>
+          <div className="muted">{live ? "live" : `${s.state === "cancelled" ? "cancelled after" : s.state === "stopped" ? "stopped after" : "took"} ${duration(s.progress.elapsed_s)}`}</div>
         </div>
         <div className="card">
           Created {when(s.created_at)}

@@ -5,7 +5,7 @@ import type { StudyOut } from "../../api/client";
 import { type Column, DataTable } from "../../components/DataTable";
 import { ErrorText } from "../../components/ErrorText";
 import { num, pValue } from "../../format";
-import { type AnalysisDoc, type ResponseAnalysis, type Row, studentisedPoints } from "../../model/analysis";
+import { type AnalysisDoc, type BoxCox, type ResponseAnalysis, type Row, boxcoxInterval, studentisedPoints } from "../../model/analysis";
 import { normalScores } from "../../model/stats";
 import { Plot } from "../../plots/Plot";
 import type { AnalysisQuery } from "./useAnalysis";
@@ -140,12 +140,11 @@ export function Diagnostics({ r }: { r: ResponseAnalysis }) {
       { label: "Residuals vs run order", data: [{ ...pts, mode: "lines+markers", x: points.map((p) => p.order), y: points.map((p) => p.t), text: runText }, ...limitLines(1, d.length, lim.outlier_t)], layout: axis("Run order", "Externally studentised residual", "Residuals vs run") },
       { label: "Predicted vs actual", data: [{ ...pts, x: d.map((x) => x.actual), y: d.map((x) => x.predicted), text: d.map((x) => `run ${x.run}`) }, { x: [lo, hi], y: [lo, hi], mode: "lines", type: "scatter", line: { color: "#555d66" } }], layout: axis("Actual", "Predicted", "Predicted vs actual") },
       { label: "Cook's distance", data: [{ type: "bar", x: runOrder, y: d.map((x) => x.cooks_distance), marker: { color: "#0b5cad" } }, ...(lim.cooks === null ? [] : [{ x: [0.5, d.length + 0.5], y: [lim.cooks, lim.cooks], mode: "lines", type: "scatter", line: { color: "#a4161a", dash: "dash" } }])], layout: axis("Run order", "Cook's distance", "Cook's distance") },
-      ...(r.boxcox
-        ? [{ label: "Box-Cox", data: [{ type: "scatter", mode: "lines", x: r.boxcox.curve.lambda, y: r.boxcox.curve.ln_residual_ss }], layout: { ...axis("Lambda", "ln(residual SS)", `Box-Cox (best λ ${num(r.boxcox.best_lambda)}, CI ${num(r.boxcox.ci_low)} to ${num(r.boxcox.ci_high)})`), shapes: [r.boxcox.current_lambda].map((l) => ({ type: "line", x0: l, x1: l, yref: "paper", y0: 0, y1: 1, line: { color: "#1a7f37" } })) } }]
-        : []),
+      ...(r.boxcox ? [boxcoxPlot(r.boxcox)] : []),
     ];
     return { undefinedRuns, plots };
   }, [r]);
+  const bc = r.boxcox;
   return (
     <>
       {undefinedRuns.length > 0 && (
@@ -157,6 +156,42 @@ export function Diagnostics({ r }: { r: ResponseAnalysis }) {
       <div className="plots">
         {plots.map((p) => <Plot key={p.label} label={p.label} data={p.data} layout={p.layout} />)}
       </div>
+      {bc && (
+        <p className="muted" data-testid="boxcox-summary">
+          {boxcoxSummary(bc)}
+        </p>
+      )}
     </>
   );
+}
+
+/** The Box-Cox result in a sentence, what an open end of the interval means included. */
+function boxcoxSummary(b: BoxCox): string {
+  const lams = b.curve.lambda;
+  const open = b.ci_low === null || b.ci_high === null;
+  const searched = `${num(Math.min(...lams))} to ${num(Math.max(...lams))}`;
+  return (
+    `Box-Cox: best λ ${num(b.best_lambda)}, 95% CI for λ ${boxcoxInterval(b, num)}, current λ ${num(b.current_lambda)}` +
+    (open ? ` (an end marked open: the interval reaches past the λ searched, ${searched})` : "") +
+    "." +
+    (b.note ? ` ${b.note}.` : "")
+  );
+}
+
+/** The Box-Cox curve with the current λ (solid) and the interval's ends (dashed; an open end
+ * has no line, the title says so). */
+function boxcoxPlot(b: BoxCox) {
+  const ends = [b.ci_low, b.ci_high].filter((v): v is number => v !== null);
+  const vline = (x: number, color: string, dash?: string) => ({ type: "line", x0: x, x1: x, yref: "paper", y0: 0, y1: 1, line: { color, ...(dash ? { dash } : {}) } });
+  return {
+    label: "Box-Cox",
+    data: [{ type: "scatter", mode: "lines", x: b.curve.lambda, y: b.curve.ln_residual_ss, marker: { color: "#0b5cad" } }],
+    layout: {
+      title: { text: `Box-Cox (best λ ${num(b.best_lambda)}; λ CI: ${boxcoxInterval(b, num)})`, font: { size: 13 } },
+      xaxis: { title: { text: "Lambda" } },
+      yaxis: { title: { text: "ln(residual SS)" } },
+      showlegend: false,
+      shapes: [vline(b.current_lambda, "#1a7f37"), ...ends.map((x) => vline(x, "#a4161a", "dash"))],
+    },
+  };
 }

@@ -64,6 +64,45 @@ function SolutionTable({ s, caption }: { s: Solution; caption: string }) {
   return <DataTable caption={caption} columns={cols} rows={rows} rowKey={(r) => `${r.kind}-${r.k}`} />;
 }
 
+const RULES: Record<string, string> = {
+  pseudo_weights: "the point whose place between each objective's best and worst on the front best matches the weights (the study's compromise weights, else the responses' importances)",
+  asf: "the minimum of the achievement scalarising function, the objectives normalised over the front and weighted as for pseudo_weights",
+  knee: "the point of highest trade-off on the front, whatever the weights",
+};
+
+/** The heading says which optimum it is: the desirability search's maximum of D, or the
+ * setting NSGA-II's compromise rule picked from the front (not the front's highest D). */
+export function optimumHeading(doc: AnalysisDoc, opt: Solution): string {
+  const d = opt.desirability != null ? `: desirability D ${num(opt.desirability, 3)}` : "";
+  if (doc.method === "nsga2") return `Optimum (NSGA-II compromise, ${doc.compromise_rule ?? "rule not given"} rule)${d}`;
+  return `Optimum (highest desirability)${d}`;
+}
+
+/** Under NSGA-II: how the compromise was chosen, and how many front points have a higher D. */
+function compromiseNote(doc: AnalysisDoc, opt: Solution): string {
+  const rule = doc.compromise_rule ?? "";
+  const how = RULES[rule] ? `${rule}: ${RULES[rule]}` : rule || "rule not given";
+  const n = doc.pareto?.length ?? 0;
+  const higher = (doc.solutions ?? []).slice(1).filter((s) => s.desirability != null && opt.desirability != null && s.desirability > opt.desirability);
+  const best = higher.length ? Math.max(...higher.map((s) => s.desirability as number)) : null;
+  return (
+    `NSGA-II found ${n} Pareto-optimal settings; the optimum is the compromise its rule picks from them (${how}), not the point of highest desirability.` +
+    (best !== null
+      ? ` ${higher.length} of the points listed below have a higher D (up to ${num(best, 3)}); to take the highest D, re-optimise with the desirability method.`
+      : "")
+  );
+}
+
+const solutionsTitle = (nsga: boolean) => (nsga ? "The compromise, then the Pareto points of highest desirability" : "Top solutions, by desirability");
+
+/** A listed solution: the optimum / compromise, or (NSGA-II) which point of the front it is. */
+function solutionKind(doc: AnalysisDoc, s: Solution, i: number): string {
+  if (doc.method !== "nsga2") return i === 0 ? "optimum" : "local optimum";
+  const at = (doc.pareto ?? []).findIndex((p) => Object.entries(s.factors_coded).every(([k, v]) => Math.abs((p.factors_coded[k] ?? NaN) - v) < 1e-9));
+  const point = at >= 0 ? `Pareto point ${at + 1}` : "Pareto point";
+  return i === 0 ? `compromise (${point})` : point;
+}
+
 function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
   const original = useMemo(() => (study.document.responses ?? []) as Resp[], [study.document.responses]);
   const [typed, setTyped] = useState<CriterionText[]>(() => criteriaText(original));
@@ -126,6 +165,7 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
     ) : null;
   };
   const opt = doc.optimum;
+  const nsga = doc.method === "nsga2";
   const names = useMemo(() => Object.keys(doc.responses), [doc.responses]);
 
   // the front over the first two responses (trace 0, one marker per point in the API's
@@ -207,11 +247,14 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
       )}
       {opt ? (
         <>
-          <h2>
-            Optimum ({doc.method ?? "desirability"}){opt.desirability != null ? `: desirability ${num(opt.desirability, 3)}` : ""}
-          </h2>
+          <h2>{optimumHeading(doc, opt)}</h2>
+          {nsga && (
+            <p data-testid="compromise-note">
+              {compromiseNote(doc, opt)}
+            </p>
+          )}
           <div data-testid="optimum">
-            <SolutionTable s={opt} caption="Optimum" />
+            <SolutionTable s={opt} caption={nsga ? "Optimum: the NSGA-II compromise" : "Optimum"} />
           </div>
         </>
       ) : (
@@ -219,16 +262,22 @@ function Optimum({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
       )}
       {doc.solutions && doc.solutions.length > 1 && (
         <>
-          <h3>Top solutions</h3>
+          <h3>{solutionsTitle(nsga)}</h3>
+          <p className="muted" data-testid="solutions-note">
+            {nsga
+              ? `Row 1 is the compromise shown above (chosen by the ${doc.compromise_rule ?? "study's"} rule, whatever its D); rows 2 to ${doc.solutions.length} are the other points of the Pareto front with the highest overall desirability D, highest first. D, as in the heading, is the importance-weighted geometric mean of the responses' desirabilities.`
+              : `Ranked by overall desirability D (the importance-weighted geometric mean of the responses' desirabilities), highest first: row 1 is the optimum above; the others are the next best distinct local optima of D the multi-start search found.`}
+          </p>
           <DataTable
-            caption="Top solutions"
+            caption={solutionsTitle(nsga)}
             rows={doc.solutions.map((s, i) => ({ ...s, i }))}
             rowKey={(s) => s.i}
             columns={[
               { key: "i", label: "#", value: (s) => s.i + 1, numeric: true },
+              { key: "what", label: "What", value: (s) => solutionKind(doc, s, s.i) },
               ...Object.keys(doc.solutions[0].factors).map((f) => ({ key: f, label: f, value: (s: Solution) => s.factors[f], numeric: true, render: (s: Solution) => num(s.factors[f], 5) })),
               ...names.map((n) => ({ key: `p-${n}`, label: n, value: (s: Solution) => s.predictions[n]?.value ?? null, numeric: true, render: (s: Solution) => num(s.predictions[n]?.value, 5) })),
-              { key: "d", label: "Desirability", value: (s) => s.desirability ?? null, numeric: true, render: (s) => num(s.desirability, 3) },
+              { key: "d", label: "Desirability D", value: (s) => s.desirability ?? null, numeric: true, render: (s) => num(s.desirability, 3) },
             ]}
           />
         </>

@@ -110,7 +110,7 @@ function Surfaces({ study, doc }: { study: StudyOut; doc: AnalysisDoc }) {
       {figure?.piNote && <p className="muted">{figure.piNote}</p>}
       {figure && (
         <div className="plots">
-          <Plot label={`${r.response} response surface over ${x} and ${y}`} data={figure.surface} layout={figure.surfaceLayout} height={460} />
+          <Plot label={`${r.response} response surface over ${x} and ${y}`} data={figure.surface} layout={figure.surfaceLayout} height={460} cameraControls />
           <Plot label={`${r.response} contour over ${x} and ${y}`} data={figure.contour} layout={figure.contourLayout} height={460} />
         </div>
       )}
