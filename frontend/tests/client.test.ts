@@ -2,17 +2,10 @@
 import { describe, expect, inject, it } from "vitest";
 import { clearKey, setKey } from "../src/api/auth";
 import { ApiError, makeClient, unwrap } from "../src/api/client";
-import { toDocument, blankForm, type FormState } from "../src/model/studyForm";
+import { type FormState, toDocument } from "../src/model/studyForm";
+import { surrogateForm } from "./surrogateStudy";
 
 const api = makeClient(inject("apiUrl"));
-
-function surrogateForm(): FormState {
-  const f = blankForm();
-  f.name = "vitest study";
-  f.backend = "surrogate";
-  f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 0 });
-  return f;
-}
 
 describe("the API client", () => {
   it("sends the tab's key and reads a page of studies", async () => {
@@ -33,7 +26,7 @@ describe("the API client", () => {
 
   it("previews the form's document: a Box-Behnken of three factors", async () => {
     setKey(inject("apiKey"));
-    const { doc, errors } = toDocument(surrogateForm());
+    const { doc, errors } = toDocument(surrogateForm("vitest study"));
     expect(errors).toEqual([]);
     const preview = unwrap(await api.POST("/studies/preview", { body: doc as never }));
     expect(preview.n_runs).toBe(15); // 12 edge points and the customary 3 centre points
@@ -51,7 +44,7 @@ describe("the API client", () => {
       [{ type: "full_factorial", levels: "3" }, 28, 1],
     ];
     for (const [design, runs, reach] of cases) {
-      const f = surrogateForm();
+      const f = surrogateForm("vitest study");
       Object.assign(f.design, design, { center_points: "2", seed: "1" });
       const { doc, errors } = toDocument(f);
       expect(errors).toEqual([]);
@@ -65,7 +58,7 @@ describe("the API client", () => {
 
   it("gets the API's {field, message} for what only the API checks", async () => {
     setKey(inject("apiKey"));
-    const f = surrogateForm();
+    const f = surrogateForm("vitest study");
     f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1 } }, noise_sd: -1 });
     const { doc, errors } = toDocument(f);
     expect(errors).toEqual([]);
@@ -78,7 +71,7 @@ describe("the API client", () => {
 
   it("re-optimises only a finished study, and names an unknown response", async () => {
     setKey(inject("apiKey"));
-    const { doc } = toDocument(surrogateForm());
+    const { doc } = toDocument(surrogateForm("vitest study"));
     const study = unwrap(await api.POST("/studies", { body: doc as never }));
     const post = (name: string) =>
       api

@@ -5,10 +5,11 @@ import { fireEvent, screen } from "@testing-library/react";
 import { describe, expect, inject, it, vi } from "vitest";
 import { setKey } from "../src/api/auth";
 import { ApiError, type StudyOut, makeClient, unwrap } from "../src/api/client";
-import { type FieldError, blankForm, parseCriteria, toDocument } from "../src/model/studyForm";
+import { type FieldError, parseCriteria } from "../src/model/studyForm";
 import { OptimumTab } from "../src/pages/study/OptimumTab";
 import type { AnalysisQuery } from "../src/pages/study/useAnalysis";
 import nsga2 from "./fixtures/reference_nsga2.json";
+import { makeSurrogateStudy } from "./surrogateStudy";
 import { wrap } from "./wrap";
 
 vi.mock("../src/api/client", async (orig) => {
@@ -39,11 +40,7 @@ const submit = () => screen.getByRole("button", { name: "Re-optimise with these 
 
 /** A surrogate study made through the API (it stays running: no worker here). */
 async function realStudy(): Promise<StudyOut> {
-  const f = blankForm();
-  f.name = "vitest criteria";
-  f.backend = "surrogate";
-  f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 0 });
-  return unwrap(await api.POST("/studies", { body: toDocument(f).doc as never }));
+  return makeSurrogateStudy(api, "vitest criteria");
 }
 
 describe("the criteria form", () => {

@@ -7,16 +7,14 @@ import { setKey } from "../src/api/auth";
 import { makeClient, unwrap } from "../src/api/client";
 import { DesignQuality } from "../src/components/DesignQuality";
 import { num } from "../src/format";
-import { blankForm, toDocument } from "../src/model/studyForm";
+import { type FormState, toDocument } from "../src/model/studyForm";
+import { surrogateForm } from "./surrogateStudy";
 
 const api = makeClient(inject("apiUrl"));
 
-async function preview(design: Partial<ReturnType<typeof blankForm>["design"]>, order: string) {
+async function preview(design: Partial<FormState["design"]>, order: string) {
   setKey(inject("apiKey"));
-  const f = blankForm();
-  f.name = "vitest quality";
-  f.backend = "surrogate";
-  f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 0 });
+  const f = surrogateForm("vitest quality");
   Object.assign(f.design, design);
   f.order = order;
   const { doc, errors } = toDocument(f);

@@ -6,7 +6,8 @@ import { setKey } from "../src/api/auth";
 import { makeClient, unwrap } from "../src/api/client";
 import { IDEMPOTENCY_HEADER, Submission, canonical, randomKey } from "../src/api/idempotency";
 import { allStudies, cloneStudy, createStudy } from "../src/api/studies";
-import { blankForm, toDocument } from "../src/model/studyForm";
+import { toDocument } from "../src/model/studyForm";
+import { surrogateForm } from "./surrogateStudy";
 
 interface Sent {
   key: string | null;
@@ -30,11 +31,7 @@ function lossyClient(lose: number) {
 }
 
 function doc(name: string) {
-  const f = blankForm();
-  f.name = name;
-  f.backend = "surrogate";
-  f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 0 });
-  return toDocument(f).doc;
+  return toDocument(surrogateForm(name)).doc;
 }
 
 const named = async (name: string) => (await allStudies(undefined, makeClient(inject("apiUrl")))).filter((s) => s.name === name);

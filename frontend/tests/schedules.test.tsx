@@ -7,9 +7,10 @@ import { setKey } from "../src/api/auth";
 import { makeClient, unwrap } from "../src/api/client";
 import { inZone } from "../src/components/Firings";
 import { num } from "../src/format";
-import { blankForm, toDocument } from "../src/model/studyForm";
+import { toDocument } from "../src/model/studyForm";
 import { NewStudy } from "../src/pages/NewStudy";
 import { Schedules } from "../src/pages/Schedules";
+import { surrogateForm } from "./surrogateStudy";
 import { wrap } from "./wrap";
 
 vi.mock("../src/api/client", async (orig) => {
@@ -23,10 +24,7 @@ const api = makeClient(inject("apiUrl"));
 describe("schedules", () => {
   it("lists each schedule's next five firings as the API computed them", async () => {
     setKey(inject("apiKey"));
-    const f = blankForm();
-    f.name = "vitest scheduled";
-    f.backend = "surrogate";
-    f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 36 });
+    const f = surrogateForm("vitest scheduled", 36);
     const { doc } = toDocument(f);
     const made = unwrap(
       await api.POST("/schedules", { body: { name: "vitest-weekly", cron: "15 6 * * 1", timezone: "America/New_York", template: doc, enabled: true } }),
@@ -51,10 +49,7 @@ describe("schedules", () => {
 
   it("disables, enables and deletes a schedule (asked twice), as the API then has it", async () => {
     setKey(inject("apiKey"));
-    const f = blankForm();
-    f.name = "vitest toggled";
-    f.backend = "surrogate";
-    f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 1 });
+    const f = surrogateForm("vitest toggled", 1);
     const made = unwrap(
       await api.POST("/schedules", { body: { name: "vitest-toggled", cron: "0 3 * * *", timezone: "UTC", template: toDocument(f).doc, enabled: true } }),
     );
@@ -78,10 +73,7 @@ describe("schedules", () => {
 
   it("shows the template's estimate at the cron's rate on the form", async () => {
     setKey(inject("apiKey"));
-    const f = blankForm();
-    f.name = "vitest costly";
-    f.backend = "surrogate";
-    f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 600 });
+    const f = surrogateForm("vitest costly", 600);
     const { doc } = toDocument(f);
     const source = unwrap(await api.POST("/studies", { body: doc as never }));
     wrap(<NewStudy from={source.id} />);

@@ -2,7 +2,7 @@ import { describe, expect, inject, it, vi } from "vitest";
 import { setKey } from "../src/api/auth";
 import { makeClient, unwrap } from "../src/api/client";
 import { type SseEvent, followEvents, parseSse } from "../src/api/sse";
-import { blankForm, toDocument } from "../src/model/studyForm";
+import { makeSurrogateStudy } from "./surrogateStudy";
 
 describe("parseSse", () => {
   it("splits events as the API writes them and keeps an unfinished one for later", () => {
@@ -36,11 +36,7 @@ describe("followEvents against the real API", () => {
     const base = inject("apiUrl");
     setKey(inject("apiKey"));
     const api = makeClient(base);
-    const f = blankForm();
-    f.name = `vitest-sse-${Date.now()}`;
-    f.backend = "surrogate";
-    f.surrogate = JSON.stringify({ models: { y1: { Intercept: 1, A: 0.5 } }, cost_s: 0 });
-    const study = unwrap(await api.POST("/studies", { body: toDocument(f).doc as never }));
+    const study = await makeSurrogateStudy(api, `vitest-sse-${Date.now()}`);
 
     // each connection: the request's Last-Event-ID, and how it is cut after `keep` events
     const plans: { keep: number; how: "error" | "close" }[] = [{ keep: 2, how: "error" }, { keep: 2, how: "close" }];

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 import shlex
+import time
 from dataclasses import dataclass
 
 from solver.dem.deckfmt import g
@@ -33,6 +34,13 @@ DEFAULT_MPIRUN = "mpirun"
 # Several runs may share a node: OpenMPI's default binding (ranks to cores 0..N-1) would
 # pile every run onto the same cores, so ranks float and the kernel spreads them.
 _MPIRUN_FLAGS = ("--bind-to", "none")
+YIELD_ENV = "DEMDOE_MPI_YIELD"
+"""Whether a rank waiting for a message gives its CPU away (OpenMPI's
+``mpi_yield_when_idle``): ``auto`` (the default, see :func:`yield_when_idle`), ``on`` or
+``off``. An ``OMPI_MCA_mpi_yield_when_idle`` in the environment is left to decide."""
+_YIELD_MODES = {"auto": None, "on": True, "1": True, "true": True,
+                "off": False, "0": False, "false": False}
+_LOADAVG = "/proc/loadavg"
 
 
 @dataclass(frozen=True)
@@ -68,11 +76,56 @@ class Decomposition:
         if os.path.basename(words[0]) != "mpirun":
             return [*words, "-n", str(self.ranks)]
         extra = ["--allow-run-as-root"] if os.geteuid() == 0 else []
+        if "OMPI_MCA_mpi_yield_when_idle" not in os.environ and yield_when_idle(self.ranks):
+            extra += ["--mca", "mpi_yield_when_idle", "1"]
         return [*words, "-np", str(self.ranks), *_MPIRUN_FLAGS, *extra]
 
     def summary(self) -> dict[str, object]:
         return {"ranks": self.ranks, "grid": list(self.grid),
                 "ghost_cutoff_m": self.ghost_cutoff_m, "slab_width_m": self.slab_width_m}
+
+
+def yield_when_idle(ranks: int) -> bool:
+    """Whether the ranks of a run about to start should yield their CPU while they wait.
+
+    OpenMPI's ranks poll for messages, busily, unless the node is oversubscribed by MPI's own
+    count (more ranks than slots). Other work on the node is not in that count: two pytest
+    workers or two Celery runs on one machine. A polling rank then spends its time slices
+    spinning while the rank it waits for has no CPU, and each step waits for the slowest
+    rank: a 2-rank smoke run beside one busy process took 51.5 s polling and 6.5 s yielding
+    (3.0 s on the quiet machine; docs/cluster.md, "Ranks that share their cores"). On a
+    machine of its own a yielding rank is somewhat slower, so ``auto`` yields only when the
+    ranks and the processes runnable right now (other than this one) outnumber the CPUs this
+    process may use. Raises InputError (field ``DEMDOE_MPI_YIELD``) for a value it does not
+    know.
+    """
+    mode = (os.environ.get(YIELD_ENV) or "auto").strip().lower()
+    if mode not in _YIELD_MODES:
+        raise InputError(f"{YIELD_ENV}={mode!r} is not one of auto, on, off", field=YIELD_ENV,
+                         hint="unset it for auto, or set on or off")
+    forced = _YIELD_MODES[mode]
+    if forced is not None:
+        return forced
+    return ranks + runnable_elsewhere() > local_slots()
+
+
+def runnable_elsewhere(samples: int = 5, interval_s: float = 0.02) -> int:
+    """Processes runnable on this machine now, other than the caller: the median over a few
+    readings of the kernel's count of runnable tasks (``/proc/loadavg``, fourth field), less
+    the caller itself. The load averages would lag a minute behind (a serial run that just
+    ended would still count); a snapshot sees the work that competes with the ranks. 0
+    where the kernel does not say."""
+    counts = []
+    for i in range(samples):
+        try:
+            with open(_LOADAVG) as f:
+                counts.append(int(f.read().split()[3].split("/")[0]))
+        except (OSError, IndexError, ValueError):
+            return 0
+        if i + 1 < samples:
+            time.sleep(interval_s)
+    counts.sort()
+    return max(0, counts[len(counts) // 2] - 1)
 
 
 def requested_ranks(spec: RunSpec, *, here: bool = True) -> int:

@@ -109,6 +109,7 @@ def simulate(spec: RunSpec, run_dir: Path, *, cancel: threading.Event | None = N
     """Run one design point in ``run_dir``; see the module docstring for what it raises."""
     plan = plan_run(spec)  # InputError here, before any file exists
     ranks = decompose(plan)  # so is a rank count the chamber cannot be split into
+    launcher = ranks.launcher()  # and an unknown DEMDOE_MPI_YIELD
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / RESULT_FILE).unlink(missing_ok=True)
@@ -121,12 +122,13 @@ def simulate(spec: RunSpec, run_dir: Path, *, cancel: threading.Event | None = N
                     "differs_from_study": spec.physics.differs_from_study(),
                     "switches": spec.physics.model_dump()},
         "plan": prep.summary(), "geometry": prep.geometry.summary,
-        "parallel": ranks.summary(),
+        # the launcher as run: whether the ranks yield their CPUs is decided at the start
+        "parallel": {**ranks.summary(), "launcher": launcher},
     }
     try:
         exe = binary if binary is not None else liggghts_binary(ranks.flavour)
         outcome = run_liggghts(prep.deck, run_dir, timeout_s=timeout_s or _timeout(prep),
-                               binary=exe, cancel=cancel, launcher=ranks.launcher())
+                               binary=exe, cancel=cancel, launcher=launcher)
         responses = analyse(prep)
         reason = _instability(prep, responses, outcome.log_path.read_text(errors="replace"))
         if reason:

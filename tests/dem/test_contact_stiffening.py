@@ -104,9 +104,11 @@ def test_a_study_size_sphere_goes_through_the_blade_unless_the_contact_is_stiffe
 
 
 def test_a_study_size_deck_runs_in_liggghts_with_its_stiffened_contact(tmp_path: Path) -> None:
-    # a 0.1 m slice for 20 ms (one stem): the study preset's own deck (bins, moduli, step)
-    # is accepted and integrates; the straw does not reach the rotor in that time
-    spec = parse_spec({**BASE, "fidelity": "study", "simulated_time_s": 0.02,
+    # a 0.1 m slice for 5 ms (one stem: the feed four times denser than the study's 300
+    # stems/m2, so that so short a run releases one): the study preset's own deck (bins,
+    # moduli, step) is accepted and integrates; the straw does not reach the rotor in that time
+    spec = parse_spec({**BASE, "fidelity": "study", "simulated_time_s": 0.005,
+                       "feed": {"stem_density_per_m2": 1200.0},
                        "geometry": {"width_m": 0.1, "inlet_start_m": 0.41,
                                     "inlet_length_m": 0.06}})
     result = simulate(spec, tmp_path / "study")
