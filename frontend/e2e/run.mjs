@@ -133,14 +133,7 @@ await withPage(async (page, { shot, visit, api }) => {
   log(`a unit typed as markup is shown as text: ${yText}`);
   const gl = page.locator(".plot .gl-container canvas, .plot canvas").first();
   await gl.waitFor({ timeout: 30_000 });
-  const box = await page.locator(".plot").first().boundingBox();
-  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
-  await page.mouse.down();
-  await page.mouse.move(box.x + box.width / 2 + 120, box.y + box.height / 2 + 40, { steps: 8 });
-  await page.mouse.up();
-  log("surface turned by dragging");
-  // and by keys alone: a view button focused, Enter and the arrow keys turn the camera from
-  // where the drag left it, + zooms in (Plotly's own camera read back each time)
+  // Plotly's own camera read back each time
   const surfaceGd = page.locator(".plot").first().locator(".js-plotly-plot");
   const eye = () => surfaceGd.evaluate((gd) => ({ ...gd._fullLayout.scene.camera.eye }));
   const polar = (e) => ({ r: Math.hypot(e.x, e.y, e.z), az: (Math.atan2(e.y, e.x) * 180) / Math.PI, el: (Math.asin(e.z / Math.hypot(e.x, e.y, e.z)) * 180) / Math.PI });
@@ -151,7 +144,21 @@ await withPage(async (page, { shot, visit, api }) => {
     }
     return eye();
   };
-  const dragged = await eye();
+  // a drag on the scene's canvas turns the camera (what is under the pointer is the canvas)
+  const glBox = await page.locator(".plot").first().locator("canvas").first().boundingBox();
+  const [cx, cy] = [glBox.x + glBox.width / 2, glBox.y + glBox.height / 2];
+  const underPointer = await page.evaluate(([x, y]) => document.elementFromPoint(x, y)?.tagName, [cx, cy]);
+  const undragged = await eye();
+  await page.mouse.move(cx, cy);
+  await page.mouse.down();
+  await page.mouse.move(cx + 120, cy + 40, { steps: 8 });
+  await page.mouse.up();
+  const dragged = await waitEye(undragged);
+  const [d0, d1] = [polar(undragged), polar(dragged)];
+  check(Math.abs(((d1.az - d0.az + 540) % 360) - 180) > 5 || Math.abs(d1.el - d0.el) > 5, `a drag turns the surface (${underPointer} under the pointer): ${JSON.stringify([d0, d1])}`);
+  log(`surface turned by dragging: azimuth ${d0.az.toFixed(0)} -> ${d1.az.toFixed(0)} deg, elevation ${d0.el.toFixed(0)} -> ${d1.el.toFixed(0)} deg`);
+  // and by keys alone: a view button focused, Enter and the arrow keys turn the camera from
+  // where the drag left it, + zooms in
   await page.getByRole("button", { name: "Turn right", exact: true }).focus();
   await page.keyboard.press("Enter");
   const turned = await waitEye(dragged);

@@ -115,7 +115,7 @@ def test_the_benchmark_times_both_policies_and_prints_their_ratio(
 
     out = tmp_path / "yield.json"
     monkeypatch.setattr(sys, "argv", ["mpi_yield", "--busy", "0", "--repeats", "1",
-                                      "--simulated-time", "0.1", "--out", str(out)])
+                                      "--simulated-time", "0.05", "--out", str(out)])
     assert mpi_yield.main() == 0
     rows = json.loads(out.read_text())["rows"]
     assert [(r["busy_processes"], r["policy"]) for r in rows] == [(0, "off"), (0, "on")]
