@@ -65,9 +65,10 @@ class Fidelity(BaseModel):
         "the machine, and moved down at its release step. The same field either way. Why "
         "staged: a parked sphere costs about what an active one does (binning, pair and "
         "bond loops, wall loops) while doing nothing, 86 % of a study step "
-        "(docs/device-record.md, \"Parked straw\"). Why parked is still the default: "
-        "bench fidelity has not been compared over seeds yet (at smoke the R2 shift of 4 "
-        "seeds, 49.7 -> 60.1 %, did not hold over 12: +2.6 +- 2.7 points)")
+        "(docs/device-record.md, \"Parked straw\"). Staged gives today's responses within "
+        "their scatter at smoke over 12 seeds and at bench over 6 (no paired difference "
+        "beyond one standard error); parked stays the default until the cost model counts "
+        "a staged run's resident particle-steps")
     discharged_straw: Literal["kept", "removed"] = Field(
         default="kept", description="what becomes of straw once the machine is done with it: "
         "kept = every sphere stays in the run to the end; removed = a sphere lying on the "
