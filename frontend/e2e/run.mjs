@@ -82,6 +82,26 @@ await withPage(async (page, { shot, visit, api }) => {
   check(/^D-efficiency\d+(\.\d+)? %$/.test(dEff), `design quality: ${dEff}`);
   log(`run sheet previewed by the API: 17 runs, D-efficiency ${dEff.slice("D-efficiency".length)}`);
   await visit("new-study");
+  // the study page's first event stream is cut after its first events (answered from what
+  // the API has so far, then closed): the page must open it again with Last-Event-ID, in
+  // Chromium's own fetch, and follow the study live from there (later streams go through)
+  const streams = [];
+  let cutAfter = null;
+  await page.route(/\/studies\/\d+\/events/, async (route) => {
+    const asked = route.request().headers()["last-event-id"] ?? null;
+    streams.push(asked);
+    if (streams.length > 1) return route.continue();
+    const sep = route.request().url().includes("?") ? "&" : "?";
+    for (const end = Date.now() + 10_000; ; await new Promise((r) => setTimeout(r, 250))) {
+      const res = await route.fetch({ url: `${route.request().url()}${sep}follow=false` });
+      const blocks = (await res.text()).split("\n\n").filter((b) => /^id: \d+/m.test(b));
+      if (blocks.length > 0 || Date.now() > end) {
+        const kept = blocks.slice(0, 2);
+        cutAfter = kept.length ? /^id: (\d+)/m.exec(kept[kept.length - 1])[1] : null;
+        return route.fulfill({ status: 200, headers: res.headers(), body: kept.map((b) => b + "\n\n").join("") });
+      }
+    }
+  });
   await page.getByRole("button", { name: "Start study" }).click();
 
   // a study on the synthetic backend for the discrepancy tab, run meanwhile (its document
@@ -95,6 +115,9 @@ await withPage(async (page, { shot, visit, api }) => {
   const studyId = Number(/studies\/(\d+)/.exec(studyUrl)[1]);
   await page.getByTestId("study-state").getByText("done").waitFor({ timeout: 90_000 });
   log(`study ${studyId} done (followed live, no reload)`);
+  check(cutAfter !== null && streams.length >= 2 && streams[0] === null && streams[1] === cutAfter, `the cut stream resumed after its last event: cut after ${cutAfter}, asked ${JSON.stringify(streams)}`);
+  await page.unroute(/\/studies\/\d+\/events/);
+  log(`event stream cut after event ${cutAfter} and resumed with Last-Event-ID ${streams[1]} (${streams.length} streams)`);
   await page.getByRole("table", { name: "Runs" }).locator("tbody tr").nth(16).waitFor();
   await visit("study-runs");
 
