@@ -64,9 +64,14 @@ DOC = {
                    "run": {"dumps": "none", "feed": {"stem_density_per_m2": 600}}},
 }
 SEEDS = [1, 2]
-"""The workflow's seeds (Options.seeds = 2 gives 1..2)."""
-MEASURED_SEEDS = [101, 102]
-"""The hidden truth's seeds: the workflow never simulates these."""
+"""The workflow's seeds by default (Options.seeds = 2 gives 1..2; ``--seeds N``: 1..N)."""
+MEASURED_SEED_OFFSET = 100
+"""The hidden truth's seeds are 101..100+N: the workflow never simulates these."""
+
+
+def measured_seeds(seeds: Sequence[int]) -> list[int]:
+    """The hidden truth's seeds beside the workflow's ``seeds``, as many."""
+    return [MEASURED_SEED_OFFSET + s for s in seeds]
 
 
 @dataclass(frozen=True)
@@ -75,6 +80,7 @@ class Setup:
     holdout: int
     signatures: Mapping[str, tuple[float, ...]]  # candidate -> its trial strengths
     calibration_runs: int
+    seeds: tuple[int, ...] = tuple(SEEDS)  # the workflow's; the truth's are measured_seeds
 
 
 SINGLE = Setup(np.array([[1800.0, 1.0, 10.0], [2200.0, 1.0, 10.0]]), 0,
@@ -128,14 +134,14 @@ class Bounded(DemEffects):
 
 
 def measured_csv(study: Study, settings: NDArray[np.float64],
-                 truth: Mapping[str, NDArray[np.float64]]) -> str:
-    """One row a trial: each setting with each hidden seed's responses."""
+                 truth: Mapping[str, NDArray[np.float64]], n_seeds: int) -> str:
+    """One row a trial: each setting with each of the ``n_seeds`` hidden seeds' responses."""
     buf = io.StringIO()
     w = csv.writer(buf)
     w.writerow(["trial", *(f.name for f in study.factors), *truth])
     n = 0
     for i, row in enumerate(settings):
-        for j in range(len(MEASURED_SEEDS)):
+        for j in range(n_seeds):
             n += 1
             w.writerow([n, *row, *[truth[r][i, j] for r in truth]])
     return buf.getvalue()
@@ -145,10 +151,11 @@ def trial(study: Study, sim: Bounded, setup: Setup, truth: Mapping[str, float]
           ) -> dict[str, Any]:
     """Hide ``truth`` in measured runs, investigate, and say what the workflow found."""
     t0 = time.perf_counter()
-    runs = sim.simulate(setup.settings, truth, MEASURED_SEEDS)
-    doc = investigate(study, measured_from_text(measured_csv(study, setup.settings, runs),
-                                                study), sim,
-                      Options(seeds=len(SEEDS), holdout=setup.holdout,
+    hidden = measured_seeds(setup.seeds)
+    runs = sim.simulate(setup.settings, truth, hidden)
+    doc = investigate(study, measured_from_text(
+        measured_csv(study, setup.settings, runs, len(hidden)), study), sim,
+                      Options(seeds=len(setup.seeds), holdout=setup.holdout,
                               calibration_runs=setup.calibration_runs, discriminate=False))
     named = doc["effect"]
     row: dict[str, Any] = {
@@ -175,13 +182,14 @@ def trial(study: Study, sim: Bounded, setup: Setup, truth: Mapping[str, float]
     return row
 
 
-def screen(sim: Bounded, settings: NDArray[np.float64], strengths: Mapping[str, float]
-           ) -> dict[str, Any]:
+def screen(sim: Bounded, settings: NDArray[np.float64], strengths: Mapping[str, float],
+           seeds: Sequence[int] = tuple(SEEDS)) -> dict[str, Any]:
     """Each candidate's paired change (with it on minus the study's model, same setting
-    and seed) in each response at ``settings`` x the workflow's seeds: mean, SE, t, p."""
+    and seed) in each response at ``settings`` x the workflow's ``seeds``: mean, SE, t,
+    p."""
     names = list(strengths)
-    runs = sim.simulate_many([(settings, {}, SEEDS)]
-                             + [(settings, {n: strengths[n]}, SEEDS) for n in names])
+    runs = sim.simulate_many([(settings, {}, list(seeds))]
+                             + [(settings, {n: strengths[n]}, list(seeds)) for n in names])
     base, out = runs[0], {}
     for name, on in zip(names, runs[1:], strict=True):
         per: dict[str, Any] = {}
@@ -219,7 +227,7 @@ def print_rows(rows: list[dict[str, Any]], responses: Sequence[str]) -> None:
 
 
 def run_matrix(study: Study, work: Path, jobs: int, calibration_runs: int,
-               out: Path) -> dict[str, Any]:
+               out: Path, n_seeds: int = len(SEEDS)) -> dict[str, Any]:
     t0 = time.perf_counter()
     load0 = os.getloadavg()
     training, _ = holdout_groups(len(MATRIX_SETTINGS), HOLDOUT, 0)
@@ -228,7 +236,8 @@ def run_matrix(study: Study, work: Path, jobs: int, calibration_runs: int,
     # the screen's pool first (the baseline and the signatures at the training settings),
     # so a run cut short by its time budget still has the screen (it is written at once);
     # the screen's runs are the workflow's signatures, so nothing is simulated twice
-    found = screen(probe, train, SCREEN)
+    seeds = list(range(1, n_seeds + 1))  # what Options(seeds=n) simulates
+    found = screen(probe, train, SCREEN, seeds)
     for name, s in found.items():
         cols = ", ".join(f"{r} {v['mean']:+.3g} +- {v['se']:.2g} (p {v['p']:.2g})"
                          for r, v in s["responses"].items())
@@ -237,7 +246,7 @@ def run_matrix(study: Study, work: Path, jobs: int, calibration_runs: int,
     switches = [n for n, s in found.items() if s["measurable"] and n not in EXISTING]
     candidates = {n: (SCREEN[n],) for n in [*switches, *EXISTING]}
     sim = Bounded(study, work, candidates, jobs)
-    setup = Setup(MATRIX_SETTINGS, HOLDOUT, candidates, calibration_runs)
+    setup = Setup(MATRIX_SETTINGS, HOLDOUT, candidates, calibration_runs, tuple(seeds))
     # the existing parameter is hidden too when the screen sees it: the workflow must then
     # name it (or call it absorbed), not blame a switch
     hidden = [*switches, *(n for n in EXISTING if found[n]["measurable"])]
@@ -245,8 +254,8 @@ def run_matrix(study: Study, work: Path, jobs: int, calibration_runs: int,
     rows: list[dict[str, Any]] = []
 
     def write() -> dict[str, Any]:
-        result = {"mode": "matrix", "settings": MATRIX_SETTINGS.tolist(), "seeds": SEEDS,
-                  "measured_seeds": MEASURED_SEEDS, "screen": found,
+        result = {"mode": "matrix", "settings": MATRIX_SETTINGS.tolist(), "seeds": seeds,
+                  "measured_seeds": measured_seeds(seeds), "screen": found,
                   "known_unmeasurable": KNOWN_UNMEASURABLE, "candidates": candidates,
                   "calibration_runs": calibration_runs, "rows": rows,
                   "wall_s": time.perf_counter() - t0, "loadavg_start": load0,
@@ -258,8 +267,8 @@ def run_matrix(study: Study, work: Path, jobs: int, calibration_runs: int,
     write()
     # every trial's measured runs and the baseline at the held-out setting in one pool, so
     # both LIGGGHTS slots stay busy
-    sim.simulate_many([(MATRIX_SETTINGS, {}, SEEDS),
-                       *((MATRIX_SETTINGS, t, MEASURED_SEEDS) for t in truths)])
+    sim.simulate_many([(MATRIX_SETTINGS, {}, seeds),
+                       *((MATRIX_SETTINGS, t, measured_seeds(seeds)) for t in truths)])
     result: dict[str, Any] = {}
     for truth in truths:
         rows.append(trial(study, sim, setup, truth))
@@ -282,13 +291,18 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2, help="LIGGGHTS runs at a time")
     ap.add_argument("--calibration-runs", type=int, default=1,
                     help="step 3's budget of simulations of the training settings")
+    ap.add_argument("--seeds", type=int, default=len(SEEDS),
+                    help="--matrix: the workflow's seeds per setting (1..N; the hidden "
+                         "truth's are 101..100+N)")
     ap.add_argument("--out", type=Path)
     args = ap.parse_args()
+    if args.seeds < 2:
+        ap.error("--seeds: at least 2 (the detection needs replicates)")
     study = study_from_mapping(DOC)
     name = "discrepancy_dem_matrix.json" if args.matrix else "discrepancy_dem.json"
     out: Path = args.out or ROOT / "bench" / "results" / name
     if args.matrix:
-        run_matrix(study, args.work, args.jobs, args.calibration_runs, out)
+        run_matrix(study, args.work, args.jobs, args.calibration_runs, out, args.seeds)
         print(f"wrote {out}")
         return
     t0 = time.perf_counter()
