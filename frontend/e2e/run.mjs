@@ -174,11 +174,13 @@ await withPage(async (page, { shot, visit, api }) => {
   const undragged = await eye();
   await page.mouse.move(cx, cy);
   await page.mouse.down();
-  await page.mouse.move(cx + 120, cy + 40, { steps: 8 });
+  // sideways only: Plotly's turntable then turns about the vertical and keeps the elevation
+  // (a drag with a vertical part can leave the view above the keys' 85° limit)
+  await page.mouse.move(cx + 80, cy, { steps: 8 });
   await page.mouse.up();
   const dragged = await waitEye(undragged);
   const [d0, d1] = [polar(undragged), polar(dragged)];
-  check(Math.abs(((d1.az - d0.az + 540) % 360) - 180) > 5 || Math.abs(d1.el - d0.el) > 5, `a drag turns the surface (${underPointer} under the pointer): ${JSON.stringify([d0, d1])}`);
+  check(Math.abs(((d1.az - d0.az + 540) % 360) - 180) > 5 && Math.abs(d1.el - d0.el) < 1, `a sideways drag turns the surface about the vertical (${underPointer} under the pointer): ${JSON.stringify([d0, d1])}`);
   log(`surface turned by dragging: azimuth ${d0.az.toFixed(0)} -> ${d1.az.toFixed(0)} deg, elevation ${d0.el.toFixed(0)} -> ${d1.el.toFixed(0)} deg`);
   // and by keys alone: a view button focused, Enter and the arrow keys turn the camera from
   // where the drag left it, + zooms in
@@ -187,7 +189,7 @@ await withPage(async (page, { shot, visit, api }) => {
   const turned = await waitEye(dragged);
   const [p0, p1] = [polar(dragged), polar(turned)];
   const dAz = ((p1.az - p0.az + 540) % 360) - 180;
-  check(Math.abs(dAz - 15) < 0.5 && Math.abs(p1.r - p0.r) < 1e-6 * p0.r && Math.abs(p1.el - p0.el) < 0.5, `Turn right: ${JSON.stringify([p0, p1])}`);
+  check(Math.abs(dAz - 15) < 0.5 && Math.abs(p1.r - p0.r) < 1e-6 * p0.r && Math.abs(p1.el - Math.max(-85, Math.min(85, p0.el))) < 0.5, `Turn right: ${JSON.stringify([p0, p1])}`);
   await page.keyboard.press("ArrowUp");
   const tiltedEye = await waitEye(turned);
   const tilted = polar(tiltedEye);
