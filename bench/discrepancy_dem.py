@@ -236,7 +236,7 @@ def run_matrix(study: Study, work: Path, jobs: int, calibration_runs: int,
     # the screen's pool first (the baseline and the signatures at the training settings),
     # so a run cut short by its time budget still has the screen (it is written at once);
     # the screen's runs are the workflow's signatures, so nothing is simulated twice
-    seeds = list(range(1, n_seeds + 1))  # what Options(seeds=n) simulates
+    seeds = Options(seeds=n_seeds).seed_list()
     found = screen(probe, train, SCREEN, seeds)
     for name, s in found.items():
         cols = ", ".join(f"{r} {v['mean']:+.3g} +- {v['se']:.2g} (p {v['p']:.2g})"

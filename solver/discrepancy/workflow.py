@@ -58,6 +58,10 @@ class Options:
     # hundred DEM runs for three factors), for a bench bounded in runs; it stays null
     discriminate: bool = True
 
+    def seed_list(self) -> list[int]:
+        """The seeds the workflow simulates each setting at: 1..``seeds``."""
+        return list(range(1, self.seeds + 1))
+
 
 def holdout_groups(n_settings: int, k: int | None, seed: int) -> tuple[list[int], list[int]]:
     """(training, held-out) setting indices; the held-out ones drawn with ``seed``."""
@@ -112,7 +116,7 @@ def plan(measured: Measured, sim: EffectSimulator, options: Options = Options())
             f"{n_train} measured value(s) to compare after holding out: the comparison "
             f"needs at least {MIN_TRAINING_RESIDUALS}", field="measured",
             hint="more measured settings, or fewer held out")
-    return Plan(candidates, noise, train, held, list(range(1, options.seeds + 1)))
+    return Plan(candidates, noise, train, held, options.seed_list())
 
 
 def investigate(study: Study, measured: Measured, sim: EffectSimulator,
